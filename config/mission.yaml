@@ -1,0 +1,13 @@
+# Launch site, target orbit and the orbit-redecision thresholds.
+launch:
+  r_km: [-303.103, -3374.249, 238.074]   # MCI; at rest on the rotating surface, t = 0
+target:
+  altitude_km: 300.0        # a* = R_M + 300 km, circular
+  inclination_deg: 29.5
+  raan_deg: 253.2
+safe_altitude_km: 250.0     # minimum safe circular orbit altitude
+# Orbit-type decision on the verified terminal state (the paper's "negligible slack").
+classification:
+  altitude_tol_km: 0.5      # |h_f - h*| below this: target altitude reached
+  eccentricity_tol: 1.0e-3  # e below this: circular
+  plane_tol_deg: 0.05       # |i_f - i*| and |RAAN_f - RAAN*| below this: target plane reached

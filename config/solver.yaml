@@ -1,0 +1,43 @@
+# SJTR settings (paper Section IV, PROBLEM.md "Method settings").
+nodes: 100                              # CGL nodes per phase: N (N + 1 points)
+trust_region:
+  initial: {u: 0.5, t_s: 6.0}           # radii on u1/u3 (each component) and t2f/t3f
+  min:     {u: 1.0e-4, t_s: 0.01}
+  max:     {u: 1.0, t_s: 120.0}         # the time radius may grow well past 6 s (PROBLEM.md)
+  shrink: 0.5
+  grow: 2.0
+  accept_ratio: 0.1                     # actual/predicted merit reduction below this: reject
+  grow_ratio: 0.75                      # above this (and at the boundary): grow
+tolerances:                             # successive-iterate convergence (paper Section IV-A)
+  position_m: 1.0
+  velocity_m_s: 0.1
+  mass_kg: 0.1
+  control: 1.0e-3
+  time_s: 0.1
+# Terminal penalty weights on [|r|-a*, |v|-v*, r.v, r.1h, v.1h]; phi is made dimensionless
+# (lengths by a*, speeds by sqrt(mu/a*)) before the weights apply.
+penalty_weights: [1.0e7, 1.0e7, 1.0e7, 6.0e5, 6.0e5]
+max_iterations: 60
+time_budget_s: 5.0
+linearisation: exact                    # exact (implicit-function sensitivity) | frozen (dG/dX ignored)
+picard:
+  tol: 1.0e-12                          # fixed-point tolerance on nondimensional states
+  max_iter: 200
+min_coast_s: 0.0
+initial_guess:
+  pitch_deg: 20.0                       # final pitch of the ascent-direction blend
+verification:                           # re-integration vs. prediction
+  rtol: 1.0e-11
+  position_tol_m: 200.0
+  velocity_tol_m_s: 0.2
+  angle_tol_deg: 0.01
+# Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
+# among the many that satisfy the linearised terminal rows equally well.
+proximal: {u: 1.0e-3, t: 0.0, min: 1.0e-6, grow: 4}
+# Converged also when the subproblem predicts a merit reduction below abs + rel * merit: a
+# stationary point of the penalised problem. One merit unit is one nondimensional time unit of
+# burn (1086 s), so abs = 1e-5 is 0.01 s of stage-2 burn (2.6 g of propellant); on a penalised
+# merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-6 is centimetres at most.
+stationary: {abs: 1.0e-5, rel: 1.0e-6}
+clarabel:
+  iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases

@@ -1,0 +1,12 @@
+# Two-stage MAV (paper Table 1). Burn-out is governed by propellant (PROBLEM.md).
+payload_kg: 5.0
+stage1:
+  dry_mass_kg: 27.6
+  propellant_kg: 196.0
+  isp_s: 293.0
+  thrust_N: 9000.0
+stage2:
+  dry_mass_kg: 70.4
+  propellant_kg: 51.0
+  isp_s: 315.0
+  thrust_N: 800.0

@@ -1,0 +1,218 @@
+"""``mav-replan``: the researcher's command line (no ROS needed).
+
+    mav-replan solve (--case N | --t-fail S --eta F | --state-file FILE) [--json]
+    mav-replan bench [--repeat K] [--json]
+    mav-replan nominal [--out FILE]
+
+User mistakes end with one line on stderr and exit status 2; a solve that does not converge or
+does not verify prints its result and exits with status 1.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+from pathlib import Path
+
+from .core.errors import InputError
+from .core.orbit import ORBIT_TYPE_NAMES
+from .core.params import load_config
+
+
+def _finite(text: str) -> float:
+    try:
+        val = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(val):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return val
+
+
+def _config(args):
+    cfg = load_config(args.config)
+    changes = {}
+    if getattr(args, "max_iterations", None) is not None:
+        changes["max_iterations"] = args.max_iterations
+    if getattr(args, "time_budget", None) is not None:
+        changes["time_budget"] = args.time_budget
+    if getattr(args, "linearisation", None):
+        changes["linearisation"] = args.linearisation
+    return cfg.with_solver(**changes) if changes else cfg
+
+
+def _fault(cfg, args):
+    from .core.inputs import fault_from_case, fault_from_file, fault_from_nominal
+
+    chosen = [args.case is not None, args.t_fail is not None or args.eta is not None, args.state_file is not None]
+    if sum(chosen) != 1:
+        raise InputError("give exactly one of --case, --t-fail/--eta, --state-file")
+    if args.case is not None:
+        return fault_from_case(cfg, args.case)
+    if args.state_file is not None:
+        return fault_from_file(cfg, args.state_file)
+    if args.t_fail is None or args.eta is None:
+        raise InputError("--t-fail and --eta go together")
+    return fault_from_nominal(cfg, args.t_fail, args.eta)
+
+
+def summary(plan) -> str:
+    d = plan.to_dict()
+    f, fin = d["fault"], d["final"]
+    ph = {p["name"]: p for p in d["phases"]}
+    lines = [
+        f"SJTR replan: fault at t = {f['t_fail_s']:.2f} s, eta = {f['eta']:.4f} "
+        f"(state at t = {d['initial_state']['t_s']:.2f} s, m = {d['initial_state']['m_kg']:.2f} kg)",
+        f"decision:  {plan.orbit_type} - {ORBIT_TYPE_NAMES[plan.orbit_type]}",
+        f"solver:    {plan.status} after {plan.iterations} iterations in {plan.solve_time:.3f} s "
+        f"(build {d['timing']['build_s']:.3f} s, conic {d['timing']['conic_s']:.3f} s)" + (f"; {plan.message}" if plan.message else ""),
+    ]
+    v = d["verification"]
+    if v is not None:
+        lines.append(
+            f"verified:  {'yes' if plan.verified else 'NO'} (re-integration differs by {v['position_error_m']:.1f} m, "
+            f"{v['velocity_error_mps']:.3f} m/s{'; ' + v['reason'] if v['reason'] else ''})"
+        )
+    lines += [
+        f"phases:    ascent {ph['ascent']['t_s'][0]:.2f}-{ph['ascent']['t_s'][-1]:.2f} s at {ph['ascent']['thrust_N']:.0f} N; "
+        f"coast to {ph['coast']['t_s'][-1]:.2f} s; orbit burn {ph['orbit']['t_s'][0]:.2f}-{ph['orbit']['t_s'][-1]:.2f} s",
+        f"final:     altitude {fin['altitude_km']:.3f} km, e {fin['eccentricity']:.5f}, i {fin['inclination_deg']:.4f} deg, "
+        f"RAAN {fin['raan_deg']:.4f} deg, mass {fin['m_kg']:.3f} kg",
+        f"deviation: dh {fin['delta_h_km']:+.3f} km, di {fin['delta_i_deg']:+.4f} deg, dRAAN {fin['delta_raan_deg']:+.4f} deg",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_solve(args) -> int:
+    from .core.plan import replan
+
+    cfg = _config(args)
+    fault = _fault(cfg, args)
+    plan = replan(cfg, fault)
+    if args.json:
+        print(json.dumps(plan.to_dict()))
+    else:
+        print(summary(plan))
+    return 0 if (plan.converged and plan.verified) else 1
+
+
+def cmd_bench(args) -> int:
+    from .core.inputs import fault_from_case
+    from .core.plan import replan
+    from .core.sjtr import SJTRSolver
+
+    cfg = _config(args)
+    solver = SJTRSolver(cfg)
+    rows = []
+    for number in sorted(cfg.cases):
+        fault = fault_from_case(cfg, number)
+        runs = [replan(cfg, fault, solver=solver) for _ in range(args.repeat)]
+        plan = runs[0]
+        times = [p.solve_time for p in runs]
+        t = plan.to_dict()["timing"]
+        v = plan.to_dict()["verification"] or {}
+        rows.append({
+            "case": number,
+            "orbit_type": plan.orbit_type,
+            "expected": cfg.cases[number].expected_orbit_type,
+            "converged": plan.converged,
+            "verified": plan.verified,
+            "iterations": plan.iterations,
+            "time_s": statistics.median(times),
+            "build_ms_per_it": 1e3 * t["build_s"] / max(plan.iterations, 1),
+            "conic_ms_per_it": 1e3 * t["conic_s"] / max(plan.iterations, 1),
+            "final_mass_kg": plan.final_mass,
+            "verified_dh_km": v.get("delta_h_km"),
+            "verified_di_deg": v.get("delta_i_deg"),
+            "verified_draan_deg": v.get("delta_raan_deg"),
+            "verify_dr_m": v.get("position_error_m"),
+            "verify_dv_mps": v.get("velocity_error_mps"),
+        })
+    machine = {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.processor() or platform.uname().machine}
+    med_t = statistics.median(r["time_s"] for r in rows)
+    med_it = statistics.median(r["iterations"] for r in rows)
+    if args.json:
+        print(json.dumps({"cases": rows, "median_time_s": med_t, "median_iterations": med_it, "repeat": args.repeat} | machine))
+    else:
+        hdr = f"{'case':>4} {'type':>4} {'exp':>3} {'conv':>4} {'ver':>3} {'iter':>4} {'time s':>7} {'build ms/it':>11} {'conic ms/it':>11} {'m_f kg':>7} {'dh km':>8} {'di deg':>8} {'dRAAN deg':>9} {'ver dr m':>8} {'ver dv m/s':>10}"
+        print(hdr)
+        for r in rows:
+            print(
+                f"{r['case']:>4} {r['orbit_type']:>4} {r['expected']:>3} {str(r['converged'])[0]:>4} {str(r['verified'])[0]:>3} {r['iterations']:>4} {r['time_s']:>7.3f} "
+                f"{r['build_ms_per_it']:>11.2f} {r['conic_ms_per_it']:>11.2f} {r['final_mass_kg']:>7.3f} {r['verified_dh_km']:>8.3f} {r['verified_di_deg']:>8.4f} "
+                f"{r['verified_draan_deg']:>9.4f} {r['verify_dr_m']:>8.2f} {r['verify_dv_mps']:>10.4f}"
+            )
+        print(f"median: {med_t:.3f} s, {med_it:g} iterations (median of {args.repeat} run(s) per case; {machine['cpus']} CPUs, {machine['machine']}, Python {machine['python']})")
+    ok = all(r["converged"] and r["verified"] and r["orbit_type"] == r["expected"] for r in rows)
+    return 0 if ok else 1
+
+
+def cmd_nominal(args) -> int:
+    from .core.nominal import DATA_FILE, save_nominal, solve_nominal
+
+    cfg = _config(args)
+    plan = solve_nominal(cfg)
+    print(summary(plan), file=sys.stderr)
+    if not plan.verified:
+        raise InputError(f"nominal ascent did not converge and verify ({plan.status}); cache left as it was")
+    path = save_nominal(plan, Path(args.out) if args.out else DATA_FILE)
+    print(f"nominal ascent written to {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="mav-replan", description="Thrust-drop fault replanning for a Mars ascent vehicle (SJTR).")
+    p.add_argument("--config", metavar="DIR", help="configuration directory (default: the package's config/)")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def solver_opts(sp):
+        sp.add_argument("--max-iterations", type=int, metavar="N", help="SCP iteration cap")
+        sp.add_argument("--time-budget", type=_finite, metavar="SECONDS", help="wall-time budget of one solve")
+        sp.add_argument("--linearisation", choices=("exact", "frozen"), help="sensitivity of the Picard fixed point")
+
+    s = sub.add_parser("solve", help="replan one fault")
+    s.add_argument("--case", type=int, help="a reference fault case of the paper (1-4)")
+    s.add_argument("--t-fail", type=_finite, metavar="SECONDS", help="fault time on the nominal ascent")
+    s.add_argument("--eta", type=_finite, metavar="FRACTION", help="remaining stage-1 thrust fraction, [0, 1]")
+    s.add_argument("--state-file", metavar="FILE", help="JSON with t_s, r_m, v_mps, m_kg, eta")
+    s.add_argument("--json", action="store_true", help="print the plan contract as JSON")
+    solver_opts(s)
+    s.set_defaults(func=cmd_solve)
+
+    b = sub.add_parser("bench", help="solve the four reference cases and print timings")
+    b.add_argument("--repeat", type=int, default=3, help="runs per case; the median time is shown (default 3)")
+    b.add_argument("--json", action="store_true")
+    solver_opts(b)
+    b.set_defaults(func=cmd_bench)
+
+    n = sub.add_parser("nominal", help="solve and cache the nominal (fault-free) ascent")
+    n.add_argument("--out", metavar="FILE", help="where to write it (default: the package's data file)")
+    n.set_defaults(func=cmd_nominal)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "repeat", 1) is not None and getattr(args, "repeat", 1) < 1:
+        parser.error("--repeat must be at least 1")
+    if getattr(args, "max_iterations", None) is not None and args.max_iterations < 1:
+        parser.error("--max-iterations must be at least 1")
+    if getattr(args, "time_budget", None) is not None and args.time_budget <= 0:
+        parser.error("--time-budget must be positive")
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"mav-replan: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mav-replan: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

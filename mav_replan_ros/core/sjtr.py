@@ -1,0 +1,391 @@
+"""Suboptimal joint trajectory replanning (SJTR), problem P5 of the paper (Section III-B).
+
+Sequential convex programming over the MCPI discretisation: the states are eliminated (eq. 24-27)
+and the variables are Lambda = (u1, u3, t2f, t3f) plus five slacks. Each subproblem is
+
+    minimise   (t3f - t2f) + sum_i s_i                                         (eq. 15, 33)
+    subject to |w_i (phi_i^k + dphi_i/dLambda (Lambda - Lambda^k))| <= s_i     (eq. 30-31)
+               ||u1_j|| <= 1, ||u3_j|| <= 1                                     (eq. 14)
+               |Lambda - Lambda^k| <= delta                                     (eq. 34)
+               t2f >= t1f + min_coast,  0 <= t3f - t2f <= burn_max               (eq. 13)
+
+with s_i = w_i Delta_i (the weighted slack, so the rows carry the weights; PROBLEM.md). phi is
+dimensionless (see :mod:`.orbit`) and all times, lengths and masses are nondimensional inside.
+It is solved with Clarabel; the sparsity pattern is fixed, so the solver is set up once per replan
+and only its data change. The trust region adapts by the ratio of actual to predicted reduction of
+the merit (t3f - t2f) + sum_i w_i |phi_i|, and stops when successive accepted iterates differ by
+less than the paper's tolerances (Section IV-A).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from .chebyshev import ChebOps, cheb_ops
+from .guess import Guess, cold_guess
+from .mcpi import PhaseSolution, PicardDivergence, phase_sensitivity, propagate_phase
+from .orbit import terminal_constraints
+from .params import Config
+from .problem import FaultState, PhaseSetup
+
+OK_STATUSES = ("Solved", "AlmostSolved")
+
+
+@dataclass
+class Trajectory:
+    """The three phases for one Lambda (nondimensional), their terminal state and phi."""
+
+    phases: list[PhaseSolution]
+    phi: np.ndarray
+    dphi_dx: np.ndarray
+    merit: float
+
+
+@dataclass
+class IterationRecord:
+    merit: float
+    predicted: float
+    ratio: float
+    accepted: bool
+    radius_u: float
+    radius_t_s: float
+    build_s: float
+    solve_s: float
+    conic_iterations: int
+    status: str
+
+
+@dataclass
+class SJTRResult:
+    """Outcome of one SJTR solve. Times in seconds since launch; arrays nondimensional-free (SI)."""
+
+    status: str
+    converged: bool
+    iterations: int
+    solve_time: float
+    build_time: float
+    conic_time: float
+    setup: PhaseSetup
+    u1: np.ndarray
+    u3: np.ndarray
+    t1f: float
+    t2f: float
+    t3f: float
+    trajectory: Trajectory | None
+    slacks: np.ndarray
+    history: list[IterationRecord] = field(default_factory=list)
+    message: str = ""
+
+
+class SJTRSolver:
+    """Reusable SJTR solver for one configuration (its Chebyshev operators are shared)."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.ops: ChebOps = cheb_ops(cfg.solver.nodes)
+
+    # ----------------------------------------------------------------- propagation
+    def propagate(self, ps: PhaseSetup, u1, u3, t2, t3, guesses=None) -> Trajectory:
+        ops, mod, sol = self.ops, ps.model, self.cfg.solver
+        g = guesses or [None, None, None]
+        kw = dict(tol=sol.picard_tol, max_iter=sol.picard_max_iter)
+        p1 = propagate_phase(ops, mod, ps.r0, ps.v0, ps.m0, u1, ps.t1 / 2, ps.thrust1, ps.mdot1, g[0], **kw)
+        zero = np.zeros_like(u1)
+        p2 = propagate_phase(ops, mod, p1.r[-1], p1.v[-1], p1.m[-1], zero, (t2 - ps.t1) / 2, 0.0, 0.0, g[1], **kw)
+        p3 = propagate_phase(ops, mod, p2.r[-1], p2.v[-1], ps.m30, u3, (t3 - t2) / 2, ps.thrust3, ps.mdot3, g[2], **kw)
+        phi, J = terminal_constraints(p3.r[-1], p3.v[-1], ps.a_star, ps.v_star, ps.normal)
+        w = np.asarray(sol.weights)
+        return Trajectory([p1, p2, p3], phi, J, float((t3 - t2) + w @ np.abs(phi)))
+
+    def terminal_jacobian(self, ps: PhaseSetup, tr: Trajectory):
+        """d phi / d(u1 [N+1,3], u3 [N+1,3], t2, t3): the linearisation of eq. 28 (exact chain rule)."""
+        frozen = self.cfg.solver.linearisation == "frozen"
+        s1, s2, s3 = (phase_sensitivity(self.ops, ps.model, p, frozen=frozen) for p in tr.phases)
+        A32 = s3.dx0 @ s2.dx0  # d x3f / d x1f
+        dx_du1 = np.einsum("ij,jnk->ink", A32, s1.du)
+        dx_du3 = s3.du
+        dx_dt2 = 0.5 * (s3.dx0 @ s2.dh) - 0.5 * s3.dh
+        dx_dt3 = 0.5 * s3.dh
+        J = tr.dphi_dx
+        n1 = len(self.ops.tau)
+        D = np.empty((5, 6 * n1 + 2))
+        D[:, : 3 * n1] = J @ dx_du1.reshape(6, -1)
+        D[:, 3 * n1 : 6 * n1] = J @ dx_du3.reshape(6, -1)
+        D[:, 6 * n1] = J @ dx_dt2
+        D[:, 6 * n1 + 1] = J @ dx_dt3
+        return D
+
+    # ----------------------------------------------------------------- subproblem
+    def _structure(self, ps: PhaseSetup):
+        """Constant sparsity of the subproblem: A (with placeholder values), cones, q, index maps."""
+        n1 = len(self.ops.tau)
+        nu = 3 * n1
+        nc = 2 * nu + 2  # control variables (u1, u3, t2, t3)
+        nx = nc + 5
+        rows, cols, vals = [], [], []
+        r = 0
+        # slack rows: +w D x - s <= ..., -w D x - s <= ...
+        dense_r = np.repeat(np.arange(10), nc)
+        dense_c = np.tile(np.arange(nc), 10)
+        rows.append(dense_r)
+        cols.append(dense_c)
+        vals.append(np.ones(10 * nc))
+        sr = np.arange(10)
+        rows.append(sr)
+        cols.append(nc + (sr % 5))
+        vals.append(-np.ones(10))
+        r = 10
+        # trust region: x <= xk + d ; -x <= -(xk - d)
+        idx = np.arange(nc)
+        rows += [r + idx, r + nc + idx]
+        cols += [idx, idx]
+        vals += [np.ones(nc), -np.ones(nc)]
+        r += 2 * nc
+        # timing: -t2 <= -(t1 + min_coast); t2 - t3 <= 0; t3 - t2 <= burn_max
+        i2, i3 = 2 * nu, 2 * nu + 1
+        rows += [np.array([r, r + 1, r + 1, r + 2, r + 2])]
+        cols += [np.array([i2, i2, i3, i2, i3])]
+        vals += [np.array([-1.0, 1.0, -1.0, -1.0, 1.0])]
+        r += 3
+        n_nonneg = r
+        # SOC: s = [1; u_j] -> rows (0, -I) with b = (1, 0, 0, 0)
+        j = np.arange(2 * n1)
+        soc_rows = (r + 4 * j[:, None] + 1 + np.arange(3)[None, :]).ravel()
+        soc_cols = (3 * j[:, None] + np.arange(3)[None, :]).ravel()
+        rows.append(soc_rows)
+        cols.append(soc_cols)
+        vals.append(-np.ones(soc_rows.size))
+        m = r + 4 * 2 * n1
+        rows_a, cols_a, vals_a = (np.concatenate(x) for x in (rows, cols, vals))
+        order = np.arange(rows_a.size, dtype=float)
+        perm = sp.csc_matrix((order, (rows_a, cols_a)), shape=(m, nx))
+        perm.sort_indices()
+        pos = perm.data.astype(np.int64)  # CSC slot k holds COO entry pos[k]
+        A = sp.csc_matrix((vals_a[pos], perm.indices.copy(), perm.indptr.copy()), shape=(m, nx))
+        b = np.zeros(m)
+        b[n_nonneg + 4 * j] = 1.0
+        q = np.zeros(nx)
+        q[i2], q[i3] = -1.0, 1.0
+        q[nc:] = 1.0
+        cones = [clarabel.NonnegativeConeT(n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (2 * n1)
+        return dict(A=A, b=b, q=q, cones=cones, pos=pos, vals=vals_a, nc=nc, nx=nx, n_nonneg=n_nonneg)
+
+    def _settings(self, time_limit: float) -> clarabel.DefaultSettings:
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.presolve_enable = False
+        st.input_sparse_dropzeros = False
+        st.max_iter = 100
+        # Measured on the subproblems of the four cases: refinement doubles the time of each
+        # solve (12 ms -> 5 ms without) and moves the objective by ~1e-8 relative.
+        st.iterative_refinement_enable = self.cfg.solver.iterative_refinement
+        st.time_limit = max(time_limit, 1e-3)
+        return st
+
+    # ----------------------------------------------------------------- main loop
+    def solve(self, fault: FaultState, guess: Guess | None = None) -> SJTRResult:
+        """Run SJTR from ``fault``; never raises for numerical trouble (the status says what ended it)."""
+        t_start = time.perf_counter()
+        cfg, sol = self.cfg, self.cfg.solver
+        ps = PhaseSetup.build(cfg, fault)  # raises InputError for unusable input
+        sc = ps.scale
+        n1 = len(self.ops.tau)
+        nu = 3 * n1
+        w = np.asarray(sol.weights)
+        tr_cfg = sol.trust
+        du, dt = tr_cfg.u0, tr_cfg.t0 / sc.time
+        tol = sol.tol
+        g = guess or cold_guess(ps, self.ops)
+        z = np.concatenate([g.u1.ravel(), g.u3.ravel(), [g.t2, g.t3]])
+        history: list[IterationRecord] = []
+        build_time = conic_time = 0.0
+        status, message = "max_iterations", ""
+        converged = False
+
+        def unpack(x):
+            return x[:nu].reshape(n1, 3), x[nu : 2 * nu].reshape(n1, 3), float(x[2 * nu]), float(x[2 * nu + 1])
+
+        try:
+            traj = self.propagate(ps, *unpack(z))
+        except PicardDivergence as exc:
+            return self._result(ps, "propagation_failed", False, 0, t_start, 0.0, 0.0, z, None, history, str(exc))
+
+        st = self._structure(ps)
+        A, b, q, pos, vals, nc = st["A"], st["b"], st["q"], st["pos"], st["vals"], st["nc"]
+        # Proximal term 1/2 rho |Lambda - Lambda^k|^2: picks the least-change step on the large
+        # degenerate face the linearised terminal rows leave the controls once they are met.
+        # Its weight is kappa * merit (the merit spans 0.2 to 1e6 between orbit types) and adapts
+        # like a Levenberg-Marquardt parameter: up on a rejected step, down on a very good one.
+        kappa = sol.prox_u
+        prox = np.zeros(st["nx"])
+        P = sp.diags(np.ones(st["nx"]), format="csc")
+        solver = None
+        iterations = 0
+        while iterations < sol.max_iterations:
+            elapsed = time.perf_counter() - t_start
+            if elapsed > sol.time_budget:
+                status, message = "time_budget", f"time budget of {sol.time_budget:g} s spent"
+                break
+            iterations += 1
+            tb = time.perf_counter()
+            D = self.terminal_jacobian(ps, traj)
+            wD = w[:, None] * D
+            vals[: 10 * nc] = np.concatenate([wD, -wD]).ravel()
+            c0 = w * (D @ z - traj.phi)
+            b[:10] = np.concatenate([c0, -c0])
+            lo_tr = np.concatenate([np.full(2 * nu, du), [dt, dt]])
+            b[10 : 10 + nc] = z + lo_tr
+            b[10 + nc : 10 + 2 * nc] = -(z - lo_tr)
+            r = 10 + 2 * nc
+            b[r] = -(ps.t1 + sol.min_coast / sc.time)
+            b[r + 1] = 0.0
+            b[r + 2] = ps.burn_max
+            remaining = sol.time_budget - (time.perf_counter() - t_start)
+            prox[: 2 * nu] = kappa * max(traj.merit, 1.0)
+            prox[2 * nu : nc] = sol.prox_t * max(traj.merit, 1.0)
+            P.data[:] = prox
+            if solver is None:
+                A.data[:] = vals[pos]
+                solver = clarabel.DefaultSolver(P, q - P @ np.concatenate([z, np.zeros(5)]), A, b, st["cones"], self._settings(remaining))
+            else:
+                solver.update(P=P.data, q=q - P @ np.concatenate([z, np.zeros(5)]), A=vals[pos], b=b)
+            build_time += time.perf_counter() - tb
+            ts = time.perf_counter()
+            res = solver.solve()
+            t_conic = time.perf_counter() - ts
+            conic_time += t_conic
+            sstat = str(res.status).split(".")[-1]
+            if sstat not in OK_STATUSES:
+                history.append(IterationRecord(traj.merit, np.nan, np.nan, False, du, dt * sc.time, time.perf_counter() - tb - t_conic, t_conic, res.iterations, sstat))
+                du, dt = du * tr_cfg.shrink, dt * tr_cfg.shrink
+                if du < tr_cfg.u_min and dt < tr_cfg.t_min / sc.time:
+                    status, message = "subproblem_failed", f"conic subproblem ended with {sstat}"
+                    break
+                continue
+            x = np.asarray(res.x)
+            z_new = x[:nc]
+            predicted = float(q @ x)  # the linear model's merit (the proximal term is not merit)
+            tb2 = time.perf_counter()
+            try:
+                guesses = [(p.r, p.v) for p in traj.phases]
+                traj_new = self.propagate(ps, *unpack(z_new), guesses=guesses)
+                actual_merit = traj_new.merit
+            except PicardDivergence:
+                traj_new, actual_merit = None, np.inf
+            pred_red = traj.merit - predicted
+            if traj_new is not None and pred_red <= sol.stationary_abs + sol.stationary_rel * abs(traj.merit):
+                # The model sees nothing left to gain: a stationary point of the penalised problem.
+                build_time += time.perf_counter() - tb2
+                history.append(IterationRecord(traj.merit, predicted, np.nan, False, du, dt * sc.time, time.perf_counter() - tb - t_conic, t_conic, res.iterations, sstat))
+                status, converged = "converged", True
+                break
+            ratio = (traj.merit - actual_merit) / pred_red
+            if ratio < tr_cfg.accept_ratio and traj_new is not None:
+                # Second-order correction (Maratos effect): pull the rows the model held at zero
+                # back onto phi = 0 with a least-change step on the |u| = 1 spheres.
+                active = np.abs(traj.phi + D @ (z_new - z)) <= 1e-8
+                if np.any(active):
+                    corrected = self._correct(ps, D, z_new, traj_new, active, unpack)
+                    if corrected is not None and (traj.merit - corrected[1].merit) / pred_red >= tr_cfg.accept_ratio:
+                        z_new, traj_new = corrected
+                        actual_merit = traj_new.merit
+                        ratio = (traj.merit - actual_merit) / pred_red
+            accepted = traj_new is not None and ratio >= tr_cfg.accept_ratio
+            build_time += time.perf_counter() - tb2
+            history.append(IterationRecord(traj.merit, predicted, ratio, accepted, du, dt * sc.time, time.perf_counter() - tb - t_conic, t_conic, res.iterations, sstat))
+            if not accepted:
+                kappa *= sol.prox_grow
+                du, dt = du * tr_cfg.shrink, dt * tr_cfg.shrink
+                if du < tr_cfg.u_min and dt < tr_cfg.t_min / sc.time:
+                    status, message = "stalled", "trust region collapsed without an acceptable step"
+                    break
+                continue
+            step = z_new - z
+            done = self._small_step(ps, traj, traj_new, step, nu)
+            if ratio > tr_cfg.grow_ratio:
+                kappa = max(kappa / sol.prox_grow, sol.prox_min)
+                if np.max(np.abs(step[: 2 * nu])) > 0.9 * du:
+                    du = min(du * tr_cfg.grow, tr_cfg.u_max)
+                if np.max(np.abs(step[2 * nu :])) > 0.9 * dt:
+                    dt = min(dt * tr_cfg.grow, tr_cfg.t_max / sc.time)
+            z, traj = z_new, traj_new
+            if done:
+                status, converged = "converged", True
+                break
+        if not converged and status == "max_iterations":
+            message = f"no convergence in {sol.max_iterations} iterations"
+        return self._result(ps, status, converged, iterations, t_start, build_time, conic_time, z, traj, history, message)
+
+    def _correct(self, ps: PhaseSetup, D_full: np.ndarray, z: np.ndarray, traj: Trajectory, active: np.ndarray, unpack):
+        """One Gauss-Newton step on the active terminal rows, tangent to |u_j| = 1, then |u_j| := 1.
+
+        Times move only together (t2 and t3 by the same amount), so the burn length, often at its
+        propellant bound, is kept. Returns (z, trajectory) or None if propagation fails.
+        """
+        n1 = len(self.ops.tau)
+        nu = 3 * n1
+        D = D_full[active]  # the iterate's Jacobian, as in a classical second-order correction
+        u = z[: 2 * nu].reshape(2 * n1, 3)
+        un = np.linalg.norm(u, axis=1, keepdims=True)
+        uhat = u / un
+        Du = D[:, : 2 * nu].reshape(-1, 2 * n1, 3)
+        Du = Du - np.einsum("rjk,jk->rj", Du, uhat)[:, :, None] * uhat[None]  # tangent projection
+        Dt = (D[:, 2 * nu] + D[:, 2 * nu + 1])[:, None]
+        Dc = np.concatenate([Du.reshape(len(D), -1), Dt], axis=1)
+        try:
+            step = -Dc.T @ np.linalg.solve(Dc @ Dc.T, traj.phi[active])
+        except np.linalg.LinAlgError:
+            return None
+        zc = z.copy()
+        uc = u + step[: 2 * nu].reshape(2 * n1, 3)
+        zc[: 2 * nu] = (uc / np.linalg.norm(uc, axis=1, keepdims=True) * np.minimum(un, 1.0)).ravel()
+        zc[2 * nu :] += step[-1]
+        try:
+            return zc, self.propagate(ps, *unpack(zc), guesses=[(p.r, p.v) for p in traj.phases])
+        except PicardDivergence:
+            return None
+
+    def _small_step(self, ps: PhaseSetup, a: Trajectory, b: Trajectory, step: np.ndarray, nu: int) -> bool:
+        """Paper's convergence test: node states, controls and times all moved less than tolerance."""
+        sc, tol = ps.scale, self.cfg.solver.tol
+        if np.max(np.abs(step[: 2 * nu])) > tol.control:
+            return False
+        if np.max(np.abs(step[2 * nu :])) * sc.time > tol.time:
+            return False
+        for pa, pb in zip(a.phases, b.phases):
+            if np.max(np.abs(pa.r - pb.r)) * sc.length > tol.position:
+                return False
+            if np.max(np.abs(pa.v - pb.v)) * sc.speed > tol.velocity:
+                return False
+            if np.max(np.abs(pa.m - pb.m)) * sc.mass > tol.mass:
+                return False
+        return True
+
+    def _result(self, ps, status, converged, iterations, t_start, build, conic, z, traj, history, message) -> SJTRResult:
+        n1 = len(self.ops.tau)
+        nu = 3 * n1
+        sc = ps.scale
+        t0 = ps.fault.t
+        slacks = np.abs(traj.phi) if traj is not None else np.full(5, np.nan)
+        return SJTRResult(
+            status=status,
+            converged=converged,
+            iterations=iterations,
+            solve_time=time.perf_counter() - t_start,
+            build_time=build,
+            conic_time=conic,
+            setup=ps,
+            u1=z[:nu].reshape(n1, 3).copy(),
+            u3=z[nu : 2 * nu].reshape(n1, 3).copy(),
+            t1f=t0 + ps.t1 * sc.time,
+            t2f=t0 + float(z[2 * nu]) * sc.time,
+            t3f=t0 + float(z[2 * nu + 1]) * sc.time,
+            trajectory=traj,
+            slacks=slacks,
+            history=history,
+            message=message,
+        )
