@@ -36,8 +36,10 @@ verification:                           # re-integration vs. prediction
 proximal: {u: 1.0e-3, t: 0.0, min: 1.0e-6, grow: 4}
 # Converged also when the subproblem predicts a merit reduction below abs + rel * merit: a
 # stationary point of the penalised problem. One merit unit is one nondimensional time unit of
-# burn (1086 s), so abs = 1e-5 is 0.01 s of stage-2 burn (2.6 g of propellant); on a penalised
+# burn (1086 s), so abs = 1e-4 is 0.11 s of stage-2 burn (28 g of propellant), the
+# paper's own 0.1 s time tolerance; on a penalised
 # merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-6 is centimetres at most.
-stationary: {abs: 1.0e-5, rel: 1.0e-6}
+stationary: {abs: 1.0e-4, rel: 1.0e-6}
 clarabel:
   iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases
+weights_in_objective: true

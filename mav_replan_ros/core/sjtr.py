@@ -33,6 +33,9 @@ from .params import Config
 from .problem import FaultState, PhaseSetup
 
 OK_STATUSES = ("Solved", "AlmostSolved")
+# Inexact answers whose x is still worth a look: the ratio test on the true (propagated) merit
+# decides whether the step is taken, so a poor x can only cost an iteration.
+INEXACT_STATUSES = ("InsufficientProgress", "MaxIterations", "AlmostSolved")
 
 
 @dataclass
@@ -259,15 +262,16 @@ class SJTRSolver:
             t_conic = time.perf_counter() - ts
             conic_time += t_conic
             sstat = str(res.status).split(".")[-1]
-            if sstat not in OK_STATUSES:
+            x = np.asarray(res.x)
+            usable = sstat in OK_STATUSES or (sstat in INEXACT_STATUSES and np.all(np.isfinite(x)))
+            if not usable:
                 history.append(IterationRecord(traj.merit, np.nan, np.nan, False, du, dt * sc.time, time.perf_counter() - tb - t_conic, t_conic, res.iterations, sstat))
                 du, dt = du * tr_cfg.shrink, dt * tr_cfg.shrink
                 if du < tr_cfg.u_min and dt < tr_cfg.t_min / sc.time:
                     status, message = "subproblem_failed", f"conic subproblem ended with {sstat}"
                     break
                 continue
-            x = np.asarray(res.x)
-            z_new = x[:nc]
+            z_new = self._project(x[:nc], z, du, dt, nu)
             predicted = float(q @ x)  # the linear model's merit (the proximal term is not merit)
             tb2 = time.perf_counter()
             try:
@@ -284,13 +288,13 @@ class SJTRSolver:
                 status, converged = "converged", True
                 break
             ratio = (traj.merit - actual_merit) / pred_red
-            if ratio < tr_cfg.accept_ratio and traj_new is not None:
+            if ratio < tr_cfg.grow_ratio and traj_new is not None:
                 # Second-order correction (Maratos effect): pull the rows the model held at zero
                 # back onto phi = 0 with a least-change step on the |u| = 1 spheres.
                 active = np.abs(traj.phi + D @ (z_new - z)) <= 1e-8
                 if np.any(active):
                     corrected = self._correct(ps, D, z_new, traj_new, active, unpack)
-                    if corrected is not None and (traj.merit - corrected[1].merit) / pred_red >= tr_cfg.accept_ratio:
+                    if corrected is not None and corrected[1].merit < actual_merit:
                         z_new, traj_new = corrected
                         actual_merit = traj_new.merit
                         ratio = (traj.merit - actual_merit) / pred_red
@@ -319,6 +323,16 @@ class SJTRSolver:
         if not converged and status == "max_iterations":
             message = f"no convergence in {sol.max_iterations} iterations"
         return self._result(ps, status, converged, iterations, t_start, build_time, conic_time, z, traj, history, message)
+
+    @staticmethod
+    def _project(zc: np.ndarray, z: np.ndarray, du: float, dt: float, nu: int) -> np.ndarray:
+        """Clip a (possibly inexact) subproblem answer into the trust box and the unit balls."""
+        rad = np.concatenate([np.full(2 * nu, du), [dt, dt]])
+        out = np.clip(zc, z - rad, z + rad)
+        u = out[: 2 * nu].reshape(-1, 3)
+        n = np.linalg.norm(u, axis=1, keepdims=True)
+        out[: 2 * nu] = (u / np.maximum(n, 1.0)).ravel()
+        return out
 
     def _correct(self, ps: PhaseSetup, D_full: np.ndarray, z: np.ndarray, traj: Trajectory, active: np.ndarray, unpack):
         """One Gauss-Newton step on the active terminal rows, tangent to |u_j| = 1, then |u_j| := 1.
