@@ -28,8 +28,8 @@ initial_guess:
   pitch_deg: 20.0                       # final pitch of the ascent-direction blend
 verification:                           # re-integration vs. prediction
   rtol: 1.0e-11
-  position_tol_m: 200.0
-  velocity_tol_m_s: 0.2
+  position_tol_m: 100.0
+  velocity_tol_m_s: 0.1
   angle_tol_deg: 0.01
 # Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
 # among the many that satisfy the linearised terminal rows equally well.
@@ -43,3 +43,5 @@ stationary: {abs: 1.0e-4, rel: 1.0e-6}
 clarabel:
   iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases
 weights_in_objective: true
+# The solver's density goes to zero continuously at 120 km over this taper (see dynamics.Model).
+density_taper_km: 2.0

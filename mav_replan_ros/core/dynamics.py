@@ -46,9 +46,12 @@ class Scaling:
 class Model:
     """Constants of the force model in one consistent unit system.
 
-    rho0 is the surface density, cda = Cd S. With ``continuous_cutoff`` the density is
-    rho0 (exp(-h/h0) - exp(-h_top/h0)) below h_top, so it reaches 0 continuously at h_top
-    (PROBLEM.md: the 120 km jump stalls the trust region); otherwise rho0 exp(-h/h0) below h_top.
+    rho0 is the surface density, cda = Cd S. The physical model is rho0 exp(-h/h0) below h_top
+    and 0 above (PROBLEM.md). Its jump at h_top stalls the trust region, so the solver uses
+    ``continuous_cutoff``: the density times (1 - exp((h - h_top)/taper)), which reaches 0
+    continuously at h_top and differs from the physical one only within a few tapers below it.
+    (Subtracting rho(h_top) everywhere, the other continuous choice, was measured to move the
+    verified terminal state by 15-20 m and up to 0.2 m/s.)
     """
 
     mu: float
@@ -59,9 +62,10 @@ class Model:
     h_top: float
     cda: float
     continuous_cutoff: bool = False
+    taper: float = 2000.0  # m (scaled with lengths)
 
     @classmethod
-    def from_mars(cls, mars: MarsParams, continuous_cutoff: bool = False) -> "Model":
+    def from_mars(cls, mars: MarsParams, continuous_cutoff: bool = False, taper: float = 2000.0) -> "Model":
         return cls(
             mu=mars.mu,
             radius=mars.radius,
@@ -71,6 +75,7 @@ class Model:
             h_top=mars.atmosphere_top,
             cda=mars.cd * mars.area,
             continuous_cutoff=continuous_cutoff,
+            taper=taper,
         )
 
     def scaled(self, s: Scaling) -> "Model":
@@ -83,17 +88,24 @@ class Model:
             rho0=self.rho0 * s.length**3 / s.mass,
             h0=self.h0 / s.length,
             h_top=self.h_top / s.length,
+            taper=self.taper / s.length,
             cda=self.cda / s.length**2,
         )
 
 
 def density(model: Model, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Density rho(h) and d rho / d h, [M] each."""
-    e = np.exp(-np.minimum(h, model.h_top) / model.h0)
+    hc = np.minimum(h, model.h_top)
+    e = np.exp(-hc / model.h0)
     below = h < model.h_top
-    off = math.exp(-model.h_top / model.h0) if model.continuous_cutoff else 0.0
-    rho = np.where(below, model.rho0 * (e - off), 0.0)
-    drho = np.where(below, -model.rho0 * e / model.h0, 0.0)
+    if model.continuous_cutoff:
+        g = np.exp((hc - model.h_top) / model.taper)
+        f = 1.0 - g
+        rho = np.where(below, model.rho0 * e * f, 0.0)
+        drho = np.where(below, model.rho0 * e * (-f / model.h0 - g / model.taper), 0.0)
+    else:
+        rho = np.where(below, model.rho0 * e, 0.0)
+        drho = np.where(below, -model.rho0 * e / model.h0, 0.0)
     return rho, drho
 
 

@@ -83,6 +83,12 @@ def propagate_phase(
         r, v = guess
     hQ = h * ops.Q
     h2Q2 = h * h * ops.Q2
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _picard(ops, model, r0, v0, u, h, thrust, mdot, m, r, v, base_r, hQ, h2Q2, tol, max_iter)
+
+
+def _picard(ops, model, r0, v0, u, h, thrust, mdot, m, r, v, base_r, hQ, h2Q2, tol, max_iter) -> PhaseSolution:
+    err = np.inf
     for it in range(1, max_iter + 1):
         g = accel(model, r, v, u, m, thrust)
         v_new = v0[None, :] + hQ @ g

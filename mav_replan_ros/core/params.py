@@ -146,6 +146,7 @@ class SolverParams:
     picard_tol: float
     picard_max_iter: int
     min_coast: float  # s
+    density_taper: float  # m
     prox_u: float
     iterative_refinement: bool
     prox_min: float
@@ -311,6 +312,7 @@ def load_config(directory: str | os.PathLike | None = None) -> Config:
         picard_tol=_num(s.get("picard", {}), "tol", "picard"),
         picard_max_iter=int(_num(s.get("picard", {}), "max_iter", "picard")),
         min_coast=_num(s, "min_coast_s", "solver.yaml", positive=False),
+        density_taper=_num(s, "density_taper_km", "solver.yaml") * KM,
         stationary_abs=_num(s.get("stationary", {}), "abs", "stationary"),
         stationary_rel=_num(s.get("stationary", {}), "rel", "stationary"),
         prox_min=_num(s.get("proximal", {}), "min", "proximal", positive=False),

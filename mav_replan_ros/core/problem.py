@@ -98,7 +98,7 @@ class PhaseSetup:
     def build(cls, cfg: Config, fault: FaultState) -> "PhaseSetup":
         validate_fault(cfg, fault)
         sc = Scaling.from_config(cfg)
-        model = Model.from_mars(cfg.mars, continuous_cutoff=True).scaled(sc)
+        model = Model.from_mars(cfg.mars, continuous_cutoff=True, taper=cfg.solver.density_taper).scaled(sc)
         veh, g0 = cfg.vehicle, cfg.mars.g0
         s1, s2 = veh.stage1, veh.stage2
         mdot1_si = fault.eta * s1.thrust / (s1.isp * g0)

@@ -271,7 +271,7 @@ class SJTRSolver:
                     status, message = "subproblem_failed", f"conic subproblem ended with {sstat}"
                     break
                 continue
-            z_new = self._project(x[:nc], z, du, dt, nu)
+            z_new = self._project(x[:nc], z, du, dt, nu, ps)
             predicted = float(q @ x)  # the linear model's merit (the proximal term is not merit)
             tb2 = time.perf_counter()
             try:
@@ -324,14 +324,17 @@ class SJTRSolver:
             message = f"no convergence in {sol.max_iterations} iterations"
         return self._result(ps, status, converged, iterations, t_start, build_time, conic_time, z, traj, history, message)
 
-    @staticmethod
-    def _project(zc: np.ndarray, z: np.ndarray, du: float, dt: float, nu: int) -> np.ndarray:
-        """Clip a (possibly inexact) subproblem answer into the trust box and the unit balls."""
+    def _project(self, zc: np.ndarray, z: np.ndarray, du: float, dt: float, nu: int, ps: PhaseSetup) -> np.ndarray:
+        """Clip a (possibly inexact) subproblem answer into the trust box, the unit balls and the
+        phase-time constraints, so every iterate is feasible for the next subproblem."""
         rad = np.concatenate([np.full(2 * nu, du), [dt, dt]])
         out = np.clip(zc, z - rad, z + rad)
         u = out[: 2 * nu].reshape(-1, 3)
         n = np.linalg.norm(u, axis=1, keepdims=True)
         out[: 2 * nu] = (u / np.maximum(n, 1.0)).ravel()
+        t2 = max(out[2 * nu], ps.t1 + self.cfg.solver.min_coast / ps.scale.time)
+        out[2 * nu] = t2
+        out[2 * nu + 1] = min(max(out[2 * nu + 1], t2), t2 + ps.burn_max)
         return out
 
     def _correct(self, ps: PhaseSetup, D_full: np.ndarray, z: np.ndarray, traj: Trajectory, active: np.ndarray, unpack):
@@ -357,7 +360,8 @@ class SJTRSolver:
         zc = z.copy()
         uc = u + step[: 2 * nu].reshape(2 * n1, 3)
         zc[: 2 * nu] = (uc / np.linalg.norm(uc, axis=1, keepdims=True) * np.minimum(un, 1.0)).ravel()
-        zc[2 * nu :] += step[-1]
+        t_min = ps.t1 + self.cfg.solver.min_coast / ps.scale.time
+        zc[2 * nu :] += max(step[-1], t_min - zc[2 * nu])  # keep the coast non-negative
         try:
             return zc, self.propagate(ps, *unpack(zc), guesses=[(p.r, p.v) for p in traj.phases])
         except PicardDivergence:
