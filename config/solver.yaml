@@ -45,3 +45,7 @@ clarabel:
 weights_in_objective: true
 # The solver's density goes to zero continuously at 120 km over this taper (see dynamics.Model).
 density_taper_km: 2.0
+# Smoothness of the thrust direction, eps * sum |u_{j+1} - u_j|^2 / dtau_j (merit units). Picks the
+# smoothest plan where the terminal rows leave the directions free (type A); ~1e-5 of merit on a
+# smooth profile, i.e. ~0.01 s of burn.
+smoothing: 1.0e-5

@@ -148,6 +148,7 @@ class SolverParams:
     min_coast: float  # s
     density_taper: float  # m
     prox_u: float
+    smoothing: float
     iterative_refinement: bool
     prox_min: float
     prox_grow: float
@@ -318,6 +319,7 @@ def load_config(directory: str | os.PathLike | None = None) -> Config:
         prox_min=_num(s.get("proximal", {}), "min", "proximal", positive=False),
         prox_grow=_num(s.get("proximal", {}), "grow", "proximal"),
         iterative_refinement=bool(s.get("clarabel", {}).get("iterative_refinement", True)),
+        smoothing=_num(s, "smoothing", "solver.yaml", positive=False),
         prox_u=_num(s.get("proximal", {}), "u", "proximal", positive=False),
         prox_t=_num(s.get("proximal", {}), "t", "proximal", positive=False),
         pitch=_num(s.get("initial_guess", {}), "pitch_deg", "initial_guess", positive=False) * DEG,

@@ -102,7 +102,30 @@ class SJTRSolver:
         p3 = propagate_phase(ops, mod, p2.r[-1], p2.v[-1], ps.m30, u3, (t3 - t2) / 2, ps.thrust3, ps.mdot3, g[2], **kw)
         phi, J = terminal_constraints(p3.r[-1], p3.v[-1], ps.a_star, ps.v_star, ps.normal)
         w = np.asarray(sol.weights)
-        return Trajectory([p1, p2, p3], phi, J, float((t3 - t2) + w @ np.abs(phi)))
+        return Trajectory([p1, p2, p3], phi, J, float((t3 - t2) + w @ np.abs(phi) + self.roughness(u1, u3)))
+
+    def roughness(self, u1: np.ndarray, u3: np.ndarray) -> float:
+        """eps * sum_j |u_{j+1} - u_j|^2 / dtau_j over both burns (~ eps * int |du/dtau|^2).
+
+        Where the terminal rows leave the directions free (a type-A plan meets every row with
+        propellant to spare), this picks the smoothest of the equally good plans, so the
+        re-integrated flight (which interpolates between nodes) matches the prediction.
+        """
+        eps = self.cfg.solver.smoothing
+        if eps == 0.0:
+            return 0.0
+        inv = 1.0 / np.diff(self.ops.tau)
+        return eps * float(inv @ (np.sum(np.diff(u1, axis=0) ** 2, axis=1) + np.sum(np.diff(u3, axis=0) ** 2, axis=1)))
+
+    def _smoothing_matrix(self, nx: int) -> sp.csc_matrix:
+        """2 eps L^T L for :meth:`roughness` (so that 1/2 x^T P x = roughness) on the u entries."""
+        n1 = len(self.ops.tau)
+        inv = 1.0 / np.diff(self.ops.tau)
+        d = sp.diags([-np.ones(n1 - 1), np.ones(n1 - 1)], [0, 1], shape=(n1 - 1, n1))
+        block = (d.T @ sp.diags(inv) @ d) * (2.0 * self.cfg.solver.smoothing)
+        one = sp.kron(block, sp.eye(3))  # u stored node-major: index 3 j + c
+        full = sp.block_diag([one, one, sp.csc_matrix((nx - 6 * n1, nx - 6 * n1))])
+        return sp.csc_matrix(full)
 
     def terminal_jacobian(self, ps: PhaseSetup, tr: Trajectory):
         """d phi / d(u1 [N+1,3], u3 [N+1,3], t2, t3): the linearisation of eq. 28 (exact chain rule)."""
@@ -225,7 +248,13 @@ class SJTRSolver:
         # like a Levenberg-Marquardt parameter: up on a rejected step, down on a very good one.
         kappa = sol.prox_u
         prox = np.zeros(st["nx"])
-        P = sp.diags(np.ones(st["nx"]), format="csc")
+        S = self._smoothing_matrix(st["nx"])
+        P = sp.triu(S + sp.eye(st["nx"]), format="csc")  # the diagonal is structurally present
+        P.sort_indices()
+        base_data = P.data.copy()
+        diag_pos = np.array([P.indptr[j] + np.searchsorted(P.indices[P.indptr[j]:P.indptr[j + 1]], j) for j in range(st["nx"])])
+        base_data[diag_pos] -= 1.0  # S's own diagonal remains
+        S_full = S
         solver = None
         iterations = 0
         while iterations < sol.max_iterations:
@@ -250,12 +279,15 @@ class SJTRSolver:
             remaining = sol.time_budget - (time.perf_counter() - t_start)
             prox[: 2 * nu] = kappa * max(traj.merit, 1.0)
             prox[2 * nu : nc] = sol.prox_t * max(traj.merit, 1.0)
-            P.data[:] = prox
+            P.data[:] = base_data
+            P.data[diag_pos] += prox
+            # linear term: the proximal part is centred on the iterate, the smoothing part is not
+            q_it = q - prox * np.concatenate([z, np.zeros(5)])
             if solver is None:
                 A.data[:] = vals[pos]
-                solver = clarabel.DefaultSolver(P, q - P @ np.concatenate([z, np.zeros(5)]), A, b, st["cones"], self._settings(remaining))
+                solver = clarabel.DefaultSolver(P, q_it, A, b, st["cones"], self._settings(remaining))
             else:
-                solver.update(P=P.data, q=q - P @ np.concatenate([z, np.zeros(5)]), A=vals[pos], b=b)
+                solver.update(P=P.data, q=q_it, A=vals[pos], b=b)
             build_time += time.perf_counter() - tb
             ts = time.perf_counter()
             res = solver.solve()
@@ -272,7 +304,9 @@ class SJTRSolver:
                     break
                 continue
             z_new = self._project(x[:nc], z, du, dt, nu, ps)
-            predicted = float(q @ x)  # the linear model's merit (the proximal term is not merit)
+            # the model's merit: linear part plus the (exact, quadratic) smoothing term; the
+            # proximal term is no part of the merit
+            predicted = float(q @ x + 0.5 * x @ (S_full @ x))
             tb2 = time.perf_counter()
             try:
                 guesses = [(p.r, p.v) for p in traj.phases]
