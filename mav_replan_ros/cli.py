@@ -164,10 +164,17 @@ def cmd_nominal(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line on stderr (and exit status 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mav-replan", description="Thrust-drop fault replanning for a Mars ascent vehicle (SJTR).")
+    p = _Parser(prog="mav-replan", description="Thrust-drop fault replanning for a Mars ascent vehicle (SJTR).")
     p.add_argument("--config", metavar="DIR", help="configuration directory (default: the package's config/)")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def solver_opts(sp):
         sp.add_argument("--max-iterations", type=int, metavar="N", help="SCP iteration cap")

@@ -1,0 +1,143 @@
+"""The command line: the plan contract, and one clear line (never a traceback) for bad input."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mav_replan_ros.cli import main
+
+
+def _run(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_solve_case_json_contract(capsys):
+    rc, out, err = _run(capsys, "solve", "--case", "2", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    for key in ("method", "orbit_type", "converged", "verified", "iterations", "solve_time_s", "fault", "initial_state", "phases", "final", "verification"):
+        assert key in d
+    assert d["method"] == "sjtr" and d["orbit_type"] == "B"
+    assert d["fault"] == {"t_fail_s": 36.78, "eta": 0.2412}
+    assert [p["name"] for p in d["phases"]] == ["ascent", "coast", "orbit"]
+    asc, coast, orb = d["phases"]
+    assert asc["thrust_N"] == pytest.approx(0.2412 * 9000) and coast["thrust_N"] == 0.0 and orb["thrust_N"] == 800.0
+    assert len(asc["u"]) == len(asc["t_s"]) == 101 and "u" not in coast
+    assert orb["drop_mass_kg"] == pytest.approx(27.6)
+    times = asc["t_s"] + coast["t_s"] + orb["t_s"]
+    assert all(b >= a for a, b in zip(times, times[1:]))
+    assert asc["isp_s"] == pytest.approx(293.0) and orb["isp_s"] == pytest.approx(315.0)
+    for k in ("r_m", "v_mps", "m_kg", "altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg"):
+        assert k in d["final"] and k in d["verification"]
+
+
+def test_solve_readable_summary(capsys):
+    rc, out, _ = _run(capsys, "solve", "--case", "4")
+    assert rc == 0
+    assert "decision:  D" in out and "verified:  yes" in out
+
+
+def test_state_file_round_trip(capsys, tmp_path, cfg):
+    c = cfg.cases[3]
+    f = tmp_path / "state.json"
+    f.write_text(json.dumps({"t_s": c.t_fail, "r_m": (c.r).tolist(), "v_mps": c.v.tolist(), "m_kg": c.m, "eta": c.eta}))
+    rc, out, _ = _run(capsys, "solve", "--state-file", str(f), "--json")
+    assert rc == 0 and json.loads(out)["orbit_type"] == "C"
+
+
+def test_fault_on_nominal(capsys):
+    rc, out, _ = _run(capsys, "solve", "--t-fail", "20", "--eta", "0.3", "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["converged"] and d["verified"]
+    assert d["initial_state"]["t_s"] == 20.0
+
+
+def test_iteration_cap_exit_status(capsys):
+    rc, out, _ = _run(capsys, "solve", "--case", "1", "--max-iterations", "1")
+    assert rc == 1
+    assert "max_iterations" in out and "verified:  NO" in out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["solve", "--t-fail", "20", "--eta", "1.5"], "eta must be in [0, 1]"),
+        (["solve", "--t-fail", "20", "--eta", "-0.1"], "eta must be in [0, 1]"),
+        (["solve", "--t-fail", "20", "--eta", "nan"], "must be finite"),
+        (["solve", "--t-fail", "20", "--eta", "inf"], "must be finite"),
+        (["solve", "--t-fail", "70", "--eta", "0.3"], "no fault: stage 1 already burnt out"),
+        (["solve", "--t-fail", "-1", "--eta", "0.3"], "at or after launch"),
+        (["solve", "--case", "7"], "unknown case 7"),
+        (["solve"], "exactly one of"),
+        (["solve", "--case", "1", "--eta", "0.3"], "exactly one of"),
+        (["solve", "--t-fail", "20"], "go together"),
+        (["bench", "--repeat", "0"], "--repeat must be at least 1"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_arguments_one_line(capsys, argv, message):
+    with pytest.raises(SystemExit) as exc_info:
+        rc = main(argv)
+        raise SystemExit(rc)
+    out, err = capsys.readouterr()
+    assert exc_info.value.code == 2
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
+
+
+def _state(cfg, **over):
+    c = cfg.cases[1]
+    d = {"t_s": c.t_fail, "r_m": c.r.tolist(), "v_mps": c.v.tolist(), "m_kg": c.m, "eta": c.eta}
+    d.update(over)
+    return d
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("{not json", "not valid JSON"),
+        ("[1, 2]", "must hold a JSON object"),
+        (lambda cfg: {"t_s": 1.0}, "lacks"),
+        (lambda cfg: _state(cfg, r_m=[1.0, 2.0]), "list of 3 numbers"),
+        (lambda cfg: _state(cfg, m_kg="heavy"), "must be a number"),
+        (lambda cfg: _state(cfg, r_m=[0.0, 0.0, 3.0e6]), "below the surface"),
+        (lambda cfg: _state(cfg, v_mps=[float("nan"), 0.0, 0.0]), "non-finite"),
+        (lambda cfg: _state(cfg, m_kg=-5.0), "mass must be positive"),
+        (lambda cfg: _state(cfg, m_kg=120.0), "below the stage-1 burn-out mass"),
+        (lambda cfg: _state(cfg, m_kg=154.0), "stage 1 already burnt out"),
+        (lambda cfg: _state(cfg, m_kg=400.0), "exceeds the lift-off mass"),
+        (lambda cfg: _state(cfg, eta=2.0), "eta must be in [0, 1]"),
+        (lambda cfg: _state(cfg, t_fail_s=99.0), "after the state time"),
+    ],
+)
+def test_bad_state_files_one_line(capsys, tmp_path, cfg, content, message):
+    f = tmp_path / "s.json"
+    text = content if isinstance(content, str) else json.dumps(content(cfg)).replace("NaN", "NaN")
+    f.write_text(text)
+    rc, out, err = _run(capsys, "solve", "--state-file", str(f))
+    assert rc == 2
+    assert message in err, err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_missing_state_file(capsys, tmp_path):
+    rc, _, err = _run(capsys, "solve", "--state-file", str(tmp_path / "nope.json"))
+    assert rc == 2 and "state file not found" in err
+
+
+def test_bad_config_directory(capsys, tmp_path):
+    (tmp_path / "mars.yaml").write_text("mu_km3_s2: [oops\n")
+    rc, _, err = _run(capsys, "--config", str(tmp_path), "solve", "--case", "1")
+    assert rc == 2 and "not valid YAML" in err
+
+
+def test_console_script_prints_no_traceback():
+    """The installed entry point, as a user runs it."""
+    exe = [sys.executable, "-m", "mav_replan_ros.cli", "solve", "--t-fail", "20", "--eta", "1.5"]
+    r = subprocess.run(exe, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "mav-replan: error: eta must be in [0, 1], got 1.5"
