@@ -5,7 +5,7 @@ trust_region:
   min:     {u: 1.0e-4, t_s: 0.01}
   max:     {u: 1.0, t_s: 120.0}         # the time radius may grow well past 6 s (PROBLEM.md)
   shrink: 0.5
-  grow: 2.0
+  grow: 3.0
   accept_ratio: 0.1                     # actual/predicted merit reduction below this: reject
   grow_ratio: 0.75                      # above this (and at the boundary): grow
 tolerances:                             # successive-iterate convergence (paper Section IV-A)
@@ -33,7 +33,7 @@ verification:                           # re-integration vs. prediction
   angle_tol_deg: 0.01
 # Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
 # among the many that satisfy the linearised terminal rows equally well.
-proximal: {u: 1.0e-3, t: 0.0, min: 1.0e-6, grow: 4}
+proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # Converged also when the subproblem predicts a merit reduction below abs + rel * merit: a
 # stationary point of the penalised problem. One merit unit is one nondimensional time unit of
 # burn (1086 s), so abs = 1e-4 is 0.11 s of stage-2 burn (28 g of propellant), the

@@ -1,6 +1,8 @@
 """``mav-replan``: the researcher's command line (no ROS needed).
 
     mav-replan solve (--case N | --t-fail S --eta F | --state-file FILE) [--json]
+    mav-replan solve ... --method general   (the multi-step downgrade baseline)
+    mav-replan compare [--t-fail S --eta F | --n N --seed S] [--markdown FILE] [--csv FILE]
     mav-replan bench [--repeat K] [--json]
     mav-replan nominal [--out FILE]
 
@@ -64,8 +66,9 @@ def summary(plan) -> str:
     d = plan.to_dict()
     f, fin = d["fault"], d["final"]
     ph = {p["name"]: p for p in d["phases"]}
+    title = "general method (downgrade P4 -> P3 -> P2)" if plan.method == "general" else "SJTR replan"
     lines = [
-        f"SJTR replan: fault at t = {f['t_fail_s']:.2f} s, eta = {f['eta']:.4f} "
+        f"{title}: fault at t = {f['t_fail_s']:.2f} s, eta = {f['eta']:.4f} "
         f"(state at t = {d['initial_state']['t_s']:.2f} s, m = {d['initial_state']['m_kg']:.2f} kg)",
         f"decision:  {plan.orbit_type} - {ORBIT_TYPE_NAMES[plan.orbit_type]}",
         f"solver:    {plan.status} after {plan.iterations} iterations in {plan.solve_time:.3f} s "
@@ -84,15 +87,63 @@ def summary(plan) -> str:
         f"RAAN {fin['raan_deg']:.4f} deg, mass {fin['m_kg']:.3f} kg",
         f"deviation: dh {fin['delta_h_km']:+.3f} km, di {fin['delta_i_deg']:+.4f} deg, dRAAN {fin['delta_raan_deg']:+.4f} deg",
     ]
+    for s in d.get("steps", []):
+        lines.append(
+            f"step {s['name']}:  {s['status']} ({s['solver_status']}, {s['iterations']} iterations, {s['time_s']:.3f} s): "
+            f"m_f {s['final_mass_kg']:.3f} kg, dh {s['delta_h_km']:+.3f} km, di {s['delta_i_deg']:+.4f} deg, dRAAN {s['delta_raan_deg']:+.4f} deg"
+        )
     return "\n".join(lines)
 
 
+def cmd_compare(args) -> int:
+    from .compare import render_csv, render_markdown, render_text, run_comparisons
+    from .core.inputs import fault_from_case, fault_from_nominal
+    from .core.nominal import stage1_burnout_time
+
+    cfg = _config(args)
+    if args.n is not None and (args.t_fail is not None or args.eta is not None):
+        raise InputError("give either --n (a random sample) or --t-fail/--eta, not both")
+    if (args.t_fail is None) != (args.eta is None):
+        raise InputError("--t-fail and --eta go together")
+    if args.n is not None:
+        if args.n < 1:
+            raise InputError("--n must be at least 1")
+        import numpy as np
+
+        rng = np.random.default_rng(args.seed)
+        t_bo = stage1_burnout_time(cfg)
+        faults = []
+        for k in range(args.n):
+            t, e = float(rng.uniform(0.0, t_bo)), float(rng.uniform(0.15, 0.5))
+            faults.append((f"fault {k + 1}", fault_from_nominal(cfg, t, e)))
+    elif args.t_fail is not None:
+        faults = [("fault", fault_from_nominal(cfg, args.t_fail, args.eta))]
+    else:
+        faults = [(f"Case {k}", fault_from_case(cfg, k)) for k in sorted(cfg.cases)]
+    comps = []
+    from .compare import Comparison  # noqa: F401  (for type readers)
+
+    for i, (label, fault) in enumerate(faults, 1):
+        comps += run_comparisons(cfg, [(label, fault)])
+        if len(faults) > 1:
+            print(f"\r[{i}/{len(faults)}] compared", end="", file=sys.stderr, flush=True)
+    if len(faults) > 1:
+        print(file=sys.stderr)
+    print(render_text(comps))
+    for path, render in ((args.markdown, render_markdown), (args.csv, render_csv)):
+        if path:
+            Path(path).write_text(render(comps))
+            print(f"written {path}")
+    return 0
+
+
 def cmd_solve(args) -> int:
+    from .core.baseline import general_replan
     from .core.plan import replan
 
     cfg = _config(args)
     fault = _fault(cfg, args)
-    plan = replan(cfg, fault)
+    plan = general_replan(cfg, fault) if args.method == "general" else replan(cfg, fault)
     if args.json:
         print(json.dumps(plan.to_dict()))
     else:
@@ -187,8 +238,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--eta", type=_finite, metavar="FRACTION", help="remaining stage-1 thrust fraction, [0, 1]")
     s.add_argument("--state-file", metavar="FILE", help="JSON with t_s, r_m, v_mps, m_kg, eta")
     s.add_argument("--json", action="store_true", help="print the plan contract as JSON")
+    s.add_argument("--method", choices=("sjtr", "general"), default="sjtr", help="SJTR (default) or the multi-step downgrade baseline")
     solver_opts(s)
     s.set_defaults(func=cmd_solve)
+
+    c = sub.add_parser("compare", help="general (downgrade) method vs SJTR on the same faults, paper Tables 3-6")
+    c.add_argument("--t-fail", type=_finite, metavar="SECONDS", help="one fault on the nominal ascent (with --eta)")
+    c.add_argument("--eta", type=_finite, metavar="FRACTION")
+    c.add_argument("--n", type=int, help="a random sample of N faults (t_fail ~ U[0, burn-out], eta ~ U[0.15, 0.5])")
+    c.add_argument("--seed", type=int, default=0, help="seed of the random sample (default 0)")
+    c.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
+    c.add_argument("--csv", metavar="FILE", help="also write one CSV row per fault")
+    solver_opts(c)
+    c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="solve the four reference cases and print timings")
     b.add_argument("--repeat", type=int, default=3, help="runs per case; the median time is shown (default 3)")

@@ -160,6 +160,19 @@ class SolverParams:
 
 
 @dataclass(frozen=True)
+class BaselineParams:
+    """The downgrade scheme's step costs (nondimensional merit units)."""
+
+    hard_p4: float
+    hard_p3: float
+    hard_p2: float
+    lambda_i: float  # per rad
+    lambda_raan: float  # per rad
+    altitude_gain: float
+    max_iterations: int
+
+
+@dataclass(frozen=True)
 class FaultCase:
     number: int
     r: np.ndarray = field(compare=False)  # m
@@ -178,6 +191,7 @@ class Config:
     vehicle: VehicleParams
     mission: MissionParams
     solver: SolverParams
+    baseline: BaselineParams
     cases: Mapping[int, FaultCase] = field(compare=False)
 
     def with_solver(self, **changes: Any) -> "Config":
@@ -232,7 +246,7 @@ def _stage(d: Mapping, where: str) -> StageParams:
 
 
 def load_config(directory: str | os.PathLike | None = None) -> Config:
-    """Load and validate ``mars.yaml``, ``vehicle.yaml``, ``mission.yaml``, ``solver.yaml``, ``cases.yaml``."""
+    """Load and validate the YAML files of ``directory`` (mars, vehicle, mission, solver, baseline, cases)."""
     d = Path(directory) if directory is not None else default_config_dir()
     m = _read(d, "mars.yaml")
     mars = MarsParams(
@@ -330,6 +344,16 @@ def load_config(directory: str | os.PathLike | None = None) -> Config:
             angle_tol=_num(ver, "angle_tol_deg", "verification") * DEG,
         ),
     )
+    bl = _read(d, "baseline.yaml")
+    baseline = BaselineParams(
+        hard_p4=_num(bl.get("p4", {}), "hard_weight", "baseline.yaml p4"),
+        hard_p3=_num(bl.get("p3", {}), "hard_weight", "baseline.yaml p3"),
+        hard_p2=_num(bl.get("p2", {}), "hard_weight", "baseline.yaml p2"),
+        lambda_i=_num(bl.get("p3", {}), "lambda_i_per_rad", "baseline.yaml p3"),
+        lambda_raan=_num(bl.get("p3", {}), "lambda_raan_per_rad", "baseline.yaml p3"),
+        altitude_gain=_num(bl.get("p2", {}), "altitude_gain", "baseline.yaml p2"),
+        max_iterations=int(_num(bl, "max_iterations", "baseline.yaml")),
+    )
     cases = {}
     for key, c in _read(d, "cases.yaml").items():
         cases[int(key)] = FaultCase(
@@ -341,4 +365,4 @@ def load_config(directory: str | os.PathLike | None = None) -> Config:
             eta=float(c["eta"]),
             expected_orbit_type=str(c["expected_orbit_type"]),
         )
-    return Config(mars=mars, vehicle=vehicle, mission=mission, solver=solver, cases=cases)
+    return Config(mars=mars, vehicle=vehicle, mission=mission, solver=solver, baseline=baseline, cases=cases)

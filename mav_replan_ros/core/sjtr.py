@@ -15,6 +15,9 @@ It is solved with Clarabel; the sparsity pattern is fixed, so the solver is set 
 and only its data change. The trust region adapts by the ratio of actual to predicted reduction of
 the merit (t3f - t2f) + sum_i w_i |phi_i|, and stops when successive accepted iterates differ by
 less than the paper's tolerances (Section IV-A).
+
+The same engine solves the multi-step baseline's P4, P3 and P2 (see :mod:`.terminal`): only the
+terminal functions, their costs and the propellant bound change.
 """
 from __future__ import annotations
 
@@ -28,9 +31,9 @@ import scipy.sparse as sp
 from .chebyshev import ChebOps, cheb_ops
 from .guess import Guess, cold_guess
 from .mcpi import PhaseSolution, PicardDivergence, phase_sensitivity, propagate_phase
-from .orbit import terminal_constraints
 from .params import Config
 from .problem import FaultState, PhaseSetup
+from .terminal import TerminalSpec, sjtr_spec
 
 OK_STATUSES = ("Solved", "AlmostSolved")
 # Inexact answers whose x is still worth a look: the ratio test on the true (propagated) merit
@@ -40,10 +43,10 @@ INEXACT_STATUSES = ("InsufficientProgress", "MaxIterations", "AlmostSolved")
 
 @dataclass
 class Trajectory:
-    """The three phases for one Lambda (nondimensional), their terminal state and phi."""
+    """The three phases for one Lambda (nondimensional), the terminal functions psi and the merit."""
 
     phases: list[PhaseSolution]
-    phi: np.ndarray
+    phi: np.ndarray  # psi of the problem's TerminalSpec (for P5: phi of eq. 8-12)
     dphi_dx: np.ndarray
     merit: float
 
@@ -85,10 +88,11 @@ class SJTRResult:
 
 
 class SJTRSolver:
-    """Reusable SJTR solver for one configuration (its Chebyshev operators are shared)."""
+    """Reusable SCP solver for one configuration and one problem (default: SJTR's P5)."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, spec: TerminalSpec | None = None):
         self.cfg = cfg
+        self.spec = spec or sjtr_spec(cfg.solver.weights)
         self.ops: ChebOps = cheb_ops(cfg.solver.nodes)
 
     # ----------------------------------------------------------------- propagation
@@ -100,9 +104,13 @@ class SJTRSolver:
         zero = np.zeros_like(u1)
         p2 = propagate_phase(ops, mod, p1.r[-1], p1.v[-1], p1.m[-1], zero, (t2 - ps.t1) / 2, 0.0, 0.0, g[1], **kw)
         p3 = propagate_phase(ops, mod, p2.r[-1], p2.v[-1], ps.m30, u3, (t3 - t2) / 2, ps.thrust3, ps.mdot3, g[2], **kw)
-        phi, J = terminal_constraints(p3.r[-1], p3.v[-1], ps.a_star, ps.v_star, ps.normal)
-        w = np.asarray(sol.weights)
-        return Trajectory([p1, p2, p3], phi, J, float((t3 - t2) + w @ np.abs(phi) + self.roughness(u1, u3)))
+        psi, J = self.spec.functions(p3.r[-1], p3.v[-1], ps)
+        return Trajectory([p1, p2, p3], psi, J, self.merit(psi, t2, t3, u1, u3))
+
+    def merit(self, psi: np.ndarray, t2: float, t3: float, u1: np.ndarray, u3: np.ndarray) -> float:
+        """time_cost (t3f - t2f) + sum w |psi| + sum c psi + roughness: what the SCP minimises."""
+        sp_ = self.spec
+        return float(sp_.time_cost * (t3 - t2) + sp_.weights @ np.abs(psi) + sp_.linear @ psi + self.roughness(u1, u3))
 
     def roughness(self, u1: np.ndarray, u3: np.ndarray) -> float:
         """eps * sum_j |u_{j+1} - u_j|^2 / dtau_j over both burns (~ eps * int |du/dtau|^2).
@@ -128,7 +136,7 @@ class SJTRSolver:
         return sp.csc_matrix(full)
 
     def terminal_jacobian(self, ps: PhaseSetup, tr: Trajectory):
-        """d phi / d(u1 [N+1,3], u3 [N+1,3], t2, t3): the linearisation of eq. 28 (exact chain rule)."""
+        """d psi / d(u1 [N+1,3], u3 [N+1,3], t2, t3): the linearisation of eq. 28 (exact chain rule)."""
         frozen = self.cfg.solver.linearisation == "frozen"
         s1, s2, s3 = (phase_sensitivity(self.ops, ps.model, p, frozen=frozen) for p in tr.phases)
         A32 = s3.dx0 @ s2.dx0  # d x3f / d x1f
@@ -138,7 +146,7 @@ class SJTRSolver:
         dx_dt3 = 0.5 * s3.dh
         J = tr.dphi_dx
         n1 = len(self.ops.tau)
-        D = np.empty((5, 6 * n1 + 2))
+        D = np.empty((len(J), 6 * n1 + 2))
         D[:, : 3 * n1] = J @ dx_du1.reshape(6, -1)
         D[:, 3 * n1 : 6 * n1] = J @ dx_du3.reshape(6, -1)
         D[:, 6 * n1] = J @ dx_dt2
@@ -151,20 +159,20 @@ class SJTRSolver:
         n1 = len(self.ops.tau)
         nu = 3 * n1
         nc = 2 * nu + 2  # control variables (u1, u3, t2, t3)
-        nx = nc + 5
+        npen = int(self.spec.penalised.sum())
+        nx = nc + npen
         rows, cols, vals = [], [], []
-        r = 0
-        # slack rows: +w D x - s <= ..., -w D x - s <= ...
-        dense_r = np.repeat(np.arange(10), nc)
-        dense_c = np.tile(np.arange(nc), 10)
+        # slack rows: +w D x - s <= ..., -w D x - s <= ... (one pair per penalised function)
+        dense_r = np.repeat(np.arange(2 * npen), nc)
+        dense_c = np.tile(np.arange(nc), 2 * npen)
         rows.append(dense_r)
         cols.append(dense_c)
-        vals.append(np.ones(10 * nc))
-        sr = np.arange(10)
+        vals.append(np.ones(2 * npen * nc))
+        sr = np.arange(2 * npen)
         rows.append(sr)
-        cols.append(nc + (sr % 5))
-        vals.append(-np.ones(10))
-        r = 10
+        cols.append(nc + (sr % npen))
+        vals.append(-np.ones(2 * npen))
+        r = 2 * npen
         # trust region: x <= xk + d ; -x <= -(xk - d)
         idx = np.arange(nc)
         rows += [r + idx, r + nc + idx]
@@ -195,10 +203,10 @@ class SJTRSolver:
         b = np.zeros(m)
         b[n_nonneg + 4 * j] = 1.0
         q = np.zeros(nx)
-        q[i2], q[i3] = -1.0, 1.0
+        q[i2], q[i3] = -self.spec.time_cost, self.spec.time_cost
         q[nc:] = 1.0
         cones = [clarabel.NonnegativeConeT(n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (2 * n1)
-        return dict(A=A, b=b, q=q, cones=cones, pos=pos, vals=vals_a, nc=nc, nx=nx, n_nonneg=n_nonneg)
+        return dict(A=A, b=b, q=q, cones=cones, pos=pos, vals=vals_a, nc=nc, nx=nx, n_nonneg=n_nonneg, npen=npen)
 
     def _settings(self, time_limit: float) -> clarabel.DefaultSettings:
         st = clarabel.DefaultSettings()
@@ -221,7 +229,11 @@ class SJTRSolver:
         sc = ps.scale
         n1 = len(self.ops.tau)
         nu = 3 * n1
-        w = np.asarray(sol.weights)
+        spec = self.spec
+        pen = spec.penalised
+        w = spec.weights[pen]
+        lin = np.where(pen, 0.0, spec.linear)
+        burn_cap = ps.burn_max if spec.mass_floor else 0.9 * ps.m30 / ps.mdot3  # P4: no floor
         tr_cfg = sol.trust
         du, dt = tr_cfg.u0, tr_cfg.t0 / sc.time
         tol = sol.tol
@@ -241,7 +253,7 @@ class SJTRSolver:
             return self._result(ps, "propagation_failed", False, 0, t_start, 0.0, 0.0, z, None, history, str(exc))
 
         st = self._structure(ps)
-        A, b, q, pos, vals, nc = st["A"], st["b"], st["q"], st["pos"], st["vals"], st["nc"]
+        A, b, q, pos, vals, nc, npen = st["A"], st["b"], st["q"], st["pos"], st["vals"], st["nc"], st["npen"]
         # Proximal term 1/2 rho |Lambda - Lambda^k|^2: picks the least-change step on the large
         # degenerate face the linearised terminal rows leave the controls once they are met.
         # Its weight is kappa * merit (the merit spans 0.2 to 1e6 between orbit types) and adapts
@@ -265,24 +277,27 @@ class SJTRSolver:
             iterations += 1
             tb = time.perf_counter()
             D = self.terminal_jacobian(ps, traj)
-            wD = w[:, None] * D
-            vals[: 10 * nc] = np.concatenate([wD, -wD]).ravel()
-            c0 = w * (D @ z - traj.phi)
-            b[:10] = np.concatenate([c0, -c0])
+            wD = w[:, None] * D[pen]
+            vals[: 2 * npen * nc] = np.concatenate([wD, -wD]).ravel()
+            c0 = w * (D[pen] @ z - traj.phi[pen])
+            b[: 2 * npen] = np.concatenate([c0, -c0])
             lo_tr = np.concatenate([np.full(2 * nu, du), [dt, dt]])
-            b[10 : 10 + nc] = z + lo_tr
-            b[10 + nc : 10 + 2 * nc] = -(z - lo_tr)
-            r = 10 + 2 * nc
+            r = 2 * npen
+            b[r : r + nc] = z + lo_tr
+            b[r + nc : r + 2 * nc] = -(z - lo_tr)
+            r += 2 * nc
             b[r] = -(ps.t1 + sol.min_coast / sc.time)
             b[r + 1] = 0.0
-            b[r + 2] = ps.burn_max
+            b[r + 2] = burn_cap
+            q_lin = np.zeros(st["nx"])
+            q_lin[:nc] = lin @ D  # linear terminal costs (P2's -a_f)
             remaining = sol.time_budget - (time.perf_counter() - t_start)
             prox[: 2 * nu] = kappa * max(traj.merit, 1.0)
             prox[2 * nu : nc] = sol.prox_t * max(traj.merit, 1.0)
             P.data[:] = base_data
             P.data[diag_pos] += prox
             # linear term: the proximal part is centred on the iterate, the smoothing part is not
-            q_it = q - prox * np.concatenate([z, np.zeros(5)])
+            q_it = q + q_lin - prox * np.concatenate([z, np.zeros(npen)])
             if solver is None:
                 A.data[:] = vals[pos]
                 solver = clarabel.DefaultSolver(P, q_it, A, b, st["cones"], self._settings(remaining))
@@ -303,10 +318,10 @@ class SJTRSolver:
                     status, message = "subproblem_failed", f"conic subproblem ended with {sstat}"
                     break
                 continue
-            z_new = self._project(x[:nc], z, du, dt, nu, ps)
+            z_new = self._project(x[:nc], z, du, dt, nu, ps, burn_cap)
             # the model's merit: linear part plus the (exact, quadratic) smoothing term; the
             # proximal term is no part of the merit
-            predicted = float(q @ x + 0.5 * x @ (S_full @ x))
+            predicted = float(q @ x + lin @ (traj.phi + D @ (z_new - z)) + 0.5 * x @ (S_full @ x))
             tb2 = time.perf_counter()
             try:
                 guesses = [(p.r, p.v) for p in traj.phases]
@@ -315,17 +330,22 @@ class SJTRSolver:
             except PicardDivergence:
                 traj_new, actual_merit = None, np.inf
             pred_red = traj.merit - predicted
-            if traj_new is not None and pred_red <= sol.stationary_abs + sol.stationary_rel * abs(traj.merit):
+            step_now = z_new - z
+            tr_limited = np.max(np.abs(step_now[: 2 * nu])) > 0.9 * du or np.max(np.abs(step_now[2 * nu :])) > 0.9 * dt
+            small = pred_red <= sol.stationary_abs + sol.stationary_rel * abs(traj.merit)
+            if traj_new is not None and small and (not tr_limited or pred_red <= 1e-12 * max(1.0, abs(traj.merit))):
                 # The model sees nothing left to gain: a stationary point of the penalised problem.
+                # (A small gain from a step the trust region cut short is no such sign: the model
+                # is convex, so only a step inside the region, or none, shows stationarity.)
                 build_time += time.perf_counter() - tb2
                 history.append(IterationRecord(traj.merit, predicted, np.nan, False, du, dt * sc.time, time.perf_counter() - tb - t_conic, t_conic, res.iterations, sstat))
                 status, converged = "converged", True
                 break
-            ratio = (traj.merit - actual_merit) / pred_red
+            ratio = (traj.merit - actual_merit) / pred_red if pred_red > 0 else -1.0
             if ratio < tr_cfg.grow_ratio and traj_new is not None:
                 # Second-order correction (Maratos effect): pull the rows the model held at zero
                 # back onto phi = 0 with a least-change step on the |u| = 1 spheres.
-                active = np.abs(traj.phi + D @ (z_new - z)) <= 1e-8
+                active = pen & (np.abs(traj.phi + D @ (z_new - z)) <= 1e-8)
                 if np.any(active):
                     corrected = self._correct(ps, D, z_new, traj_new, active, unpack)
                     if corrected is not None and corrected[1].merit < actual_merit:
@@ -344,8 +364,10 @@ class SJTRSolver:
                 continue
             step = z_new - z
             done = self._small_step(ps, traj, traj_new, step, nu)
+            # the proximal weight relaxes on every accepted step (fully on a very good one), so a
+            # run of rejections cannot leave it high and mimic stationarity
+            kappa = max(kappa / (sol.prox_grow if ratio > tr_cfg.grow_ratio else np.sqrt(sol.prox_grow)), sol.prox_min)
             if ratio > tr_cfg.grow_ratio:
-                kappa = max(kappa / sol.prox_grow, sol.prox_min)
                 if np.max(np.abs(step[: 2 * nu])) > 0.9 * du:
                     du = min(du * tr_cfg.grow, tr_cfg.u_max)
                 if np.max(np.abs(step[2 * nu :])) > 0.9 * dt:
@@ -358,7 +380,7 @@ class SJTRSolver:
             message = f"no convergence in {sol.max_iterations} iterations"
         return self._result(ps, status, converged, iterations, t_start, build_time, conic_time, z, traj, history, message)
 
-    def _project(self, zc: np.ndarray, z: np.ndarray, du: float, dt: float, nu: int, ps: PhaseSetup) -> np.ndarray:
+    def _project(self, zc: np.ndarray, z: np.ndarray, du: float, dt: float, nu: int, ps: PhaseSetup, burn_cap: float) -> np.ndarray:
         """Clip a (possibly inexact) subproblem answer into the trust box, the unit balls and the
         phase-time constraints, so every iterate is feasible for the next subproblem."""
         rad = np.concatenate([np.full(2 * nu, du), [dt, dt]])
@@ -368,7 +390,7 @@ class SJTRSolver:
         out[: 2 * nu] = (u / np.maximum(n, 1.0)).ravel()
         t2 = max(out[2 * nu], ps.t1 + self.cfg.solver.min_coast / ps.scale.time)
         out[2 * nu] = t2
-        out[2 * nu + 1] = min(max(out[2 * nu + 1], t2), t2 + ps.burn_max)
+        out[2 * nu + 1] = min(max(out[2 * nu + 1], t2), t2 + burn_cap)
         return out
 
     def _correct(self, ps: PhaseSetup, D_full: np.ndarray, z: np.ndarray, traj: Trajectory, active: np.ndarray, unpack):
@@ -422,7 +444,7 @@ class SJTRSolver:
         nu = 3 * n1
         sc = ps.scale
         t0 = ps.fault.t
-        slacks = np.abs(traj.phi) if traj is not None else np.full(5, np.nan)
+        slacks = np.abs(traj.phi) if traj is not None else np.full(self.spec.n, np.nan)
         return SJTRResult(
             status=status,
             converged=converged,
