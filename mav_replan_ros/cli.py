@@ -143,12 +143,50 @@ def cmd_solve(args) -> int:
 
     cfg = _config(args)
     fault = _fault(cfg, args)
-    plan = general_replan(cfg, fault) if args.method == "general" else replan(cfg, fault)
+    if args.method == "general":
+        if args.warm_start != "none":
+            raise InputError("--warm-start applies to SJTR, not to --method general")
+        plan = general_replan(cfg, fault)
+    else:
+        plan = replan(cfg, fault, warm_start=_warm_start(args))
     if args.json:
         print(json.dumps(plan.to_dict()))
     else:
         print(summary(plan))
     return 0 if (plan.converged and plan.verified) else 1
+
+
+def _warm_start(args):
+    import logging
+
+    from .core.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS, NeighbourWarmStart, NetworkWarmStart
+
+    logging.basicConfig(format="mav-replan: warning: %(message)s", level=logging.WARNING)
+    if args.warm_start == "network":
+        return NetworkWarmStart(args.model or DEFAULT_MODEL)
+    if args.warm_start == "neighbour":
+        return NeighbourWarmStart(args.neighbours or DEFAULT_NEIGHBOURS)
+    return None
+
+
+def cmd_evaluate(args) -> int:
+    from .core.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS
+    from .evaluate import VARIANTS, evaluate, orbit_type_map, render
+
+    variants = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+    bad = [v for v in variants if v not in VARIANTS]
+    if bad or not variants:
+        raise InputError(f"unknown variant(s) {', '.join(bad) or '(none)'}; choose from {', '.join(VARIANTS)}")
+    if args.baseline < 0:
+        raise InputError("--baseline must be >= 0")
+    stats, summary = evaluate(args.n, args.seed, args.out, variants=variants, model=args.model or DEFAULT_MODEL, neighbours=args.neighbours or DEFAULT_NEIGHBOURS,
+                              baseline=args.baseline, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config)
+    print(render(summary))
+    fig = Path(args.out) / "orbit_type_map.png"
+    orbit_type_map(args.out, fig, variants)
+    (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(f"{stats['solved']} new faults in {stats['wall_s']:.1f} s; map: {fig}; summary: {Path(args.out) / 'summary.json'}")
+    return 0
 
 
 def cmd_bench(args) -> int:
@@ -202,6 +240,34 @@ def cmd_bench(args) -> int:
     return 0 if ok else 1
 
 
+def cmd_dataset(args) -> int:
+    from .dataset import generate
+
+    stats = generate(args.n, args.seed, args.out, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config)
+    if stats["solved"] == 0:
+        print(f"{args.out}: all {stats['shards']} shards already complete")
+    else:
+        print(
+            f"{args.out}: {stats['solved']} solves in {stats['wall_s']:.1f} s on {args.workers} worker(s): "
+            f"{stats['solves_per_s']:.2f} solves/s ({stats['solves_per_s_per_worker']:.2f} per worker); "
+            f"{stats['already_done']} of {stats['shards']} shards were already there"
+        )
+    return 0
+
+
+def cmd_train(args) -> int:
+    from .training import train
+
+    rep = train(args.data, args.out, neighbours_out=args.neighbours_out, figure=args.figure, epochs=args.epochs, seed=args.seed)
+    print(
+        f"trained on {rep['train']} faults ({rep['usable']} usable of {rep['records']}), tested on {rep['test']}: "
+        f"MAE t2f {rep['test_mae_s'][0]:.2f} s, t3f {rep['test_mae_s'][1]:.2f} s; numpy vs torch {rep['numpy_vs_torch_max_abs_s']:.2e} s; "
+        f"{rep['train_time_s']:.1f} s"
+    )
+    print(f"model written to {args.out}" + (f", neighbour table to {args.neighbours_out}" if args.neighbours_out else "") + (f", figure to {args.figure}" if args.figure else ""))
+    return 0
+
+
 def cmd_nominal(args) -> int:
     from .core.nominal import DATA_FILE, save_nominal, solve_nominal
 
@@ -239,6 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--state-file", metavar="FILE", help="JSON with t_s, r_m, v_mps, m_kg, eta")
     s.add_argument("--json", action="store_true", help="print the plan contract as JSON")
     s.add_argument("--method", choices=("sjtr", "general"), default="sjtr", help="SJTR (default) or the multi-step downgrade baseline")
+    s.add_argument("--warm-start", choices=("none", "network", "neighbour"), default="none", help="initial guess: cold (default), the paper's network (times), or the nearest solved fault (times and controls)")
+    s.add_argument("--model", metavar="FILE", help="warm-start network (default: the shipped one)")
+    s.add_argument("--neighbours", metavar="FILE", help="neighbour table (default: the shipped one)")
     solver_opts(s)
     s.set_defaults(func=cmd_solve)
 
@@ -257,6 +326,37 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     solver_opts(b)
     b.set_defaults(func=cmd_bench)
+
+    d = sub.add_parser("dataset", help="SJTR over random faults on Dask, as resumable Parquet shards")
+    d.add_argument("--n", type=int, required=True, help="number of faults")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", required=True, metavar="DIR")
+    d.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: one per core)")
+    d.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler instead of a local cluster")
+    d.add_argument("--shard-size", type=int, default=50, help="faults per shard, the unit of resumption (default 50)")
+    d.set_defaults(func=cmd_dataset)
+
+    t = sub.add_parser("train", help="train the warm-start network (torch) on a dataset")
+    t.add_argument("--data", required=True, metavar="DIR")
+    t.add_argument("--out", required=True, metavar="MODEL", help="the .npz model to write")
+    t.add_argument("--neighbours-out", metavar="FILE", help="also write the nearest-neighbour warm-start table")
+    t.add_argument("--figure", metavar="PNG", help="prediction-error histograms of the test split")
+    t.add_argument("--epochs", type=int, default=50)
+    t.add_argument("--seed", type=int, default=0)
+    t.set_defaults(func=cmd_train)
+
+    e = sub.add_parser("evaluate", help="cold vs warm-started SJTR on N random faults (Dask), orbit-type map")
+    e.add_argument("--n", type=int, required=True)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--out", required=True, metavar="DIR", help="result shards, summary and figure go here (resumable)")
+    e.add_argument("--variants", default="cold,network,neighbour", help="comma list of cold, network, neighbour")
+    e.add_argument("--baseline", type=int, default=0, metavar="K", help="also run the multi-step baseline on the first K faults")
+    e.add_argument("--model", metavar="FILE")
+    e.add_argument("--neighbours", metavar="FILE")
+    e.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    e.add_argument("--scheduler", metavar="ADDRESS")
+    e.add_argument("--shard-size", type=int, default=25)
+    e.set_defaults(func=cmd_evaluate)
 
     n = sub.add_parser("nominal", help="solve and cache the nominal (fault-free) ascent")
     n.add_argument("--out", metavar="FILE", help="where to write it (default: the package's data file)")

@@ -190,7 +190,23 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr") -> Plan:
     )
 
 
-def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, guess=None) -> Plan:
-    """SJTR from ``fault``, verified and classified. Raises InputError for unusable input only."""
+def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, guess=None, warm_start=None) -> Plan:
+    """SJTR from ``fault``, verified and classified. Raises InputError for unusable input only.
+
+    ``warm_start`` (see :mod:`.warmstart`) supplies the initial guess; it falls back to the cold
+    start, with the reason logged and recorded in ``plan.extra['warm_start']``. The time spent on
+    the guess counts in the solve time.
+    """
+    from .problem import PhaseSetup
+    from .warmstart import make_guess
+
     solver = solver or SJTRSolver(cfg)
-    return result_to_plan(cfg, solver.solve(fault, guess=guess))
+    t0 = time.perf_counter()
+    info = None
+    if guess is None and warm_start is not None:
+        guess, info = make_guess(warm_start, PhaseSetup.build(cfg, fault), solver.ops)
+    t_guess = time.perf_counter() - t0
+    plan = result_to_plan(cfg, solver.solve(fault, guess=guess))
+    plan.solve_time += t_guess
+    plan.extra["warm_start"] = info or {"method": "given" if guess is not None else "cold", "used": guess is not None, "reason": ""}
+    return plan
