@@ -268,6 +268,53 @@ def cmd_train(args) -> int:
     return 0
 
 
+def cmd_launch(args) -> int:
+    from .ros.graph import GraphScenario, run, summary
+
+    sc = GraphScenario.load(args.scenario)
+    if args.real_time_factor is not None:
+        sc.real_time_factor = args.real_time_factor
+    res = run(sc, out_dir=args.out, single_process=args.single_process)
+    print(summary(res))
+    if res.mcap and res.mcap.exists():
+        from .ros.figures import flight_figure
+
+        png = res.mcap.with_suffix(".png")
+        flight_figure(res.mcap, png, sc.t_fail_s)
+        print(f"figure:    {png}")
+    return 0 if res.achieved is not None else 1
+
+
+def cmd_replay(args) -> int:
+    from .ros.bagio import iter_raw
+
+    path = Path(args.file)
+    if not path.exists():
+        raise InputError(f"recording not found: {path}")
+    if args.replan:
+        from .ros.replay import replan_check
+
+        rows = replan_check(path, args.config)
+        if not rows:
+            print(f"{path}: no replanned plan recorded")
+            return 0
+        for r in rows:
+            print(f"plan {r['plan_id']}: recorded {r['recorded']}, replanned {r['replanned']} ({'same' if r['same'] else 'DIFFERENT'}; {r['iterations']} iterations, {r['solve_time_s']:.3f} s)")
+        return 0 if all(r["same"] for r in rows) else 1
+    import rclpy
+
+    from .ros.replay import republish
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init()
+    try:
+        n = republish(path, rate=args.rate)
+    finally:
+        rclpy.try_shutdown()
+    print(f"republished {n} messages from {path}")
+    return 0
+
+
 def cmd_nominal(args) -> int:
     from .core.nominal import DATA_FILE, save_nominal, solve_nominal
 
@@ -357,6 +404,19 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--scheduler", metavar="ADDRESS")
     e.add_argument("--shard-size", type=int, default=25)
     e.set_defaults(func=cmd_evaluate)
+
+    la = sub.add_parser("launch", help="run the ROS 2 graph on a scenario (default: paper case 2 on the nominal ascent)")
+    la.add_argument("--scenario", metavar="FILE|NAME", help="a scenario YAML, or a name in config/scenarios (nofault, case1..case4)")
+    la.add_argument("--single-process", action="store_true", help="all nodes in one process on a multi-threaded executor")
+    la.add_argument("--real-time-factor", type=_finite, help="override the scenario's sim seconds per wall second")
+    la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
+    la.set_defaults(func=cmd_launch)
+
+    rp = sub.add_parser("replay", help="republish a recording, or --replan to check decisions against the current solver")
+    rp.add_argument("file", metavar="FILE")
+    rp.add_argument("--replan", action="store_true")
+    rp.add_argument("--rate", type=_finite, default=1.0, help="playback speed relative to the recorded sim time")
+    rp.set_defaults(func=cmd_replay)
 
     n = sub.add_parser("nominal", help="solve and cache the nominal (fault-free) ascent")
     n.add_argument("--out", metavar="FILE", help="where to write it (default: the package's data file)")

@@ -23,3 +23,23 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   pip_quiet install --quiet --no-deps --no-build-isolation -e .
   echo "$want" > "$stamp"
 fi
+
+# The ROS interfaces (msg_defs/mav_replan_msgs), built with plain cmake into the venv prefix.
+msg_stamp=.venv/.msgs.sha
+msg_want=$(cat msg_defs/mav_replan_msgs/CMakeLists.txt msg_defs/mav_replan_msgs/package.xml msg_defs/mav_replan_msgs/msg/*.msg "$stamp" | sha256sum | cut -d' ' -f1)
+if [ ! -f "$msg_stamp" ] || [ "$(cat "$msg_stamp")" != "$msg_want" ]; then
+  command -v g++ >/dev/null || { echo "setup: g++ is required to build the ROS interfaces (apt-get install g++)" >&2; exit 1; }
+  echo "building ROS interfaces (about 30 s)..." >&2
+  venv=$(cd .venv && pwd)
+  build=$(mktemp -d)
+  log="$build/build.log"
+  if ! (PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv" cmake -S msg_defs/mav_replan_msgs -B "$build" -DCMAKE_INSTALL_PREFIX="$venv" \
+          -DCMAKE_PREFIX_PATH="$venv" -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF \
+        && PATH="$venv/bin:$PATH" cmake --build "$build" -j2 && cmake --install "$build") >"$log" 2>&1; then
+    tail -30 "$log" >&2
+    echo "setup: building the ROS interfaces failed (log above)" >&2
+    exit 1
+  fi
+  rm -rf "$build"
+  echo "$msg_want" > "$msg_stamp"
+fi

@@ -1,0 +1,8 @@
+# The paper's case 4 (t_fail, eta) injected on the nominal ascent.
+name: case4
+fault: {t_fail_s: 20.29, eta: 0.2081}
+real_time_factor: 20.0
+seed: 0
+lead_s: 2.0          # least replanner look-ahead [s of sim time]; it grows with the measured sim rate
+refine_after_s: 15.0 # one refinement replan this long after the first
+warm_start: network

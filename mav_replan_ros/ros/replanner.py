@@ -1,0 +1,175 @@
+"""Replanner node: on /mav/fault, SJTR from the state predicted at the expected completion time
+(core.guidance), verified; publishes /mav/plan and /mav/decision (latched) and /diagnostics.
+
+The solve runs in its own mutually exclusive callback group under a multi-threaded executor, so
+state intake never waits for it. Only verified plans are published; a failed solve leaves the last
+plan in force, raises an error counter and says why in diagnostics. While stage 1 still burns the
+plan is refined once, ``refine_after_s`` of sim time later, warm-started from itself.
+
+Look-ahead: the plan starts at the state predicted ``look_ahead()`` sim seconds after the latest
+state, 2.5 x the measured sim rate x the expected solve time (at least ``lead_s``), so that it is
+ready before it starts whatever the real-time factor; a plan that still arrives late is joined at
+the current time by the simulator.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from ..core.errors import InputError
+from ..core.guidance import Replanner, predict_state
+from ..core.nominal import load_nominal_phases
+from ..core.params import load_config
+from . import conversions as cv
+from . import topics as T
+from .qos import LATEST
+
+
+class ReplannerNode(Node):
+    def __init__(self, context=None, **overrides):
+        super().__init__("mav_replanner", context=context)
+        p = {"lead_s": 2.0, "expected_solve_s": 0.6, "refine_after_s": 15.0, "warm_start": "network", "config_dir": "", "max_iterations": 0, "time_budget_s": 0.0}
+        p.update(overrides)
+        for k, v in p.items():
+            self.declare_parameter(k, v)
+        g = lambda k: self.get_parameter(k).value  # noqa: E731
+        cfg = load_config(g("config_dir") or None)
+        changes = {}
+        if int(g("max_iterations")) > 0:
+            changes["max_iterations"] = int(g("max_iterations"))
+        if float(g("time_budget_s")) > 0:
+            changes["time_budget"] = float(g("time_budget_s"))
+        self.cfg = cfg.with_solver(**changes) if changes else cfg
+        ws = None
+        if g("warm_start") == "network":
+            from ..core.warmstart import NetworkWarmStart
+
+            ws = NetworkWarmStart()
+        self.core = Replanner(self.cfg, warm_start=ws)
+        self.lead = float(g("lead_s"))
+        self.expected_solve_s = float(g("expected_solve_s"))
+        self.sim_rate = None
+        self._ref = None
+        self.refine_after = float(g("refine_after_s"))
+        self.flown_ascent = load_nominal_phases()[0]
+        self.latest = None
+        self.fault = None
+        self.plan = None
+        self.plan_id = 0
+        self.refine_at = None
+        self.busy = threading.Lock()
+        self.counters = {"solves": 0, "published": 0, "failed": 0, "rejected_inputs": 0}
+        self.latencies: list[float] = []
+        self.group = MutuallyExclusiveCallbackGroup()
+        self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, T.TOPICS[T.PLAN][2])
+        self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
+        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
+        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, LATEST)
+        self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2], callback_group=self.group)
+        self.create_timer(0.05, self.maybe_refine, callback_group=self.group)
+
+    def on_state(self, msg) -> None:
+        # sim seconds per wall second over windows of >= 0.5 s wall (samples come in bursts): the
+        # look-ahead must cover the solve in sim time
+        now = time.perf_counter()
+        if self._ref is None:
+            self._ref = (now, msg.t_s)
+        elif now - self._ref[0] >= 0.5:
+            rate = (msg.t_s - self._ref[1]) / (now - self._ref[0])
+            if rate > 0.0:
+                self.sim_rate = rate if self.sim_rate is None else 0.5 * (self.sim_rate + rate)
+            self._ref = (now, msg.t_s)
+        self.latest = msg
+
+    def look_ahead(self) -> float:
+        """lead_s, or 2.5 x (sim rate) x (expected solve wall time) when that is longer."""
+        expected = max([self.expected_solve_s] + self.latencies[-5:])
+        return max(self.lead, 2.5 * (self.sim_rate or 1.0) * expected)
+
+    def on_fault(self, msg) -> None:
+        if not (np.isfinite(msg.estimated_eta) and 0.0 <= msg.estimated_eta <= 1.0 and np.isfinite(msg.estimated_fault_time_s)):
+            self.counters["rejected_inputs"] += 1
+            self.get_logger().warning(f"fault event rejected: eta {msg.estimated_eta!r}")
+            return
+        self.fault = msg
+        self._solve(previous=None)
+
+    def maybe_refine(self) -> None:
+        if self.refine_at is None or self.latest is None or self.latest.t_s < self.refine_at:
+            return
+        self.refine_at = None
+        if self.latest.phase == "ascent":
+            self._solve(previous=self.plan)
+
+    def _solve(self, previous) -> None:
+        st = self.latest
+        if st is None:
+            self.counters["failed"] += 1
+            self._diag(2, "no vehicle state received yet; cannot plan")
+            return
+        f = self.fault
+        lead = self.look_ahead()
+        try:
+            fs = predict_state(self.cfg, st.t_s, np.asarray(st.position_m), np.asarray(st.velocity_mps), st.mass_kg, f.estimated_eta,
+                               f.estimated_fault_time_s, self.plan.phases[0] if self.plan is not None else self.flown_ascent, lead)
+            plan = self.core.plan(fs, previous)
+        except InputError as exc:
+            self.counters["failed"] += 1
+            self._diag(2, f"cannot plan: {exc}")
+            return
+        self.counters["solves"] += 1
+        self.latencies.append(plan.solve_time)
+        if not plan.verified:
+            self.counters["failed"] += 1
+            self._diag(2, f"solve not used ({plan.status}, verified={plan.verified}): last plan stays in force")
+            return
+        self.plan_id += 1
+        self.plan = plan
+        now = self.latest.t_s if self.latest is not None else st.t_s
+        self.pub_plan.publish(cv.plan_msg(plan, self.plan_id, now))
+        self.pub_dec.publish(cv.decision_msg(plan, self.plan_id, now))
+        self.counters["published"] += 1
+        if previous is None and self.refine_after > 0:
+            self.refine_at = fs.t + self.refine_after
+        self.get_logger().info(f"plan {self.plan_id}: {plan.orbit_type}, {plan.iterations} iterations, {plan.solve_time:.3f} s, "
+                               f"starts at {fs.t:.2f} s (planned at {st.t_s:.2f} s, look-ahead {lead:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})")
+        self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type})")
+
+    def _diag(self, level: int, message: str) -> None:
+        arr = DiagnosticArray()
+        if self.latest is not None:
+            arr.header.stamp = self.latest.header.stamp
+        lat = np.array(self.latencies) if self.latencies else np.array([np.nan])
+        vals = dict(self.counters) | {"latency_p50_s": f"{np.nanpercentile(lat, 50):.4f}", "latency_p99_s": f"{np.nanpercentile(lat, 99):.4f}", "plan_id": self.plan_id}
+        if self.plan is not None:
+            vals |= {"iterations": self.plan.iterations, "status": self.plan.status, "orbit_type": self.plan.orbit_type}
+        arr.status = [cv.diag("mav_replanner", level, message, vals)]
+        self.pub_diag.publish(arr)
+        if level:
+            self.get_logger().warning(message)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = ReplannerNode()
+    ex = MultiThreadedExecutor(num_threads=2)
+    ex.add_node(node)
+    try:
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

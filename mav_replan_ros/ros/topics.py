@@ -1,0 +1,29 @@
+"""Every topic of the graph: name -> (type name, message class, QoS)."""
+from diagnostic_msgs.msg import DiagnosticArray
+from mav_replan_msgs.msg import FaultEvent, FaultInjection, OrbitDecision, OrbitState, Plan, VehicleState
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+
+from .qos import COMMAND, LATCHED, STREAM
+
+CLOCK = "/clock"
+STATE = "/mav/state"
+IMU = "/mav/imu"
+INJECT = "/mav/inject_fault"
+FAULT = "/mav/fault"
+PLAN = "/mav/plan"
+DECISION = "/mav/decision"
+ACHIEVED = "/mav/achieved_orbit"
+DIAGNOSTICS = "/diagnostics"
+
+TOPICS = {
+    CLOCK: ("rosgraph_msgs/msg/Clock", Clock, STREAM),
+    STATE: ("mav_replan_msgs/msg/VehicleState", VehicleState, STREAM),
+    IMU: ("sensor_msgs/msg/Imu", Imu, STREAM),
+    INJECT: ("mav_replan_msgs/msg/FaultInjection", FaultInjection, LATCHED),  # a late-matching simulator still gets it
+    FAULT: ("mav_replan_msgs/msg/FaultEvent", FaultEvent, COMMAND),
+    PLAN: ("mav_replan_msgs/msg/Plan", Plan, LATCHED),
+    DECISION: ("mav_replan_msgs/msg/OrbitDecision", OrbitDecision, LATCHED),
+    ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),
+    DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, COMMAND),
+}

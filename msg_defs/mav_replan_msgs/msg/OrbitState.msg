@@ -1,0 +1,11 @@
+# A terminal state and its orbit (MCI frame).
+float64[3] position_m           # [m]
+float64[3] velocity_mps         # [m/s]
+float64 mass_kg                 # [kg]
+float64 altitude_km             # |r| - R_Mars [km]
+float64 eccentricity            # [-]
+float64 inclination_deg         # [deg]
+float64 raan_deg                # right ascension of the ascending node [deg]
+float64 delta_h_km              # altitude - target altitude [km]
+float64 delta_i_deg             # inclination - target inclination [deg]
+float64 delta_raan_deg          # RAAN - target RAAN, wrapped to (-180, 180] [deg]

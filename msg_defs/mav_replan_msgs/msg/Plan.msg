@@ -1,0 +1,19 @@
+# A replanned trajectory (the plan contract of the README in message form).
+std_msgs/Header header          # stamp: sim time of publication
+uint32 plan_id                  # increasing per replanner; 0 is the nominal plan
+string method                   # "sjtr" | "nominal"
+string status                   # solver status ("converged", "max_iterations", ...)
+bool converged
+bool verified                   # independently re-integrated and in agreement
+uint32 iterations               # SCP iterations
+float64 solve_time_s            # wall time of the solve [s]
+float64 fault_time_s            # t_fail [s since launch]
+float64 eta                     # remaining stage-1 thrust fraction [-]
+float64 initial_time_s          # time of the initial state [s since launch]
+float64[3] initial_position_m   # MCI [m]
+float64[3] initial_velocity_mps # MCI [m/s]
+float64 initial_mass_kg         # [kg]
+string orbit_type               # "A" | "B" | "C" | "D"
+PlanPhase[] phases              # ascent, coast, orbit in flight order
+OrbitState predicted            # the solver's predicted terminal state
+OrbitState verification         # the independent re-integration's terminal state

@@ -1,0 +1,13 @@
+# Vehicle state as the simulator integrates it (MCI frame, SI units).
+std_msgs/Header header          # stamp: sim time; frame_id: "mci"
+float64 t_s                     # time since launch [s]
+float64[3] position_m           # MCI position [m]
+float64[3] velocity_mps         # MCI inertial velocity [m/s]
+float64 mass_kg                 # total mass [kg]
+uint8 STAGE_ONE=1
+uint8 STAGE_TWO=2
+uint8 stage                     # stage attached and (possibly) burning
+string phase                    # "ascent" | "coast" | "orbit" | "done" | "impact"
+float64 thrust_n                # thrust being produced [N]
+float64[3] thrust_direction     # unit thrust direction, MCI (zero when not thrusting)
+float64 altitude_m              # |r| - R_Mars [m]
