@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Main job: set up, then solve the paper's four reference fault cases and print the table.
+# Main job: set up, then run the closed-loop fault scenario (paper case 2 on the nominal ascent)
+# through the ROS 2 graph, headless; prints the summary and writes bags/<run>.mcap and a figure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-exec .venv/bin/mav-replan bench --repeat 1 "$@"
+exec .venv/bin/mav-replan launch "$@"

@@ -17,7 +17,7 @@ from . import topics as T
 class DetectorNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_fault_detector", context=context)
-        p = {"threshold": 0.9, "persistence": 6, "min_time_s": 0.5, "config_dir": ""}
+        p = {"threshold": 0.9, "persistence": 4, "min_time_s": 0.5, "config_dir": ""}
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)

@@ -30,6 +30,7 @@ class GraphScenario:
     t_fail_s: float | None = 36.78
     eta: float = 0.2412
     real_time_factor: float = 20.0
+    sample_rate_hz: float = 10.0  # state/IMU/clock samples per sim second
     seed: int = 0
     imu_noise_mps2: float = 0.02
     imu_bias_mps2: float = 0.0
@@ -153,7 +154,7 @@ class Monitor:
 def _params(sc: GraphScenario, mcap: Path) -> dict:
     meta = json.dumps(asdict(sc))
     return {
-        "simulator": {"wait_for_injection": sc.t_fail_s is not None, "real_time_factor": float(sc.real_time_factor), "seed": int(sc.seed), "imu_noise_mps2": float(sc.imu_noise_mps2),
+        "simulator": {"wait_for_injection": sc.t_fail_s is not None, "real_time_factor": float(sc.real_time_factor), "imu_rate_hz": float(sc.sample_rate_hz), "seed": int(sc.seed), "imu_noise_mps2": float(sc.imu_noise_mps2),
                       "imu_bias_mps2": float(sc.imu_bias_mps2), "drag_scale": float(sc.drag_scale), "enable_fault_injection": sc.t_fail_s is not None},
         "detector": {},
         "replanner": {"lead_s": float(sc.lead_s), "refine_after_s": float(sc.refine_after_s), "warm_start": sc.warm_start},
@@ -219,8 +220,6 @@ def _run_single(sc, params, result, record) -> None:
             ex.add_node(n)
         _spin_until(ex, lambda: mon.done, time.perf_counter() + sc.max_wall_s)
         _spin_until(ex, lambda: False, time.perf_counter() + 0.3)  # let the last messages reach the recorder
-        if rec:
-            rec.finish()
         ex.shutdown()
     finally:
         for n in nodes:

@@ -2,7 +2,7 @@
 
 Messages are taken serialized (raw subscriptions) and written as they are. log_time is the sim
 time of the latest /clock (ns), publish_time the wall time of receipt. Small chunks on an
-unbuffered file bound what a SIGKILL can lose to the chunk in progress (~1 s of sim time at the
+regularly flushed file bound what a SIGKILL can lose to the chunk in progress (~1 s of sim time at the
 default rates; see the closing notes for the measured window and size cost). The run's
 parameters go into the file as metadata.
 """
@@ -33,7 +33,8 @@ class RecorderNode(Node):
         g = lambda k: self.get_parameter(k).value  # noqa: E731
         self.path = Path(g("output"))
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.fh = open(self.path, "wb", buffering=0)
+        # (an unbuffered file was measured to receive nothing from mcap's writer: buffered + flush)
+        self.fh = open(self.path, "wb")
         self.writer = Writer(self.fh, chunk_size=int(g("chunk_size")), compression=CompressionType.ZSTD)
         self.writer.start(profile="ros2", library="mav_replan_ros recorder")
         meta = json.loads(g("metadata_json") or "{}")
@@ -55,12 +56,19 @@ class RecorderNode(Node):
             self.sim_ns = c.clock.sec * 1_000_000_000 + c.clock.nanosec
         self.writer.add_message(channel_id=self.channels[topic], log_time=self.sim_ns, data=data, publish_time=time.time_ns(), sequence=self.count)
         self.count += 1
+        if self.count % 50 == 0:
+            self.fh.flush()  # completed chunks reach the OS promptly
 
     def finish(self) -> None:
+        """Write the summary and footer and close the file (safe to call twice)."""
         if not self.finished:
             self.finished = True
             self.writer.finish()
             self.fh.close()
+
+    def destroy_node(self):
+        self.finish()  # whatever ends the run, the file is completed
+        return super().destroy_node()
 
 
 def main(args=None):
@@ -71,7 +79,6 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.finish()
         node.destroy_node()
         rclpy.try_shutdown()
 

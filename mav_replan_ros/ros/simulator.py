@@ -28,7 +28,7 @@ class SimulatorNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_simulator", context=context, parameter_overrides=[])
         p = {
-            "real_time_factor": 20.0, "imu_rate_hz": 20.0, "imu_noise_mps2": 0.02, "imu_bias_mps2": 0.0,
+            "real_time_factor": 20.0, "imu_rate_hz": 10.0, "imu_noise_mps2": 0.02, "imu_bias_mps2": 0.0,
             "drag_scale": 1.0, "seed": 0, "enable_fault_injection": False, "tick_hz": 50.0, "max_sim_time_s": 1500.0,
             "config_dir": "", "wait_for_subscribers": 0, "wait_for_injection": False, "start_timeout_s": 20.0,
         }

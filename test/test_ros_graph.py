@@ -1,0 +1,80 @@
+"""The ROS 2 graph: one-process run with an isolated context, a multi-process smoke test, the MCAP
+recording read back with mcap_ros2, and replay through the replanner. No sleeps: runs end on
+events (the achieved-orbit message) with wall-time limits."""
+import os
+
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("mav_replan_msgs")
+
+from mav_replan_ros.ros import topics as T  # noqa: E402
+from mav_replan_ros.ros.graph import GraphScenario, run  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def isolated_domain(monkeypatch, worker_id="master"):
+    # each test on its own domain id (xdist workers get distinct ones too), localhost only
+    base = 150 + (os.getpid() % 50)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(base))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+@pytest.fixture(scope="module")
+def fault_run(tmp_path_factory):
+    os.environ["ROS_DOMAIN_ID"] = str(120 + (os.getpid() % 30))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    sc = GraphScenario(name="t-case1", t_fail_s=30.06, eta=0.4684, real_time_factor=20.0, warm_start="none", max_wall_s=150.0)
+    return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=True)
+
+
+def test_single_process_graph_detects_replans_and_flies_the_plan(fault_run):
+    r = fault_run
+    assert r.fault_event is not None
+    assert 0.0 < r.fault_event["detection_time_s"] - 30.06 < 1.0  # detected within a second of sim time
+    assert abs(r.fault_event["estimated_eta"] - 0.4684) < 0.01
+    assert r.plans and all(p["verified"] for p in r.plans)
+    assert r.decision is not None and r.decision["orbit_type"] in "ABCD" and r.decision["verified"]
+    assert r.achieved is not None
+    last = r.plans[-1]
+    if r.decision["orbit_type"] in "AB":
+        assert abs(r.achieved["altitude_km"] - 300.0) < 1.0
+    elif r.decision["orbit_type"] == "C":
+        assert abs(r.achieved["altitude_km"] - last["predicted"]["altitude_km"]) < 2.0
+
+
+def test_recording_reads_back_with_every_topic_and_schema(fault_run):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(fault_run.mcap, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        counts = {}
+        for schema, channel, message, ros_msg in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == T.DECISION:
+                decision = ros_msg
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    for topic, (tname, _, _) in T.TOPICS.items():
+        assert topics[topic] == tname
+    for topic in (T.CLOCK, T.STATE, T.IMU, T.INJECT, T.FAULT, T.PLAN, T.DECISION, T.ACHIEVED):
+        assert counts.get(topic, 0) > 0, topic
+    assert decision.orbit_type == fault_run.decision["orbit_type"]
+    assert "run" in meta and "t-case1" in meta["run"]["name"]
+
+
+def test_replay_replan_reaches_the_recorded_decision(fault_run):
+    from mav_replan_ros.ros.replay import replan_check
+
+    rows = replan_check(fault_run.mcap)
+    assert rows and all(r["same"] and r["verified"] for r in rows)
+
+
+def test_multi_process_launch_no_fault(tmp_path):
+    sc = GraphScenario(name="t-nofault", t_fail_s=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
+    r = run(sc, out_dir=tmp_path, single_process=False)
+    assert r.fault_event is None and r.plans == []
+    assert r.achieved is not None and abs(r.achieved["altitude_km"] - 300.0) < 1.0
+    assert all(code == 0 for code in r.exit_codes.values()), r.exit_codes
