@@ -1,10 +1,10 @@
 """Recorder node: every topic of the graph to bags/<run>.mcap (ros2msg schemas, CDR messages).
 
 Messages are taken serialized (raw subscriptions) and written as they are. log_time is the sim
-time of the latest /clock (ns), publish_time the wall time of receipt. Small chunks on an
-regularly flushed file bound what a SIGKILL can lose to the chunk in progress (~1 s of sim time at the
-default rates; see the closing notes for the measured window and size cost). The run's
-parameters go into the file as metadata.
+time of the latest /clock (ns), publish_time the wall time of receipt. Every ``flush_period_s``
+of sim time (0.5 s) the chunk in progress is closed and flushed to the OS, so a SIGKILL loses at
+most that much of the recording (plus what was in flight); the cost is a lower compression ratio
+(see the closing notes for the measured size). The run's parameters go into the file as metadata.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from .msgdefs import full_text
 class RecorderNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_recorder", context=context)
-        p = {"output": "bags/run.mcap", "chunk_size": 32768, "metadata_json": "{}"}
+        p = {"output": "bags/run.mcap", "chunk_size": 1048576, "flush_period_s": 0.5, "metadata_json": "{}"}
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
@@ -41,6 +41,8 @@ class RecorderNode(Node):
         self.writer.add_metadata("run", {str(k): str(v) for k, v in meta.items()})
         self.sim_ns = 0
         self.count = 0
+        self.flush_ns = int(float(g("flush_period_s")) * 1e9)
+        self.flushed_ns = 0
         self.channels = {}
         for topic, (tname, cls, qos) in T.TOPICS.items():
             sid = self.writer.register_schema(name=tname, encoding="ros2msg", data=full_text(tname).encode())
@@ -56,8 +58,10 @@ class RecorderNode(Node):
             self.sim_ns = c.clock.sec * 1_000_000_000 + c.clock.nanosec
         self.writer.add_message(channel_id=self.channels[topic], log_time=self.sim_ns, data=data, publish_time=time.time_ns(), sequence=self.count)
         self.count += 1
-        if self.count % 50 == 0:
-            self.fh.flush()  # completed chunks reach the OS promptly
+        if self.sim_ns - self.flushed_ns >= self.flush_ns:
+            # close the chunk in progress and push it to the OS: a SIGKILL loses at most this much
+            self.writer.flush()
+            self.flushed_ns = self.sim_ns
 
     def finish(self) -> None:
         """Write the summary and footer and close the file (safe to call twice)."""

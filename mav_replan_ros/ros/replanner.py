@@ -36,7 +36,7 @@ from .qos import LATEST
 class ReplannerNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_replanner", context=context)
-        p = {"lead_s": 2.0, "expected_solve_s": 0.6, "refine_after_s": 15.0, "warm_start": "network", "config_dir": "", "max_iterations": 0, "time_budget_s": 0.0}
+        p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "refine_after_s": 15.0, "warm_start": "network", "config_dir": "", "max_iterations": 0, "time_budget_s": 0.0}
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
@@ -58,6 +58,8 @@ class ReplannerNode(Node):
         self.expected_solve_s = float(g("expected_solve_s"))
         self.sim_rate = None
         self._ref = None
+        self.stale_after = float(g("stale_after_s"))
+        self._state_wall = None
         self.refine_after = float(g("refine_after_s"))
         self.flown_ascent = load_nominal_phases()[0]
         self.latest = None
@@ -88,6 +90,13 @@ class ReplannerNode(Node):
                 self.sim_rate = rate if self.sim_rate is None else 0.5 * (self.sim_rate + rate)
             self._ref = (now, msg.t_s)
         self.latest = msg
+        if self._state_wall is not None and now - self._state_wall > self.stale_after:
+            self._diag(0, "vehicle state resumed")
+        self._state_wall = now
+
+    def state_age(self) -> float:
+        """Wall seconds since the last vehicle state (inf before the first)."""
+        return float("inf") if self._state_wall is None else time.perf_counter() - self._state_wall
 
     def look_ahead(self) -> float:
         """lead_s, or 2.5 x (sim rate) x (expected solve wall time) when that is longer."""
@@ -111,9 +120,11 @@ class ReplannerNode(Node):
 
     def _solve(self, previous) -> None:
         st = self.latest
-        if st is None:
+        if st is None or self.state_age() > self.stale_after:
             self.counters["failed"] += 1
-            self._diag(2, "no vehicle state received yet; cannot plan")
+            self.counters["stale_state"] = self.counters.get("stale_state", 0) + 1
+            what = "no vehicle state received yet" if st is None else f"vehicle state is {self.state_age():.2f} s old (deadline {self.stale_after:g} s)"
+            self._diag(2, f"refusing to plan: {what}")
             return
         f = self.fault
         lead = self.look_ahead()

@@ -1,0 +1,291 @@
+"""Flight-software requirements (issue 6), each proven by a test. See the README's table.
+
+Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
+conditions with deadlines (never sleeps)."""
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import case_fault
+from mav_replan_ros.core.plan import replan, verify
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from mav_replan_ros.ros import topics as T  # noqa: E402
+
+
+@pytest.fixture
+def ctx():
+    c = Context()
+    rclpy.init(context=c, domain_id=180 + os.getpid() % 40)
+    yield c
+    rclpy.try_shutdown(context=c)
+
+
+def spin_until(ex, cond, timeout=30.0):
+    end = time.perf_counter() + timeout
+    while time.perf_counter() < end:
+        ex.spin_once(timeout_sec=0.05)
+        if cond():
+            return True
+    return False
+
+
+class Driver:
+    """A test node publishing states/faults and collecting plans, decisions and diagnostics."""
+
+    def __init__(self, ctx):
+        self.node = rclpy.create_node("test_driver", context=ctx)
+        n = self.node
+        self.pub_state = n.create_publisher(T.TOPICS[T.STATE][1], T.STATE, T.TOPICS[T.STATE][2])
+        self.pub_fault = n.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
+        self.pub_inject = n.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
+        self.plans, self.decisions, self.diags = [], [], []
+        n.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.plans.append, T.TOPICS[T.PLAN][2])
+        n.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.decisions.append, T.TOPICS[T.DECISION][2])
+        n.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.diags.append, T.TOPICS[T.DIAGNOSTICS][2])
+
+    def state(self, fs):
+        m = T.TOPICS[T.STATE][1]()
+        m.t_s = float(fs.t)
+        m.header.stamp.sec = int(fs.t)
+        m.position_m, m.velocity_mps, m.mass_kg, m.phase, m.stage = list(map(float, fs.r)), list(map(float, fs.v)), float(fs.m), "ascent", 1
+        self.pub_state.publish(m)
+
+    def fault(self, t_fail, eta):
+        m = T.TOPICS[T.FAULT][1]()
+        m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = float(t_fail) + 0.2, float(t_fail), float(eta), 1.0
+        self.pub_fault.publish(m)
+
+
+def _graph(ctx, **replanner_params):
+    from mav_replan_ros.ros.replanner import ReplannerNode
+
+    rp = ReplannerNode(context=ctx, warm_start="none", lead_s=0.0, expected_solve_s=0.0, refine_after_s=0.0, **replanner_params)
+    drv = Driver(ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rp)
+    ex.add_node(drv.node)
+    assert spin_until(ex, lambda: drv.pub_fault.get_subscription_count() >= 1 and drv.pub_state.get_subscription_count() >= 1)
+    return rp, drv, ex
+
+
+def _levels(diags):
+    return [s.level[0] for d in diags for s in d.status]
+
+
+# R1 / R6: no unverified plan is ever published; a solve over its budget ends with a declared failure
+@pytest.mark.parametrize("params", [{"max_iterations": 1}, {"time_budget_s": 1e-6}])
+def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
+    rp, drv, ex = _graph(ctx, **params)
+    fs = case_fault(cfg, 2)
+    drv.state(fs)
+    assert spin_until(ex, lambda: rp.latest is not None)
+    drv.fault(fs.t_fail, fs.eta)
+    assert spin_until(ex, lambda: rp.counters["failed"] >= 1 and drv.diags)
+    assert drv.plans == [] and drv.decisions == []
+    assert 2 in _levels(drv.diags)
+    keys = {kv.key: kv.value for d in drv.diags for s in d.status for kv in s.values}
+    assert "latency_p50_s" in keys and "latency_p99_s" in keys
+
+
+# R4 stale state refused, recovery when it resumes; R5 latched decision for a late subscriber
+def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
+    rp, drv, ex = _graph(ctx, stale_after_s=0.3)
+    fs = case_fault(cfg, 2)
+    drv.state(fs)
+    assert spin_until(ex, lambda: rp.latest is not None)
+    assert spin_until(ex, lambda: rp.state_age() > 0.35)  # the state stream has stopped
+    drv.fault(fs.t_fail, fs.eta)
+    assert spin_until(ex, lambda: any("refusing to plan" in s.message for d in drv.diags for s in d.status))
+    assert rp.counters.get("stale_state", 0) == 1
+    assert drv.plans == []
+    drv.state(fs)  # the stream resumes
+    assert spin_until(ex, lambda: rp.state_age() < 0.3)
+    drv.fault(fs.t_fail, fs.eta)
+    assert spin_until(ex, lambda: len(drv.plans) == 1 and len(drv.decisions) == 1, timeout=60)
+    assert drv.plans[0].verified and drv.decisions[0].orbit_type == "B"
+    late = rclpy.create_node("late_subscriber", context=ctx)
+    got = []
+    late.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, got.append, T.TOPICS[T.DECISION][2])
+    ex.add_node(late)
+    assert spin_until(ex, lambda: got)
+    assert got[0].orbit_type == "B"
+
+
+# R3 off-nominal fault events are rejected and counted; the node stays alive
+@pytest.mark.parametrize("eta", [float("nan"), float("inf"), -0.1, 1.5])
+def test_r3_bad_fault_events_rejected(ctx, cfg, eta):
+    rp, drv, ex = _graph(ctx)
+    drv.state(case_fault(cfg, 2))
+    assert spin_until(ex, lambda: rp.latest is not None)
+    drv.fault(30.0, eta)
+    assert spin_until(ex, lambda: rp.counters["rejected_inputs"] == 1)
+    assert rp.counters["solves"] == 0 and drv.plans == []
+
+
+# R10 gated injection; R3 bad injections rejected with a reason, then a valid one is accepted
+def test_r10_injection_is_gated_and_validated(ctx):
+    from mav_replan_ros.ros.simulator import SimulatorNode
+
+    off = SimulatorNode(context=ctx, enable_fault_injection=False, real_time_factor=1.0)
+    drv = Driver(ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    for n in (off, drv.node):
+        ex.add_node(n)
+    m = T.TOPICS[T.INJECT][1]()
+    m.eta, m.at_time_s = 0.3, 5.0
+    assert spin_until(ex, lambda: drv.pub_inject.get_subscription_count() >= 1)
+    drv.pub_inject.publish(m)
+    assert spin_until(ex, lambda: off.rejected["injection"] == 1)
+    assert off.sim.pending_fault is None
+    ex.remove_node(off)
+    off.destroy_node()
+    on = SimulatorNode(context=ctx, enable_fault_injection=True, real_time_factor=1.0)
+    ex.add_node(on)
+    # the injection topic is latched: the enabled simulator receives the last valid request
+    assert spin_until(ex, lambda: on.sim.pending_fault == (5.0, 0.3))
+    for k, bad in enumerate((float("nan"), -0.1, 1.5), 1):
+        m = T.TOPICS[T.INJECT][1]()
+        m.eta, m.at_time_s = bad, 6.0
+        drv.pub_inject.publish(m)
+        assert spin_until(ex, lambda: on.rejected["injection"] == k)
+    assert on.sim.pending_fault == (5.0, 0.3)  # bad requests change nothing
+
+
+# R2 the independent check bites on a corrupted plan
+def test_r2_verification_rejects_corrupted_plans(cfg, solver):
+    from dataclasses import replace
+
+    plan = replan(cfg, case_fault(cfg, 2), solver=solver)
+    assert plan.verified
+    phases = list(plan.phases)
+    u = phases[2].u.copy()
+    u[50] = -u[50]  # one control node flipped
+    bad1 = phases[:2] + [replace(phases[2], u=u)]
+    assert not verify(cfg, plan.fault, bad1, plan.final).ok
+    bad2 = phases[:2] + [replace(phases[2], tf=phases[2].tf + 3.0)]  # a phase time moved
+    assert not verify(cfg, plan.fault, bad2, plan.final).ok
+
+
+# R3 plan messages with malformed content are refused before they can be flown
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(0, 8), m=st.integers(0, 30), bad=st.sampled_from(["ok", "nan", "order", "names"]))
+def test_r3_plan_message_validation(n, m, bad):
+    from mav_replan_ros.ros.conversions import phases_from_msg
+
+    msg = T.TOPICS[T.PLAN][1]()
+    for name in ("ascent", "coast", "orbit"):
+        p = type(msg).get_fields_and_field_types()  # noqa: F841
+        from mav_replan_msgs.msg import PlanPhase
+
+        ph = PlanPhase()
+        ph.name = name if bad != "names" else "x"
+        k = n + 2
+        ph.t_s = list(np.linspace(0, 10, k))
+        if bad == "order":
+            ph.t_s = ph.t_s[::-1]
+        if name != "coast":
+            u = np.ones(3 * k if m % 2 == 0 else m)
+            if bad == "nan":
+                u[0] = np.nan
+            ph.u = list(u)
+            ph.thrust_n, ph.isp_s = 800.0, 315.0
+        msg.phases.append(ph)
+    ok = bad == "ok" and m % 2 == 0
+    if ok:
+        assert len(phases_from_msg(msg, 9.80665)) == 3
+    else:
+        with pytest.raises(ValueError):
+            phases_from_msg(msg, 9.80665)
+
+
+# R11 deterministic: same scenario and seed, same decision and plan
+def test_r11_closed_loop_is_deterministic(cfg):
+    from mav_replan_ros.core.closed_loop import Scenario, run_scenario
+
+    sc = Scenario(t_fail=30.06, eta=0.4684, imu_rate_hz=10.0, seed=3, refine_after_s=None)
+    a, b = run_scenario(cfg, sc), run_scenario(cfg, sc)
+    assert [p.orbit_type for p in a.plans] == [p.orbit_type for p in b.plans]
+    for pa, pb in zip(a.plans, b.plans):
+        for x, y in zip(pa.phases, pb.phases):
+            assert abs(x.tf - y.tf) < 1e-9
+            if x.u is not None:
+                assert np.max(np.abs(x.u - y.u)) < 1e-9
+    assert abs(a.achieved.altitude - b.achieved.altitude) < 1e-6
+
+
+# R9 no false alarms on nominal flights with sensor noise and +-20 % drag
+@pytest.mark.parametrize("seed,drag", [(1, 0.8), (2, 1.2), (3, 1.0)])
+def test_r9_no_false_alarm_on_nominal_flights(cfg, seed, drag):
+    from mav_replan_ros.core.closed_loop import Scenario, run_scenario
+
+    r = run_scenario(cfg, Scenario(t_fail=None, imu_rate_hz=10.0, imu_noise=0.05, drag_scale=drag, seed=seed))
+    assert r.detection is None and r.plans == []
+    assert r.final_phase == "done"
+
+
+# R13 security: with SROS2 enforcement and no keystore, node creation fails closed
+def test_r13_security_enforcement_fails_closed(tmp_path):
+    env = dict(os.environ, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce", ROS_SECURITY_KEYSTORE=str(tmp_path / "no-keystore"), ROS_DOMAIN_ID="230")
+    code = "import rclpy; rclpy.init(); rclpy.create_node('secure_probe'); print('RAN UNSECURED')"
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0
+    assert "RAN UNSECURED" not in r.stdout
+
+
+# R7 a SIGKILLed recorder loses at most its flush window; the file reads back (streaming and replay)
+def test_r7_killed_recorder_loses_little(tmp_path):
+    import signal
+
+    from rclpy.executors import SingleThreadedExecutor as Ex
+    from rosgraph_msgs.msg import Clock
+
+    from mav_replan_ros.ros.bagio import iter_raw
+    from mav_replan_ros.ros.replay import replan_check
+
+    out = tmp_path / "killed.mcap"
+    dom = str(200 + os.getpid() % 20)
+    env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.recorder", "--ros-args", "-p", f"output:={out}", "-p", "flush_period_s:=0.5"], env=env)
+    c = Context()
+    rclpy.init(context=c, domain_id=int(dom))
+    try:
+        node = rclpy.create_node("feeder", context=c)
+        ex = Ex(context=c)
+        ex.add_node(node)
+        pc = node.create_publisher(Clock, T.CLOCK, T.TOPICS[T.CLOCK][2])
+        ps = node.create_publisher(T.TOPICS[T.STATE][1], T.STATE, T.TOPICS[T.STATE][2])
+        assert spin_until(ex, lambda: ps.get_subscription_count() >= 1 and pc.get_subscription_count() >= 1, timeout=30)
+        t = 0.0
+        for _ in range(300):  # 30 s of sim time at 10 Hz, paced by the executor (no sleeps)
+            t += 0.1
+            m = Clock()
+            m.clock.sec, m.clock.nanosec = int(t), int(round((t - int(t)) * 1e9)) % 1_000_000_000
+            pc.publish(m)
+            s = T.TOPICS[T.STATE][1]()
+            s.t_s = t
+            ps.publish(s)
+            ex.spin_once(timeout_sec=0.01)
+        spin_until(ex, lambda: False, timeout=0.5)  # let the recorder take the last messages in
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        node.destroy_node()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        rclpy.try_shutdown(context=c)
+    times = [log * 1e-9 for topic, _, log, _ in iter_raw(out) if topic == T.STATE]
+    assert times, "nothing readable"
+    lost = t - max(times)
+    assert lost <= 1.0, f"lost {lost:.2f} s of sim time"
+    assert replan_check(out) == []  # the project's replay reads the truncated file too
