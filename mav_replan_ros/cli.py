@@ -286,7 +286,6 @@ def cmd_launch(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from .ros.bagio import iter_raw
 
     path = Path(args.file)
     if not path.exists():

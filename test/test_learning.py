@@ -1,6 +1,5 @@
 """Dataset generation on Dask (resumable shards), training, numpy inference, warm starts."""
 import logging
-import os
 
 import numpy as np
 import pytest

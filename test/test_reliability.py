@@ -2,7 +2,6 @@
 
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""
-import math
 import os
 import subprocess
 import sys
@@ -183,11 +182,10 @@ def test_r2_verification_rejects_corrupted_plans(cfg, solver):
 def test_r3_plan_message_validation(n, m, bad):
     from mav_replan_ros.ros.conversions import phases_from_msg
 
+    from mav_replan_msgs.msg import PlanPhase
+
     msg = T.TOPICS[T.PLAN][1]()
     for name in ("ascent", "coast", "orbit"):
-        p = type(msg).get_fields_and_field_types()  # noqa: F841
-        from mav_replan_msgs.msg import PlanPhase
-
         ph = PlanPhase()
         ph.name = name if bad != "names" else "x"
         k = n + 2

@@ -236,7 +236,6 @@ class SJTRSolver:
         burn_cap = ps.burn_max if spec.mass_floor else 0.9 * ps.m30 / ps.mdot3  # P4: no floor
         tr_cfg = sol.trust
         du, dt = tr_cfg.u0, tr_cfg.t0 / sc.time
-        tol = sol.tol
         g = guess or cold_guess(ps, self.ops)
         z = np.concatenate([g.u1.ravel(), g.u3.ravel(), [g.t2, g.t3]])
         history: list[IterationRecord] = []

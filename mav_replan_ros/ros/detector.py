@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import sys
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from ..core.detection import DetectorParams, FaultDetector
 from ..core.params import load_config
 from . import conversions as cv
 from . import topics as T
+from .runner import spin_node
 
 
 class DetectorNode(Node):
@@ -52,15 +51,7 @@ class DetectorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = DetectorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(DetectorNode, args)
 
 
 if __name__ == "__main__":

@@ -243,7 +243,6 @@ def _run_multi(sc, params, result, record, env) -> None:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    names = ["detector", "replanner", "simulator"] + (["recorder"] if record else [])
     procs = {}
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))

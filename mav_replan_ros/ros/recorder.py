@@ -13,13 +13,12 @@ import sys
 import time
 from pathlib import Path
 
-import rclpy
 from mcap.writer import CompressionType, Writer
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from . import topics as T
+from .runner import spin_node
 from .msgdefs import full_text
 
 
@@ -76,15 +75,7 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = RecorderNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(RecorderNode, args)
 
 
 if __name__ == "__main__":

@@ -18,10 +18,8 @@ import threading
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
 from ..core.errors import InputError
@@ -30,6 +28,7 @@ from ..core.nominal import load_nominal_phases
 from ..core.params import load_config
 from . import conversions as cv
 from . import topics as T
+from .runner import spin_node
 from .qos import LATEST
 
 
@@ -169,17 +168,7 @@ class ReplannerNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = ReplannerNode()
-    ex = MultiThreadedExecutor(num_threads=2)
-    ex.add_node(node)
-    try:
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(ReplannerNode, args, threads=2)
 
 
 if __name__ == "__main__":

@@ -11,8 +11,6 @@ import math
 import sys
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -22,6 +20,7 @@ from ..core.params import load_config
 from ..core.simulation import ActivePlan, VehicleSim
 from . import conversions as cv
 from . import topics as T
+from .runner import spin_node
 
 
 class SimulatorNode(Node):
@@ -133,15 +132,7 @@ class SimulatorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = SimulatorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return spin_node(SimulatorNode, args)
 
 
 if __name__ == "__main__":
