@@ -287,3 +287,32 @@ def test_r7_killed_recorder_loses_little(tmp_path):
     lost = t - max(times)
     assert lost <= 1.0, f"lost {lost:.2f} s of sim time"
     assert replan_check(out) == []  # the project's replay reads the truncated file too
+
+
+# R8 a killed or hung replanner: the loss is visible within the liveliness lease; the simulator flies on
+@pytest.mark.parametrize("how", ["SIGSTOP", "SIGKILL"])
+def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
+    import signal
+
+    from mav_replan_ros.ros.qos import LIVELINESS_LEASE_S
+    from mav_replan_ros.ros.simulator import SimulatorNode
+
+    dom = str(180 + os.getpid() % 40)
+    env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.replanner", "--ros-args", "-p", "warm_start:=none"], env=env)
+    try:
+        sim = SimulatorNode(context=ctx, real_time_factor=20.0)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(sim)
+        assert spin_until(ex, lambda: sim.replanner_alive is True, timeout=30)
+        t_before = sim.sim.t
+        os.kill(proc.pid, getattr(signal, how))
+        t0 = time.perf_counter()
+        assert spin_until(ex, lambda: sim.replanner_alive is False, timeout=10)
+        assert time.perf_counter() - t0 <= LIVELINESS_LEASE_S + 2.0  # visible within the lease (+ DDS slack)
+        assert sim.sim.t > t_before and sim.sim.plan.plan_id == 0  # still flying its last valid plan
+    finally:
+        if how == "SIGSTOP":
+            os.kill(proc.pid, signal.SIGCONT)
+        proc.kill()
+        proc.wait(timeout=10)

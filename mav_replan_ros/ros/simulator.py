@@ -49,7 +49,11 @@ class SimulatorNode(Node):
         self.pub_imu = self.create_publisher(Imu, T.IMU, T.TOPICS[T.IMU][2])
         self.pub_orbit = self.create_publisher(T.TOPICS[T.ACHIEVED][1], T.ACHIEVED, T.TOPICS[T.ACHIEVED][2])
         self.create_subscription(T.TOPICS[T.INJECT][1], T.INJECT, self.on_inject, T.TOPICS[T.INJECT][2])
-        self.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        self.replanner_alive = None  # None: no replanner seen yet
+        self.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2],
+                                 event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_plan_liveliness))
         # start-up handshake: hold the clock at t = 0 until the graph listens (and, in a fault
         # scenario, until the injection has arrived), at most start_timeout_s of wall time
         self.wait_subs = int(g("wait_for_subscribers"))
@@ -78,6 +82,13 @@ class SimulatorNode(Node):
         self.sim.inject_fault(msg.eta, msg.at_time_s)
         self.wait_inject = False
         self.get_logger().info(f"fault injection accepted: eta {msg.eta:g} at {msg.at_time_s if msg.at_time_s >= 0 else self.sim.t:.2f} s")
+
+    def on_plan_liveliness(self, ev) -> None:
+        """The plan publishers' liveliness: a lost replanner is reported; the vehicle keeps its plan."""
+        alive = ev.alive_count > 0
+        if self.replanner_alive and not alive:
+            self.get_logger().error(f"replanner lost (no liveliness within the lease); flying plan {self.sim.plan.plan_id if self.sim.plan else '-'}")
+        self.replanner_alive = alive
 
     def on_plan(self, msg) -> None:
         if not msg.verified:
