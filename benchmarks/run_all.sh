@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Benchmark figures for the closing notes (prints; not a test). Run on an otherwise idle machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+B=.venv/bin/mav-replan
+OUT=${OUT:-benchmarks/out}
+mkdir -p "$OUT"
+echo "== machine"; nproc; python3 --version; uname -m
+echo "== bench (cold SJTR, four cases, median of 3)"; $B bench --repeat 3
+echo "== bench, frozen linearisation"; $B bench --repeat 1 --linearisation frozen || true
+echo "== compare (general vs SJTR, four cases)"; $B compare --markdown "$OUT/compare.md" --csv "$OUT/compare.csv"
+echo "== dataset throughput, 1 vs 2 workers (100 solves each)"
+rm -rf "$OUT/ds-w1" "$OUT/ds-w2"
+$B dataset --n 100 --seed 9 --out "$OUT/ds-w1" --workers 1 2>/dev/null
+$B dataset --n 100 --seed 9 --out "$OUT/ds-w2" --workers 2 2>/dev/null
