@@ -2,6 +2,7 @@
 
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""
+import itertools
 import os
 import subprocess
 import sys
@@ -22,10 +23,20 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from mav_replan_ros.ros import topics as T  # noqa: E402
 
 
+_DOMAINS = itertools.count()
+
+
+def fresh_domain() -> int:
+    """A domain id no earlier test of this process used (DDS participants of a shut-down context
+    can linger and match), distinct across pytest-xdist workers too (by pid)."""
+    return 1 + (os.getpid() % 8) * 25 + next(_DOMAINS) % 25
+
+
 @pytest.fixture
 def ctx():
     c = Context()
-    rclpy.init(context=c, domain_id=180 + os.getpid() % 40)
+    c.domain = fresh_domain()
+    rclpy.init(context=c, domain_id=c.domain)
     yield c
     rclpy.try_shutdown(context=c)
 
@@ -234,7 +245,7 @@ def test_r9_no_false_alarm_on_nominal_flights(cfg, seed, drag):
 
 # R13 security: with SROS2 enforcement and no keystore, node creation fails closed
 def test_r13_security_enforcement_fails_closed(tmp_path):
-    env = dict(os.environ, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce", ROS_SECURITY_KEYSTORE=str(tmp_path / "no-keystore"), ROS_DOMAIN_ID="230")
+    env = dict(os.environ, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce", ROS_SECURITY_KEYSTORE=str(tmp_path / "no-keystore"), ROS_DOMAIN_ID=str(fresh_domain()))
     code = "import rclpy; rclpy.init(); rclpy.create_node('secure_probe'); print('RAN UNSECURED')"
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode != 0
@@ -252,7 +263,7 @@ def test_r7_killed_recorder_loses_little(tmp_path):
     from mav_replan_ros.ros.replay import replan_check
 
     out = tmp_path / "killed.mcap"
-    dom = str(200 + os.getpid() % 20)
+    dom = str(fresh_domain())
     env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.recorder", "--ros-args", "-p", f"output:={out}", "-p", "flush_period_s:=0.5"], env=env)
     c = Context()
@@ -297,7 +308,7 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
     from mav_replan_ros.ros.qos import LIVELINESS_LEASE_S
     from mav_replan_ros.ros.simulator import SimulatorNode
 
-    dom = str(180 + os.getpid() % 40)
+    dom = str(ctx.domain)
     env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.replanner", "--ros-args", "-p", "warm_start:=none"], env=env)
     try:

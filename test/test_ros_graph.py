@@ -12,23 +12,20 @@ from mav_replan_ros.ros import topics as T  # noqa: E402
 from mav_replan_ros.ros.graph import GraphScenario, run  # noqa: E402
 
 
-@pytest.fixture(autouse=True)
-def isolated_domain(monkeypatch, worker_id="master"):
-    # each test on its own domain id (xdist workers get distinct ones too), localhost only
-    base = 150 + (os.getpid() % 50)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(base))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+def _domain(k: int) -> str:
+    # distinct per test and per xdist worker (pid), away from test_reliability's range
+    return str(201 + (os.getpid() % 8) * 4 + k)
 
 
 @pytest.fixture(scope="module")
 def fault_run(tmp_path_factory):
-    os.environ["ROS_DOMAIN_ID"] = str(120 + (os.getpid() % 30))
+    os.environ["ROS_DOMAIN_ID"] = _domain(0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     sc = GraphScenario(name="t-case1", t_fail_s=30.06, eta=0.4684, real_time_factor=20.0, warm_start="none", max_wall_s=150.0)
-    return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=True)
+    return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False)
 
 
-def test_single_process_graph_detects_replans_and_flies_the_plan(fault_run):
+def test_graph_detects_replans_and_flies_the_plan(fault_run):
     r = fault_run
     assert r.fault_event is not None
     assert 0.0 < r.fault_event["detection_time_s"] - 30.06 < 1.0  # detected within a second of sim time
@@ -72,7 +69,8 @@ def test_replay_replan_reaches_the_recorded_decision(fault_run):
     assert rows and all(r["same"] and r["verified"] for r in rows)
 
 
-def test_multi_process_launch_no_fault(tmp_path):
+def test_multi_process_launch_no_fault(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", _domain(1))
     sc = GraphScenario(name="t-nofault", t_fail_s=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
     r = run(sc, out_dir=tmp_path, single_process=False)
     assert r.fault_event is None and r.plans == []

@@ -4,7 +4,7 @@ from mav_replan_msgs.msg import FaultEvent, FaultInjection, OrbitDecision, Orbit
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from .qos import COMMAND, LATCHED, STREAM
+from .qos import COMMAND, LATCHED, PLAN_QOS, STREAM
 
 CLOCK = "/clock"
 STATE = "/mav/state"
@@ -22,7 +22,7 @@ TOPICS = {
     IMU: ("sensor_msgs/msg/Imu", Imu, STREAM),
     INJECT: ("mav_replan_msgs/msg/FaultInjection", FaultInjection, LATCHED),  # a late-matching simulator still gets it
     FAULT: ("mav_replan_msgs/msg/FaultEvent", FaultEvent, COMMAND),
-    PLAN: ("mav_replan_msgs/msg/Plan", Plan, LATCHED),
+    PLAN: ("mav_replan_msgs/msg/Plan", Plan, PLAN_QOS),
     DECISION: ("mav_replan_msgs/msg/OrbitDecision", OrbitDecision, LATCHED),
     ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),
     DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, COMMAND),
