@@ -121,8 +121,6 @@ def cmd_compare(args) -> int:
     else:
         faults = [(f"Case {k}", fault_from_case(cfg, k)) for k in sorted(cfg.cases)]
     comps = []
-    from .compare import Comparison  # noqa: F401  (for type readers)
-
     for i, (label, fault) in enumerate(faults, 1):
         comps += run_comparisons(cfg, [(label, fault)])
         if len(faults) > 1:

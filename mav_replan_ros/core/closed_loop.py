@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .detection import DetectorParams, FaultDetector, FaultEstimate
-from .flight import BurnPhase
 from .guidance import Replanner, predict_state
 from .nominal import load_nominal_phases
 from .orbit import OrbitState
@@ -45,10 +44,6 @@ class ScenarioResult:
     history: dict = field(default_factory=dict)
 
 
-def phases_of(plan: Plan) -> list[BurnPhase]:
-    return plan.phases
-
-
 def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) -> ScenarioResult:
     rng = np.random.default_rng(sc.seed)
     sim = VehicleSim.at_launch(cfg, ActivePlan(0, load_nominal_phases()), drag_scale=sc.drag_scale)
@@ -70,13 +65,13 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
             e = det.update(sim.t, f, sim.r, sim.v, sim.m, sim.phase)
             if e is not None:
                 est = e
-                p = _replan(cfg, rp, sim, est, sc.lead_s, None)
+                p = _replan(cfg, rp, sim, est, sc.lead_s, None, len(plans) + 1)
                 if p is not None:
                     plans.append(p)
                     refine_at = sim.t + sc.refine_after_s if sc.refine_after_s else None
             elif refine_at is not None and sim.t >= refine_at and sim.phase == "ascent":
                 refine_at = None
-                p = _replan(cfg, rp, sim, est, sc.lead_s, plans[-1])
+                p = _replan(cfg, rp, sim, est, sc.lead_s, plans[-1], len(plans) + 1)
                 if p is not None:
                     plans.append(p)
         hist["t"].append(sim.t)
@@ -87,7 +82,7 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
     return ScenarioResult(est, plans, sim.orbit(), sim.phase, sim.m, hist)
 
 
-def _replan(cfg, rp: Replanner, sim: VehicleSim, est: FaultEstimate, lead: float, previous: Plan | None) -> Plan | None:
+def _replan(cfg, rp: Replanner, sim: VehicleSim, est: FaultEstimate, lead: float, previous: Plan | None, plan_id: int) -> Plan | None:
     from .errors import InputError
 
     try:
@@ -96,10 +91,6 @@ def _replan(cfg, rp: Replanner, sim: VehicleSim, est: FaultEstimate, lead: float
     except InputError:
         return None
     if plan.verified:  # only verified plans are flown
-        sim.set_plan(ActivePlan(len(rp_plans(sim)) + 1, plan.phases))
+        sim.set_plan(ActivePlan(plan_id, plan.phases))
         return plan
     return None
-
-
-def rp_plans(sim: VehicleSim) -> list:
-    return [sim.plan] + list(sim.queued)
