@@ -76,3 +76,4 @@ def test_multi_process_launch_no_fault(tmp_path, monkeypatch):
     assert r.fault_event is None and r.plans == []
     assert r.achieved is not None and abs(r.achieved["altitude_km"] - 300.0) < 1.0
     assert all(code == 0 for code in r.exit_codes.values()), r.exit_codes
+

@@ -39,6 +39,7 @@ class GraphScenario:
     refine_after_s: float = 15.0
     warm_start: str = "network"
     max_wall_s: float = 180.0
+    stop_after_decision: bool = False  # a short scenario: end once the decision is out
 
     @classmethod
     def load(cls, path: str | os.PathLike | None) -> "GraphScenario":
@@ -218,7 +219,7 @@ def _run_single(sc, params, result, record) -> None:
         ex = MultiThreadedExecutor(num_threads=4, context=ctx)
         for n in nodes:
             ex.add_node(n)
-        _spin_until(ex, lambda: mon.done, time.perf_counter() + sc.max_wall_s)
+        _spin_until(ex, lambda: mon.done or (sc.stop_after_decision and result.decision is not None), time.perf_counter() + sc.max_wall_s)
         _spin_until(ex, lambda: False, time.perf_counter() + 0.3)  # let the last messages reach the recorder
         ex.shutdown()
     finally:

@@ -21,7 +21,7 @@ TOPICS = {
     STATE: ("mav_replan_msgs/msg/VehicleState", VehicleState, STREAM),
     IMU: ("sensor_msgs/msg/Imu", Imu, STREAM),
     INJECT: ("mav_replan_msgs/msg/FaultInjection", FaultInjection, LATCHED),  # a late-matching simulator still gets it
-    FAULT: ("mav_replan_msgs/msg/FaultEvent", FaultEvent, COMMAND),
+    FAULT: ("mav_replan_msgs/msg/FaultEvent", FaultEvent, LATCHED),  # once per fault: late-matching subscribers get it too
     PLAN: ("mav_replan_msgs/msg/Plan", Plan, PLAN_QOS),
     DECISION: ("mav_replan_msgs/msg/OrbitDecision", OrbitDecision, LATCHED),
     ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),
