@@ -263,14 +263,16 @@ def _run_multi(sc, params, result, record, env) -> None:
         _spin_until(ex, lambda: False, time.perf_counter() + 0.5)
         mon_node.destroy_node()
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        # clean shutdown: SIGINT, then SIGTERM, then SIGKILL; every child is reaped
+        for sig, grace in ((signal.SIGINT, 10.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            alive = [p for p in procs.values() if p.poll() is None]
+            for p in alive:
+                p.send_signal(sig)
+            for p in alive:
+                try:
+                    p.wait(timeout=grace)
+                except subprocess.TimeoutExpired:
+                    pass
         rclpy.try_shutdown(context=ctx)
     result.exit_codes = {k: p.returncode for k, p in procs.items()}
 
