@@ -2,6 +2,9 @@
 nodes: 100                              # CGL nodes per phase: N (N + 1 points)
 trust_region:
   initial: {u: 0.5, t_s: 6.0}           # radii on u1/u3 (each component) and t2f/t3f
+  # radii for a guess of the whole solution near the optimum (the neighbour fit, the previous
+  # plan): a cold-sized region first costs 2-4 rejected steps there (measured, issue 4)
+  initial_warm: {u: 0.02, t_s: 0.5}
   min:     {u: 1.0e-4, t_s: 0.01}
   max:     {u: 1.0, t_s: 120.0}         # the time radius may grow well past 6 s (PROBLEM.md)
   shrink: 0.5
@@ -39,9 +42,15 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # burn (1086 s), so abs = 1e-4 is 0.11 s of stage-2 burn (28 g of propellant), the
 # paper's own 0.1 s time tolerance; on a penalised
 # merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-6 is centimetres at most.
-stationary: {abs: 1.0e-4, rel: 1.0e-6}
+# early_exit: also converged after an interior step the model predicted to within that threshold
+# (what is left to gain is then below it too; saves the one confirming subproblem).
+stationary: {abs: 1.0e-4, rel: 1.0e-6, early_exit: true}
 clarabel:
   iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases
+  # gap and feasibility tolerance of each subproblem. 1e-8 (Clarabel's default) costs more
+  # interior-point iterations and, with the 1e7 penalty weights, ends some subproblems inexact,
+  # which stalled 5 % of 40 random cold solves; 1e-5 converged all 40, final masses within 0.03 kg.
+  tol: 1.0e-5
 weights_in_objective: true
 # The solver's density goes to zero continuously at 120 km over this taper (see dynamics.Model).
 density_taper_km: 2.0
@@ -49,3 +58,8 @@ density_taper_km: 2.0
 # smoothest plan where the terminal rows leave the directions free (type A); ~1e-5 of merit on a
 # smooth profile, i.e. ~0.01 s of burn.
 smoothing: 1.0e-5
+# Subproblem term -eps * sum_j uhat_j . u_j (uhat: the iterate's directions): zero pull along the
+# sphere at u = uhat, a push outward onto |u| = 1 only. Keeps the lossless relaxation tight with
+# the loose conic tolerance: max | |u| - 1 | went from up to 0.18 (a non-throttleable thrust
+# "throttled") to 4.5e-5 on 16 faults, all verified, masses within 0.05 kg. Not part of the merit.
+radial_reward: 1.0e-4

@@ -68,11 +68,11 @@ def summary(plan) -> str:
     ph = {p["name"]: p for p in d["phases"]}
     title = "general method (downgrade P4 -> P3 -> P2)" if plan.method == "general" else "SJTR replan"
     lines = [
-        f"{title}: fault at t = {f['t_fail_s']:.2f} s, eta = {f['eta']:.4f} "
-        f"(state at t = {d['initial_state']['t_s']:.2f} s, m = {d['initial_state']['m_kg']:.2f} kg)",
+        (f"{title}: fault at t = {f['t_fail_s']:.2f} s, eta = {f['eta']:.4f} "
+         f"(state at t = {d['initial_state']['t_s']:.2f} s, m = {d['initial_state']['m_kg']:.2f} kg)"),
         f"decision:  {plan.orbit_type} - {ORBIT_TYPE_NAMES[plan.orbit_type]}",
-        f"solver:    {plan.status} after {plan.iterations} iterations in {plan.solve_time:.3f} s "
-        f"(build {d['timing']['build_s']:.3f} s, conic {d['timing']['conic_s']:.3f} s)" + (f"; {plan.message}" if plan.message else ""),
+        (f"solver:    {plan.status} after {plan.iterations} iterations in {plan.solve_time:.3f} s "
+         f"(build {d['timing']['build_s']:.3f} s, conic {d['timing']['conic_s']:.3f} s)" + (f"; {plan.message}" if plan.message else "")),
     ]
     v = d["verification"]
     if v is not None:
@@ -81,10 +81,10 @@ def summary(plan) -> str:
             f"{v['velocity_error_mps']:.3f} m/s{'; ' + v['reason'] if v['reason'] else ''})"
         )
     lines += [
-        f"phases:    ascent {ph['ascent']['t_s'][0]:.2f}-{ph['ascent']['t_s'][-1]:.2f} s at {ph['ascent']['thrust_N']:.0f} N; "
-        f"coast to {ph['coast']['t_s'][-1]:.2f} s; orbit burn {ph['orbit']['t_s'][0]:.2f}-{ph['orbit']['t_s'][-1]:.2f} s",
-        f"final:     altitude {fin['altitude_km']:.3f} km, e {fin['eccentricity']:.5f}, i {fin['inclination_deg']:.4f} deg, "
-        f"RAAN {fin['raan_deg']:.4f} deg, mass {fin['m_kg']:.3f} kg",
+        (f"phases:    ascent {ph['ascent']['t_s'][0]:.2f}-{ph['ascent']['t_s'][-1]:.2f} s at {ph['ascent']['thrust_N']:.0f} N; "
+         f"coast to {ph['coast']['t_s'][-1]:.2f} s; orbit burn {ph['orbit']['t_s'][0]:.2f}-{ph['orbit']['t_s'][-1]:.2f} s"),
+        (f"final:     altitude {fin['altitude_km']:.3f} km, e {fin['eccentricity']:.5f}, i {fin['inclination_deg']:.4f} deg, "
+         f"RAAN {fin['raan_deg']:.4f} deg, mass {fin['m_kg']:.3f} kg"),
         f"deviation: dh {fin['delta_h_km']:+.3f} km, di {fin['delta_i_deg']:+.4f} deg, dRAAN {fin['delta_raan_deg']:+.4f} deg",
     ]
     for s in d.get("steps", []):
@@ -157,7 +157,12 @@ def cmd_solve(args) -> int:
 def _warm_start(args):
     import logging
 
-    from .core.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS, NeighbourWarmStart, NetworkWarmStart
+    from .core.warmstart import (
+        DEFAULT_MODEL,
+        DEFAULT_NEIGHBOURS,
+        NeighbourWarmStart,
+        NetworkWarmStart,
+    )
 
     logging.basicConfig(format="mav-replan: warning: %(message)s", level=logging.WARNING)
     if args.warm_start == "network":

@@ -44,6 +44,8 @@ def run_comparisons(cfg, labelled_faults) -> list[Comparison]:
 def _orbit_vals(plan: Plan):
     v = plan.verification
     o = v.orbit if v is not None else plan.final_orbit
+    if o is None:
+        return plan.final_mass, float("nan"), float("nan"), float("nan")
     d = o.as_dict()
     return plan.final_mass, d["delta_h_km"], d["delta_i_deg"], d["delta_raan_deg"]
 

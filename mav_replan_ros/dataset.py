@@ -66,8 +66,8 @@ def write_shard(path: Path, records: list[dict]) -> None:
 
 def read_dataset(directory: str | os.PathLike):
     """All complete shards of a dataset as one pyarrow Table."""
-    import pyarrow.parquet as pq
     import pyarrow as pa
+    import pyarrow.parquet as pq
 
     d = Path(directory)
     files = sorted(d.glob("shard-*.parquet"))

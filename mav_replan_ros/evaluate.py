@@ -16,7 +16,7 @@ TYPE_COLOURS = {"A": "tab:green", "B": "tab:blue", "C": "tab:orange", "D": "tab:
 
 
 def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DEFAULT_NEIGHBOURS, baseline=0, workers=2, scheduler=None, shard_size=25, config_dir=None, progress=True):
-    kwargs = dict(variants=list(variants), model=str(model), neighbours=str(neighbours), baseline_upto=int(baseline))
+    kwargs = {"variants": list(variants), "model": str(model), "neighbours": str(neighbours), "baseline_upto": int(baseline)}
     stats = run_sharded(evaluate_shard, kwargs, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "evaluate",
                         manifest_extra={"variants": list(variants), "baseline": int(baseline), "model": Path(model).name, "neighbours": Path(neighbours).name})
     return stats, summarise(out, variants)

@@ -33,7 +33,7 @@ def load_training_arrays(data_dir):
     u1 = np.stack(t["u1"].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3)
     u3 = np.stack(t["u3"].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3)
     t1 = t["t1f_s"].to_numpy()[ok]
-    return X, Y, u1, u3, t1, int(len(ok))
+    return X, Y, u1, u3, t1, len(ok)
 
 
 def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, batch=128, lr=0.01, hidden=64, progress=True) -> dict:
@@ -76,7 +76,7 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
         x_mean=x_mean, x_std=x_std, y_mean=y_mean, y_std=y_std,
         x_min=X[tr].min(0), x_max=X[tr].max(0),
         meta={"inputs": list(INPUT_COLUMNS), "outputs": list(OUTPUT_COLUMNS), "hidden": [hidden, hidden], "activation": "sigmoid",
-              "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "train_records": int(len(tr)), "test_records": int(len(te)),
+              "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "train_records": len(tr), "test_records": len(te),
               "dataset": str(data_dir)},
     )
     with torch.no_grad():
@@ -84,7 +84,7 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     y_np = model.predict(X[te])
     err = y_np - Y[te]
     report = {
-        "records": n_all, "usable": int(len(X)), "train": int(len(tr)), "test": int(len(te)),
+        "records": n_all, "usable": len(X), "train": len(tr), "test": len(te),
         "test_mae_s": np.abs(err).mean(0).tolist(), "test_p95_abs_s": np.percentile(np.abs(err), 95, axis=0).tolist(),
         "numpy_vs_torch_max_abs_s": float(np.max(np.abs(y_np - y_torch))),
         "final_train_loss": history[-1], "train_time_s": time.perf_counter() - t_start,
@@ -94,7 +94,7 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     model.save(out)
     if neighbours_out:
         NeighbourWarmStart.save(neighbours_out, X[tr], Y[tr, 0] - t1[tr], Y[tr, 1] - Y[tr, 0], u1[tr], u3[tr], degree=15,
-                                meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": int(len(tr))})
+                                meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": len(tr)})
     if figure:
         error_histograms(err, figure)
     Path(str(out) + ".json").write_text(json.dumps(report, indent=1))

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import case_fault
+
 from mav_replan_ros.core.baseline import GeneralReplanner
 from mav_replan_ros.core.problem import PhaseSetup
 from mav_replan_ros.core.terminal import _plane_elements, p2_spec
@@ -60,7 +60,7 @@ def test_p4_case2_needs_more_propellant_than_available(cfg, general_plans):
 
 def _fd_jac(fn, r, v, ps):
     x = np.concatenate([r, v])
-    f0, J = fn(r, v, ps)
+    _, J = fn(r, v, ps)
     fd = np.zeros_like(J)
     for k in range(6):
         h = 1e-7 * max(1.0, abs(x[k]))

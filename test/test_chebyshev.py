@@ -5,7 +5,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.polynomial import chebyshev as C
 
-from mav_replan_ros.core.chebyshev import barycentric, cgl_nodes, cheb_ops, values_to_coefficients
+from mav_replan_ros.core.chebyshev import (
+    barycentric,
+    cgl_nodes,
+    cheb_ops,
+    values_to_coefficients,
+)
 
 
 def test_nodes_are_cgl():

@@ -1,4 +1,5 @@
 """The command line: the plan contract, and one clear line (never a traceback) for bad input."""
+import itertools
 import json
 import subprocess
 import sys
@@ -15,7 +16,7 @@ def _run(capsys, *argv):
 
 
 def test_solve_case_json_contract(capsys):
-    rc, out, err = _run(capsys, "solve", "--case", "2", "--json")
+    rc, out, _ = _run(capsys, "solve", "--case", "2", "--json")
     assert rc == 0
     d = json.loads(out)
     for key in ("method", "orbit_type", "converged", "verified", "iterations", "solve_time_s", "fault", "initial_state", "phases", "final", "verification"):
@@ -28,7 +29,7 @@ def test_solve_case_json_contract(capsys):
     assert len(asc["u"]) == len(asc["t_s"]) == 101 and "u" not in coast
     assert orb["drop_mass_kg"] == pytest.approx(27.6)
     times = asc["t_s"] + coast["t_s"] + orb["t_s"]
-    assert all(b >= a for a, b in zip(times, times[1:]))
+    assert all(b >= a for a, b in itertools.pairwise(times))
     assert asc["isp_s"] == pytest.approx(293.0) and orb["isp_s"] == pytest.approx(315.0)
     for k in ("r_m", "v_mps", "m_kg", "altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg"):
         assert k in d["final"] and k in d["verification"]
@@ -82,7 +83,7 @@ def test_bad_arguments_one_line(capsys, argv, message):
     with pytest.raises(SystemExit) as exc_info:
         rc = main(argv)
         raise SystemExit(rc)
-    out, err = capsys.readouterr()
+    _, err = capsys.readouterr()
     assert exc_info.value.code == 2
     assert message in err
     assert len(err.strip().splitlines()) == 1
@@ -118,7 +119,7 @@ def test_bad_state_files_one_line(capsys, tmp_path, cfg, content, message):
     f = tmp_path / "s.json"
     text = content if isinstance(content, str) else json.dumps(content(cfg)).replace("NaN", "NaN")
     f.write_text(text)
-    rc, out, err = _run(capsys, "solve", "--state-file", str(f))
+    rc, _, err = _run(capsys, "solve", "--state-file", str(f))
     assert rc == 2
     assert message in err, err
     assert len(err.strip().splitlines()) == 1
@@ -138,6 +139,6 @@ def test_bad_config_directory(capsys, tmp_path):
 def test_console_script_prints_no_traceback():
     """The installed entry point, as a user runs it."""
     exe = [sys.executable, "-m", "mav_replan_ros.cli", "solve", "--t-fail", "20", "--eta", "1.5"]
-    r = subprocess.run(exe, capture_output=True, text=True, timeout=60)
+    r = subprocess.run(exe, capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode == 2
     assert r.stderr.strip() == "mav-replan: error: eta must be in [0, 1], got 1.5"

@@ -4,7 +4,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mav_replan_ros.core.dynamics import Model, Scaling, accel, accel_jacobians, density, state_derivative
+from mav_replan_ros.core.dynamics import (
+    Model,
+    Scaling,
+    accel,
+    accel_jacobians,
+    density,
+    state_derivative,
+)
 
 
 def _states(cfg, rng, n, alt_km):
@@ -46,7 +53,7 @@ def test_drag_jacobian_is_not_trivially_zero(cfg, rng):
     sc = Scaling.from_config(cfg)
     mod = Model.from_mars(cfg.mars).scaled(sc)
     r, v, u, m = _states(cfg, rng, 3, 5.0)
-    Gr, Gv, _, _ = accel_jacobians(mod, r / sc.length, v / sc.speed, u, m / sc.mass, 0.0)
+    _, Gv, _, _ = accel_jacobians(mod, r / sc.length, v / sc.speed, u, m / sc.mass, 0.0)
     assert np.max(np.abs(Gv)) > 1e-3
 
 

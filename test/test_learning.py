@@ -3,8 +3,8 @@ import logging
 
 import numpy as np
 import pytest
-
 from conftest import case_fault
+
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.plan import replan
 from mav_replan_ros.core.warmstart import MLP, NeighbourWarmStart, NetworkWarmStart
@@ -136,3 +136,69 @@ def test_corrupt_model_file_falls_back(cfg, tmp_path):
     bad.write_bytes(b"not an npz")
     ws = NetworkWarmStart(bad)
     assert ws.model is None and "unusable" in ws.error
+
+
+def _synthetic_table(path, rng, n=400, degree=3):
+    """A neighbour table whose solution is linear in (t_fail, eta): the local fit must be exact."""
+    t = rng.uniform(0, 62, n)
+    e = rng.uniform(0.15, 0.5, n)
+    x = np.column_stack([rng.normal(size=(n, 7)), t, e])
+    coast = 100.0 + 2.0 * t - 50.0 * e
+    burn = 150.0 - 0.5 * t + 80.0 * e
+    tau = np.cos(np.pi * np.arange(11) / 10)[::-1]
+    base = np.column_stack([np.ones_like(tau), tau, tau**2])
+    u1 = [base * (1.0 + 0.01 * ti) + ei for ti, ei in zip(t, e, strict=True)]
+    u3 = [base[:, ::-1] * (1.0 - 0.2 * ei) for ei in e]
+    NeighbourWarmStart.save(path, x, coast, burn, u1, u3, degree, {"source": "synthetic"})
+    return lambda tq, eq: (100.0 + 2.0 * tq - 50.0 * eq, 150.0 - 0.5 * tq + 80.0 * eq)
+
+
+def test_neighbour_fit_is_exact_on_linear_data_and_better_than_nearest(tmp_path, rng):
+    truth = _synthetic_table(tmp_path / "lin.npz", rng)
+    fit8 = NeighbourWarmStart(tmp_path / "lin.npz", k=8)
+    nearest = NeighbourWarmStart(tmp_path / "lin.npz", k=1)
+    for tq, eq in [(12.3, 0.21), (40.0, 0.44), (55.5, 0.3)]:
+        coast, burn, c1, _ = fit8.fit(np.array([tq, eq]))
+        assert coast == pytest.approx(truth(tq, eq)[0], abs=1e-3)  # float32 coefficients, float64 times
+        assert burn == pytest.approx(truth(tq, eq)[1], abs=1e-3)
+        n_coast = nearest.fit(np.array([tq, eq]))[0]
+        assert abs(n_coast - truth(tq, eq)[0]) > abs(coast - truth(tq, eq)[0])
+        assert c1.shape == fit8.c1[0].shape
+
+
+def test_neighbour_rejects_bad_k_and_out_of_range_faults(cfg, solver, trained, caplog):
+    with pytest.raises(ValueError):
+        NeighbourWarmStart(trained[1], k=0)
+    ws = NeighbourWarmStart(trained[1])
+    from mav_replan_ros.core.inputs import fault_from_nominal
+
+    with caplog.at_level(logging.WARNING, logger="mav_replan_ros.warmstart"):
+        plan = replan(cfg, fault_from_nominal(cfg, 20.0, 0.8), solver=solver, warm_start=ws)  # eta outside [0.15, 0.5]
+    info = plan.extra["warm_start"]
+    assert info["used"] is False and "outside the range of the neighbour table" in info["reason"]
+    assert plan.converged
+
+
+def test_neighbour_guess_for_a_later_state_takes_the_tail_of_the_ascent(cfg, solver, tmp_path, rng):
+    """A replan from a state flown on after the fault: the ascent guess is the table profile on
+    the remaining part of the ascent, not the whole profile squeezed into it."""
+    from mav_replan_ros.core.guidance import predict_state
+    from mav_replan_ros.core.inputs import fault_from_nominal
+    from mav_replan_ros.core.nominal import load_nominal_phases
+    from mav_replan_ros.core.problem import PhaseSetup
+    from mav_replan_ros.core.warmstart import chebyshev_expand
+
+    _synthetic_table(tmp_path / "lin.npz", rng)
+    ws = NeighbourWarmStart(tmp_path / "lin.npz")
+    f = fault_from_nominal(cfg, 30.0, 0.3)
+    later = predict_state(cfg, f.t, f.r, f.v, f.m, 0.3, 30.0, load_nominal_phases()[0], 10.0)
+    g0, _ = ws.guess(PhaseSetup.build(cfg, f), solver.ops)
+    ps1 = PhaseSetup.build(cfg, later)
+    g1, _ = ws.guess(ps1, solver.ops)
+    assert g0.close and g1.close
+    a = (later.t - 30.0) / (later.t - 30.0 + ps1.t1 * ps1.scale.time)
+    c1 = ws.fit(np.array([30.0, 0.3]))[2]
+    want = chebyshev_expand(c1, np.array([-1.0 + 2.0 * a]))[0]
+    assert np.allclose(g1.u1[0], want / np.linalg.norm(want), atol=1e-9)
+    assert np.allclose(g1.u1[-1], g0.u1[-1], atol=1e-9)  # both end at burn-out
+    assert not np.allclose(g1.u1[0], g0.u1[0], atol=1e-3)

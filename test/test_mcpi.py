@@ -6,7 +6,11 @@ import pytest
 from mav_replan_ros.core.chebyshev import cheb_ops
 from mav_replan_ros.core.dynamics import Model, Scaling
 from mav_replan_ros.core.flight import BurnPhase, fly
-from mav_replan_ros.core.mcpi import PicardDivergence, phase_sensitivity, propagate_phase
+from mav_replan_ros.core.mcpi import (
+    PicardDivergence,
+    phase_sensitivity,
+    propagate_phase,
+)
 
 
 @pytest.fixture
@@ -18,7 +22,7 @@ def setup(cfg, rng):
     thrust = c.eta * s1.thrust / sc.force
     mdot = c.eta * s1.thrust / (s1.isp * cfg.mars.g0) / sc.mass_flow
     u = np.tile(np.array([0.5, -0.3, 0.6]), (101, 1)) + 0.05 * rng.standard_normal((101, 3))
-    return dict(sc=sc, mod=mod, r0=c.r / sc.length, v0=c.v / sc.speed, m0=c.m / sc.mass, thrust=thrust, mdot=mdot, u=u, h=35.0 / sc.time)
+    return {"sc": sc, "mod": mod, "r0": c.r / sc.length, "v0": c.v / sc.speed, "m0": c.m / sc.mass, "thrust": thrust, "mdot": mdot, "u": u, "h": 35.0 / sc.time}
 
 
 def _final(ops, s, **over):

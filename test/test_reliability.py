@@ -10,18 +10,17 @@ import time
 
 import numpy as np
 import pytest
+from conftest import case_fault
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import case_fault
 from mav_replan_ros.core.plan import replan, verify
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 
-from mav_replan_ros.ros import topics as T  # noqa: E402
-
+from mav_replan_ros.ros import topics as T
 
 _DOMAINS = itertools.count()
 
@@ -168,7 +167,7 @@ def test_r10_injection_is_gated_and_validated(ctx):
         m = T.TOPICS[T.INJECT][1]()
         m.eta, m.at_time_s = bad, 6.0
         drv.pub_inject.publish(m)
-        assert spin_until(ex, lambda: on.rejected["injection"] == k)
+        assert spin_until(ex, lambda k=k: on.rejected["injection"] == k)
     assert on.sim.pending_fault == (5.0, 0.3)  # bad requests change nothing
 
 
@@ -191,9 +190,9 @@ def test_r2_verification_rejects_corrupted_plans(cfg, solver):
 @settings(max_examples=40, deadline=None)
 @given(n=st.integers(0, 8), m=st.integers(0, 30), bad=st.sampled_from(["ok", "nan", "order", "names"]))
 def test_r3_plan_message_validation(n, m, bad):
-    from mav_replan_ros.ros.conversions import phases_from_msg
-
     from mav_replan_msgs.msg import PlanPhase
+
+    from mav_replan_ros.ros.conversions import phases_from_msg
 
     msg = T.TOPICS[T.PLAN][1]()
     for name in ("ascent", "coast", "orbit"):
@@ -204,13 +203,13 @@ def test_r3_plan_message_validation(n, m, bad):
         if bad == "order":
             ph.t_s = ph.t_s[::-1]
         if name != "coast":
-            u = np.ones(3 * k if m % 2 == 0 else m)
+            u = np.ones(3 * k if m % 2 == 0 else m)  # odd m: an arbitrary length, valid only if 3k
             if bad == "nan":
                 u[0] = np.nan
             ph.u = list(u)
             ph.thrust_n, ph.isp_s = 800.0, 315.0
         msg.phases.append(ph)
-    ok = bad == "ok" and m % 2 == 0
+    ok = bad == "ok" and (m % 2 == 0 or m == 3 * (n + 2))
     if ok:
         assert len(phases_from_msg(msg, 9.80665)) == 3
     else:
@@ -247,7 +246,7 @@ def test_r9_no_false_alarm_on_nominal_flights(cfg, seed, drag):
 def test_r13_security_enforcement_fails_closed(tmp_path):
     env = dict(os.environ, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce", ROS_SECURITY_KEYSTORE=str(tmp_path / "no-keystore"), ROS_DOMAIN_ID=str(fresh_domain()))
     code = "import rclpy; rclpy.init(); rclpy.create_node('secure_probe'); print('RAN UNSECURED')"
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode != 0
     assert "RAN UNSECURED" not in r.stdout
 
@@ -279,7 +278,7 @@ def test_r7_killed_recorder_loses_little(tmp_path):
         for _ in range(300):  # 30 s of sim time at 10 Hz, paced by the executor (no sleeps)
             t += 0.1
             m = Clock()
-            m.clock.sec, m.clock.nanosec = int(t), int(round((t - int(t)) * 1e9)) % 1_000_000_000
+            m.clock.sec, m.clock.nanosec = int(t), round((t - int(t)) * 1e9) % 1_000_000_000
             pc.publish(m)
             s = T.TOPICS[T.STATE][1]()
             s.t_s = t

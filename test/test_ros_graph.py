@@ -8,8 +8,8 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from mav_replan_ros.ros import topics as T  # noqa: E402
-from mav_replan_ros.ros.graph import GraphScenario, run  # noqa: E402
+from mav_replan_ros.ros import topics as T
+from mav_replan_ros.ros.graph import GraphScenario, run
 
 
 def _domain(k: int) -> str:
@@ -80,3 +80,29 @@ def test_multi_process_launch_no_fault(tmp_path, monkeypatch):
     assert r.achieved is not None and abs(r.achieved["altitude_km"] - 300.0) < 1.0
     assert all(code is not None for code in r.exit_codes.values()), r.exit_codes  # every process ended
 
+
+
+def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
+    """All nodes in this process, on one isolated context (own domain id, localhost discovery):
+    the fault is detected, a verified plan and its decision arrive, and the simulator flies it."""
+    import numpy as np
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", _domain(2))
+    sc = GraphScenario(name="t-single", t_fail_s=36.78, eta=0.2412, real_time_factor=20.0, stop_after_decision=True, max_wall_s=120.0)
+    r = run(sc, out_dir=tmp_path, single_process=True)
+    assert r.fault_event is not None
+    assert 0.0 < r.fault_event["detection_time_s"] - 36.78 < 1.0
+    assert abs(r.fault_event["estimated_eta"] - 0.2412) < 0.01
+    assert r.plans and all(p["verified"] for p in r.plans)
+    assert r.decision is not None and r.decision["verified"] and r.decision["orbit_type"] == "B"
+    # the simulator follows the plan: its thrust direction is the plan's, from the plan's start (or
+    # from its arrival, if it came late and was joined) on
+    first = r.plans[0]
+    ascent = r.plan_phases[first["plan_id"]][0]
+    start = max(first["initial_time_s"], r.plan_received_sim_s[0]) + 0.3
+    flown = [(t, np.array(d)) for t, d in r.flown if start <= t <= ascent.tf - 0.2]
+    assert len(flown) >= 10, "too few states flown on the plan"
+    err = max(float(np.linalg.norm(d - ascent.direction(t)[0])) for t, d in flown)
+    assert err < 1e-6, err
+    # and before the plan, the nominal ascent (a different direction): the check can fail
+    assert any(float(np.linalg.norm(np.array(d) - ascent.direction(t)[0])) > 1e-3 for t, d in r.flown if t < first["initial_time_s"] - 1.0)

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import case_fault
+
 from mav_replan_ros.core.guess import cold_guess
 from mav_replan_ros.core.problem import PhaseSetup
 

@@ -1,5 +1,6 @@
 """The solver ends with a clear status instead of hanging or pretending."""
 from conftest import case_fault
+
 from mav_replan_ros.core.plan import replan
 from mav_replan_ros.core.sjtr import SJTRSolver
 

@@ -5,4 +5,4 @@ real_time_factor: 20.0
 seed: 0
 lead_s: 2.0          # least replanner look-ahead [s of sim time]; it grows with the measured sim rate
 refine_after_s: 15.0 # one refinement replan this long after the first
-warm_start: network
+warm_start: neighbour

@@ -25,6 +25,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from .orbit import classify
 from .params import Config
 from .plan import Plan, result_to_plan
@@ -88,25 +90,29 @@ class GeneralReplanner:
             v = plan.verification
             return v.orbit if (v is not None and v.ok) else None
 
+        def mass_of(plan) -> float:  # the verified final mass [kg]; -inf without a verification
+            v = plan.verification
+            return float(v.final[6]) if v is not None else -np.inf
+
         # Step 1: P4
         p4 = self._step("P4", fault)
         o = orbit_of(p4)
         floor = cfg.vehicle.final_mass_floor - 1e-6
-        ok4 = o is not None and classify(cfg, o) == "A" and p4.verification.final[6] >= floor
+        ok4 = o is not None and classify(cfg, o) == "A" and mass_of(p4) >= floor
         record("P4", p4, ok4)
         if ok4:
             return self._finish(p4, "A", steps, t0)
         # Step 2: P3
         p3 = self._step("P3", fault)
         o = orbit_of(p3)
-        ok3 = o is not None and abs(o.delta_h) <= c.altitude_tol and o.eccentricity <= c.eccentricity_tol and p3.verification.final[6] >= floor
+        ok3 = o is not None and abs(o.delta_h) <= c.altitude_tol and o.eccentricity <= c.eccentricity_tol and mass_of(p3) >= floor
         record("P3", p3, ok3)
         if ok3:
             return self._finish(p3, classify(cfg, o), steps, t0)
         # Step 3: P2
         p2 = self._step("P2", fault)
         o = orbit_of(p2)
-        ok2 = o is not None and o.eccentricity <= c.eccentricity_tol and p2.verification.final[6] >= floor
+        ok2 = o is not None and o.eccentricity <= c.eccentricity_tol and mass_of(p2) >= floor
         record("P2", p2, ok2)
         if ok2 and o.altitude >= cfg.mission.safe_altitude:
             return self._finish(p2, "C", steps, t0)

@@ -31,7 +31,8 @@ class Scenario:
     seed: int = 0
     lead_s: float = 5.0
     refine_after_s: float | None = 15.0  # one refinement replan this long after the first
-    detector: DetectorParams = DetectorParams()
+    detector: DetectorParams = field(default_factory=DetectorParams)
+    detection_only: bool = False  # no replanning; end at the detection or at stage-1 burn-out
 
 
 @dataclass
@@ -56,20 +57,24 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
     refine_at = None
     imu_period = 1.0 / sc.imu_rate_hz
     next_imu = 0.0
-    hist = {"t": [], "alt": [], "speed": [], "mass": [], "u": []}
+    hist: dict[str, list] = {"t": [], "alt": [], "speed": [], "mass": [], "u": []}
     while sim.phase not in ("done", "impact") and sim.t < 2000.0:
+        if sc.detection_only and (est is not None or sim.phase != "ascent"):
+            break
         sim.step(min(sc.dt, imu_period))
         if sim.t + 1e-12 >= next_imu:
             next_imu += imu_period
             f = sim.specific_force() + rng.normal(0.0, sc.imu_noise, 3) + sc.imu_bias
             e = det.update(sim.t, f, sim.r, sim.v, sim.m, sim.phase)
-            if e is not None:
+            if e is not None and sc.detection_only:
+                est = e
+            elif e is not None:
                 est = e
                 p = _replan(cfg, rp, sim, est, sc.lead_s, None, len(plans) + 1)
                 if p is not None:
                     plans.append(p)
                     refine_at = sim.t + sc.refine_after_s if sc.refine_after_s else None
-            elif refine_at is not None and sim.t >= refine_at and sim.phase == "ascent":
+            elif est is not None and refine_at is not None and sim.t >= refine_at and sim.phase == "ascent":
                 refine_at = None
                 p = _replan(cfg, rp, sim, est, sc.lead_s, plans[-1], len(plans) + 1)
                 if p is not None:
@@ -85,6 +90,8 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
 def _replan(cfg, rp: Replanner, sim: VehicleSim, est: FaultEstimate, lead: float, previous: Plan | None, plan_id: int) -> Plan | None:
     from .errors import InputError
 
+    if sim.plan is None:
+        return None
     try:
         fs = predict_state(cfg, sim.t, sim.r, sim.v, sim.m, est.eta, est.fault_time, sim.plan.phase("ascent"), lead)
         plan = rp.plan(fs, previous)

@@ -24,7 +24,7 @@ class Scaling:
     mass: float
 
     @classmethod
-    def from_config(cls, cfg: Config) -> "Scaling":
+    def from_config(cls, cfg: Config) -> Scaling:
         a = cfg.mission.target.radius
         v = math.sqrt(cfg.mars.mu / a)
         return cls(length=a, speed=v, time=a / v, mass=cfg.vehicle.liftoff_mass)
@@ -65,7 +65,7 @@ class Model:
     taper: float = 2000.0  # m (scaled with lengths)
 
     @classmethod
-    def from_mars(cls, mars: MarsParams, continuous_cutoff: bool = False, taper: float = 2000.0) -> "Model":
+    def from_mars(cls, mars: MarsParams, continuous_cutoff: bool = False, taper: float = 2000.0) -> Model:
         return cls(
             mu=mars.mu,
             radius=mars.radius,
@@ -78,7 +78,7 @@ class Model:
             taper=taper,
         )
 
-    def scaled(self, s: Scaling) -> "Model":
+    def scaled(self, s: Scaling) -> Model:
         """The same model in the nondimensional units of ``s``."""
         return replace(
             self,

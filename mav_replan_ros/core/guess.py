@@ -22,12 +22,18 @@ from .problem import PhaseSetup
 
 @dataclass
 class Guess:
-    """u1, u3 [N+1, 3]; t2, t3 phase end times measured from the replan start (nd)."""
+    """u1, u3 [N+1, 3]; t2, t3 phase end times measured from the replan start (nd).
+
+    ``close`` marks a guess of the whole solution (controls and times) expected near the optimum
+    (a solved neighbourhood, the previous plan): SJTR then starts from the smaller trust region
+    ``trust_region.initial_warm``, which saves the rejected steps a cold-sized region costs there.
+    """
 
     u1: np.ndarray
     u3: np.ndarray
     t2: float
     t3: float
+    close: bool = False
 
 
 def _unit(x: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ def guess_from_plan(prev: Plan, ps: PhaseSetup, ops: ChebOps) -> Guess:
     t2 = max((coast.tf - t0) / sc.time, ps.t1 + ps.cfg.solver.min_coast / sc.time)
     burn = min(max((orb.tf - orb.t0) / sc.time, 1.0 / sc.time), ps.burn_max)
     u3 = orb.direction(orb.t0 + (tau + 1.0) * 0.5 * (orb.tf - orb.t0))
-    return Guess(u1=u1, u3=u3, t2=t2, t3=t2 + burn)
+    return Guess(u1=u1, u3=u3, t2=t2, t3=t2 + burn, close=True)
 
 
 class Replanner:

@@ -117,11 +117,7 @@ def phase_sensitivity(ops: ChebOps, model: Model, ph: PhaseSolution, frozen: boo
     W[0:3] = h2Q2[-1][None, :, None] * eye[:, None, :]
     W[3:6] = hQ[-1][None, :, None] * eye[:, None, :]
     Wt = W.reshape(6, 3 * n1).T
-    if frozen:
-        L = Wt
-    else:
-        L = _adjoint(Gr, Gv, h2Q2, hQ, W)
-    L = L.reshape(n1, 3, 6)  # [node j, component a, output o]
+    L = (Wt if frozen else _adjoint(Gr, Gv, h2Q2, hQ, W)).reshape(n1, 3, 6)  # [node j, component a, output o]
 
 
     # Direct parts, then L^T c for each source c_j (force perturbations at node j).

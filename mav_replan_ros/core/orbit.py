@@ -108,14 +108,14 @@ def orbit_state(cfg: Config, r: np.ndarray, v: np.ndarray) -> OrbitState:
     )
 
 
-def classify(cfg: Config, orbit: OrbitState, feasible: bool = True) -> str:
+def classify(cfg: Config, orbit: OrbitState | None, feasible: bool = True) -> str:
     """The orbit type of a terminal orbit by the redecision principle (Section II-C, III-B).
 
     A: target altitude, circular and target plane; B: target altitude and circular, plane off;
     C: target altitude not reached, terminal altitude at or above the safe altitude; D otherwise
     (or when no feasible plan exists).
     """
-    if not feasible:
+    if not feasible or orbit is None:
         return "D"
     c = cfg.mission.classification
     shape_ok = abs(orbit.delta_h) <= c.altitude_tol and orbit.eccentricity <= c.eccentricity_tol

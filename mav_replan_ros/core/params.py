@@ -8,9 +8,10 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
@@ -115,6 +116,8 @@ class TrustRegion:
     grow: float
     accept_ratio: float
     grow_ratio: float
+    u0_warm: float = 0.5  # initial radii for a close guess (Guess.close)
+    t0_warm: float = 6.0  # s
 
 
 @dataclass(frozen=True)
@@ -157,6 +160,9 @@ class SolverParams:
     prox_t: float
     pitch: float  # rad
     verification: VerificationParams
+    conic_tol: float = 1e-8  # Clarabel's gap and feasibility tolerances
+    radial_reward: float = 0.0  # merit units per node, see sjtr
+    early_exit: bool = False  # converged on an interior, well-predicted step whose gain was stationary-small
 
 
 @dataclass(frozen=True)
@@ -194,7 +200,7 @@ class Config:
     baseline: BaselineParams
     cases: Mapping[int, FaultCase] = field(compare=False)
 
-    def with_solver(self, **changes: Any) -> "Config":
+    def with_solver(self, **changes: Any) -> Config:
         """A copy with some solver fields replaced (e.g. ``max_iterations=1``)."""
         return replace(self, solver=replace(self.solver, **changes))
 
@@ -312,6 +318,8 @@ def load_config(directory: str | os.PathLike | None = None) -> Config:
             grow=_num(tr, "grow", "trust_region"),
             accept_ratio=_num(tr, "accept_ratio", "trust_region", positive=False),
             grow_ratio=_num(tr, "grow_ratio", "trust_region"),
+            u0_warm=_num(tr.get("initial_warm", tr.get("initial", {})), "u", "trust_region.initial_warm"),
+            t0_warm=_num(tr.get("initial_warm", tr.get("initial", {})), "t_s", "trust_region.initial_warm"),
         ),
         tol=Tolerances(
             position=_num(tol, "position_m", "tolerances"),
@@ -333,6 +341,9 @@ def load_config(directory: str | os.PathLike | None = None) -> Config:
         prox_min=_num(s.get("proximal", {}), "min", "proximal", positive=False),
         prox_grow=_num(s.get("proximal", {}), "grow", "proximal"),
         iterative_refinement=bool(s.get("clarabel", {}).get("iterative_refinement", True)),
+        conic_tol=float(_num(s.get("clarabel", {}), "tol", "clarabel")) if "tol" in s.get("clarabel", {}) else 1e-8,
+        early_exit=bool(s.get("stationary", {}).get("early_exit", False)),
+        radial_reward=_num(s, "radial_reward", "solver.yaml", positive=False) if "radial_reward" in s else 0.0,
         smoothing=_num(s, "smoothing", "solver.yaml", positive=False),
         prox_u=_num(s.get("proximal", {}), "u", "proximal", positive=False),
         prox_t=_num(s.get("proximal", {}), "t", "proximal", positive=False),

@@ -46,7 +46,7 @@ class Plan:
     fault: FaultState
     phases: list[BurnPhase]
     final: np.ndarray  # predicted [7] SI
-    final_orbit: OrbitState
+    final_orbit: OrbitState | None  # None when the solver produced no trajectory at all
     verification: Verification | None
     status: str
     message: str = ""
@@ -102,11 +102,12 @@ def _isp(ph: BurnPhase) -> float:
     return float(ph.thrust / ph.mdot / 9.80665) if ph.mdot > 0 else 0.0
 
 
-def _state_dict(x: np.ndarray, o: OrbitState) -> dict:
-    return {"r_m": x[0:3].tolist(), "v_mps": x[3:6].tolist(), "m_kg": float(x[6])} | {
-        k: o.as_dict()[k]
-        for k in ("altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg", "perigee_altitude_km")
-    }
+_ORBIT_KEYS = ("altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg", "perigee_altitude_km")
+
+
+def _state_dict(x: np.ndarray, o: OrbitState | None) -> dict:
+    orbit = o.as_dict() if o is not None else dict.fromkeys(_ORBIT_KEYS, float("nan"))
+    return {"r_m": x[0:3].tolist(), "v_mps": x[3:6].tolist(), "m_kg": float(x[6])} | {k: orbit[k] for k in _ORBIT_KEYS}
 
 
 def plan_phases(cfg: Config, res: SJTRResult) -> list[BurnPhase]:

@@ -95,7 +95,7 @@ class PhaseSetup:
     normal: np.ndarray
 
     @classmethod
-    def build(cls, cfg: Config, fault: FaultState) -> "PhaseSetup":
+    def build(cls, cfg: Config, fault: FaultState) -> PhaseSetup:
         validate_fault(cfg, fault)
         sc = Scaling.from_config(cfg)
         model = Model.from_mars(cfg.mars, continuous_cutoff=True, taper=cfg.solver.density_taper).scaled(sc)

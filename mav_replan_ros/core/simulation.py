@@ -59,7 +59,7 @@ class VehicleSim:
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @classmethod
-    def at_launch(cls, cfg: Config, plan: ActivePlan, drag_scale: float = 1.0) -> "VehicleSim":
+    def at_launch(cls, cfg: Config, plan: ActivePlan, drag_scale: float = 1.0) -> VehicleSim:
         r0 = cfg.mission.launch_r.copy()
         v0 = np.cross(cfg.mars.omega_vec, r0)
         s1, s2 = cfg.vehicle.stage1, cfg.vehicle.stage2
@@ -87,16 +87,22 @@ class VehicleSim:
             ph = self.plan.phase("ascent") if self.plan else None
             d = ph.direction(self.t)[0] if ph is not None and ph.u is not None else self.r / np.linalg.norm(self.r)
             return T, T / (s1.isp * cfg.mars.g0), d
-        if self.phase == "orbit" and self.prop2 > 0.0:
+        if self.phase == "orbit" and self.prop2 > 0.0 and self.plan is not None:
             s2 = cfg.vehicle.stage2
             d = self.plan.phase("orbit").direction(self.t)[0]
             return s2.thrust, s2.thrust / (s2.isp * cfg.mars.g0), d
         return 0.0, 0.0, np.zeros(3)
 
+    def _truth(self) -> Model:
+        if self.model is None:
+            self.model = Model.from_mars(self.cfg.mars)
+        return self.model
+
     def _deriv(self, r, v, m, T, d):
-        a = accel(self.model, r[None], v[None], d[None], np.array([m]), T)[0]
+        mod = self._truth()
+        a = accel(mod, r[None], v[None], d[None], np.array([m]), T)[0]
         if self.drag_scale != 1.0:  # a dispersed atmosphere: scale only the drag part
-            nodrag = -self.model.mu * r / np.linalg.norm(r) ** 3 + (T / m) * d
+            nodrag = -mod.mu * r / np.linalg.norm(r) ** 3 + (T / m) * d
             a = nodrag + self.drag_scale * (a - nodrag)
         return v, a
 
@@ -104,7 +110,7 @@ class VehicleSim:
         """What an accelerometer measures: total non-gravitational acceleration (MCI) [m/s^2]."""
         T, _, d = self._burn()
         _, a = self._deriv(self.r, self.v, self.m, T, d)
-        return a + self.model.mu * self.r / np.linalg.norm(self.r) ** 3
+        return a + self._truth().mu * self.r / np.linalg.norm(self.r) ** 3
 
     def _events(self) -> None:
         cfg = self.cfg
@@ -120,7 +126,7 @@ class VehicleSim:
             # separation: stage 1 goes, with whatever propellant it still holds (eq. 7 when empty)
             self.m = cfg.vehicle.stage2.dry_mass + cfg.vehicle.payload + self.prop2
             self.stage, self.phase = 2, "orbit"
-        if self.phase == "orbit" and (self.prop2 <= 1e-9 or self.t >= self.plan.phase("orbit").tf - 1e-9):
+        if self.phase == "orbit" and (self.prop2 <= 1e-9 or self.plan is None or self.t >= self.plan.phase("orbit").tf - 1e-9):
             self.phase = "done"
         if np.linalg.norm(self.r) < cfg.mars.radius and self.t > 1.0:
             self.phase = "impact"
@@ -168,8 +174,9 @@ class VehicleSim:
         elif self.phase == "orbit":
             self.prop2 = max(0.0, self.prop2 - h * mdot)
         self.t += h
-        self.thrust, self.direction = T, d
         self._events()
+        # what is commanded now (the state reports the direction at its own time, not the step's start)
+        self.thrust, _, self.direction = self._burn()
 
     def orbit(self) -> OrbitState:
         return orbit_state(self.cfg, self.r, self.v)

@@ -22,6 +22,7 @@ terminal functions, their costs and the propellant bound change.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import clarabel
@@ -99,11 +100,11 @@ class SJTRSolver:
     def propagate(self, ps: PhaseSetup, u1, u3, t2, t3, guesses=None) -> Trajectory:
         ops, mod, sol = self.ops, ps.model, self.cfg.solver
         g = guesses or [None, None, None]
-        kw = dict(tol=sol.picard_tol, max_iter=sol.picard_max_iter)
-        p1 = propagate_phase(ops, mod, ps.r0, ps.v0, ps.m0, u1, ps.t1 / 2, ps.thrust1, ps.mdot1, g[0], **kw)
+        tol, it = sol.picard_tol, sol.picard_max_iter
+        p1 = propagate_phase(ops, mod, ps.r0, ps.v0, ps.m0, u1, ps.t1 / 2, ps.thrust1, ps.mdot1, g[0], tol, it)
         zero = np.zeros_like(u1)
-        p2 = propagate_phase(ops, mod, p1.r[-1], p1.v[-1], p1.m[-1], zero, (t2 - ps.t1) / 2, 0.0, 0.0, g[1], **kw)
-        p3 = propagate_phase(ops, mod, p2.r[-1], p2.v[-1], ps.m30, u3, (t3 - t2) / 2, ps.thrust3, ps.mdot3, g[2], **kw)
+        p2 = propagate_phase(ops, mod, p1.r[-1], p1.v[-1], p1.m[-1], zero, (t2 - ps.t1) / 2, 0.0, 0.0, g[1], tol, it)
+        p3 = propagate_phase(ops, mod, p2.r[-1], p2.v[-1], ps.m30, u3, (t3 - t2) / 2, ps.thrust3, ps.mdot3, g[2], tol, it)
         psi, J = self.spec.functions(p3.r[-1], p3.v[-1], ps)
         return Trajectory([p1, p2, p3], psi, J, self.merit(psi, t2, t3, u1, u3))
 
@@ -206,9 +207,9 @@ class SJTRSolver:
         q[i2], q[i3] = -self.spec.time_cost, self.spec.time_cost
         q[nc:] = 1.0
         cones = [clarabel.NonnegativeConeT(n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (2 * n1)
-        return dict(A=A, b=b, q=q, cones=cones, pos=pos, vals=vals_a, nc=nc, nx=nx, n_nonneg=n_nonneg, npen=npen)
+        return {"A": A, "b": b, "q": q, "cones": cones, "pos": pos, "vals": vals_a, "nc": nc, "nx": nx, "n_nonneg": n_nonneg, "npen": npen}
 
-    def _settings(self, time_limit: float) -> clarabel.DefaultSettings:
+    def _settings(self, time_limit: float, tol: float) -> clarabel.DefaultSettings:
         st = clarabel.DefaultSettings()
         st.verbose = False
         st.presolve_enable = False
@@ -218,6 +219,8 @@ class SJTRSolver:
         # solve (12 ms -> 5 ms without) and moves the objective by ~1e-8 relative.
         st.iterative_refinement_enable = self.cfg.solver.iterative_refinement
         st.time_limit = max(time_limit, 1e-3)
+        st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = tol
+        st.tol_ktratio = max(st.tol_ktratio, tol * 100)
         return st
 
     # ----------------------------------------------------------------- main loop
@@ -235,15 +238,15 @@ class SJTRSolver:
         lin = np.where(pen, 0.0, spec.linear)
         burn_cap = ps.burn_max if spec.mass_floor else 0.9 * ps.m30 / ps.mdot3  # P4: no floor
         tr_cfg = sol.trust
-        du, dt = tr_cfg.u0, tr_cfg.t0 / sc.time
         g = guess or cold_guess(ps, self.ops)
+        du, dt = (tr_cfg.u0_warm, tr_cfg.t0_warm / sc.time) if g.close else (tr_cfg.u0, tr_cfg.t0 / sc.time)
         z = np.concatenate([g.u1.ravel(), g.u3.ravel(), [g.t2, g.t3]])
         history: list[IterationRecord] = []
         build_time = conic_time = 0.0
         status, message = "max_iterations", ""
         converged = False
 
-        def unpack(x):
+        def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
             return x[:nu].reshape(n1, 3), x[nu : 2 * nu].reshape(n1, 3), float(x[2 * nu]), float(x[2 * nu + 1])
 
         try:
@@ -268,6 +271,7 @@ class SJTRSolver:
         S_full = S
         solver = None
         iterations = 0
+        tol_now = sol.conic_tol
         while iterations < sol.max_iterations:
             elapsed = time.perf_counter() - t_start
             if elapsed > sol.time_budget:
@@ -297,9 +301,13 @@ class SJTRSolver:
             P.data[diag_pos] += prox
             # linear term: the proximal part is centred on the iterate, the smoothing part is not
             q_it = q + q_lin - prox * np.concatenate([z, np.zeros(npen)])
+            if sol.radial_reward > 0.0:
+                # -eps uhat_j . u_j: no pull along the sphere at u = uhat, only outward onto it
+                uh = z[: 2 * nu].reshape(-1, 3)
+                q_it[: 2 * nu] -= sol.radial_reward * (uh / np.maximum(np.linalg.norm(uh, axis=1, keepdims=True), 1e-9)).ravel()
             if solver is None:
                 A.data[:] = vals[pos]
-                solver = clarabel.DefaultSolver(P, q_it, A, b, st["cones"], self._settings(remaining))
+                solver = clarabel.DefaultSolver(P, q_it, A, b, st["cones"], self._settings(remaining, tol_now))
             else:
                 solver.update(P=P.data, q=q_it, A=vals[pos], b=b)
             build_time += time.perf_counter() - tb
@@ -332,10 +340,13 @@ class SJTRSolver:
             step_now = z_new - z
             tr_limited = np.max(np.abs(step_now[: 2 * nu])) > 0.9 * du or np.max(np.abs(step_now[2 * nu :])) > 0.9 * dt
             small = pred_red <= sol.stationary_abs + sol.stationary_rel * abs(traj.merit)
-            if traj_new is not None and small and (not tr_limited or pred_red <= 1e-12 * max(1.0, abs(traj.merit))):
+            # the subproblem's own accuracy: a predicted gain below it cannot be told from zero
+            unresolvable = pred_red <= max(tol_now, 1e-12) * max(1.0, abs(traj.merit))
+            if traj_new is not None and small and (not tr_limited or unresolvable):
                 # The model sees nothing left to gain: a stationary point of the penalised problem.
                 # (A small gain from a step the trust region cut short is no such sign: the model
-                # is convex, so only a step inside the region, or none, shows stationarity.)
+                # is convex, so only a step inside the region, or none, shows stationarity --
+                # unless the gain is below what the conic solve resolves at all.)
                 build_time += time.perf_counter() - tb2
                 history.append(IterationRecord(traj.merit, predicted, np.nan, False, du, dt * sc.time, time.perf_counter() - tb - t_conic, t_conic, res.iterations, sstat))
                 status, converged = "converged", True
@@ -361,6 +372,7 @@ class SJTRSolver:
                     status, message = "stalled", "trust region collapsed without an acceptable step"
                     break
                 continue
+            assert traj_new is not None  # an accepted step has a propagated trajectory
             step = z_new - z
             done = self._small_step(ps, traj, traj_new, step, nu)
             # the proximal weight relaxes on every accepted step (fully on a very good one), so a
@@ -372,6 +384,11 @@ class SJTRSolver:
                 if np.max(np.abs(step[2 * nu :])) > 0.9 * dt:
                     dt = min(dt * tr_cfg.grow, tr_cfg.t_max / sc.time)
             z, traj = z_new, traj_new
+            if sol.early_exit and not tr_limited and abs(1.0 - ratio) * pred_red <= sol.stationary_abs + sol.stationary_rel * abs(traj.merit):
+                # an interior step to the model's own minimiser, and the model was right about it to
+                # within the stationary threshold: what is left to gain is below that threshold too,
+                # and the next subproblem could only confirm stationarity
+                done = True
             if done:
                 status, converged = "converged", True
                 break
@@ -392,7 +409,7 @@ class SJTRSolver:
         out[2 * nu + 1] = min(max(out[2 * nu + 1], t2), t2 + burn_cap)
         return out
 
-    def _correct(self, ps: PhaseSetup, D_full: np.ndarray, z: np.ndarray, traj: Trajectory, active: np.ndarray, unpack):
+    def _correct(self, ps: PhaseSetup, D_full: np.ndarray, z: np.ndarray, traj: Trajectory, active: np.ndarray, unpack: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, float, float]]):
         """One Gauss-Newton step on the active terminal rows, tangent to |u_j| = 1, then |u_j| := 1.
 
         Times move only together (t2 and t3 by the same amount), so the burn length, often at its

@@ -15,8 +15,8 @@ produce; a step is infeasible when its converged solution still violates them (s
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

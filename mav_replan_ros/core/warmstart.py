@@ -4,9 +4,12 @@
   beta = [t2f, t3f] (eq. 35-36), two hidden layers of sigmoid units, z-score normalisation; its
   weights come from a small versioned ``.npz`` (written by ``mav-replan train``), so onboard
   inference needs no torch. Controls are the cold-start ones.
-- :class:`NeighbourWarmStart`: the nearest solved fault of a dataset (z-scored alpha) gives the
-  whole guess: its coast and burn durations and its thrust-direction profiles. Profiles are kept
-  as truncated Chebyshev series per burn (they are smooth), so a 10 000-fault table is a few MB.
+- :class:`NeighbourWarmStart`: the solved faults of a dataset nearest in (t_fail, eta) give the
+  whole guess: coast and burn durations and thrust-direction profiles, by a locally weighted
+  linear fit over the k nearest (k = 1: the nearest one as it is). Profiles are kept as truncated
+  Chebyshev series per burn (they are smooth), so a 10 000-fault table is a few MB, and the fit
+  is linear in the coefficients. A replan from a state after the fault (the closed loop's
+  look-ahead) takes the tail of the ascent profile from the replan time on.
 
 Each returns a :class:`~.guess.Guess` or ``None`` with the reason (missing file, input outside
 the training range), and :func:`make_guess` falls back to the cold start, logging why.
@@ -78,15 +81,15 @@ class MLP:
 
     def save(self, path: str | Path) -> None:
         arrays = {f"W{k}": w for k, w in enumerate(self.weights)} | {f"b{k}": b for k, b in enumerate(self.biases)}
-        arrays |= dict(x_mean=self.x_mean, x_std=self.x_std, y_mean=self.y_mean, y_std=self.y_std, x_min=self.x_min, x_max=self.x_max)
+        arrays |= {"x_mean": self.x_mean, "x_std": self.x_std, "y_mean": self.y_mean, "y_std": self.y_std, "x_min": self.x_min, "x_max": self.x_max}
         meta = dict(self.meta, format=MODEL_FORMAT, layers=len(self.weights))
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
+        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)  # type: ignore[arg-type]  # keys are W*/b*/x_*/y_*
         tmp.replace(path)
 
     @classmethod
-    def load(cls, path: str | Path) -> "MLP":
+    def load(cls, path: str | Path) -> MLP:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             if meta.get("format") != MODEL_FORMAT:
@@ -151,8 +154,11 @@ def chebyshev_expand(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
 class NeighbourWarmStart:
     name = "neighbour"
 
-    def __init__(self, path: str | Path = DEFAULT_NEIGHBOURS):
+    def __init__(self, path: str | Path = DEFAULT_NEIGHBOURS, k: int = 8):
+        if k < 1:
+            raise ValueError(f"neighbour count k must be at least 1, got {k}")
         self.path = Path(path)
+        self.k = int(k)
         self.error = ""
         self.tree = None
         try:
@@ -170,7 +176,10 @@ class NeighbourWarmStart:
             self.mean = self.x.mean(axis=0)
             self.std = self.x.std(axis=0) + 1e-12
             self.x_min, self.x_max = self.x.min(axis=0), self.x.max(axis=0)
-            self.tree = cKDTree((self.x - self.mean) / self.std)
+            # the solution is a function of (t_fail, eta): neighbours and fit in those two z-scores
+            self.z = (self.x[:, 7:9] - self.mean[7:9]) / self.std[7:9]
+            self.tree = cKDTree(self.z)
+            self.k = min(self.k, len(self.x))
         except FileNotFoundError:
             self.error = f"warm-start neighbour table {self.path} not found"
         except (ValueError, KeyError, OSError) as exc:
@@ -190,18 +199,52 @@ class NeighbourWarmStart:
         if self.tree is None:
             return None, self.error
         x = fault_features(ps)
-        span = self.x_max - self.x_min
-        if np.any(x < self.x_min - 0.02 * span) or np.any(x > self.x_max + 0.02 * span):
-            return None, "input outside the range of the neighbour table"
-        _, i = self.tree.query((x - self.mean) / self.std)
-        u1 = chebyshev_expand(self.c1[i], ops.tau)
-        u3 = chebyshev_expand(self.c3[i], ops.tau)
-        u1 /= np.linalg.norm(u1, axis=1, keepdims=True)
-        u3 /= np.linalg.norm(u3, axis=1, keepdims=True)
+        # the fit reads (t_fail, eta) only, so only they must lie in the table's range (a replan
+        # from a state flown on after the fault has a state no table entry has)
+        span = (self.x_max - self.x_min)[7:9]
+        if np.any(x[7:9] < self.x_min[7:9] - 0.02 * span) or np.any(x[7:9] > self.x_max[7:9] + 0.02 * span):
+            return None, f"(t_fail, eta) = ({x[7]:.2f} s, {x[8]:.3f}) outside the range of the neighbour table"
+        coast, burn_s, c1, c3 = self.fit(x[7:9])
         sc = ps.scale
-        t2 = ps.t1 + max(float(self.coast[i]), ps.cfg.solver.min_coast) / sc.time
-        burn = min(max(float(self.burn[i]) / sc.time, 1.0 / sc.time), ps.burn_max)
-        return Guess(u1=u1, u3=u3, t2=t2, t3=t2 + burn), ""
+        # the table's ascent runs from t_fail to burn-out; this replan's from its own start t0 >=
+        # t_fail to the same burn-out (the propellant flow since the fault is the same): its CGL
+        # nodes sit on the tail [a, 1] of the table's interval
+        f = ps.fault
+        lead = max(f.t - f.t_fail, 0.0) / sc.time
+        a = lead / (lead + ps.t1)
+        u1 = chebyshev_expand(c1, -1.0 + 2.0 * (a + (1.0 - a) * (ops.tau + 1.0) / 2.0))
+        u3 = chebyshev_expand(c3, ops.tau)
+        n1, n3 = np.linalg.norm(u1, axis=1, keepdims=True), np.linalg.norm(u3, axis=1, keepdims=True)
+        if not (np.all(np.isfinite(u1)) and np.all(np.isfinite(u3)) and n1.min() > 1e-6 and n3.min() > 1e-6):
+            return None, "neighbour fit gave no usable thrust direction"
+        t2 = ps.t1 + max(coast, ps.cfg.solver.min_coast) / sc.time
+        burn = min(max(burn_s / sc.time, 1.0 / sc.time), ps.burn_max)
+        return Guess(u1=u1 / n1, u3=u3 / n3, t2=t2, t3=t2 + burn, close=True), ""
+
+    def fit(self, te: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """(coast s, burn s, ascent and orbit-burn Chebyshev coefficients) at (t_fail s, eta).
+
+        Locally weighted linear regression over the k nearest table entries in z-scored
+        (t_fail, eta), tricube weights on the distance: exact for data linear in the two inputs,
+        so the guess follows the solution between table points instead of jumping to the nearest.
+        Falls back to the nearest entry when the neighbourhood is degenerate.
+        """
+        assert self.tree is not None
+        zq = (te - self.mean[7:9]) / self.std[7:9]
+        d, idx = self.tree.query(zq, k=self.k)
+        idx = np.atleast_1d(idx)
+        d = np.atleast_1d(d)
+        nc1 = self.c1[0].size
+        Y = np.concatenate([self.coast[idx, None], self.burn[idx, None], self.c1[idx].reshape(len(idx), -1), self.c3[idx].reshape(len(idx), -1)], axis=1)
+        y = Y[0]
+        if len(idx) >= 4:
+            h = 1.0001 * float(d.max()) + 1e-12
+            w = (1.0 - (d / h) ** 3) ** 3
+            A = np.concatenate([np.ones((len(idx), 1)), self.z[idx] - zq], axis=1)
+            M = A.T @ (w[:, None] * A)
+            if np.linalg.cond(M) < 1e8:
+                y = np.linalg.solve(M, A.T @ (w[:, None] * Y))[0]
+        return float(y[0]), float(y[1]), y[2 : 2 + nc1].reshape(self.c1[0].shape), y[2 + nc1 :].reshape(self.c3[0].shape)
 
 
 def make_guess(warm_start, ps: PhaseSetup, ops: ChebOps) -> tuple[Guess, dict]:

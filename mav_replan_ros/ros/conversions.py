@@ -13,7 +13,7 @@ from ..core.plan import Plan as CorePlan
 
 
 def sim_time(t_s: float) -> Time:
-    ns = int(round(t_s * 1e9))
+    ns = round(t_s * 1e9)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 

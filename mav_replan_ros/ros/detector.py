@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+
 import numpy as np
 from rclpy.node import Node
 
@@ -20,7 +21,7 @@ class DetectorNode(Node):
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
-        g = lambda k: self.get_parameter(k).value  # noqa: E731
+        g = lambda k: self.get_parameter(k).value
         self.cfg = load_config(g("config_dir") or None)
         self.det = FaultDetector(self.cfg, DetectorParams(float(g("threshold")), int(g("persistence")), float(g("min_time_s"))))
         self.latest = None  # the newest state: its mass is at most one sample (0.05 s) old

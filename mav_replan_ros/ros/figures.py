@@ -33,7 +33,7 @@ def flight_figure(mcap_path, png_path, t_fail=None) -> None:
             p = deserialize_message(data, plan_cls)
             if p.plan_id > 0:
                 plan_t.append(p.initial_time_s)
-    u = np.array(u) if u else np.zeros((0, 3))
+    ua = np.array(u) if u else np.zeros((0, 3))
     fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True, constrained_layout=True)
     ax[0].plot(t, alt)
     ax[0].set_ylabel("altitude [km]")
@@ -42,7 +42,7 @@ def flight_figure(mcap_path, png_path, t_fail=None) -> None:
     ax[2].plot(t, mass)
     ax[2].set_ylabel("mass [kg]")
     for k, lab in enumerate("xyz"):
-        ax[3].plot(t, u[:, k] if len(u) else [], label=f"u_{lab}")
+        ax[3].plot(t, ua[:, k] if len(ua) else [], label=f"u_{lab}")
     ax[3].set_ylabel("thrust direction (MCI)")
     ax[3].set_xlabel("time since launch [s]")
     ax[3].legend(loc="lower right", fontsize=8)

@@ -37,12 +37,12 @@ class GraphScenario:
     drag_scale: float = 1.0
     lead_s: float = 2.0
     refine_after_s: float = 15.0
-    warm_start: str = "network"
+    warm_start: str = "neighbour"
     max_wall_s: float = 180.0
-    stop_after_decision: bool = False  # a short scenario: end once the decision is out
+    stop_after_decision: bool = False  # a short scenario: end once the decision is out and flown ~2 s
 
     @classmethod
-    def load(cls, path: str | os.PathLike | None) -> "GraphScenario":
+    def load(cls, path: str | os.PathLike | None) -> GraphScenario:
         if path is None:
             return cls()
         p = Path(path)
@@ -86,6 +86,9 @@ class RunResult:
     fault_wall: float | None = None
     plan_walls: list = field(default_factory=list)
     diagnostics: list = field(default_factory=list)
+    flown: list = field(default_factory=list)  # (t_s, thrust_direction) of every vehicle state seen
+    plan_phases: dict = field(default_factory=dict)  # plan_id -> the plan's phases (core BurnPhase)
+    plan_received_sim_s: list = field(default_factory=list)  # sim time of the latest state when each plan came
 
 
 def _msg_dict(m):
@@ -108,6 +111,10 @@ class Monitor:
         self.node, self.sc, self.r = node, sc, result
         self.injected = False
         self.done = False
+        self.t_sim = 0.0
+        from ..core.params import load_config
+
+        self.g0 = load_config().mars.g0
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
         from .qos import LATEST
 
@@ -121,6 +128,17 @@ class Monitor:
 
     def on_state(self, m) -> None:
         self.r.final_phase = m.phase
+        self.r.flown.append((float(m.t_s), list(m.thrust_direction)))
+        self.t_sim = float(m.t_s)
+
+    def finished(self) -> bool:
+        """The scenario's end: orbit insertion/impact, or (short scenario) the decision out and
+        the first plan flown for 3 s of sim time (from its start, or its arrival if later)."""
+        if self.done:
+            return True
+        if not (self.sc.stop_after_decision and self.r.decision is not None and self.r.plans):
+            return False
+        return self.t_sim >= max(self.r.plans[0]["initial_time_s"], self.r.plan_received_sim_s[0]) + 3.0
 
     def maybe_inject(self) -> None:
         """Publish the scenario's injection (a future sim time) once the simulator listens."""
@@ -139,6 +157,10 @@ class Monitor:
 
     def on_plan(self, m) -> None:
         if m.plan_id > 0:
+            from .conversions import phases_from_msg
+
+            self.r.plan_phases[int(m.plan_id)] = phases_from_msg(m, self.g0)
+            self.r.plan_received_sim_s.append(self.t_sim)
             d = _msg_dict(m)
             d.pop("phases", None)
             self.r.plans.append(d)
@@ -219,7 +241,7 @@ def _run_single(sc, params, result, record) -> None:
         ex = MultiThreadedExecutor(num_threads=4, context=ctx)
         for n in nodes:
             ex.add_node(n)
-        _spin_until(ex, lambda: mon.done or (sc.stop_after_decision and result.decision is not None), time.perf_counter() + sc.max_wall_s)
+        _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
         _spin_until(ex, lambda: False, time.perf_counter() + 0.3)  # let the last messages reach the recorder
         ex.shutdown()
     finally:
@@ -259,7 +281,7 @@ def _run_multi(sc, params, result, record, env) -> None:
         _spin_until(ex, lambda: mon_node.count_subscribers("/mav/state") >= 2 + record and mon_node.count_subscribers("/mav/fault") >= 1, time.perf_counter() + 30.0)
         sim_params = dict(params["simulator"], wait_for_subscribers=3 + int(record))  # detector, replanner, monitor (+ recorder)
         procs["simulator"] = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.simulator"] + _ros_args(sim_params), env=env)
-        _spin_until(ex, lambda: mon.done, time.perf_counter() + sc.max_wall_s)
+        _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
         _spin_until(ex, lambda: False, time.perf_counter() + 0.5)
         mon_node.destroy_node()
     finally:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"}
@@ -34,7 +34,7 @@ def _deps(pkg: str, text: str) -> list[tuple[str, str]]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def full_text(type_name: str) -> str:
     """'pkg/msg/Type' -> its definition followed by every dependency's (MCAP ros2msg encoding)."""
     pkg, _, name = type_name.split("/")

@@ -1,6 +1,12 @@
 """QoS by meaning (telemetry best effort; commands reliable; plan and decision latched)."""
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+                      DurabilityPolicy,
+                      HistoryPolicy,
+                      LivelinessPolicy,
+                      QoSProfile,
+                      ReliabilityPolicy,
+)
 
 # A publisher of latched plans asserts liveliness automatically; its subscribers learn within the
 # lease that it is gone (killed) or hung (stopped): the loss of the replanner becomes visible.

@@ -18,8 +18,8 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from . import topics as T
-from .runner import spin_node
 from .msgdefs import full_text
+from .runner import spin_node
 
 
 class RecorderNode(Node):
@@ -29,11 +29,11 @@ class RecorderNode(Node):
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
-        g = lambda k: self.get_parameter(k).value  # noqa: E731
+        g = lambda k: self.get_parameter(k).value
         self.path = Path(g("output"))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # (an unbuffered file was measured to receive nothing from mcap's writer: buffered + flush)
-        self.fh = open(self.path, "wb")
+        self.fh = open(self.path, "wb")  # noqa: SIM115 - owned by the node, closed in close()
         self.writer = Writer(self.fh, chunk_size=int(g("chunk_size")), compression=CompressionType.ZSTD)
         self.writer.start(profile="ros2", library="mav_replan_ros recorder")
         meta = json.loads(g("metadata_json") or "{}")

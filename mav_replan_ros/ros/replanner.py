@@ -1,8 +1,9 @@
 """Replanner node: on /mav/fault, SJTR from the state predicted at the expected completion time
 (core.guidance), verified; publishes /mav/plan and /mav/decision (latched) and /diagnostics.
 
-The solve runs in its own mutually exclusive callback group under a multi-threaded executor, so
-state intake never waits for it. Only verified plans are published; a failed solve leaves the last
+The solve runs in a child process (``solver_process``, see :mod:`..solver_process`) and the
+callback that waits for it in its own mutually exclusive callback group under a multi-threaded
+executor, so state intake never waits for it and the solve shares no GIL with the graph. Only verified plans are published; a failed solve leaves the last
 plan in force, raises an error counter and says why in diagnostics. While stage 1 still burns the
 plan is refined once, ``refine_after_s`` of sim time later, warm-started from itself.
 
@@ -23,23 +24,25 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
 from ..core.errors import InputError
-from ..core.guidance import Replanner, predict_state
+from ..core.guidance import predict_state
 from ..core.nominal import load_nominal_phases
 from ..core.params import load_config
+from ..solver_process import SolverProcess, SolverUnavailable
 from . import conversions as cv
 from . import topics as T
-from .runner import spin_node
 from .qos import LATEST
+from .runner import spin_node
 
 
 class ReplannerNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_replanner", context=context)
-        p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "refine_after_s": 15.0, "warm_start": "network", "config_dir": "", "max_iterations": 0, "time_budget_s": 0.0}
+        p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "refine_after_s": 15.0, "warm_start": "neighbour", "config_dir": "", "max_iterations": 0, "time_budget_s": 0.0,
+             "solver_process": True, "solver_start_s": 20.0}
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
-        g = lambda k: self.get_parameter(k).value  # noqa: E731
+        g = lambda k: self.get_parameter(k).value
         cfg = load_config(g("config_dir") or None)
         changes = {}
         if int(g("max_iterations")) > 0:
@@ -47,12 +50,11 @@ class ReplannerNode(Node):
         if float(g("time_budget_s")) > 0:
             changes["time_budget"] = float(g("time_budget_s"))
         self.cfg = cfg.with_solver(**changes) if changes else cfg
-        ws = None
-        if g("warm_start") == "network":
-            from ..core.warmstart import NetworkWarmStart
-
-            ws = NetworkWarmStart()
-        self.core = Replanner(self.cfg, warm_start=ws)
+        # wall limit on one solve as seen from here: the solver's own budget plus the child's
+        # start-up (spawn, imports, warm-start tables), which the first fault may have to wait for
+        wall = self.cfg.solver.time_budget + float(g("solver_start_s"))
+        self.core = SolverProcess(g("config_dir") or None, changes, str(g("warm_start")), wall, in_process=not bool(g("solver_process")),
+                                  wait_ready_s=float(g("solver_start_s")))  # ready before this node subscribes
         self.lead = float(g("lead_s"))
         self.expected_solve_s = float(g("expected_solve_s"))
         self.sim_rate = None
@@ -130,13 +132,19 @@ class ReplannerNode(Node):
         try:
             fs = predict_state(self.cfg, st.t_s, np.asarray(st.position_m), np.asarray(st.velocity_mps), st.mass_kg, f.estimated_eta,
                                f.estimated_fault_time_s, self.plan.phases[0] if self.plan is not None else self.flown_ascent, lead)
+            t_call = time.perf_counter()
             plan = self.core.plan(fs, previous)
         except InputError as exc:
             self.counters["failed"] += 1
             self._diag(2, f"cannot plan: {exc}")
             return
+        except SolverUnavailable as exc:
+            self.counters["failed"] += 1
+            self.counters["solver_restarts"] = self.core.restarts
+            self._diag(2, f"solve lost: {exc}; last plan stays in force")
+            return
         self.counters["solves"] += 1
-        self.latencies.append(plan.solve_time)
+        self.latencies.append(time.perf_counter() - t_call)  # what the graph waits: solve + hand-over
         if not plan.verified:
             self.counters["failed"] += 1
             self._diag(2, f"solve not used ({plan.status}, verified={plan.verified}): last plan stays in force")
@@ -152,6 +160,10 @@ class ReplannerNode(Node):
         self.get_logger().info(f"plan {self.plan_id}: {plan.orbit_type}, {plan.iterations} iterations, {plan.solve_time:.3f} s, "
                                f"starts at {fs.t:.2f} s (planned at {st.t_s:.2f} s, look-ahead {lead:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})")
         self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type})")
+
+    def destroy_node(self):
+        self.core.close()
+        return super().destroy_node()
 
     def _diag(self, level: int, message: str) -> None:
         arr = DiagnosticArray()

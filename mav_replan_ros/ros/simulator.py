@@ -34,7 +34,7 @@ class SimulatorNode(Node):
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
-        g = lambda k: self.get_parameter(k).value  # noqa: E731
+        g = lambda k: self.get_parameter(k).value
         self.cfg = load_config(g("config_dir") or None)
         self.rtf = float(g("real_time_factor"))
         self.imu_dt = 1.0 / float(g("imu_rate_hz"))

@@ -1,6 +1,13 @@
 """Every topic of the graph: name -> (type name, message class, QoS)."""
 from diagnostic_msgs.msg import DiagnosticArray
-from mav_replan_msgs.msg import FaultEvent, FaultInjection, OrbitDecision, OrbitState, Plan, VehicleState
+from mav_replan_msgs.msg import (
+    FaultEvent,
+    FaultInjection,
+    OrbitDecision,
+    OrbitState,
+    Plan,
+    VehicleState,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
