@@ -277,7 +277,7 @@ def cmd_launch(args) -> int:
     sc = GraphScenario.load(args.scenario)
     if args.real_time_factor is not None:
         sc.real_time_factor = args.real_time_factor
-    res = run(sc, out_dir=args.out, single_process=args.single_process)
+    res = run(sc, out_dir=args.out, single_process=args.single_process, executor=args.executor)
     print(summary(res))
     if res.mcap and res.mcap.exists():
         from .ros.figures import flight_figure
@@ -296,7 +296,10 @@ def cmd_replay(args) -> int:
     if args.replan:
         from .ros.replay import replan_check
 
-        rows = replan_check(path, args.config)
+        try:
+            rows = replan_check(path, args.config, args.warm_start)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
         if not rows:
             print(f"{path}: no replanned plan recorded")
             return 0
@@ -409,7 +412,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     la = sub.add_parser("launch", help="run the ROS 2 graph on a scenario (default: paper case 2 on the nominal ascent)")
     la.add_argument("--scenario", metavar="FILE|NAME", help="a scenario YAML, or a name in config/scenarios (nofault, case1..case4)")
-    la.add_argument("--single-process", action="store_true", help="all nodes in one process on a multi-threaded executor")
+    la.add_argument("--single-process", action="store_true", help="all nodes in one process, on one executor (see --executor)")
+    la.add_argument("--executor", choices=["events", "multi-threaded"], default="events",
+                    help="--single-process executor: rclpy's EventsExecutor (default; keeps rtf 20) or MultiThreadedExecutor (about rtf 4 here)")
     la.add_argument("--real-time-factor", type=_finite, help="override the scenario's sim seconds per wall second")
     la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
     la.set_defaults(func=cmd_launch)
@@ -417,6 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("replay", help="republish a recording, or --replan to check decisions against the current solver")
     rp.add_argument("file", metavar="FILE")
     rp.add_argument("--replan", action="store_true")
+    rp.add_argument("--warm-start", default="neighbour", choices=["neighbour", "network", "none"], help="warm start of the re-solves (default: the replanner's)")
     rp.add_argument("--rate", type=_finite, default=1.0, help="playback speed relative to the recorded sim time")
     rp.set_defaults(func=cmd_replay)
 

@@ -90,6 +90,7 @@ class SolverProcess:
         self.restarts = 0
         self._proc: subprocess.Popen | None = None
         self._ready = False
+        self._pending: tuple[float, Any] | None = None  # (submitted at, answer or None)
         self._local = _build(config_dir, changes, warm_start) if in_process else None
         if not in_process:
             make_warm_start(warm_start)  # a bad name fails here, in the caller, not in the child
@@ -148,6 +149,57 @@ class SolverProcess:
                 fh.close()
 
     # ------------------------------------------------------------------ API
+    def submit(self, fault, previous=None) -> None:
+        """Start a solve and return at once; :meth:`poll` collects it (one solve at a time)."""
+        if self._pending is not None:
+            raise RuntimeError("a solve is already in progress")
+        self._pending = (time.monotonic(), None)
+        if self._local is not None:
+            try:
+                self._pending = (self._pending[0], ("plan", self._local.plan(fault, previous)))
+            except Exception as exc:  # noqa: BLE001 - handed to the caller, as from the child
+                self._pending = (self._pending[0], ("error", exc))
+            return
+        try:
+            if self._proc is None or self._proc.poll() is not None:
+                self._restart()
+            assert self._proc is not None and self._proc.stdin is not None
+            if not self._wait_ready(self.wall_timeout):
+                raise SolverUnavailable(f"solver process not ready in {self.wall_timeout:g} s")
+            _send(self._proc.stdin, ("plan", (fault, previous)))
+        except (SolverUnavailable, BrokenPipeError, OSError) as exc:
+            self._restart()
+            self._pending = (self._pending[0], ("lost", SolverUnavailable(f"{exc}; solver process restarted")))
+
+    @property
+    def busy(self) -> bool:
+        return self._pending is not None
+
+    def poll(self):
+        """None while the submitted solve runs; then its plan (raising what the solve raised, or
+        :class:`SolverUnavailable` for a dead child or one past ``wall_timeout``)."""
+        if self._pending is None:
+            raise RuntimeError("no solve submitted")
+        t0, answer = self._pending
+        if answer is None:
+            assert self._proc is not None and self._proc.stdout is not None
+            if select.select([self._proc.stdout], [], [], 0)[0]:
+                try:
+                    answer = _recv(self._proc.stdout)
+                except (EOFError, pickle.UnpicklingError, struct.error):
+                    self._restart()
+                    answer = ("lost", SolverUnavailable("solver process died; restarted"))
+            elif time.monotonic() - t0 > self.wall_timeout:
+                self._restart()
+                answer = ("lost", SolverUnavailable(f"solver process gave no answer in {self.wall_timeout:g} s; restarted"))
+            else:
+                return None
+        self._pending = None
+        kind, value = answer
+        if kind in ("error", "lost"):
+            raise value
+        return value
+
     def plan(self, fault, previous=None):
         if self._local is not None:
             return self._local.plan(fault, previous)

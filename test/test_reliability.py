@@ -105,6 +105,9 @@ def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
     assert 2 in _levels(drv.diags)
     keys = {kv.key: kv.value for d in drv.diags for s in d.status for kv in s.values}
     assert "latency_p50_s" in keys and "latency_p99_s" in keys
+    # the declared reason is the one forced: the iteration cap, or the time budget (R6)
+    reason = "max_iterations" if "max_iterations" in params else "time_budget"
+    assert any(reason in s.message for d in drv.diags for s in d.status), [s.message for d in drv.diags for s in d.status]
 
 
 # R4 stale state refused, recovery when it resumes; R5 latched decision for a late subscriber

@@ -33,3 +33,22 @@ def test_history_records_each_subproblem(cfg, solver):
     assert len(res.history) == res.iterations
     assert all(h.status in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations") for h in res.history)
     assert res.history[-1].merit <= res.history[0].merit
+
+
+def test_cold_guess_that_cannot_be_propagated_ends_with_a_status(cfg, solver):
+    """Found by a lead-time study: a severe early fault flown on 30 s at 15 % thrust, where the cold
+    guess's own ascent propagation diverges. The solve reports it; nothing raises."""
+    import json
+
+    from mav_replan_ros.core.guidance import predict_state
+    from mav_replan_ros.core.inputs import fault_from_nominal
+    from mav_replan_ros.core.nominal import load_nominal_phases
+    from mav_replan_ros.core.plan import replan
+
+    f = fault_from_nominal(cfg, 5.89011334480921, 0.15052152922809264)
+    fs = predict_state(cfg, f.t, f.r, f.v, f.m, f.eta, f.t_fail, load_nominal_phases()[0], 30.0)
+    res = solver.solve(fs)
+    assert res.status == "propagation_failed" and not res.converged and "cold guess" in res.message
+    plan = replan(cfg, fs, solver=solver)
+    assert plan.orbit_type == "D" and not plan.verified
+    json.dumps(plan.to_dict())  # the contract still serialises (NaN orbit fields)

@@ -238,7 +238,11 @@ class SJTRSolver:
         lin = np.where(pen, 0.0, spec.linear)
         burn_cap = ps.burn_max if spec.mass_floor else 0.9 * ps.m30 / ps.mdot3  # P4: no floor
         tr_cfg = sol.trust
-        g = guess or cold_guess(ps, self.ops)
+        try:
+            g = guess or cold_guess(ps, self.ops)
+        except PicardDivergence as exc:  # the cold guess propagates its own ascent
+            z0 = np.zeros(2 * nu + 2)
+            return self._result(ps, "propagation_failed", False, 0, t_start, 0.0, 0.0, z0, None, [], f"cold guess: {exc}")
         du, dt = (tr_cfg.u0_warm, tr_cfg.t0_warm / sc.time) if g.close else (tr_cfg.u0, tr_cfg.t0 / sc.time)
         z = np.concatenate([g.u1.ravel(), g.u3.ravel(), [g.t2, g.t3]])
         history: list[IterationRecord] = []

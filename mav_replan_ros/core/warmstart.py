@@ -247,12 +247,22 @@ class NeighbourWarmStart:
         return float(y[0]), float(y[1]), y[2 : 2 + nc1].reshape(self.c1[0].shape), y[2 + nc1 :].reshape(self.c3[0].shape)
 
 
-def make_guess(warm_start, ps: PhaseSetup, ops: ChebOps) -> tuple[Guess, dict]:
+def make_guess(warm_start, ps: PhaseSetup, ops: ChebOps) -> tuple[Guess | None, dict]:
     """The warm start's guess, or the cold start with the reason logged. Returns (guess, info)."""
     if warm_start is None:
-        return cold_guess(ps, ops), {"method": "cold", "used": False, "reason": "no warm start asked"}
+        return _cold_or_none(ps, ops), {"method": "cold", "used": False, "reason": "no warm start asked"}
     g, why = warm_start.guess(ps, ops)
     if g is None:
         log.warning("warm start '%s' not used, falling back to the cold start: %s", warm_start.name, why)
-        return cold_guess(ps, ops), {"method": warm_start.name, "used": False, "reason": why}
+        return _cold_or_none(ps, ops), {"method": warm_start.name, "used": False, "reason": why}
     return g, {"method": warm_start.name, "used": True, "reason": ""}
+
+
+def _cold_or_none(ps: PhaseSetup, ops: ChebOps) -> Guess | None:
+    """The cold guess, or None when even its propagation fails (the solver then says so)."""
+    from .mcpi import PicardDivergence
+
+    try:
+        return cold_guess(ps, ops)
+    except PicardDivergence:
+        return None

@@ -193,7 +193,16 @@ def _isolate_env() -> dict:
     return env
 
 
-def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: bool = False, record: bool = True) -> RunResult:
+def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: bool = False, record: bool = True, executor: str = "events") -> RunResult:
+    """Run the scenario through the graph: separate processes, or all nodes in this process on
+    one ``executor`` ("events": rclpy's EventsExecutor; "multi-threaded": MultiThreadedExecutor).
+
+    Measured here, one process at rtf 20 and 10 Hz samples: the multi-threaded executor kept
+    about 4 sim s per wall s, the events executor the full 20 (its dispatch is C++). No callback
+    of the graph blocks (the replanner's solve runs in its own process), so one thread is enough.
+    """
+    if executor not in ("events", "multi-threaded"):
+        raise InputError(f"unknown executor {executor!r} (events or multi-threaded)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -204,7 +213,7 @@ def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: 
     params = _params(sc, mcap or out / "unused.mcap")
     t0 = time.perf_counter()
     if single_process:
-        _run_single(sc, params, result, record)
+        _run_single(sc, params, result, record, executor)
     else:
         _run_multi(sc, params, result, record, env)
     result.wall_s = time.perf_counter() - t0
@@ -219,7 +228,7 @@ def _spin_until(executor, cond, deadline: float) -> bool:
     return False
 
 
-def _run_single(sc, params, result, record) -> None:
+def _run_single(sc, params, result, record, executor: str = "events") -> None:
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import MultiThreadedExecutor
@@ -238,7 +247,12 @@ def _run_single(sc, params, result, record) -> None:
         rec = RecorderNode(context=ctx, **params["recorder"]) if record else None
         sim_params = dict(params["simulator"], wait_for_subscribers=3 + int(record))
         nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx), ReplannerNode(context=ctx, **params["replanner"]), SimulatorNode(context=ctx, **sim_params)]
-        ex = MultiThreadedExecutor(num_threads=4, context=ctx)
+        if executor == "events":
+            from rclpy.experimental import EventsExecutor
+
+            ex = EventsExecutor(context=ctx)
+        else:
+            ex = MultiThreadedExecutor(num_threads=4, context=ctx)
         for n in nodes:
             ex.add_node(n)
         _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)

@@ -1,9 +1,9 @@
 """Replanner node: on /mav/fault, SJTR from the state predicted at the expected completion time
 (core.guidance), verified; publishes /mav/plan and /mav/decision (latched) and /diagnostics.
 
-The solve runs in a child process (``solver_process``, see :mod:`..solver_process`) and the
-callback that waits for it in its own mutually exclusive callback group under a multi-threaded
-executor, so state intake never waits for it and the solve shares no GIL with the graph. Only verified plans are published; a failed solve leaves the last
+The solve runs in a child process (``solver_process``, see :mod:`..solver_process`): the fault
+callback submits it and returns, a 50 Hz timer collects the answer. No callback ever waits for a
+solve, under any executor, and the solve shares no GIL with the graph. Only verified plans are published; a failed solve leaves the last
 plan in force, raises an error counter and says why in diagnostics. While stage 1 still burns the
 plan is refined once, ``refine_after_s`` of sim time later, warm-started from itself.
 
@@ -15,7 +15,6 @@ the current time by the simulator.
 from __future__ import annotations
 
 import sys
-import threading
 import time
 
 import numpy as np
@@ -30,7 +29,7 @@ from ..core.params import load_config
 from ..solver_process import SolverProcess, SolverUnavailable
 from . import conversions as cv
 from . import topics as T
-from .qos import LATEST
+from .qos import LATEST, LIVELINESS_ASSERT_S
 from .runner import spin_node
 
 
@@ -68,7 +67,7 @@ class ReplannerNode(Node):
         self.plan = None
         self.plan_id = 0
         self.refine_at = None
-        self.busy = threading.Lock()
+        self._job: tuple | None = None  # (state planned from, fault state, previous plan, look-ahead)
         self.counters = {"solves": 0, "published": 0, "failed": 0, "rejected_inputs": 0}
         self.latencies: list[float] = []
         self.group = MutuallyExclusiveCallbackGroup()
@@ -78,6 +77,8 @@ class ReplannerNode(Node):
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, LATEST)
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2], callback_group=self.group)
         self.create_timer(0.05, self.maybe_refine, callback_group=self.group)
+        self.create_timer(0.02, self.collect, callback_group=self.group)
+        self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)  # heartbeat (qos.PLAN_QOS)
 
     def on_state(self, msg) -> None:
         # sim seconds per wall second over windows of >= 0.5 s wall (samples come in bursts): the
@@ -110,10 +111,13 @@ class ReplannerNode(Node):
             self.get_logger().warning(f"fault event rejected: eta {msg.estimated_eta!r}")
             return
         self.fault = msg
+        if self.core.busy:
+            self._diag(1, "fault event during a solve: its estimate is kept for the next plan")
+            return
         self._solve(previous=None)
 
     def maybe_refine(self) -> None:
-        if self.refine_at is None or self.latest is None or self.latest.t_s < self.refine_at:
+        if self.refine_at is None or self.latest is None or self.latest.t_s < self.refine_at or self.core.busy:
             return
         self.refine_at = None
         if self.latest.phase == "ascent":
@@ -132,17 +136,41 @@ class ReplannerNode(Node):
         try:
             fs = predict_state(self.cfg, st.t_s, np.asarray(st.position_m), np.asarray(st.velocity_mps), st.mass_kg, f.estimated_eta,
                                f.estimated_fault_time_s, self.plan.phases[0] if self.plan is not None else self.flown_ascent, lead)
-            t_call = time.perf_counter()
-            plan = self.core.plan(fs, previous)
         except InputError as exc:
             self.counters["failed"] += 1
             self._diag(2, f"cannot plan: {exc}")
             return
+        self._job = (st, fs, previous, lead, time.perf_counter())
+        self.core.submit(fs, previous)
+        self.collect()  # in-process mode has the answer already
+
+    def collect(self) -> None:
+        """Publish the submitted solve's plan once it is there (or account for its failure)."""
+        if self._job is None:
+            return
+        st, fs, previous, lead, t_call = self._job
+        try:
+            plan = self.core.poll()
+            if plan is None:
+                return
+        except InputError as exc:
+            self._job = None
+            self.counters["failed"] += 1
+            self._diag(2, f"cannot plan: {exc}")
+            return
         except SolverUnavailable as exc:
+            self._job = None
             self.counters["failed"] += 1
             self.counters["solver_restarts"] = self.core.restarts
             self._diag(2, f"solve lost: {exc}; last plan stays in force")
             return
+        except Exception as exc:  # noqa: BLE001 - a solver defect must not take the node down
+            self._job = None
+            self.counters["failed"] += 1
+            self.counters["solver_errors"] = self.counters.get("solver_errors", 0) + 1
+            self._diag(2, f"solver error {type(exc).__name__}: {exc}; last plan stays in force")
+            return
+        self._job = None
         self.counters["solves"] += 1
         self.latencies.append(time.perf_counter() - t_call)  # what the graph waits: solve + hand-over
         if not plan.verified:

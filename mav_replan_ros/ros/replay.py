@@ -12,15 +12,17 @@ from . import topics as T
 from .bagio import iter_raw
 
 
-def replan_check(path, config_dir=None) -> list[dict]:
-    """For each recorded fault event: the state it was planned from (the recorded plan's initial
-    state), re-solved now; compare the orbit type with the recorded decision."""
+def replan_check(path, config_dir=None, warm_start: str = "neighbour") -> list[dict]:
+    """For each recorded plan: the state it was planned from (its initial state), re-solved now
+    with ``warm_start`` (the replanner's default); compare the orbit type with the recorded
+    decision."""
     from ..core.guidance import Replanner
     from ..core.params import load_config
     from ..core.problem import FaultState
+    from ..solver_process import make_warm_start
 
     cfg = load_config(config_dir)
-    rp = Replanner(cfg)
+    rp = Replanner(cfg, warm_start=make_warm_start(warm_start))
     plans, decisions = {}, {}
     for topic, _, _, data in iter_raw(path):
         if topic == T.PLAN:
