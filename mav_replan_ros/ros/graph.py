@@ -246,7 +246,8 @@ def _run_single(sc, params, result, record, executor: str = "events") -> None:
         mon = Monitor(mon_node, sc, result)
         rec = RecorderNode(context=ctx, **params["recorder"]) if record else None
         sim_params = dict(params["simulator"], wait_for_subscribers=3 + int(record))
-        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx), ReplannerNode(context=ctx, **params["replanner"]), SimulatorNode(context=ctx, **sim_params)]
+        rp_params = dict(params["replanner"], liveliness_heartbeat=True)  # see qos.py
+        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx), ReplannerNode(context=ctx, **rp_params), SimulatorNode(context=ctx, **sim_params)]
         if executor == "events":
             from rclpy.experimental import EventsExecutor
 

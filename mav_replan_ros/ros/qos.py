@@ -8,10 +8,13 @@ from rclpy.qos import (
                       ReliabilityPolicy,
 )
 
-# The replanner asserts its plan publisher's liveliness from a timer (MANUAL_BY_TOPIC); its
-# subscribers learn within the lease that it is gone (killed), stopped, or its executor stuck.
-# (AUTOMATIC was measured to lapse 1 s after each plan for a subscriber in the same process:
-# Fast DDS renews it for remote readers only.)
+# The plan publisher's liveliness: its subscribers learn within the lease that the replanner is
+# gone (killed) or stopped. Across processes AUTOMATIC (asserted by DDS's own threads) does it.
+# For a subscriber in the same process, AUTOMATIC was measured to lapse 1 s after each plan
+# (Fast DDS renews it for remote readers only), so in one process the replanner offers
+# MANUAL_BY_TOPIC and asserts it from a timer. Subscribers request AUTOMATIC, which both satisfy.
+# (A timer-asserted lease across processes was measured to lapse spuriously under load: the
+# Python executor then misses a 0.25 s tick by 0.75 s.)
 LIVELINESS_LEASE_S = 1.0
 LIVELINESS_ASSERT_S = 0.25  # the replanner's assertion period, a quarter of the lease
 
@@ -22,4 +25,6 @@ COMMAND = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durabilit
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the plan topic: latched, and its publisher (the replanner) asserts liveliness
 PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
-                      liveliness=LivelinessPolicy.MANUAL_BY_TOPIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+                      liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+PLAN_QOS_HEARTBEAT = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
+                                liveliness=LivelinessPolicy.MANUAL_BY_TOPIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))

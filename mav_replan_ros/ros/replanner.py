@@ -29,7 +29,7 @@ from ..core.params import load_config
 from ..solver_process import SolverProcess, SolverUnavailable
 from . import conversions as cv
 from . import topics as T
-from .qos import LATEST, LIVELINESS_ASSERT_S
+from .qos import LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from .runner import spin_node
 
 
@@ -37,7 +37,7 @@ class ReplannerNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_replanner", context=context)
         p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "refine_after_s": 15.0, "warm_start": "neighbour", "config_dir": "", "max_iterations": 0, "time_budget_s": 0.0,
-             "solver_process": True, "solver_start_s": 20.0}
+             "solver_process": True, "solver_start_s": 20.0, "liveliness_heartbeat": False}
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
@@ -71,14 +71,16 @@ class ReplannerNode(Node):
         self.counters = {"solves": 0, "published": 0, "failed": 0, "rejected_inputs": 0}
         self.latencies: list[float] = []
         self.group = MutuallyExclusiveCallbackGroup()
-        self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, T.TOPICS[T.PLAN][2])
+        heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
+        self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if heartbeat else T.TOPICS[T.PLAN][2])
         self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, LATEST)
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2], callback_group=self.group)
         self.create_timer(0.05, self.maybe_refine, callback_group=self.group)
         self.create_timer(0.02, self.collect, callback_group=self.group)
-        self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)  # heartbeat (qos.PLAN_QOS)
+        if heartbeat:
+            self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
 
     def on_state(self, msg) -> None:
         # sim seconds per wall second over windows of >= 0.5 s wall (samples come in bursts): the

@@ -86,7 +86,7 @@ class SimulatorNode(Node):
     def on_plan_liveliness(self, ev) -> None:
         """The plan publishers' liveliness: a lost replanner is reported; the vehicle keeps its plan."""
         alive = ev.alive_count > 0
-        if self.replanner_alive and not alive:
+        if self.replanner_alive and not alive and not self.finished:  # after the flight: shutdown, no news
             self.get_logger().error(f"replanner lost (no liveliness within the lease); flying plan {self.sim.plan.plan_id if self.sim.plan else '-'}")
         self.replanner_alive = alive
 
