@@ -201,22 +201,15 @@ class SolverProcess:
         return value
 
     def plan(self, fault, previous=None):
-        if self._local is not None:
-            return self._local.plan(fault, previous)
-        if self._proc is None or self._proc.poll() is not None:
-            self._restart()
-        assert self._proc is not None and self._proc.stdin is not None
-        try:
-            if not self._wait_ready(self.wall_timeout):
-                raise SolverUnavailable(f"solver process not ready in {self.wall_timeout:g} s")
-            _send(self._proc.stdin, ("plan", (fault, previous)))
-            kind, value = self._answer(self.wall_timeout)
-        except (SolverUnavailable, BrokenPipeError, OSError) as exc:
-            self._restart()
-            raise SolverUnavailable(f"{exc}; solver process restarted") from None
-        if kind == "error":
-            raise value
-        return value
+        """The blocking form of :meth:`submit` + :meth:`poll` (tools, tests)."""
+        self.submit(fault, previous)
+        while True:
+            proc = self._proc
+            if proc is not None and proc.stdout is not None and self._pending is not None and self._pending[1] is None:
+                select.select([proc.stdout], [], [], 0.05)  # wait for the answer without spinning
+            result = self.poll()
+            if result is not None:
+                return result
 
     def close(self) -> None:
         proc, self._proc = self._proc, None

@@ -329,3 +329,12 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
             os.kill(proc.pid, signal.SIGCONT)
         proc.kill()
         proc.wait(timeout=10)
+
+
+# R3 (configuration): a bad node parameter ends the node with one line and status 2, no traceback
+def test_r3_bad_replanner_parameter_is_a_one_line_error():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    r = subprocess.run([sys.executable, "-m", "mav_replan_ros.ros.replanner", "--ros-args", "-p", "warm_start:=oracle"],
+                       env=env, capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 2
+    assert "unknown warm start 'oracle'" in r.stderr and "Traceback" not in r.stderr

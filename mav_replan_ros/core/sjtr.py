@@ -14,7 +14,12 @@ dimensionless (see :mod:`.orbit`) and all times, lengths and masses are nondimen
 It is solved with Clarabel; the sparsity pattern is fixed, so the solver is set up once per replan
 and only its data change. The trust region adapts by the ratio of actual to predicted reduction of
 the merit (t3f - t2f) + sum_i w_i |phi_i|, and stops when successive accepted iterates differ by
-less than the paper's tolerances (Section IV-A).
+less than the paper's tolerances (Section IV-A), or at a stationary point of the model.
+
+Beyond the paper (each measured; see config/solver.yaml and the README): a proximal term, a
+second-order correction, a smoothness term; a small initial trust region for a close guess
+(``Guess.close``); subproblems at Clarabel tolerance ``clarabel.tol`` with the radial term
+-eps uhat.u that keeps |u| = 1 tight; and stationarity declared below the subproblem accuracy.
 
 The same engine solves the multi-step baseline's P4, P3 and P2 (see :mod:`.terminal`): only the
 terminal functions, their costs and the propellant bound change.
@@ -209,7 +214,7 @@ class SJTRSolver:
         cones = [clarabel.NonnegativeConeT(n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (2 * n1)
         return {"A": A, "b": b, "q": q, "cones": cones, "pos": pos, "vals": vals_a, "nc": nc, "nx": nx, "n_nonneg": n_nonneg, "npen": npen}
 
-    def _settings(self, time_limit: float, tol: float) -> clarabel.DefaultSettings:
+    def _settings(self, time_limit: float) -> clarabel.DefaultSettings:
         st = clarabel.DefaultSettings()
         st.verbose = False
         st.presolve_enable = False
@@ -219,6 +224,7 @@ class SJTRSolver:
         # solve (12 ms -> 5 ms without) and moves the objective by ~1e-8 relative.
         st.iterative_refinement_enable = self.cfg.solver.iterative_refinement
         st.time_limit = max(time_limit, 1e-3)
+        tol = self.cfg.solver.conic_tol  # solver.yaml clarabel.tol: why 1e-5
         st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = tol
         st.tol_ktratio = max(st.tol_ktratio, tol * 100)
         return st
@@ -275,7 +281,6 @@ class SJTRSolver:
         S_full = S
         solver = None
         iterations = 0
-        tol_now = sol.conic_tol
         while iterations < sol.max_iterations:
             elapsed = time.perf_counter() - t_start
             if elapsed > sol.time_budget:
@@ -311,7 +316,7 @@ class SJTRSolver:
                 q_it[: 2 * nu] -= sol.radial_reward * (uh / np.maximum(np.linalg.norm(uh, axis=1, keepdims=True), 1e-9)).ravel()
             if solver is None:
                 A.data[:] = vals[pos]
-                solver = clarabel.DefaultSolver(P, q_it, A, b, st["cones"], self._settings(remaining, tol_now))
+                solver = clarabel.DefaultSolver(P, q_it, A, b, st["cones"], self._settings(remaining))
             else:
                 solver.update(P=P.data, q=q_it, A=vals[pos], b=b)
             build_time += time.perf_counter() - tb
@@ -345,7 +350,7 @@ class SJTRSolver:
             tr_limited = np.max(np.abs(step_now[: 2 * nu])) > 0.9 * du or np.max(np.abs(step_now[2 * nu :])) > 0.9 * dt
             small = pred_red <= sol.stationary_abs + sol.stationary_rel * abs(traj.merit)
             # the subproblem's own accuracy: a predicted gain below it cannot be told from zero
-            unresolvable = pred_red <= max(tol_now, 1e-12) * max(1.0, abs(traj.merit))
+            unresolvable = pred_red <= max(sol.conic_tol, 1e-12) * max(1.0, abs(traj.merit))
             if traj_new is not None and small and (not tr_limited or unresolvable):
                 # The model sees nothing left to gain: a stationary point of the penalised problem.
                 # (A small gain from a step the trust region cut short is no such sign: the model

@@ -1,14 +1,26 @@
 """The jazzy ``main()`` of every node: init, spin, clean shutdown on Ctrl-C or SIGTERM."""
 from __future__ import annotations
 
+import sys
+
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
+from ..core.errors import InputError
+
 
 def spin_node(factory, args=None, threads: int = 1) -> int:
-    """Create the node with ``factory()`` and spin it until shutdown (threads > 1: multi-threaded)."""
+    """Create the node with ``factory()`` and spin it until shutdown (threads > 1: multi-threaded).
+
+    A bad parameter or configuration (InputError, ValueError from the node's set-up) ends the
+    process with one line on stderr and exit status 2, not a traceback."""
     rclpy.init(args=args)
-    node = factory()
+    try:
+        node = factory()
+    except (InputError, ValueError) as exc:
+        print(f"{getattr(factory, '__name__', 'node')}: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     try:
         if threads > 1:
             ex = MultiThreadedExecutor(num_threads=threads)
