@@ -357,7 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--state-file", metavar="FILE", help="JSON with t_s, r_m, v_mps, m_kg, eta")
     s.add_argument("--json", action="store_true", help="print the plan contract as JSON")
     s.add_argument("--method", choices=("sjtr", "general"), default="sjtr", help="SJTR (default) or the multi-step downgrade baseline")
-    s.add_argument("--warm-start", choices=("none", "network", "neighbour"), default="none", help="initial guess: cold (default), the paper's network (times), or the nearest solved fault (times and controls)")
+    s.add_argument("--warm-start", choices=("none", "network", "neighbour"), default="none", help="initial guess: cold (default), the paper's network (times), or the neighbour fit over the nearest solved faults (times and controls)")
     s.add_argument("--model", metavar="FILE", help="warm-start network (default: the shipped one)")
     s.add_argument("--neighbours", metavar="FILE", help="neighbour table (default: the shipped one)")
     solver_opts(s)
