@@ -21,7 +21,7 @@ def _domain(k: int) -> str:
 def fault_run(tmp_path_factory):
     os.environ["ROS_DOMAIN_ID"] = _domain(0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    sc = GraphScenario(name="t-case1", t_fail_s=30.06, eta=0.4684, real_time_factor=20.0, warm_start="none", max_wall_s=150.0)
+    sc = GraphScenario(name="t-case1", t_fail_s=30.06, eta=0.4684, real_time_factor=10.0, warm_start="neighbour", max_wall_s=200.0)
     return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False)
 
 

@@ -20,14 +20,21 @@ from .plan import Plan, replan
 from .problem import FaultState, PhaseSetup
 from .sjtr import SJTRSolver
 
+ASCENT_MARGIN_KG = 0.5  # stage-1 propellant that must be left to plan with
+
+
+def ascent_time_left(cfg: Config, m: float, eta: float) -> float:
+    """Seconds of stage-1 burn at eta T1 from mass m until the planning margin before burn-out."""
+    s1 = cfg.vehicle.stage1
+    mdot = eta * s1.thrust / (s1.isp * cfg.mars.g0)
+    return max((m - cfg.vehicle.stage1_burnout_mass - ASCENT_MARGIN_KG) / mdot, 0.0)
+
 
 def predict_state(cfg: Config, t: float, r, v, m: float, eta: float, t_fail: float, ascent: BurnPhase, lead_s: float) -> FaultState:
     """The state at t + lead (capped before stage-1 burn-out), flying ``ascent``'s directions at eta T1."""
     s1 = cfg.vehicle.stage1
     mdot = eta * s1.thrust / (s1.isp * cfg.mars.g0)
-    margin = 0.5  # kg of stage-1 propellant that must be left to plan with
-    room = (m - cfg.vehicle.stage1_burnout_mass - margin) / mdot
-    lead = float(np.clip(lead_s, 0.0, max(room, 0.0)))
+    lead = float(np.clip(lead_s, 0.0, ascent_time_left(cfg, m, eta)))
     x0 = np.concatenate([r, v, [m]])
     if lead > 0.0:
         ph = BurnPhase("ascent", t, t + lead, eta * s1.thrust, mdot, _resampled(ascent, t, t + lead))

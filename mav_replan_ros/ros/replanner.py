@@ -23,7 +23,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
 from ..core.errors import InputError
-from ..core.guidance import predict_state
+from ..core.guidance import ascent_time_left, predict_state
 from ..core.nominal import load_nominal_phases
 from ..core.params import load_config
 from ..solver_process import SolverProcess, SolverUnavailable
@@ -135,6 +135,12 @@ class ReplannerNode(Node):
             return
         f = self.fault
         lead = self.look_ahead()
+        if previous is not None and lead > ascent_time_left(self.cfg, st.mass_kg, f.estimated_eta):
+            # the refined plan could only arrive after stage-1 burn-out, and joining it late in the
+            # ascent flies its last directions with the old plan's (measured: 1.3 km off at orbit)
+            self.counters["refinements_skipped"] = self.counters.get("refinements_skipped", 0) + 1
+            self._diag(0, f"refinement skipped: its look-ahead of {lead:.1f} s reaches past stage-1 burn-out; plan {self.plan_id} stays")
+            return
         try:
             fs = predict_state(self.cfg, st.t_s, np.asarray(st.position_m), np.asarray(st.velocity_mps), st.mass_kg, f.estimated_eta,
                                f.estimated_fault_time_s, self.plan.phases[0] if self.plan is not None else self.flown_ascent, lead)
