@@ -66,11 +66,9 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
             next_imu += imu_period
             f = sim.specific_force() + rng.normal(0.0, sc.imu_noise, 3) + sc.imu_bias
             e = det.update(sim.t, f, sim.r, sim.v, sim.m, sim.phase)
-            if e is not None and sc.detection_only:
+            if e is not None:
                 est = e
-            elif e is not None:
-                est = e
-                p = _replan(cfg, rp, sim, est, sc.lead_s, None, len(plans) + 1)
+                p = None if sc.detection_only else _replan(cfg, rp, sim, est, sc.lead_s, None, len(plans) + 1)
                 if p is not None:
                     plans.append(p)
                     refine_at = sim.t + sc.refine_after_s if sc.refine_after_s else None

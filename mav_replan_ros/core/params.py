@@ -216,18 +216,26 @@ def default_config_dir() -> Path:
     return Path(sys.prefix) / "share" / "mav_replan_ros" / "config"
 
 
-def _read(directory: Path, name: str) -> dict:
-    path = directory / name
+def read_yaml_mapping(path: Path, label: str, not_found: str, empty_ok: bool = False) -> dict:
+    """A YAML file that must hold a mapping (an empty file is {} if ``empty_ok``); every failure
+    is an InputError naming ``label``."""
     try:
         with open(path, encoding="utf-8") as fh:
             data = yaml.safe_load(fh)
     except FileNotFoundError:
-        raise InputError(f"configuration file not found: {path}") from None
+        raise InputError(not_found) from None
     except yaml.YAMLError as exc:
-        raise InputError(f"configuration file {path} is not valid YAML: {exc}") from None
+        raise InputError(f"{label} is not valid YAML: {exc}") from None
+    if data is None and empty_ok:
+        data = {}
     if not isinstance(data, dict):
-        raise InputError(f"configuration file {path} must hold a mapping")
+        raise InputError(f"{label} must hold a mapping")
     return data
+
+
+def _read(directory: Path, name: str) -> dict:
+    path = directory / name
+    return read_yaml_mapping(path, f"configuration file {path}", f"configuration file not found: {path}")
 
 
 def _num(d: Mapping, key: str, where: str, positive: bool = True) -> float:

@@ -136,7 +136,13 @@ class NetworkWarmStart:
         t2, t3 = self.model.predict(x)
         if not (math.isfinite(t2) and math.isfinite(t3)):
             return None, "network output not finite"
-        return _times_guess(ps, cold_guess(ps, ops), float(t2), float(t3)), ""
+        from .mcpi import PicardDivergence
+
+        try:
+            base = cold_guess(ps, ops)  # the network gives times only: cold controls under them
+        except PicardDivergence as exc:
+            return None, f"cold controls for the network's times did not propagate: {exc}"
+        return _times_guess(ps, base, float(t2), float(t3)), ""
 
 
 def chebyshev_compress(u_nodes: np.ndarray, degree: int) -> np.ndarray:
@@ -248,21 +254,12 @@ class NeighbourWarmStart:
 
 
 def make_guess(warm_start, ps: PhaseSetup, ops: ChebOps) -> tuple[Guess | None, dict]:
-    """The warm start's guess, or the cold start with the reason logged. Returns (guess, info)."""
+    """The warm start's guess, or None (the solver's cold start) with the reason logged.
+    Returns (guess, info)."""
     if warm_start is None:
-        return _cold_or_none(ps, ops), {"method": "cold", "used": False, "reason": "no warm start asked"}
+        return None, {"method": "cold", "used": False, "reason": "no warm start asked"}
     g, why = warm_start.guess(ps, ops)
     if g is None:
         log.warning("warm start '%s' not used, falling back to the cold start: %s", warm_start.name, why)
-        return _cold_or_none(ps, ops), {"method": warm_start.name, "used": False, "reason": why}
+        return None, {"method": warm_start.name, "used": False, "reason": why}
     return g, {"method": warm_start.name, "used": True, "reason": ""}
-
-
-def _cold_or_none(ps: PhaseSetup, ops: ChebOps) -> Guess | None:
-    """The cold guess, or None when even its propagation fails (the solver then says so)."""
-    from .mcpi import PicardDivergence
-
-    try:
-        return cold_guess(ps, ops)
-    except PicardDivergence:
-        return None

@@ -16,10 +16,8 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import yaml
-
 from ..core.errors import InputError
-from ..core.params import default_config_dir
+from ..core.params import default_config_dir, read_yaml_mapping
 
 SCENARIO_DIR = default_config_dir() / "scenarios"
 
@@ -48,14 +46,7 @@ class GraphScenario:
         p = Path(path)
         if not p.exists() and (SCENARIO_DIR / f"{path}.yaml").exists():
             p = SCENARIO_DIR / f"{path}.yaml"
-        try:
-            d = yaml.safe_load(p.read_text()) or {}
-        except FileNotFoundError:
-            raise InputError(f"scenario {path} not found (files or names in {SCENARIO_DIR})") from None
-        except yaml.YAMLError as exc:
-            raise InputError(f"scenario {p} is not valid YAML: {exc}") from None
-        if not isinstance(d, dict):
-            raise InputError(f"scenario {p} must be a mapping")
+        d = read_yaml_mapping(p, f"scenario {p}", f"scenario {path} not found (files or names in {SCENARIO_DIR})", empty_ok=True)
         fault = d.pop("fault", None)
         known = {f for f in cls.__dataclass_fields__}
         unknown = set(d) - known
