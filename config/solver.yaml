@@ -1,6 +1,6 @@
 # SJTR settings (paper Section IV; docs/problem.md, "Method settings").
 # Schema: SolverParams in mav_replan_ros/core/config/declarations.py (types, units, bounds; unknown keys are refused).
-nodes: 100                              # CGL nodes per phase: N (N + 1 points)
+nodes: 30                               # CGL nodes per phase: N (N + 1 points); the smallest N that keeps every orbit type of N = 100 (benchmarks/resolution_study.py, README "Resolution")
 trust_region:
   initial: {u: 0.5, t_s: 6.0}           # radii on u1/u3 (each component) and t2f/t3f
   # radii for a guess of the whole solution near the optimum (the neighbour fit, the previous
@@ -37,7 +37,13 @@ propellant_reserve_kg: 0.0
 initial_guess:
   pitch_deg: 20.0                       # final pitch of the ascent-direction blend
 verification:                           # re-integration vs. prediction
-  rtol: 1.0e-11
+  # The independent check: scipy's RK45 on the physical density (atol = rtol x (1e7 m, 1e4 m/s,
+  # 100 kg)). Chosen by benchmarks/verification_tolerance.py on 42 plans: against DOP853 at rtol
+  # 1e-12 its worst error is 3.0 % / 4.7 % / 0.9 % of the position / velocity / plane tolerances
+  # below (the requirement: 10 %), at a median 396 right-hand sides per plan, 4.5x fewer than
+  # DOP853 at 1e-11 (1764). RK45 3e-9 passes too, by a hair (9.7 % of the velocity tolerance).
+  method: RK45
+  rtol: 1.0e-9
   position_tol_m: 100.0
   velocity_tol_m_s: 0.1
   angle_tol_deg: 0.01

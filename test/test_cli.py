@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from mav_replan_ros.cli.main import main
@@ -15,7 +16,7 @@ def _run(capsys, *argv):
     return rc, out, err
 
 
-def test_solve_case_json_contract(capsys):
+def test_solve_case_json_contract(capsys, cfg):
     rc, out, _ = _run(capsys, "solve", "--case", "2", "--json")
     assert rc == 0
     d = json.loads(out)
@@ -26,13 +27,36 @@ def test_solve_case_json_contract(capsys):
     assert [p["name"] for p in d["phases"]] == ["ascent", "coast", "orbit"]
     asc, coast, orb = d["phases"]
     assert asc["thrust_N"] == pytest.approx(0.2412 * 9000) and coast["thrust_N"] == 0.0 and orb["thrust_N"] == 800.0
-    assert len(asc["u"]) == len(asc["t_s"]) == 101 and "u" not in coast
+    assert len(asc["u"]) == len(asc["t_s"]) == cfg.solver.nodes + 1 and "u" not in coast
     assert orb["drop_mass_kg"] == pytest.approx(27.6)
     times = asc["t_s"] + coast["t_s"] + orb["t_s"]
     assert all(b >= a for a, b in itertools.pairwise(times))
     assert asc["isp_s"] == pytest.approx(293.0) and orb["isp_s"] == pytest.approx(315.0)
     for k in ("r_m", "v_mps", "m_kg", "altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg"):
         assert k in d["final"] and k in d["verification"]
+    # latency: the request to the verified plan, the verification included (issue 12 item 1)
+    assert d["latency_s"] >= d["solve_time_s"] + d["verification"]["time_s"]
+    assert d["timing"]["verification_s"] == d["verification"]["time_s"]
+
+
+def test_latency_is_the_whole_request_and_its_split(case_plans):
+    """latency >= solve time, and guess + build + conic + verification + other = latency, each part
+    >= 0; a rescued plan (case 3 on an idle machine: SJTR, then P2) counts both solves and both
+    verifications."""
+    from mav_replan_ros.core.planning.plan import TIMING_SPLIT
+
+    for k, plan in case_plans.items():
+        t = plan.to_dict()["timing"]
+        assert plan.latency >= plan.solve_time > 0, k
+        assert all(t[p] >= 0 for p in TIMING_SPLIT), (k, t)
+        parts = sum(t[p] for p in TIMING_SPLIT if p != "other_s")
+        assert parts <= plan.latency + 1e-6, (k, t, plan.latency)
+        assert sum(t[p] for p in TIMING_SPLIT) == pytest.approx(plan.latency, abs=1e-9)
+        assert t["other_s"] <= 0.25 * plan.latency + 0.01, (k, t)  # the four named parts are nearly all of it
+        if "circularise" in plan.extra:
+            assert t["verification_s"] > plan.verification.time  # the SJTR plan's and the P2 plan's
+        else:
+            assert t["verification_s"] == plan.verification.time
 
 
 def test_solve_readable_summary(capsys):
@@ -154,3 +178,31 @@ def test_compare_sample_is_the_studies_sample(capsys, cfg):
     headers = [line for line in out.splitlines() if line.startswith("fault ")]
     assert headers == [f"fault {k + 1}: t_fail = {t:.2f} s, eta = {e:.4f}" for k, (t, e) in enumerate(sample_faults(cfg, 2, 3))]
     assert "2 fault(s): orbit types agree" in out
+
+
+def test_solve_warm_start_onboard_is_the_nodes(capsys):
+    from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START
+
+    rc, out, _ = _run(capsys, "solve", "--case", "2", "--warm-start", "onboard", "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["warm_start"]["method"] == ONBOARD_WARM_START and d["warm_start"]["used"]
+
+
+@pytest.mark.parametrize("value", ["300,3", "300,3,x", "300,-3,0.5", "nan,3,0.5", "300,3,0.5,1"])
+def test_bad_state_dispersion_is_one_line(capsys, tmp_path, value):
+    rc, _, err = _run(capsys, "evaluate", "--n", "2", "--out", str(tmp_path), "--state-dispersion", value)
+    assert rc == 2 and "--state-dispersion" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_state_dispersion_perturbs_each_fault_the_same_way_every_time(cfg):
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.studies.workers import disperse_state
+
+    f = fault_from_nominal(cfg, 20.0, 0.3)
+    a, b = disperse_state(f, 7, (300.0, 3.0, 0.5)), disperse_state(f, 7, (300.0, 3.0, 0.5))
+    np.testing.assert_array_equal(a.r, b.r)
+    assert a.m == b.m and a.t == f.t and a.eta == f.eta
+    dr, dv = np.linalg.norm(a.r - f.r), np.linalg.norm(a.v - f.v)
+    assert 10.0 < dr < 2000.0 and 0.1 < dv < 20.0 and a.m != f.m
+    assert not np.array_equal(disperse_state(f, 8, (300.0, 3.0, 0.5)).r, a.r)  # another fault, another draw
+    assert disperse_state(f, 7, (0.0, 0.0, 0.0)) is f

@@ -33,10 +33,10 @@ def nominal(cfg):
     return load_nominal_phases(cfg.mars.g0)
 
 
-def _plan(nominal, orbit_type, verified=True):
-    """A stand-in for a solved plan: what the cycle reads of one."""
+def _plan(nominal, orbit_type, verified=True, start_s=0.0):
+    """A stand-in for a solved plan: what the cycle reads of one (``start_s``: its state's time)."""
     return SimpleNamespace(orbit_type=orbit_type, verified=verified, phases=nominal, status="converged", message="",
-                           verification=None, final_orbit=None, final=np.full(7, np.nan))
+                           verification=None, final_orbit=None, final=np.full(7, np.nan), fault=SimpleNamespace(t=start_s))
 
 
 def _cycle(cfg, nominal, **kw):
@@ -73,6 +73,20 @@ def test_a_periodic_downgrade_needs_two_replans_that_agree(cfg, nominal):
     assert "two replans" in cyc.decisions[-1]["reason"]
     req = cyc.request(61.5, *_state(cfg, 55.0), "ascent")
     assert cyc.receive(req, _plan(nominal, "A"), 0.5) and cyc.decided == "B"  # never back up
+
+
+def test_a_periodic_replan_waits_for_the_plan_in_force_to_start(cfg, nominal):
+    """Its state would be predicted on a plan the vehicle is not flying yet (a long look-ahead)."""
+    cyc = _cycle(cfg, nominal)
+    req = cyc.request(20.0, *_state(cfg, 20.0), "ascent")
+    assert cyc.receive(req, _plan(nominal, "A", start_s=45.0), 0.5)
+    assert cyc.request(40.5, *_state(cfg, 40.5), "ascent") is None  # due, but the plan starts at 45 s
+    assert cyc.request(45.5, *_state(cfg, 45.5), "ascent") is not None
+    est = SimpleNamespace(stage=1, eta=0.6, fault_time=20.0)
+    cyc2 = _cycle(cfg, nominal)
+    assert cyc2.receive(cyc2.request(20.0, *_state(cfg, 20.0), "ascent"), _plan(nominal, "A", start_s=45.0), 0.5)
+    cyc2.on_estimate(est)
+    assert cyc2.request(21.0, *_state(cfg, 21.0), "ascent") is not None  # a fault estimate does not wait
 
 
 def test_a_replan_on_a_new_fault_estimate_revises_at_once(cfg, nominal):

@@ -112,3 +112,21 @@ def test_mass_flow_reproduces_the_papers_fault_masses(cfg):
     for case in cfg.cases.values():
         assert cfg.vehicle.liftoff_mass - case.t_fail * rated == pytest.approx(case.m, abs=0.02)
     assert s1.propellant / rated == pytest.approx(62.57, abs=0.01)
+
+
+@pytest.mark.parametrize("continuous", [False, True])
+def test_accel_one_is_accel_for_one_state(cfg, continuous):
+    """The one-state fast path writes the same equation: it agrees with the vectorised one to
+    rounding, inside and above the atmosphere, with and without thrust and a density scale."""
+    from mav_replan_ros.core.model.dynamics import accel_one
+
+    mod = Model.from_mars(cfg.mars, continuous_cutoff=continuous)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        h = rng.uniform(0.0, 200e3)
+        d = rng.normal(size=3)
+        r = d / np.linalg.norm(d) * (cfg.mars.radius + h)
+        v, u = rng.normal(0.0, 2000.0, 3), rng.normal(size=3)
+        m, thrust, k = rng.uniform(80.0, 350.0), float(rng.choice([0.0, 800.0, 9000.0])), rng.uniform(0.5, 1.5)
+        ref = accel(mod, r[None], v[None], u[None], np.array([m]), thrust, density_scale=k)[0]
+        np.testing.assert_allclose(accel_one(mod, r, v, u, m, thrust, density_scale=k), ref, rtol=1e-12, atol=1e-15 * np.abs(ref).max())

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from conftest import case_fault
 
+from mav_replan_ros.core.config.params import default_config_dir, load_config
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.mcpi.chebyshev import cgl_nodes
 from mav_replan_ros.core.model.orbit import ORBIT_TYPES
@@ -33,7 +34,7 @@ def test_dataset_end_to_end(tiny):
     for col in ("t2f_s", "t3f_s", "orbit_type", "converged", "verified", "iterations", "runtime_s", "final_mass_kg", "dh_km", "di_deg", "draan_deg", "u1", "u3"):
         assert col in t.column_names
     row = t.slice(0, 1).to_pylist()[0]
-    assert len(row["u1"]) == 303 and row["orbit_type"] in ORBIT_TYPES
+    assert len(row["u1"]) == 3 * (load_config(default_config_dir()).solver.nodes + 1) and row["orbit_type"] in ORBIT_TYPES
     assert row["t3f_s"] > row["t2f_s"] >= row["t1f_s"]
 
 
@@ -95,10 +96,28 @@ def test_reloaded_model_predicts_identically_and_matches_torch(trained, rng):
 def test_network_warm_start_is_used(cfg, solver, trained, tiny):
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
 
-    row = read_dataset(tiny[0]).slice(0, 1).to_pylist()[0]
+    rows = read_dataset(tiny[0]).to_pylist()
+    row = max(rows, key=lambda r: r["eta"])  # the mildest fault of the six: the network's times propagate
     fault = fault_from_nominal(cfg, row["t_fail_s"], row["eta"])
     plan = replan(cfg, fault, solver=solver, warm_start=NetworkWarmStart(trained[0]))
     assert plan.extra["warm_start"] == {"method": "network", "used": True, "reason": ""}
+    assert plan.converged and plan.verified, (plan.status, plan.message, row["t_fail_s"], row["eta"])
+
+
+def test_a_warm_guess_that_does_not_propagate_falls_back_to_the_cold_start(cfg, solver):
+    """A guess whose coast and burn times cannot be flown (Picard diverges at iteration 0) is
+    replaced by the cold start, with the reason, instead of ending the replan without a plan."""
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.core.scp.guess import cold_guess
+    from mav_replan_ros.core.scp.problem import PhaseSetup
+
+    fault = fault_from_nominal(cfg, 8.0, 0.175)
+    ps = PhaseSetup.build(cfg, fault)
+    g = cold_guess(ps, solver.ops)
+    bad = type(g)(u1=g.u1, u3=g.u3, t2=g.t2 * 40.0, t3=g.t3 * 40.0)
+    plan = replan(cfg, fault, solver=solver, guess=bad)
+    ws = plan.extra["warm_start"]
+    assert not ws["used"] and "did not propagate" in ws["reason"]
     assert plan.converged and plan.verified
 
 

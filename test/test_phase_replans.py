@@ -90,7 +90,8 @@ def test_terminal_sensitivities_of_the_shorter_structures(cfg, solver, flight, p
     D = solver.terminal_jacobian(ps, solver.propagate(ps, *lay.unpack(z)))
     assert D.shape == (5, lay.nc) and lay.u1 is None
     eps = 1e-6
-    columns = [3 * 50 + 2, 3 * 100 + 1, lay.t3] + ([lay.t2] if lay.t2 is not None else [])
+    n = cfg.solver.nodes
+    columns = [3 * (n // 2) + 2, 3 * n + 1, lay.t3] + ([lay.t2] if lay.t2 is not None else [])
     for c in columns:
         zp, zm = z.copy(), z.copy()
         zp[c] += eps

@@ -69,3 +69,24 @@ def test_the_tag_covers_every_field_and_needs_the_key(plan2):
     assert not authentic(msg, key)  # any change, however small
     unsigned = cv.plan_msg(plan2, 1, plan2.fault.t)
     assert not authentic(unsigned, key)
+
+
+def test_a_fault_events_tag_covers_every_field_and_is_not_a_plans(plan2):
+    """The detector's fault events are signed like plans (issue 14): any change breaks the tag,
+    another key does not make it, and a tag made for another message does not verify it."""
+    from mav_replan_msgs.msg import FaultEvent
+
+    key = new_key().encode()
+    m = FaultEvent(detection_time_s=37.0, estimated_fault_time_s=36.78, estimated_eta=0.2412, confidence=1.0, samples=5, stage=1, sequence=1)
+    sign(m, key, "/mav_fault_detector")
+    assert authentic(m, key) and m.publisher == "/mav_fault_detector" and len(m.auth) == 64
+    assert not authentic(m, new_key().encode()) and not authentic(m, b"")
+    for name, value in [("estimated_eta", 1e-9), ("detection_time_s", 37.1), ("stage", 2), ("sequence", 2), ("publisher", "/outsider")]:
+        changed = FaultEvent(**{f: getattr(m, f) for f in m.get_fields_and_field_types()})
+        assert authentic(changed, key)
+        setattr(changed, name, value)
+        assert not authentic(changed, key), name
+    plan = sign(cv.plan_msg(plan2, 1, plan2.fault.t), key, "/mav_fault_detector")
+    m.auth = plan.auth  # a valid tag, of another message (and type)
+    assert not authentic(m, key)
+    assert sign(FaultEvent(), b"", "/mav_fault_detector").auth == ""  # no key: unsigned

@@ -1,12 +1,18 @@
 """The re-integration is bounded: a step cap, a wall-time budget and the surface (issue 14, item 5)."""
 import numpy as np
 import pytest
+from conftest import case_fault
 from scipy.integrate import solve_ivp
 
 from mav_replan_ros.core.model.dynamics import Model, state_derivative
 from mav_replan_ros.core.planning.nominal import fault_on_nominal
-from mav_replan_ros.core.planning.plan import verify
-from mav_replan_ros.core.planning.reintegration import BurnPhase, FlightStopped, fly
+from mav_replan_ros.core.planning.plan import replan, verify
+from mav_replan_ros.core.planning.reintegration import (
+    BurnPhase,
+    FlightStopped,
+    fly,
+    scaled_atol,
+)
 
 ATOL = np.array([1e-4] * 3 + [1e-7] * 3 + [1e-9])
 
@@ -53,3 +59,25 @@ def test_step_limit_and_time_budget(cfg):
     with pytest.raises(FlightStopped) as exc:
         fly(model, x0, [coast], wall_budget_s=0.0)
     assert exc.value.status == "time_budget"
+
+
+def test_shipped_verification_accepts_the_plan_and_rejects_a_small_corruption(cfg, solver):
+    """At solver.yaml's verification settings (issue 12 item 3: RK45, chosen by
+    benchmarks/verification_tolerance.py): the case-2 plan verifies, agreeing with a DOP853 rtol
+    1e-12 flight to 10 % of each tolerance, for fewer evaluations than DOP853 at rtol 1e-11; its
+    orbit burn 0.05 s longer (~0.25 m/s more, the tolerance is 0.1 m/s) is refused."""
+    from dataclasses import replace
+
+    tol = cfg.solver.verification
+    assert (tol.method, tol.rtol) == ("RK45", 1e-9)
+    plan = replan(cfg, case_fault(cfg, 2), solver=solver)
+    ver = verify(cfg, plan.fault, plan.phases, plan.final)
+    assert plan.verified and ver.ok
+    ref = fly(Model.from_mars(cfg.mars), _state(plan.fault), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12))[-1]
+    assert np.linalg.norm(ver.final[:3] - ref[:3]) <= 0.1 * tol.position_tol
+    assert np.linalg.norm(ver.final[3:6] - ref[3:6]) <= 0.1 * tol.velocity_tol
+    old = verify(cfg.with_solver(verification=replace(tol, method="DOP853", rtol=1e-11)), plan.fault, plan.phases, plan.final)
+    assert old.ok and ver.evaluations < old.evaluations / 3
+    longer = plan.phases[:-1] + [replace(plan.phases[-1], tf=plan.phases[-1].tf + 0.05)]
+    bad = verify(cfg, plan.fault, longer, plan.final)
+    assert not bad.ok and "velocity differs" in bad.reason

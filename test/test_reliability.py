@@ -49,11 +49,15 @@ def spin_until(ex, cond, timeout=30.0):
     return False
 
 
-class Driver:
-    """A test node publishing the sim clock, navigation states and faults, and collecting plans,
-    decisions and diagnostics."""
+DETECTOR = "/mav_fault_detector"  # the fault events' publisher the replanner acts on
 
-    def __init__(self, ctx):
+
+class Driver:
+    """A test node publishing the sim clock, navigation states and faults (signed as the run's
+    detector with ``key``), and collecting plans, decisions and diagnostics."""
+
+    def __init__(self, ctx, key: str = ""):
+        self.key = key.encode()
         self.node = rclpy.create_node("test_driver", context=ctx)
         n = self.node
         self.pub_clock = n.create_publisher(T.TOPICS[T.CLOCK][1], T.CLOCK, T.TOPICS[T.CLOCK][2])
@@ -82,18 +86,28 @@ class Driver:
         m.position_m, m.velocity_mps, m.mass_kg, m.phase, m.stage = list(map(float, fs.r)), list(map(float, fs.v)), float(fs.m), "ascent", 1
         self.pub_state.publish(m)
 
-    def fault(self, t_fail, eta, detection_delay=0.2):
-        m = T.TOPICS[T.FAULT][1]()
-        m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = float(t_fail) + detection_delay, float(t_fail), float(eta), 1.0
-        m.stage, m.sequence, m.samples = 1, 1, 5
-        self.pub_fault.publish(m)
+    def fault(self, t_fail, eta, detection_delay=0.2, key=None, publisher=DETECTOR):
+        """Publish a fault event signed with ``key`` (default: the driver's; b"": unsigned) as ``publisher``."""
+        self.pub_fault.publish(fault_msg(t_fail, eta, self.key if key is None else key, publisher, detection_delay))
+
+
+def fault_msg(t_fail, eta, key: bytes, publisher=DETECTOR, detection_delay=0.2):
+    """A stage-1 fault event; signed as ``publisher`` with ``key`` (unsigned when it is empty)."""
+    from mav_replan_ros.ros.provenance import sign
+
+    m = T.TOPICS[T.FAULT][1]()
+    m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = float(t_fail) + detection_delay, float(t_fail), float(eta), 1.0
+    m.stage, m.sequence, m.samples = 1, 1, 5
+    return sign(m, key, publisher) if key else m
 
 
 def _graph(ctx, **replanner_params):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
+    from mav_replan_ros.ros.provenance import new_key
 
-    rp = ReplannerNode(context=ctx, warm_start="none", lead_s=0.0, expected_solve_s=0.0, **replanner_params)
-    drv = Driver(ctx)
+    key = new_key()
+    rp = ReplannerNode(context=ctx, warm_start="none", lead_s=0.0, expected_solve_s=0.0, plan_key=key, **replanner_params)
+    drv = Driver(ctx, key)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(rp)
     ex.add_node(drv.node)
@@ -158,6 +172,45 @@ def test_r3_bad_fault_events_rejected(ctx, cfg, eta):
     assert rp.counters["fault_events"] == 0 and rp.loop.cycle.eta == 1.0 and rp.loop.cycle.t_fail is None
 
 
+# R19 (issue 14): only the run's detector's fault events are acted on; others are refused, counted
+# and said why, before their content is looked at; a replanner without a key acts on none
+def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg, monkeypatch):
+    from mav_replan_ros.ros.nodes.replanner import ReplannerNode
+    from mav_replan_ros.ros.provenance import KEY_ENV, new_key
+
+    rp, drv, ex = _graph(ctx)
+    fs = case_fault(cfg, 2)
+    drv.clock(fs.t)
+    drv.state(fs)
+    assert spin_until(ex, lambda: rp.latest is not None and rp.clock_s is not None)
+    hostile = [(b"", DETECTOR, "not signed with this run's key"), (new_key().encode(), DETECTOR, "not signed with this run's key"),
+               (drv.key, "/outsider", "not by the detector '/mav_fault_detector'")]
+    for k, (key, publisher, why) in enumerate(hostile, start=1):
+        drv.fault(fs.t_fail, 1e-9, key=key, publisher=publisher)
+        def said(k=k):
+            return [s for d in drv.diags for s in d.status if s.message.startswith("fault event refused") and s.level[0] == 1][k - 1:]
+
+        assert spin_until(ex, lambda k=k, said=said: rp.counters["fault_events_refused"] == k and said())
+        assert why in said()[0].message, said()[0].message
+    refused = [{kv.key: kv.value for kv in s.values} for d in drv.diags for s in d.status if s.message.startswith("fault event refused")]
+    assert [int(v["fault_events_refused"]) for v in refused] == [1, 2, 3]  # counted in /diagnostics
+    spin_until(ex, lambda: False, timeout=0.3)
+    assert rp.counters["fault_events"] == 0 and rp.counters["rejected_inputs"] == 3
+    assert rp.loop.cycle.eta == 1.0 and rp.loop.cycle.t_fail is None and not any(p.eta < 1.0 for p in drv.plans)
+    tampered = fault_msg(fs.t_fail, fs.eta, drv.key)
+    tampered.estimated_eta = 1e-9  # the detector's signed event, altered on the way
+    rp.on_fault(tampered)
+    assert rp.counters["fault_events_refused"] == 4 and rp.loop.cycle.eta == 1.0
+    drv.fault(fs.t_fail, fs.eta)  # the detector's own: acted on
+    assert spin_until(ex, lambda: rp.counters["fault_events"] == 1)
+    assert rp.loop.cycle.eta == fs.eta and rp.loop.cycle.t_fail == fs.t_fail
+    monkeypatch.delenv(KEY_ENV, raising=False)
+    keyless = ReplannerNode(context=ctx, warm_start="none", solver_process=False)
+    keyless.on_fault(fault_msg(fs.t_fail, fs.eta, drv.key))  # a genuine event, but no key to check it
+    assert keyless.counters["fault_events_refused"] == 1 and keyless.counters["fault_events"] == 0 and keyless.loop.cycle.eta == 1.0
+    keyless.destroy_node()
+
+
 # R10 gated injection; R3 bad injections rejected with a reason, then a valid one is accepted
 def test_r10_injection_is_gated_and_validated(ctx):
     from mav_replan_ros.core.flight.faults import FaultProfile
@@ -201,7 +254,8 @@ def test_r2_verification_rejects_corrupted_plans(cfg, solver):
     assert plan.verified
     phases = list(plan.phases)
     u = phases[2].u.copy()
-    u[50] = -u[50]  # one control node flipped
+    k = len(u) // 2
+    u[k] = -u[k]  # one control node flipped (the middle one, whatever the node count)
     bad1 = phases[:2] + [replace(phases[2], u=u)]
     assert not verify(cfg, plan.fault, bad1, plan.final).ok
     bad2 = phases[:2] + [replace(phases[2], tf=phases[2].tf + 3.0)]  # a phase time moved
@@ -412,9 +466,9 @@ def test_r15_outsider_plans_are_refused_and_the_flight_reaches_its_orbit(ctx, cf
     sim_node.destroy_node()
 
 
-def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg):
+def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg, monkeypatch):
     from mav_replan_ros.ros.nodes.simulator import SimulatorNode
-    from mav_replan_ros.ros.provenance import new_key, sign
+    from mav_replan_ros.ros.provenance import KEY_ENV, new_key, sign
 
     key = new_key()
     sim_node = SimulatorNode(context=ctx, real_time_factor=1.0, plan_key=key)
@@ -426,6 +480,7 @@ def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg):
     assert sim_node.rejected["plan"] == 0 and sim.plan.plan_id == 1
     sim_node.on_plan(msg)  # the same signed plan again: a replay
     assert sim_node.rejected["plan"] == 1 and sim.plan.plan_id == 1
+    monkeypatch.delenv(KEY_ENV, raising=False)  # a launch earlier in this process leaves the run's key there
     keyless = SimulatorNode(context=ctx, real_time_factor=1.0)
     keyless.sim.t, keyless.sim.r, keyless.sim.v, keyless.sim.m = sim.t, sim.r, sim.v, sim.m
     keyless.on_plan(sign(_plan_from_here(cfg, sim, 2), key.encode(), "/mav_replanner"))

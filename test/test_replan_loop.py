@@ -132,18 +132,21 @@ def test_a_verified_plan_the_vehicle_would_refuse_is_a_failed_replan(cfg, loop, 
     assert loop.cycle.plan is None and loop.cycle.failed_replans == 1
 
 
-@pytest.mark.parametrize("t, due", [(300.0, 300.0 + 150.0), (450.0, 549.72), (540.0, 540.0 + 20.0)])
-def test_the_orbit_burn_is_replanned_from_its_ignition_at_the_burns_cadence(cfg, loop, t, due):
+@pytest.mark.parametrize("before_ignition_s, due", [(187.0, "coast cadence"), (87.0, "ignition"), (7.0, "burn cadence")])
+def test_the_orbit_burn_is_replanned_from_its_ignition_at_the_burns_cadence(cfg, loop, before_ignition_s, due):
     from mav_replan_ros.core.model.dynamics import Model
     from mav_replan_ros.core.planning.nominal import launch_state
     from mav_replan_ros.core.planning.reintegration import fly
 
+    ignition = next(p.t0 for p in loop.cycle.phases if p.name == "orbit")  # the nominal's coast end
+    t = ignition - before_ignition_s
     x0 = launch_state(cfg)
     x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), loop.cycle.phases, rtol=1e-9, t_end=t)[-1]
-    req = loop.submit(NavState(t, x[:3], x[3:6], float(x[6]), "coast"), look_ahead_s=15.0)  # the coast ends at 549.7 s
-    assert req.fault.phase == ("coast" if t < 500 else "orbit")
+    req = loop.submit(NavState(t, x[:3], x[3:6], float(x[6]), "coast"), look_ahead_s=15.0)
+    assert req.fault.phase == ("coast" if before_ignition_s > 15.0 else "orbit")
     assert loop.cycle.params.coast_cadence_s == 150.0 and loop.cycle.params.cadence_s == 20.0
-    assert loop.cycle._next_due == pytest.approx(due, abs=0.01)  # the coast's cadence, the ignition, the burn's cadence
+    expected = {"coast cadence": t + 150.0, "ignition": ignition, "burn cadence": t + 20.0}[due]
+    assert loop.cycle._next_due == pytest.approx(expected, abs=0.01)
 
 
 def test_a_periodic_replan_waits_for_the_plan_in_force_to_start_a_fault_does_not(cfg, loop, case_plans):

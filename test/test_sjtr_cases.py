@@ -73,7 +73,7 @@ def test_terminal_sensitivities_match_finite_differences(cfg, solver):
         return solver.propagate(ps, u1, u3, t2, t3).phi
 
     eps = 1e-6
-    for j, b in [(0, 0), (50, 2), (100, 1)]:
+    for j, b in [(0, 0), (n1 // 2, 2), (n1 - 1, 1)]:
         d = np.zeros_like(g.u1)
         d[j, b] = eps
         np.testing.assert_allclose(D[:, 3 * j + b], (phi(u1=g.u1 + d) - phi(u1=g.u1 - d)) / (2 * eps), rtol=1e-4, atol=1e-9)

@@ -17,7 +17,7 @@ def cmd_launch(args) -> int:
     sc = GraphScenario.load(args.scenario)
     if args.real_time_factor is not None:
         sc = sc.with_changes(real_time_factor=args.real_time_factor)
-    res = run(sc, out_dir=args.out, single_process=args.single_process, executor=args.executor)
+    res = run(sc, out_dir=args.out, single_process=args.single_process, executor=args.executor, foxglove_port=getattr(args, "foxglove", None))
     print(summary(res))
     if res.mcap and res.mcap.exists():
         from ..ros.bag.figures import flight_figure

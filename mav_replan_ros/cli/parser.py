@@ -42,7 +42,9 @@ def _add_solve(sub) -> None:
     s.add_argument("--state-file", metavar="FILE", help="JSON with t_s, r_m, v_mps, m_kg, eta")
     s.add_argument("--json", action="store_true", help="print the plan contract as JSON")
     s.add_argument("--method", choices=("sjtr", "general"), default="sjtr", help="SJTR (default) or the multi-step downgrade baseline")
-    s.add_argument("--warm-start", choices=("none", "network", "neighbour"), default="none", help="initial guess: cold (default), the paper's network (times), or the neighbour fit over the nearest solved faults (times and controls)")
+    s.add_argument("--warm-start", choices=("none", "network", "neighbour", "onboard"), default="none",
+                   help="initial guess: cold (default), the paper's network (times), the neighbour fit over the nearest solved faults (times and controls), "
+                        "or onboard: the one the replanner node uses")
     s.add_argument("--model", metavar="FILE", help="warm-start network (default: the shipped one)")
     s.add_argument("--neighbours", metavar="FILE", help="neighbour table (default: the shipped one)")
     _solver_options(s)
@@ -103,6 +105,8 @@ def _add_evaluate(sub) -> None:
     e.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     e.add_argument("--scheduler", metavar="ADDRESS")
     e.add_argument("--shard-size", type=int, default=25)
+    e.add_argument("--state-dispersion", default="0,0,0", metavar="SIGMA_R_M,SIGMA_V_MPS,SIGMA_M_KG",
+                   help="1-sigma errors added to each fault state (seeded per fault), e.g. 300,3,0.5")
     e.set_defaults(func=cmd_evaluate)
 
 
@@ -130,6 +134,8 @@ def _add_launch(sub) -> None:
                     help="--single-process executor: rclpy's EventsExecutor (default; keeps rtf 20) or MultiThreadedExecutor (about rtf 4 here)")
     la.add_argument("--real-time-factor", type=_finite, help="override the scenario's sim seconds per wall second")
     la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
+    la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                    help="also serve the flight live to Foxglove on ws://127.0.0.1:PORT (default 8765; 0: any free port; needs foxglove-sdk)")
     la.set_defaults(func=cmd_launch)
 
 

@@ -6,6 +6,7 @@ import os
 import platform
 import statistics
 import sys
+import time
 from pathlib import Path
 
 from ..core.errors import InputError
@@ -19,10 +20,16 @@ def cmd_solve(args) -> int:
 
     cfg = config_from_args(args)
     fault = fault_from_args(cfg, args)
+    if args.warm_start == "onboard":
+        from ..core.planning.warmstart import ONBOARD_WARM_START
+
+        args.warm_start = ONBOARD_WARM_START
     if args.method == "general":
         if args.warm_start != "none":
             raise InputError("--warm-start applies to SJTR, not to --method general")
+        t0 = time.perf_counter()
         plan = general_replan(cfg, fault)
+        plan.latency = time.perf_counter() - t0  # every step's solve and verification
     else:
         plan = replan(cfg, fault, warm_start=warm_start_from_args(args))
     if args.json:
@@ -76,8 +83,15 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def latency_stats(plans: list) -> dict:
+    """Latency p50 and p99 [s] over ``plans``, and the median of each part of its split [s]."""
+    from ..core.planning.plan import TIMING_SPLIT, latency_summary
+
+    return latency_summary([p.latency for p in plans], {k: [p.extra["timing"].get(k, 0.0) for p in plans] for k in TIMING_SPLIT})
+
+
 def _bench_row(cfg, number: int, runs: list) -> dict:
-    """The first run's plan of one case, with the median solve time of all runs."""
+    """The first run's plan of one case, with the median solve time and latency of all runs."""
     plan = runs[0]
     t = plan.to_dict()["timing"]
     v = plan.to_dict()["verification"] or {}
@@ -89,6 +103,8 @@ def _bench_row(cfg, number: int, runs: list) -> dict:
         "verified": plan.verified,
         "iterations": plan.iterations,
         "time_s": statistics.median(p.solve_time for p in runs),
+        "latency_s": statistics.median(p.latency for p in runs),
+        "verification_ms": 1e3 * statistics.median(p.extra["timing"]["verification_s"] for p in runs),
         "build_ms_per_it": 1e3 * t["build_s"] / max(plan.iterations, 1),
         "conic_ms_per_it": 1e3 * t["conic_s"] / max(plan.iterations, 1),
         "final_mass_kg": plan.final_mass,
@@ -107,17 +123,20 @@ def cmd_bench(args) -> int:
 
     cfg = config_from_args(args)
     solver = SJTRSolver(cfg)
-    rows = []
+    rows, every = [], []
     for number in sorted(cfg.cases):
         fault = fault_from_case(cfg, number)
-        rows.append(_bench_row(cfg, number, [replan(cfg, fault, solver=solver) for _ in range(args.repeat)]))
+        runs = [replan(cfg, fault, solver=solver) for _ in range(args.repeat)]
+        every += runs
+        rows.append(_bench_row(cfg, number, runs))
     machine = {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.processor() or platform.uname().machine}
     med_t = statistics.median(r["time_s"] for r in rows)
     med_it = statistics.median(r["iterations"] for r in rows)
+    lat = latency_stats(every)  # over every run of every case
     if args.json:
-        print(json.dumps({"cases": rows, "median_time_s": med_t, "median_iterations": med_it, "repeat": args.repeat} | machine))
+        print(json.dumps({"cases": rows, "median_time_s": med_t, "median_iterations": med_it, "repeat": args.repeat} | lat | machine))
     else:
-        print(bench_table(rows, med_t, med_it, args.repeat, machine))
+        print(bench_table(rows, med_t, med_it, args.repeat, machine, lat))
     ok = all(r["converged"] and r["verified"] and r["orbit_type"] == r["expected"] for r in rows)
     return 0 if ok else 1
 

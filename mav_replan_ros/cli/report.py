@@ -16,6 +16,8 @@ def summary(plan) -> str:
         f"decision:  {plan.orbit_type} - {ORBIT_TYPE_NAMES[plan.orbit_type]}",
         (f"solver:    {plan.status} after {plan.iterations} iterations in {plan.solve_time:.3f} s "
          f"(build {d['timing']['build_s']:.3f} s, conic {d['timing']['conic_s']:.3f} s)" + (f"; {plan.message}" if plan.message else "")),
+        (f"latency:   {plan.latency:.3f} s from the request to the verified plan (verification "
+         f"{d['timing'].get('verification_s', 0.0):.3f} s)"),
     ]
     v = d["verification"]
     if v is not None:
@@ -44,20 +46,28 @@ def _phase_text(p: dict) -> str:
     return f"{'ascent' if p['name'] == 'ascent' else 'orbit burn'} {t0:.2f}-{tf:.2f} s at {p['thrust_N']:.0f} N"
 
 
-def bench_table(rows: list[dict], median_time_s: float, median_iterations: float, repeat: int, machine: dict) -> str:
-    """One line per reference case, then the medians and the machine."""
-    hdr = (f"{'case':>4} {'type':>4} {'exp':>3} {'conv':>4} {'ver':>3} {'iter':>4} {'time s':>7} {'build ms/it':>11} {'conic ms/it':>11} "
-           f"{'m_f kg':>7} {'dh km':>8} {'di deg':>8} {'dRAAN deg':>9} {'ver dr m':>8} {'ver dv m/s':>10}")
+def bench_table(rows: list[dict], median_time_s: float, median_iterations: float, repeat: int, machine: dict, latency: dict) -> str:
+    """One line per reference case, then the medians, the latency and its split, and the machine."""
+    hdr = (f"{'case':>4} {'type':>4} {'exp':>3} {'conv':>4} {'ver':>3} {'iter':>4} {'time s':>7} {'latency s':>9} {'build ms/it':>11} {'conic ms/it':>11} "
+           f"{'verif ms':>8} {'m_f kg':>7} {'dh km':>8} {'di deg':>8} {'dRAAN deg':>9} {'ver dr m':>8} {'ver dv m/s':>10}")
     lines = [hdr]
     for r in rows:
         lines.append(
             f"{r['case']:>4} {r['orbit_type']:>4} {r['expected']:>3} {str(r['converged'])[0]:>4} {str(r['verified'])[0]:>3} {r['iterations']:>4} {r['time_s']:>7.3f} "
-            f"{r['build_ms_per_it']:>11.2f} {r['conic_ms_per_it']:>11.2f} {r['final_mass_kg']:>7.3f} {r['verified_dh_km']:>8.3f} {r['verified_di_deg']:>8.4f} "
-            f"{r['verified_draan_deg']:>9.4f} {r['verify_dr_m']:>8.2f} {r['verify_dv_mps']:>10.4f}"
+            f"{r['latency_s']:>9.3f} {r['build_ms_per_it']:>11.2f} {r['conic_ms_per_it']:>11.2f} {r['verification_ms']:>8.1f} {r['final_mass_kg']:>7.3f} "
+            f"{r['verified_dh_km']:>8.3f} {r['verified_di_deg']:>8.4f} {r['verified_draan_deg']:>9.4f} {r['verify_dr_m']:>8.2f} {r['verify_dv_mps']:>10.4f}"
         )
     lines.append(f"median: {median_time_s:.3f} s, {median_iterations:g} iterations (median of {repeat} run(s) per case; "
                  f"{machine['cpus']} CPUs, {machine['machine']}, Python {machine['python']})")
+    lines.append(latency_line(latency, f"{len(rows) * repeat} replans"))
     return "\n".join(lines)
+
+
+def latency_line(s: dict, what: str) -> str:
+    """Latency p50/p99 (request to verified plan) and the median of each part of its split, in ms."""
+    return (f"latency: p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms over {what}; median split: "
+            f"guess {1e3 * s['median_guess_s']:.1f}, build {1e3 * s['median_build_s']:.1f}, conic {1e3 * s['median_conic_s']:.1f}, "
+            f"verification {1e3 * s['median_verification_s']:.1f}, other {1e3 * s['median_other_s']:.1f} ms")
 
 
 def dataset_line(out, stats: dict, workers: int) -> str:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from ..core.errors import InputError
@@ -34,6 +35,18 @@ def _variants(text: str) -> tuple[str, ...]:
     return variants
 
 
+def _state_dispersion(text: str) -> tuple[float, float, float]:
+    """``SIGMA_R_M,SIGMA_V_MPS,SIGMA_M_KG``: three finite numbers >= 0, or a one-line InputError."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in values):
+        raise InputError(f"--state-dispersion is SIGMA_R_M,SIGMA_V_MPS,SIGMA_M_KG, three numbers >= 0 (e.g. 300,3,0.5), got {text!r}")
+    return values[0], values[1], values[2]
+
+
 def cmd_evaluate(args) -> int:
     from ..core.planning.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS
     from ..studies.evaluate import evaluate, orbit_type_map, render
@@ -42,7 +55,8 @@ def cmd_evaluate(args) -> int:
     if args.baseline < 0:
         raise InputError("--baseline must be >= 0")
     stats, summary = evaluate(args.n, args.seed, args.out, variants=variants, model=args.model or DEFAULT_MODEL, neighbours=args.neighbours or DEFAULT_NEIGHBOURS,
-                              baseline=args.baseline, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config)
+                              baseline=args.baseline, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config,
+                              state_dispersion=_state_dispersion(args.state_dispersion))
     print(render(summary))
     fig = Path(args.out) / "orbit_type_map.png"
     orbit_type_map(args.out, fig, variants)

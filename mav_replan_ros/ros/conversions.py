@@ -188,3 +188,98 @@ def diag(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
     s.name, s.level, s.message, s.hardware_id = name, bytes([level]), message, "mav"
     s.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
     return s
+
+
+# --- the 3D view (ros/nodes/scene.py): paths and markers in the MCI frame, metres -------------
+
+VIEW_FRAME = "mci"
+# decided-orbit colours by type (RGBA): A green, B yellow, C orange, D red
+ORBIT_TYPE_COLOURS = {"A": (0.2, 0.8, 0.2, 1.0), "B": (0.95, 0.85, 0.1, 1.0), "C": (1.0, 0.5, 0.0, 1.0), "D": (0.9, 0.1, 0.1, 1.0)}
+
+
+def path_msg(t_s, r_m, stamp_s: float, frame_id: str = VIEW_FRAME):
+    """nav_msgs/Path through the positions ``r_m`` [n, 3] (m), each pose stamped with its time
+    ``t_s`` [n] (sim s), orientation identity."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+
+    m = Path()
+    m.header.stamp = sim_time(stamp_s)
+    m.header.frame_id = frame_id
+    for t, r in zip(np.asarray(t_s, float), np.asarray(r_m, float)):
+        p = PoseStamped()
+        p.header.stamp = sim_time(float(t))
+        p.header.frame_id = frame_id
+        p.pose.position.x, p.pose.position.y, p.pose.position.z = (float(c) for c in r)
+        p.pose.orientation.w = 1.0
+        m.poses.append(p)
+    return m
+
+
+def _marker(ns: str, kind: int, stamp_s: float, rgba, frame_id: str = VIEW_FRAME):
+    from visualization_msgs.msg import Marker
+
+    k = Marker()
+    k.header.stamp = sim_time(stamp_s)
+    k.header.frame_id = frame_id
+    k.ns, k.id, k.type, k.action = ns, 0, kind, Marker.ADD
+    k.pose.orientation.w = 1.0
+    k.color.r, k.color.g, k.color.b, k.color.a = (float(c) for c in rgba)
+    return k
+
+
+def _points(k, pts) -> None:
+    from geometry_msgs.msg import Point
+
+    k.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(pts, float)]
+
+
+def _deleted(ns: str, stamp_s: float, frame_id: str = VIEW_FRAME):
+    from visualization_msgs.msg import Marker
+
+    k = _marker(ns, Marker.SPHERE, stamp_s, (0, 0, 0, 0), frame_id)
+    k.action = Marker.DELETE
+    return k
+
+
+def scene_msg(mars_radius_m: float, target_ring, stamp_s: float, decided_ring=None, orbit_type: str = "", fault_point=None,
+              fault_label: str = "", line_width_m: float = 15e3, frame_id: str = VIEW_FRAME):
+    """visualization_msgs/MarkerArray of the view: Mars (a sphere of ``mars_radius_m``), the target
+    orbit ring and the decided orbit ring ([n, 3] points, LINE_STRIPs, the latter coloured by
+    ``orbit_type``) with its label, and the fault point. What is None is sent as a DELETE of its
+    namespace, so a view never keeps a stale one."""
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    out = MarkerArray()
+    mars = _marker("mars", Marker.SPHERE, stamp_s, (0.76, 0.38, 0.22, 1.0), frame_id)
+    mars.scale.x = mars.scale.y = mars.scale.z = 2.0 * float(mars_radius_m)
+    target = _marker("target_orbit", Marker.LINE_STRIP, stamp_s, (0.3, 0.6, 1.0, 0.8), frame_id)
+    target.scale.x = float(line_width_m)
+    _points(target, target_ring)
+    out.markers = [mars, target]
+    if decided_ring is not None:
+        dec = _marker("decided_orbit", Marker.LINE_STRIP, stamp_s, ORBIT_TYPE_COLOURS.get(orbit_type, (1.0, 1.0, 1.0, 1.0)), frame_id)
+        dec.scale.x = 2.0 * float(line_width_m)
+        _points(dec, decided_ring)
+        label = _marker("decided_orbit_label", Marker.TEXT_VIEW_FACING, stamp_s, (1.0, 1.0, 1.0, 1.0), frame_id)
+        p0 = np.asarray(decided_ring, float)[0]
+        label.pose.position.x, label.pose.position.y, label.pose.position.z = (float(c) for c in p0 * 1.08)
+        label.scale.z = 20.0 * float(line_width_m)
+        label.text = f"decided: {orbit_type}" if orbit_type else "decided orbit"
+        out.markers += [dec, label]
+    else:
+        out.markers += [_deleted("decided_orbit", stamp_s, frame_id), _deleted("decided_orbit_label", stamp_s, frame_id)]
+    if fault_point is not None:
+        f = _marker("fault", Marker.SPHERE, stamp_s, (1.0, 0.1, 0.1, 1.0), frame_id)
+        f.scale.x = f.scale.y = f.scale.z = 4.0 * float(line_width_m)
+        f.pose.position.x, f.pose.position.y, f.pose.position.z = (float(c) for c in np.asarray(fault_point, float))
+        out.markers.append(f)
+        if fault_label:
+            fl = _marker("fault_label", Marker.TEXT_VIEW_FACING, stamp_s, (1.0, 0.6, 0.6, 1.0), frame_id)
+            fl.pose.position.x, fl.pose.position.y, fl.pose.position.z = (float(c) for c in np.asarray(fault_point, float) * 1.03)
+            fl.scale.z = 10.0 * float(line_width_m)
+            fl.text = fault_label
+            out.markers.append(fl)
+    else:
+        out.markers += [_deleted("fault", stamp_s, frame_id), _deleted("fault_label", stamp_s, frame_id)]
+    return out

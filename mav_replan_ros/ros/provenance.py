@@ -1,15 +1,21 @@
-"""Plan provenance: only the replanner's plans are flown (issue 14, item 3).
+"""Provenance of plans and fault events: only this run's replanner's plans are flown, and only
+this run's detector's fault events are acted on (issue 14, item 3).
 
-The launcher draws a fresh key per run (:func:`new_key`) and hands it to the replanner and the
-simulator in the environment variable ``MAV_PLAN_KEY`` (readable by this user's processes only,
-unlike a command line). The replanner signs every plan: ``auth`` is the HMAC-SHA256 of a canonical
-encoding of every field of the message but ``auth`` (:func:`canonical`; not the CDR bytes, whose
-alignment padding was measured to differ between serialisations of the same message). The simulator flies a plan only if its tag
-verifies under its own key; a simulator without a key flies no replanned plan (fails closed).
+The launcher draws a fresh key per run (:func:`new_key`) and hands it to its nodes (the detector,
+the replanner, the simulator) in the environment variable ``MAV_PLAN_KEY`` (readable by this user's
+processes only, unlike a command line). The replanner signs every plan and the detector every fault
+event: ``publisher`` is the node's fully qualified name and ``auth`` the HMAC-SHA256 of the message
+type's name and a canonical encoding of every field of the message but ``auth`` (:func:`canonical`;
+not the CDR bytes, whose alignment padding was measured to differ between serialisations of the
+same message; the type's name keeps a tag of one type from verifying as another's). The simulator
+flies a plan, and the replanner acts on a fault event, only if its tag verifies under its own key
+(the replanner also wants the detector's name in ``publisher``); a node without a key flies no
+replanned plan and acts on no fault event (fails closed).
 
 What this protects against, and what not, is in the README's threat model: a node on the same
-domain cannot forge or alter a plan without the key; it can still replay an old signed plan (the
-simulator refuses plan ids that do not increase) and it can read every plan.
+domain cannot forge or alter a plan or a fault event without the key; it can still replay an old
+signed one (the simulator refuses plan ids that do not increase, the replanner fault events whose
+detection time does not) and it can read every message.
 """
 from __future__ import annotations
 
@@ -67,11 +73,12 @@ def _encode(value, out: bytearray) -> None:
 
 
 def _tag(msg, key: bytes) -> str:
-    return hmac.new(key, canonical(msg), hashlib.sha256).hexdigest()
+    kind = type(msg).__name__.encode()  # "Plan", "FaultEvent": one type's tag is not another's
+    return hmac.new(key, struct.pack("<Q", len(kind)) + kind + canonical(msg), hashlib.sha256).hexdigest()
 
 
 def sign(msg, key: bytes, publisher: str):
-    """Stamp ``msg`` (a Plan) with its publisher and its tag; returns it."""
+    """Stamp ``msg`` (a Plan or a FaultEvent) with its publisher and its tag (none without a key); returns it."""
     msg.publisher = publisher
     msg.auth = _tag(msg, key) if key else ""
     return msg

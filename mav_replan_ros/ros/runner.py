@@ -5,6 +5,7 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from ..core.errors import InputError
 
@@ -30,6 +31,9 @@ def spin_node(factory, args=None, threads: int = 1) -> int:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:  # SIGINT shut the context down while a thread built its wait set (seen at a launch's end)
+        if rclpy.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

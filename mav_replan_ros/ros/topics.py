@@ -8,8 +8,10 @@ from mav_replan_msgs.msg import (
     Plan,
     VehicleState,
 )
+from nav_msgs.msg import Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
+from visualization_msgs.msg import MarkerArray
 
 from .qos import COMMAND, LATCHED, PLAN_QOS, STREAM
 
@@ -23,6 +25,10 @@ PLAN = "/mav/plan"
 DECISION = "/mav/decision"
 ACHIEVED = "/mav/achieved_orbit"
 DIAGNOSTICS = "/diagnostics"
+# the 3D view (ros/nodes/scene.py), frame "mci" in metres: see config/foxglove/mav_replan.json
+PLANNED_PATH = "/mav/viz/planned_path"  # the plan in force, flown from its initial state: a new one per plan
+FLOWN_PATH = "/mav/viz/flown_path"  # the truth track so far, decimated
+SCENE = "/mav/viz/scene"  # Mars, the target orbit, the decided orbit, the fault point
 
 TOPICS = {
     CLOCK: ("rosgraph_msgs/msg/Clock", Clock, STREAM),
@@ -35,4 +41,7 @@ TOPICS = {
     DECISION: ("mav_replan_msgs/msg/OrbitDecision", OrbitDecision, LATCHED),
     ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),
     DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, COMMAND),
+    PLANNED_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
+    FLOWN_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
+    SCENE: ("visualization_msgs/msg/MarkerArray", MarkerArray, LATCHED),
 }

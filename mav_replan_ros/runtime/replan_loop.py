@@ -19,9 +19,9 @@ and cadence rules for the graph's long look-ahead:
 - **A fault estimate supersedes the solve in progress**: the solve is abandoned (its child is
   replaced at once by the warm spare; its answer never reaches the cycle) and the replan on the
   new estimate is submitted at the next call.
-- **Cadence**: :class:`GraphCycle` replans no earlier than the start of the plan in force
-  (unless a fault estimate asks), at the planned ignition and then at the burn's cadence,
-  however the coast's cadence falls (see there).
+- **Cadence**: the guidance cycle's own (:class:`~..core.flight.guidance.GuidanceCycle`): no
+  periodic replan before the start of the plan in force, at the planned ignition and then at
+  the burn's cadence, however the coast's cadence falls.
 - **Limits**: retries end where the cycle stops replanning (the final hold before the planned
   orbit-burn end, a flight that is over). A lost or hung child costs at most its solve's
   ``wall_timeout`` and, while the spare is ready, no start-up; when the spare has just been used
@@ -59,32 +59,9 @@ class Solver(Protocol):
 
 
 class GraphCycle(GuidanceCycle):
-    """The guidance cycle with this module's retry rule and three cadence rules for the graph's
-    look-ahead (seconds to a minute of sim time, growing with the real-time factor, where the
-    ROS-free loop's is its measured latency, under a second):
-
-    - a periodic replan waits until the plan in force has started: its state is predicted on the
-      plan in force, which the vehicle does not fly before its start (measured at rtf 60, a 60 s
-      look-ahead over a 20 s cadence: a no-fault flight ended at e 0.0036 instead of 0.0000);
-    - after a replan asked for in the coast, the next one is due at the planned ignition if that
-      comes before ``coast_cadence_s``, and after ``cadence_s`` when the replan starts in the burn
-      (the look-ahead often carries it there). Measured without them: the first 58 to 160 s of the
-      196 s burn without a replan, and a B flight that missed its orbit (e 0.0016).
-    """
-
-    def request(self, t: float, r, v, m: float, phase: str) -> Request | None:
-        if not self._urgent and self.plan is not None and t < self.plan.fault.t:
-            return None
-        req = super().request(t, r, v, m, phase)
-        if req is None or phase != "coast":
-            return req
-        if req.fault.phase != "coast":
-            self._next_due = t + self.params.cadence_s
-        else:
-            ignition = next(p.t0 for p in self.phases if p.name == "orbit")
-            if ignition > t:
-                self._next_due = min(self._next_due, ignition)
-        return req
+    """The guidance cycle with this module's retry rule: any lost, failed or timed-out solve is
+    re-submitted ``retry_s`` later from the newest state (the cadence rules are the cycle's own,
+    the same the ROS-free closed loop and the Monte Carlo fly)."""
 
     def retry_soon(self, t: float) -> None:
         """A replan failed at sim time ``t``: the next one is due ``retry_s`` later."""

@@ -22,7 +22,11 @@ unpickled; an answer that fails to pickle in the child or to unpickle here is a 
   (``PR_SET_PDEATHSIG``), so a SIGKILLed node leaves no orphan solver.
 - Two children: the active one solves, a *spare* is started and kept ready beside it. A child
   that died, a solve past ``wall_timeout`` and an :meth:`SolverProcess.abandon`-ed solve replace
-  the active child by the spare (no start-up in the loop) and start a new spare.
+  the active child by the spare (no start-up in the loop). The new spare is started once the new
+  active child has answered, not beside the solve that follows the replacement (the retry): its
+  start-up (about 1.5 s of CPU) was measured on two loaded cores to push that solve past its 5 s
+  time budget (case 2, its solver child SIGKILLed or SIGSTOPped mid-solve: the retry failed, and
+  the flight reached C instead of B). Until then, a second loss costs a start-up.
 - ``wall_timeout`` counts from the submission or, if later, from the moment the child said it was
   ready: a hung child is noticed within the solve's own budget, never the budget plus a start-up.
   A child's start-up is bounded on its own (``start_timeout_s``).
@@ -162,7 +166,8 @@ class SolverProcess:
 
     # ------------------------------------------------------------------ children
     def _replace(self) -> None:
-        """The active child goes; the spare (or a new child) takes its place; a new spare starts."""
+        """The active child goes; the spare (or a new child) takes its place. The new spare starts
+        when the new active child answers (:meth:`_start_spare`)."""
         self.restarts += 1
         if self._active is not None:
             self._active.stop()
@@ -170,7 +175,10 @@ class SolverProcess:
         self._active = spare if spare is not None and spare.alive else _Child(self.args)
         if spare is not None and spare is not self._active:
             spare.stop()
-        if self._use_spare:
+
+    def _start_spare(self) -> None:
+        """A spare, if there is none (after a replacement): called when the active child has answered."""
+        if self._use_spare and self._spare is None:
             self._spare = _Child(self.args)
 
     def _keep_spare(self) -> None:
@@ -249,6 +257,7 @@ class SolverProcess:
             self._replace()
             return ("error", SolverUnavailable(f"solver process died ({exc}); replaced by the spare"))
         if answer is not None:
+            self._start_spare()  # the solve is over: a spare's start-up no longer competes with it
             return answer
         now = time.monotonic()
         if child.ready_at is None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.planning.plan import TIMING_SPLIT, latency_summary
 from ..core.planning.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS
 from .dataset import read_dataset, run_sharded
 from .workers import evaluate_shard
@@ -15,10 +16,14 @@ VARIANTS = ("cold", "network", "neighbour")
 TYPE_COLOURS = {"A": "tab:green", "B": "tab:blue", "C": "tab:orange", "D": "tab:red"}
 
 
-def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DEFAULT_NEIGHBOURS, baseline=0, workers=2, scheduler=None, shard_size=25, config_dir=None, progress=True):
-    kwargs = {"variants": list(variants), "model": str(model), "neighbours": str(neighbours), "baseline_upto": int(baseline)}
+def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DEFAULT_NEIGHBOURS, baseline=0, workers=2, scheduler=None, shard_size=25, config_dir=None, progress=True,
+             state_dispersion=(0.0, 0.0, 0.0)):
+    """``state_dispersion``: 1-sigma errors (m, m/s, kg) added to each fault state (seeded per fault)."""
+    sd = [float(x) for x in state_dispersion]
+    kwargs = {"variants": list(variants), "model": str(model), "neighbours": str(neighbours), "baseline_upto": int(baseline), "state_dispersion": sd}
     stats = run_sharded(evaluate_shard, kwargs, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "evaluate",
-                        manifest_extra={"variants": list(variants), "baseline": int(baseline), "model": Path(model).name, "neighbours": Path(neighbours).name})
+                        manifest_extra={"variants": list(variants), "baseline": int(baseline), "model": Path(model).name, "neighbours": Path(neighbours).name,
+                                        "state_dispersion": sd})
     return stats, summarise(out, variants)
 
 
@@ -45,18 +50,23 @@ def summarise(out, variants=VARIANTS) -> dict:
             "baseline_faults": int(has_gen.sum()),
             "baseline_agreement": float(np.mean(types[has_gen] == gen[has_gen])) if has_gen.any() else None,
         }
+        if "latency_s" in t:  # records written before the latency was recorded have none
+            res[v] |= latency_summary(np.array(t["latency_s"])[m], {k: np.array(t[k])[m] for k in TIMING_SPLIT})
     return res
 
 
 def render(summary: dict) -> str:
     hdr = f"{'variant':>9} {'faults':>6} {'mean ms':>8} {'median ms':>9} {'p99 ms':>8} {'mean it':>7} {'median it':>9} {'conv':>6} {'verif':>6} {'warm used':>9} {'A/B/C/D':>16} {'agree w/ baseline':>18}"
-    rows = [hdr]
+    rows, split = [hdr], []
     for v, s in summary.items():
         ab = "/".join(str(s["types"][k]) for k in "ABCD")
         agree = f"{100 * s['baseline_agreement']:.1f}% of {s['baseline_faults']}" if s["baseline_agreement"] is not None else "-"
         rows.append(f"{v:>9} {s['faults']:>6} {s['mean_ms']:>8.1f} {s['median_ms']:>9.1f} {s['p99_ms']:>8.1f} {s['mean_iterations']:>7.2f} {s['median_iterations']:>9.1f} "
                     f"{100 * s['converged']:>5.1f}% {100 * s['verified']:>5.1f}% {100 * s['warm_used']:>8.1f}% {ab:>16} {agree:>18}")
-    return "\n".join(rows)
+        if "latency_p50_s" in s:
+            split.append(f"{v:>9} latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms; median split: "
+                         + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT) + " ms")
+    return "\n".join(rows + split)
 
 
 def orbit_type_map(out, path, variants=VARIANTS) -> None:

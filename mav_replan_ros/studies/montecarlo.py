@@ -32,7 +32,7 @@ from ..core.flight.dispersions import Dispersion, dispersion_settings, draw_disp
 from ..core.flight.faults import random_fault
 from ..core.flight.guidance import Replanner
 from ..core.model.orbit import ORBIT_TYPES, orbit_state, reached
-from ..core.planning.warmstart import make_warm_start
+from ..core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from ..runtime.threads import pin_threads
 from .dataset import MANIFEST, read_dataset, run_sharded
 
@@ -40,7 +40,6 @@ FAULTS = ("random", "none")
 # The graph's sample rate (GraphScenario.sample_rate_hz): measured against 50 Hz, the no-fault
 # orbit moves by <= 1.5 m and detection comes 0.34 s later; a flight costs a fifth of the wall time.
 STUDY_IMU_RATE_HZ = 10.0
-ONBOARD_WARM_START = "neighbour"  # what the replanner node uses (its warm_start parameter)
 GUIDANCE = ("closed", "open")
 NOMINAL_TYPE = "A"
 """The orbit type in force before any decision is published: the nominal plan's, the target orbit."""

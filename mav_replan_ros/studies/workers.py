@@ -1,6 +1,9 @@
 """Work that runs inside a worker process (Dask): one BLAS/OpenMP thread, a solver per process."""
 from __future__ import annotations
 
+import numpy as np
+
+from ..core.scp.problem import FaultState
 from ..runtime.threads import pin_threads
 
 _cache: dict = {}
@@ -32,12 +35,26 @@ def solve_shard(config_dir, indices, faults) -> list[dict]:
     return out
 
 
-def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, baseline_upto) -> list[dict]:
+def disperse_state(fault: FaultState, index: int, sigmas) -> FaultState:
+    """``fault`` with its state perturbed by normal errors of 1 sigma ``sigmas`` = (position m
+    per axis, velocity m/s per axis, mass kg), drawn from a generator seeded by the fault's index
+    and values (the same perturbation for the same fault in every variant and run)."""
+    from dataclasses import replace
+
+    sr, sv, sm = (float(x) for x in sigmas)
+    if sr == sv == sm == 0.0:
+        return fault
+    rng = np.random.default_rng([int(index), round(fault.t * 1e6), round(fault.eta * 1e6)])
+    return replace(fault, r=fault.r + rng.normal(0.0, sr, 3), v=fault.v + rng.normal(0.0, sv, 3), m=float(fault.m + rng.normal(0.0, sm)))
+
+
+def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, baseline_upto, state_dispersion=(0.0, 0.0, 0.0)) -> list[dict]:
     """Each fault solved with every warm-start variant (and, for index < baseline_upto, the
-    multi-step baseline). One record per (fault, variant)."""
+    multi-step baseline), its state perturbed by ``state_dispersion`` (:func:`disperse_state`).
+    One record per (fault, variant)."""
     from ..core.planning.baseline import GeneralReplanner
     from ..core.planning.inputs import fault_from_nominal
-    from ..core.planning.plan import replan
+    from ..core.planning.plan import TIMING_SPLIT, replan
     from ..core.planning.warmstart import make_warm_start
 
     cfg, solver = _solvers(config_dir)
@@ -47,7 +64,7 @@ def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, bas
     starts = _cache[key]
     out = []
     for i, (t, e) in zip(indices, faults):
-        fault = fault_from_nominal(cfg, float(t), float(e))
+        fault = disperse_state(fault_from_nominal(cfg, float(t), float(e)), int(i), state_dispersion)
         general_type = ""
         if i < baseline_upto:
             gk = ("general", str(config_dir))
@@ -62,6 +79,7 @@ def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, bas
                 "orbit_type": plan.orbit_type, "general_type": general_type,
                 "converged": bool(plan.converged), "verified": bool(plan.verified), "status": plan.status,
                 "iterations": int(plan.iterations), "runtime_s": float(plan.solve_time),
+                "latency_s": float(plan.latency), **{k: float(plan.extra["timing"][k]) for k in TIMING_SPLIT},
                 "warm_used": bool(ws["used"]), "warm_reason": str(ws["reason"]), "final_mass_kg": float(plan.final_mass),
             })
     return out

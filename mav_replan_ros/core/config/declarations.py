@@ -139,7 +139,8 @@ class Tolerances:
 
 @schema
 class VerificationParams:
-    rtol: float = key("rtol", gt=0, lt=1)
+    method: str = key("method", choices=("DOP853", "RK45"))  # the re-integration's integrator (reintegration.INTEGRATORS)
+    rtol: float = key("rtol", gt=0, lt=1)  # its relative tolerance; atol = rtol x (1e7 m, 1e4 m/s, 100 kg)
     position_tol: float = key("position_tol_m", "m", gt=0)  # m
     velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s
     angle_tol: float = key("angle_tol_deg", "deg", gt=0)  # rad

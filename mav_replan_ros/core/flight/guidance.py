@@ -26,8 +26,9 @@ from ..model.dynamics import Model
 from ..model.orbit import ORBIT_TYPES, specific_energy
 from ..model.phases import FLIGHT_PHASES
 from ..model.propulsion import stage1_burn_time
+from ..planning.nominal import load_nominal_phases
 from ..planning.plan import Plan, replan, result_to_plan
-from ..planning.previous_plan import guess_from_plan
+from ..planning.previous_plan import guess_from_phases, guess_from_plan
 from ..planning.reintegration import BurnPhase, fly, node_times
 from ..planning.rescue import p2_for
 from ..scp.problem import FaultState, PhaseSetup
@@ -128,15 +129,28 @@ class Replanner:
         self.reserve_solver = SJTRSolver(cfg.with_solver(propellant_reserve=cfg.solver.propellant_reserve + reserve_kg)) if reserve_kg > 0 else self.solver
         self.warm_start = warm_start
         self.last: Plan | None = None
+        self._nominal: list[BurnPhase] | None = None  # the nominal ascent's phases, read once
 
     def plan(self, fault: FaultState, previous: Plan | None = None) -> Plan:
-        """A verified-or-not plan from ``fault``: warm-started from ``previous`` when given, else
-        from the configured warm start (the cold start by default)."""
+        """A verified-or-not plan from ``fault``: warm-started from ``previous`` when given; else,
+        with no thrust fault estimated, from the nominal ascent (the plan in force before any
+        replan; the warm-start tables hold faults only); else from the configured warm start
+        (the cold start by default)."""
         if previous is not None:
             p = self._from_previous(fault, previous)
+        elif fault.eta >= 1.0 and fault.eta2 >= 1.0:
+            p = self._from_nominal(fault)
         else:
             p = replan(self.cfg, fault, solver=self.solver, warm_start=self.warm_start)
         self.last = p
+        return p
+
+    def _from_nominal(self, fault: FaultState) -> Plan:
+        if self._nominal is None:
+            self._nominal = load_nominal_phases(self.cfg.mars.g0)
+        guess = guess_from_phases(self._nominal, PhaseSetup.build(self.cfg, fault), self.solver.ops)
+        p = replan(self.cfg, fault, solver=self.solver, guess=guess)
+        p.extra["warm_start"] = {"method": "nominal", "used": True, "reason": "no thrust fault: the nominal ascent is the plan in force"}
         return p
 
     def _depleting(self, plan: Plan, fault: FaultState) -> bool:
@@ -199,6 +213,13 @@ class GuidanceCycle:
 
     - Cadence: a replan every ``cadence_s`` in the burns and every ``coast_cadence_s`` in the coast,
       with and without a fault; at once on a new fault estimate (stage 1: eta, stage 2: eta2).
+      A periodic replan waits until the plan in force has started (its state is predicted on
+      that plan, which the vehicle does not fly before its start: with a 60 s look-ahead over
+      the 20 s cadence a no-fault flight ended at e 0.0036 instead of 0.0000). After a replan
+      asked for in the coast, the next one is due at the planned ignition if that comes before
+      ``coast_cadence_s``, and ``cadence_s`` on when the look-ahead carried the replan into the
+      burn (without this, the first 58 to 160 s of the 196 s burn went without a replan when
+      the look-ahead was long, and a B flight missed its orbit at e 0.0016).
     - Each replan starts from the latest navigation state flown ahead on the plan in force by the
       expected latency (:meth:`look_ahead`), warm-started from the plan in force; after
       ``max_failures`` failed replans in a row the next one is a cold start.
@@ -266,6 +287,8 @@ class GuidanceCycle:
         """
         if phase not in FLYING or self.holding or t < self._next_due - 1e-9:
             return None
+        if not self._urgent and self.plan is not None and t < self.plan.fault.t:
+            return None  # a periodic replan waits for the plan in force to start
         lead = self.look_ahead()
         if t + lead >= self._burn_end() - self.params.final_hold_s:
             self.holding = True
@@ -282,9 +305,19 @@ class GuidanceCycle:
         except (InputError, RuntimeError) as exc:
             self.fail(t, f"no state to plan from: {exc}", self._urgent)
             return None
+        if phase == "coast":
+            self._next_due = self._due_after_coast_replan(t, fs)
         cold = self.plan is None or self.failures_in_row >= self.params.max_failures
         self.cold_starts += int(cold and self.plan is not None)
         return Request(t, fs, None if cold else self.plan, self._urgent, lead)
+
+    def _due_after_coast_replan(self, t: float, fs: FaultState) -> float:
+        """When the replan after one asked for at t in the coast is due: ``cadence_s`` on when the
+        look-ahead carried it into the burn, else the planned ignition if that comes first."""
+        if fs.phase != "coast":
+            return t + self.params.cadence_s
+        ignition = next(p.t0 for p in self.phases if p.name == "orbit")
+        return min(self._next_due, ignition) if ignition > t else self._next_due
 
     def receive(self, req: Request, plan: Plan | None, latency_s: float, reason: str = "") -> bool:
         """The answer to ``req`` after ``latency_s``: True when ``plan`` is to be flown."""

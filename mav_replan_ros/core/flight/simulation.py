@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config.params import Config
-from ..model.dynamics import Model, accel
+from ..model.dynamics import Model, accel_one
 from ..model.orbit import OrbitState, orbit_state, specific_energy
 from ..model.propulsion import mass_flow
 from ..planning.nominal import launch_state, load_nominal_phases
@@ -88,6 +88,7 @@ class VehicleSim:
     queued: list[ActivePlan] = field(default_factory=list)
     thrust: float = 0.0
     direction: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    _last_direction: tuple[BurnPhase, float, np.ndarray] | None = field(default=None, repr=False)  # see _direction_now
 
     @classmethod
     def at_launch(cls, cfg: Config, plan: ActivePlan | None = None, dispersion: Dispersion | None = None,
@@ -143,15 +144,38 @@ class VehicleSim:
         cfg, disp = self.cfg, self.dispersion
         te = self.t if at is None else at
         if self.phase == "ascent" and self.prop1 > 0.0:
-            ph = self.plan.find("ascent") if self.plan else None
-            d = ph.direction(self.t)[0] if ph is not None and ph.u is not None else self.r / np.linalg.norm(self.r)
             T = self.fraction(1, te) * disp.thrust(cfg, 1)
-            return T, mass_flow(T, disp.isp(cfg, 1), cfg.mars.g0), d
+            return T, mass_flow(T, disp.isp(cfg, 1), cfg.mars.g0), self._direction_now()
         if self.phase == "orbit" and self.prop2 > 0.0 and self.plan is not None:
-            d = self.plan.phase("orbit").direction(self.t)[0]
             T = self.fraction(2, te) * disp.thrust(cfg, 2)
-            return T, mass_flow(T, disp.isp(cfg, 2), cfg.mars.g0), d
+            return T, mass_flow(T, disp.isp(cfg, 2), cfg.mars.g0), self._direction_now()
         return 0.0, 0.0, np.zeros(3)
+
+    def _steering(self) -> BurnPhase | None:
+        """The plan phase that steers the current burn, None when none does (the ascent without
+        a plan flies radially; the orbit burn needs a plan)."""
+        if self.plan is None:
+            return None
+        ph = self.plan.find(self.phase) if self.phase == "ascent" else self.plan.phase("orbit")
+        return ph if ph is not None and ph.u is not None else None
+
+    def _directions(self, times: np.ndarray) -> np.ndarray:
+        """Thrust directions of the current burn at ``times`` [k, 3]: the plan's interpolant, or
+        radial at the current position. The last row is kept for the direction at that time."""
+        ph = self._steering()
+        if ph is None:
+            return np.tile(self.r / np.linalg.norm(self.r), (len(times), 1))
+        d = ph.direction(times)
+        self._last_direction = (ph, float(times[-1]), d[-1])
+        return d
+
+    def _direction_now(self) -> np.ndarray:
+        """The direction at the current time (the interpolant's last evaluation when it was at
+        this time and by this phase: a step ends where its last stage was evaluated)."""
+        ph, cached = self._steering(), self._last_direction
+        if ph is not None and cached is not None and cached[0] is ph and cached[1] == self.t:
+            return cached[2]
+        return self._directions(np.array([self.t]))[0]
 
     def _truth(self) -> Model:
         if self.model is None:
@@ -160,12 +184,8 @@ class VehicleSim:
 
     def _deriv(self, r, v, m, T, d):
         mod = self._truth()
-        a = accel(mod, r[None], v[None], d[None], np.array([m]), T)[0]
         k = self.drag_scale * self.dispersion.density_factor(math.hypot(*r) - mod.radius)
-        if k != 1.0:  # a dispersed atmosphere: scale only the drag part (drag is linear in density)
-            nodrag = _gravity(mod, r) + (T / m) * d
-            a = nodrag + k * (a - nodrag)
-        return v, a
+        return v, accel_one(mod, r, v, d, m, T, density_scale=k)
 
     def specific_force(self) -> np.ndarray:
         """What an accelerometer measures: total non-gravitational acceleration (MCI) [m/s^2]."""
@@ -249,20 +269,13 @@ class VehicleSim:
             prop = self.prop1 if self.phase == "ascent" else self.prop2
             h = min(h, prop / mdot)
         h = max(self._energy_limit(h, T, d), 1e-9)
-        r, v, m = self.r, self.v, self.m
-
-        def f(rr, vv, mm, tt):
-            dd = d
-            if T > 0.0:
-                ph = self.plan.find(self.phase) if self.plan else None
-                if ph is not None and ph.u is not None:
-                    dd = ph.direction(tt)[0]
-            return self._deriv(rr, vv, mm, T, dd)
-
-        k1r, k1v = f(r, v, m, self.t)
-        k2r, k2v = f(r + 0.5 * h * k1r, v + 0.5 * h * k1v, m - 0.5 * h * mdot, self.t + 0.5 * h)
-        k3r, k3v = f(r + 0.5 * h * k2r, v + 0.5 * h * k2v, m - 0.5 * h * mdot, self.t + 0.5 * h)
-        k4r, k4v = f(r + h * k3r, v + h * k3v, m - h * mdot, self.t + h)
+        r, v, m, t = self.r, self.v, self.m, self.t
+        # the directions at the step's start, midpoint and end, in one interpolation
+        d0, dh, d1 = self._directions(np.array([t, t + 0.5 * h, t + h])) if T > 0.0 else (d, d, d)
+        k1r, k1v = self._deriv(r, v, m, T, d0)
+        k2r, k2v = self._deriv(r + 0.5 * h * k1r, v + 0.5 * h * k1v, m - 0.5 * h * mdot, T, dh)
+        k3r, k3v = self._deriv(r + 0.5 * h * k2r, v + 0.5 * h * k2v, m - 0.5 * h * mdot, T, dh)
+        k4r, k4v = self._deriv(r + h * k3r, v + h * k3v, m - h * mdot, T, d1)
         self.r = r + h / 6.0 * (k1r + 2 * k2r + 2 * k3r + k4r)
         self.v = v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
         self.m = m - h * mdot

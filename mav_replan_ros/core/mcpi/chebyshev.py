@@ -74,10 +74,13 @@ def barycentric(nodes: np.ndarray, w: np.ndarray, values: np.ndarray, x: np.ndar
     x = np.atleast_1d(np.asarray(x, dtype=float))
     diff = x[:, None] - nodes[None, :]
     exact = diff == 0.0
-    diff[exact] = 1.0
+    on_node = exact.any()
+    if on_node:
+        diff[exact] = 1.0
     k = w[None, :] / diff
     flat = values.reshape(values.shape[0], -1)
     out = (k @ flat) / k.sum(axis=1, keepdims=True)
-    rows, cols = np.nonzero(exact)
-    out[rows] = flat[cols]
+    if on_node:
+        rows, cols = np.nonzero(exact)
+        out[rows] = flat[cols]
     return out.reshape((x.size,) + values.shape[1:])

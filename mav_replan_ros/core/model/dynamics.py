@@ -116,23 +116,69 @@ def _skew(w: np.ndarray) -> np.ndarray:
 
 def relative_velocity(model: Model, r: np.ndarray, v: np.ndarray) -> np.ndarray:
     """v_rel = v - omega x r, omega = [0, 0, omega] (after eq. 2)."""
-    w = model.omega
-    return v - np.stack([-w * r[:, 1], w * r[:, 0], np.zeros(len(r))], axis=1)
+    w = v.copy()
+    w[:, 0] += model.omega * r[:, 1]
+    w[:, 1] -= model.omega * r[:, 0]
+    return w
 
 
-def accel(model: Model, r, v, u, m, thrust) -> np.ndarray:
-    """dv/dt of eq. 4: gravity + thrust (eta T0 / m) u - drag. Returns [M, 3]."""
-    rn = np.linalg.norm(r, axis=1)
-    a = -model.mu * r / rn[:, None] ** 3
+def accel(model: Model, r, v, u, m, thrust, density_scale: float = 1.0) -> np.ndarray:
+    """dv/dt of eq. 4: gravity + thrust (eta T0 / m) u - drag. Returns [M, 3].
+
+    ``density_scale`` multiplies the density (the truth model's dispersed atmosphere, see
+    :class:`~mav_replan_ros.core.flight.dispersions.Dispersion`; drag is linear in it).
+
+    Written for few nodes as much as many: the simulator and the verification call it for one
+    state at a time, so it spends as few numpy calls as the equation allows (no density
+    derivative, the drag only where some node is inside the atmosphere).
+    """
+    rn = np.sqrt(np.einsum("ij,ij->i", r, r))
+    a = r * (-model.mu / (rn * rn * rn))[:, None]
     if thrust:
-        a = a + (thrust / m)[:, None] * u
+        a += (thrust / m)[:, None] * u
     if model.rho0 > 0.0:
-        rho, _ = density(model, rn - model.radius)
-        if np.any(rho > 0.0):
+        h = rn - model.radius
+        if h.min() < model.h_top:
+            rho = _density_only(model, h)
             w = relative_velocity(model, r, v)
-            wn = np.linalg.norm(w, axis=1)
-            a = a - (0.5 * model.cda * rho * wn / m)[:, None] * w
+            wn = np.sqrt(np.einsum("ij,ij->i", w, w))
+            a -= (0.5 * model.cda * density_scale * rho * wn / m)[:, None] * w
     return a
+
+
+def accel_one(model: Model, r, v, u, m: float, thrust: float, density_scale: float = 1.0) -> np.ndarray:
+    """:func:`accel` for one state (r, v, u [3]; m, thrust scalars) -> [3], in Python floats.
+
+    The same equation term for term (``test_dynamics.py`` checks the two agree to rounding):
+    the simulator and the verification integrate one state at a time, where numpy's per-call
+    overhead is most of :func:`accel`'s cost (measured here: about 5x slower for one state).
+    """
+    x, y, z = float(r[0]), float(r[1]), float(r[2])
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    rn = math.sqrt(x * x + y * y + z * z)
+    g = -model.mu / (rn * rn * rn)
+    ax, ay, az = g * x, g * y, g * z
+    if thrust:
+        k = thrust / m
+        ax, ay, az = ax + k * float(u[0]), ay + k * float(u[1]), az + k * float(u[2])
+    h = rn - model.radius
+    if model.rho0 > 0.0 and h < model.h_top:
+        rho = model.rho0 * math.exp(-h / model.h0)
+        if model.continuous_cutoff:
+            rho *= 1.0 - math.exp((h - model.h_top) / model.taper)
+        wx, wy, wz = vx + model.omega * y, vy - model.omega * x, vz  # relative_velocity
+        d = 0.5 * model.cda * density_scale * rho * math.sqrt(wx * wx + wy * wy + wz * wz) / m
+        ax, ay, az = ax - d * wx, ay - d * wy, az - d * wz
+    return np.array([ax, ay, az])
+
+
+def _density_only(model: Model, h: np.ndarray) -> np.ndarray:
+    """rho(h) of :func:`density` without its derivative (the same expressions)."""
+    hc = np.minimum(h, model.h_top)
+    rho = model.rho0 * np.exp(-hc / model.h0)
+    if model.continuous_cutoff:
+        rho = rho * (1.0 - np.exp((hc - model.h_top) / model.taper))
+    return np.where(h < model.h_top, rho, 0.0)
 
 
 def accel_jacobians(model: Model, r, v, u, m, thrust):
@@ -168,7 +214,5 @@ def accel_jacobians(model: Model, r, v, u, m, thrust):
 
 def state_derivative(model: Model, t: float, x: np.ndarray, u: np.ndarray, thrust: float, mdot: float) -> np.ndarray:
     """Full 7-state derivative [r', v', m'] for one state (eq. 3-5), used by the integrators."""
-    r = x[None, 0:3]
-    v = x[None, 3:6]
-    a = accel(model, r, v, u[None], np.array([x[6]]), thrust)[0]
+    a = accel_one(model, x[0:3], x[3:6], u, float(x[6]), thrust)
     return np.concatenate([x[3:6], a, [-mdot]])

@@ -16,9 +16,11 @@ from ..config.params import Config
 from ..errors import InputError
 from ..model.dynamics import Model
 from ..model.propulsion import stage1_burn_time
-from ..scp.problem import FaultState
+from ..scp.problem import FaultState, PhaseSetup
+from ..scp.solver import SJTRSolver
 from .data_files import DATA_DIR
 from .plan import Plan, replan
+from .previous_plan import guess_from_plan
 from .reintegration import BurnPhase, fly
 
 DATA_FILE = DATA_DIR / "nominal_ascent.json"
@@ -30,10 +32,55 @@ def launch_state(cfg: Config) -> FaultState:
     return FaultState(0.0, r0, np.cross(cfg.mars.omega_vec, r0), cfg.vehicle.liftoff_mass, 1.0, 0.0)
 
 
-def solve_nominal(cfg: Config) -> Plan:
-    plan = replan(cfg, launch_state(cfg))
+# The nominal's cold starts: the initial guess's final pitch [deg] (solver.yaml
+# ``initial_guess.pitch_deg`` is one of them). Measured cold from the pad: 76.18-76.35 kg final
+# mass across these, the coast ending anywhere from 463 to 522 s: local optima of one problem.
+NOMINAL_PITCHES_DEG = (10.0, 15.0, 20.0, 25.0, 30.0, 40.0)
+# A warm re-solve from the best plan is repeated while it gains more than this [kg]: SJTR stops on
+# its successive-iterate test with the final mass still rising by 0.01-0.06 kg per re-solve
+# (measured from the 15 deg start: 76.349, 76.406, 76.414, 76.417 kg).
+POLISH_TOL_KG = 1e-3
+MAX_POLISH = 12
+
+
+def solve_nominal(cfg: Config, start: Plan | None = None) -> Plan:
+    """The nominal ascent: SJTR from the pad cold from each of ``NOMINAL_PITCHES_DEG`` (or warm
+    from ``start``), the heaviest verified A kept, then re-solved warm from itself until a
+    re-solve gains less than ``POLISH_TOL_KG`` of final mass (:func:`polish`). Every fault on
+    the nominal starts from it, and the closed loop flies it from the pad: a nominal left at a
+    worse optimum takes its loss (0.7 kg of the 1.0 kg margin, measured) from every flight."""
+    solver = SJTRSolver(cfg)
+    fs = launch_state(cfg)
+    if start is None:
+        starts = [replan(cfg, fs, solver=SJTRSolver(cfg.with_solver(pitch=math.radians(p)))) for p in NOMINAL_PITCHES_DEG]
+    else:
+        starts = [replan(cfg, fs, solver=solver, guess=_guess(cfg, fs, start, solver))]
+    good = [p for p in starts if p.verified and p.orbit_type == "A"]
+    if not good:
+        best = starts[0]
+        best.method = "sjtr-nominal"
+        return best  # unverified or not A: save_nominal refuses it
+    plan = polish(cfg, max(good, key=lambda p: p.final[6]), solver)
     plan.method = "sjtr-nominal"
     return plan
+
+
+def polish(cfg: Config, plan: Plan, solver: SJTRSolver) -> Plan:
+    """``plan`` re-solved warm from itself while each re-solve stays a verified A and gains more
+    than ``POLISH_TOL_KG`` of final mass (at most ``MAX_POLISH`` re-solves)."""
+    fs = plan.fault
+    for _ in range(MAX_POLISH):
+        nxt = replan(cfg, fs, solver=solver, guess=_guess(cfg, fs, plan, solver))
+        if not (nxt.verified and nxt.orbit_type == "A" and nxt.final[6] > plan.final[6]):
+            break
+        gain, plan = nxt.final[6] - plan.final[6], nxt
+        if gain < POLISH_TOL_KG:
+            break
+    return plan
+
+
+def _guess(cfg: Config, fs: FaultState, plan: Plan, solver: SJTRSolver):
+    return guess_from_plan(plan, PhaseSetup.build(cfg, fs), solver.ops)
 
 
 def save_nominal(plan: Plan, path: Path = DATA_FILE) -> Path:

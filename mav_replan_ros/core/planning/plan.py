@@ -20,7 +20,7 @@ from ..model.orbit import OrbitState, classify, classify_with_reason, orbit_stat
 from ..model.propulsion import specific_impulse
 from ..scp.problem import FaultState, PhaseSetup, no_thrust_reason, validate_fault
 from ..scp.solver import SJTRResult, SJTRSolver
-from .reintegration import BurnPhase, fly
+from .reintegration import BurnPhase, fly, scaled_atol
 
 
 @dataclass
@@ -36,6 +36,7 @@ class Verification:
     ok: bool
     time: float  # s spent re-integrating
     reason: str = ""
+    evaluations: int = 0  # right-hand sides the integrator evaluated (its cost, whatever the machine's load)
 
 
 @dataclass
@@ -55,6 +56,9 @@ class Plan:
     g0: float  # m/s^2, the standard gravity the phases' mass flows were computed with
     message: str = ""
     extra: dict = field(default_factory=dict)
+    # s, wall time from the request to this verified plan: guess, SCP(s) and verification(s).
+    # :func:`replan` measures it; :func:`result_to_plan` alone gives the solve plus its verification.
+    latency: float = 0.0
 
     @property
     def final_mass(self) -> float:
@@ -78,6 +82,7 @@ class Plan:
             "message": self.message,
             "iterations": self.iterations,
             "solve_time_s": self.solve_time,
+            "latency_s": self.latency,
             "fault": {"t_fail_s": self.fault.t_fail, "eta": self.fault.eta, "eta2": self.fault.eta2},
             "initial_state": self.fault.as_dict(),
             "phases": ph_out,
@@ -92,6 +97,7 @@ class Plan:
                 "ok": v.ok,
                 "reason": v.reason,
                 "time_s": v.time,
+                "evaluations": v.evaluations,
             }
         out.update(self.extra)
         return out
@@ -121,16 +127,19 @@ def plan_phases(cfg: Config, res: SJTRResult) -> list[BurnPhase]:
 
 
 def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: np.ndarray) -> Verification:
-    """Re-integrate ``phases`` from the fault state with DOP853 (physical density model)."""
+    """Re-integrate ``phases`` from the fault state with solver.yaml's ``verification.method`` and
+    ``rtol`` (physical density model, bounded as :func:`.reintegration.fly` bounds every flight)."""
     t = time.perf_counter()
     tol = cfg.solver.verification
     model = Model.from_mars(cfg.mars)
     x0 = np.concatenate([fault.r, fault.v, [fault.m]])
+    stats: dict = {}
     try:
-        xf = fly(model, x0, phases, rtol=tol.rtol)[-1]
+        xf = fly(model, x0, phases, rtol=tol.rtol, method=tol.method, atol=scaled_atol(tol.rtol), stats=stats)[-1]
     except RuntimeError as exc:
         nan = np.full(7, np.nan)
-        return Verification(nan, orbit_state(cfg, predicted[:3], predicted[3:6]), math.inf, math.inf, math.inf, math.inf, False, time.perf_counter() - t, str(exc))
+        return Verification(nan, orbit_state(cfg, predicted[:3], predicted[3:6]), math.inf, math.inf, math.inf, math.inf, False, time.perf_counter() - t, str(exc),
+                            stats.get("evaluations", 0))
     o_ver = orbit_state(cfg, xf[:3], xf[3:6])
     o_pred = orbit_state(cfg, predicted[:3], predicted[3:6])
     dr = float(np.linalg.norm(xf[:3] - predicted[:3]))
@@ -146,10 +155,11 @@ def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: n
         reasons.append(f"orbit plane differs by {math.degrees(max(di, dw)):.4f} deg")
     if classify(cfg, o_ver) != classify(cfg, o_pred):
         reasons.append("re-integrated orbit has another orbit type")
-    return Verification(xf, o_ver, dr, dv, di, dw, not reasons, time.perf_counter() - t, "; ".join(reasons))
+    return Verification(xf, o_ver, dr, dv, di, dw, not reasons, time.perf_counter() - t, "; ".join(reasons), stats["evaluations"])
 
 
 def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr") -> Plan:
+    t_entry = time.perf_counter()
     sc = res.setup.scale
     phases = plan_phases(cfg, res)
     if res.trajectory is None:
@@ -164,6 +174,7 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr") -> Plan:
     verified = bool(ver is not None and ver.ok and res.converged)
     decided_on = ver.orbit if (ver is not None and ver.ok) else o
     orbit_type, decision_reason = classify_with_reason(cfg, decided_on, feasible=decided_on is not None and res.converged)
+    latency = res.solve_time + (time.perf_counter() - t_entry)
     return Plan(
         method=method,
         orbit_type=orbit_type,
@@ -179,12 +190,9 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr") -> Plan:
         status=res.status,
         g0=cfg.mars.g0,
         message=res.message,
+        latency=latency,
         extra={
-            "timing": {
-                "build_s": res.build_time,
-                "conic_s": res.conic_time,
-                "per_iteration_ms": 1e3 * res.solve_time / max(res.iterations, 1),
-            },
+            "timing": _timing(0.0, res.build_time, res.conic_time, ver.time if ver is not None else 0.0, latency, res.solve_time, res.iterations),
             "slacks": res.slacks.tolist(),
             "decision_reason": decision_reason,
             "max_thrust_direction_norm_error": max(float(np.max(np.abs(np.linalg.norm(u, axis=1) - 1))) for u in (res.u1, res.u3) if u is not None),
@@ -199,8 +207,30 @@ def no_thrust_plan(cfg: Config, fault: FaultState, reason: str) -> Plan:
     return Plan(
         method="sjtr", orbit_type="D", converged=False, verified=False, iterations=0, solve_time=0.0, fault=fault, phases=[],
         final=nan, final_orbit=None, verification=None, status="no_thrust", g0=cfg.mars.g0, message=reason,
-        extra={"timing": {"build_s": 0.0, "conic_s": 0.0, "per_iteration_ms": 0.0}, "slacks": [], "max_thrust_direction_norm_error": 0.0},
+        extra={"timing": _timing(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0), "slacks": [], "max_thrust_direction_norm_error": 0.0},
     )
+
+
+# The parts of a plan's latency, the keys of its ``timing`` [s]; they sum to ``latency_s``.
+TIMING_SPLIT = ("guess_s", "build_s", "conic_s", "verification_s", "other_s")
+
+
+def latency_summary(latency, split: dict) -> dict:
+    """p50 and p99 of the latencies [s] (request to verified plan) and the median of each part of
+    their split [s] (``split``: a part's name, e.g. ``build_s``, to its values)."""
+    lat = np.asarray(latency, float)
+    return {"latency_p50_s": float(np.percentile(lat, 50)), "latency_p99_s": float(np.percentile(lat, 99))} | {
+        f"median_{k}": float(np.median(np.asarray(v, float))) for k, v in split.items()}
+
+
+def _timing(guess: float, build: float, conic: float, verification: float, latency: float, solve_time: float, iterations: int) -> dict:
+    """The plan contract's ``timing``: the latency's split [s] (``other_s``: the rest, i.e. set-up,
+    the cold guess, the final propagation and decision, a P2 rescue that gave D) and ms/iteration."""
+    return {
+        "guess_s": guess, "build_s": build, "conic_s": conic, "verification_s": verification,
+        "other_s": max(latency - guess - build - conic - verification, 0.0),
+        "per_iteration_ms": 1e3 * solve_time / max(iterations, 1),
+    }
 
 
 def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, guess=None, warm_start=None) -> Plan:
@@ -213,7 +243,12 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     (:func:`.previous_plan.guess_from_plan`) or take the cold start. The time spent on the guess
     counts in the solve time. A C decision whose orbit is not circular is rescued by a P2 solve
     (:func:`.rescue.circularise`), so C always means a circular orbit above the safe altitude.
+
+    ``plan.latency`` is the wall time of this call (the request to the verified plan), and
+    ``plan.extra['timing']`` its split: the warm start's guess, the SCP build and conic time and
+    the verification, of the SJTR solve and its P2 rescue together.
     """
+    t_request = time.perf_counter()
     from .rescue import circularise, p2_for
     from .warmstart import make_guess
 
@@ -222,6 +257,8 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     if why:
         plan = no_thrust_plan(cfg, fault, why)
         plan.extra["warm_start"] = {"method": "none", "used": False, "reason": why}
+        plan.latency = time.perf_counter() - t_request
+        plan.extra["timing"] = _timing(0.0, 0.0, 0.0, 0.0, plan.latency, 0.0, 0)
         return plan
     solver = solver or SJTRSolver(cfg)
     t0 = time.perf_counter()
@@ -232,7 +269,25 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
         else:
             info = {"method": warm_start.name, "used": False, "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones"}
     t_guess = time.perf_counter() - t0
+    info = info or {"method": "given" if guess is not None else "cold", "used": guess is not None, "reason": ""}
     plan = result_to_plan(cfg, solver.solve(fault, guess=guess))
+    if guess is not None and plan.status == "propagation_failed" and plan.iterations == 0:
+        # the warm guess itself does not propagate (e.g. a network's times for a severe early
+        # fault): the cold start, whose guess is built to propagate, rather than no plan
+        first = plan
+        plan = result_to_plan(cfg, solver.solve(fault, guess=None))
+        plan.solve_time += first.solve_time
+        info = {"method": info["method"], "used": False, "reason": f"its guess did not propagate ({first.message}): cold start"}
     plan.solve_time += t_guess
-    plan.extra["warm_start"] = info or {"method": "given" if guess is not None else "cold", "used": guess is not None, "reason": ""}
-    return circularise(cfg, plan, p2_for(solver))
+    plan.extra["warm_start"] = info
+    out = circularise(cfg, plan, p2_for(solver))
+    out.latency = time.perf_counter() - t_request
+    solved = [plan] if out is plan else [plan, out]  # a rescued plan: the SJTR solve, then P2
+    out.extra["timing"] = _timing(
+        t_guess,
+        sum(p.extra["timing"]["build_s"] for p in solved),
+        sum(p.extra["timing"]["conic_s"] for p in solved),
+        sum(p.verification.time for p in solved if p.verification is not None),
+        out.latency, out.solve_time, out.iterations,
+    )
+    return out

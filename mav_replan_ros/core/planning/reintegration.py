@@ -1,10 +1,12 @@
 """Flying a plan: thrust-direction profiles between nodes and high-accuracy re-integration.
 
-This is the independent check of a plan (re-integrate its controls from its initial state with
-scipy's DOP853 and the physical density model, thrust direction normalised as the engine flies
-it), and the reference integrator for a nominal-ascent state at a given time.
+This is the independent check of a plan (re-integrate its controls from its initial state with one
+of scipy's explicit Runge-Kutta pairs, solver.yaml ``verification.method``, RK45 at rtol 1e-9 as
+chosen by ``benchmarks/verification_tolerance.py``, and the physical density model, thrust
+direction normalised as the engine flies it), and the reference integrator (DOP853 by default)
+for a nominal-ascent state at a given time.
 
-Every flight is bounded (issue 14, "every wait is bounded"): a cap on the DOP853 steps, a
+Every flight is bounded (issue 14, "every wait is bounded"): a cap on the integrator's steps, a
 wall-time budget, and a stop when the state goes below the surface (a point mass integrated
 through the planet is meaningless and its steps shrink without end). Each ends the flight with
 a :class:`FlightStopped` that says which limit and when.
@@ -15,7 +17,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import DOP853
+from scipy.integrate import DOP853, RK45
 
 from ..config.params import Config
 from ..mcpi.chebyshev import barycentric, cgl_nodes, cheb_ops
@@ -80,14 +82,31 @@ class BurnPhase:
             return np.zeros((t.size, 3))
         ops = cheb_ops(len(self.u) - 1)
         span = self.tf - self.t0
-        tau = np.clip(2.0 * (t - self.t0) / span - 1.0, -1.0, 1.0) if span > 0 else np.full(t.size, -1.0)
+        tau = np.minimum(np.maximum(2.0 * (t - self.t0) / span - 1.0, -1.0), 1.0) if span > 0 else np.full(t.size, -1.0)
         d = barycentric(ops.tau, ops.bary_w, self.u, tau)
         n = np.linalg.norm(d, axis=1, keepdims=True)
         return d / np.where(n > 0, n, 1.0)
 
 
+# The integrators a flight may use (scipy's explicit Runge-Kutta pairs, both independent of the
+# MCPI), by the name solver.yaml ``verification.method`` gives.
+INTEGRATORS = {"DOP853": DOP853, "RK45": RK45}
+
+# The absolute tolerance of a flight that gives none: [m] x3, [m/s] x3, [kg]. Below rtol |y| for
+# any rtol >= 1e-11, so the relative test governs.
+ATOL = np.array([1e-4] * 3 + [1e-7] * 3 + [1e-9])
+# Per unit rtol: ``scaled_atol(1e-11)`` is ATOL. Lengths scale by 1e7 m, speeds by 1e4 m/s and the
+# mass by 100 kg, about 3x, 3x and 0.3x of the state's own size (a* = 3.7e6 m, v* = 3.4 km/s).
+ATOL_SCALE = np.array([1e7] * 3 + [1e4] * 3 + [1e2])
+
+
+def scaled_atol(rtol: float) -> np.ndarray:
+    """The absolute tolerance that goes with ``rtol``: rtol x (1e7 m, 1e4 m/s, 100 kg)."""
+    return rtol * ATOL_SCALE
+
+
 # The bounds of one flight. The four paper cases take 100-210 DOP853 steps at rtol 1e-11 and
-# 0.2-0.3 s; the cap is 50 times that, the budget the solver's default time budget
+# 0.2-0.3 s (fewer at the verification's RK45 1e-9: 45-46 on cases 1-2); the cap is 50 times that, the budget the solver's default time budget
 # (solver.yaml ``time_budget_s``).
 MAX_STEPS = 10_000
 WALL_BUDGET_S = 5.0
@@ -115,6 +134,7 @@ class _Bounds:
     wall_budget_s: float
     deadline: float
     steps: int = 0
+    evaluations: int = 0  # right-hand sides evaluated, over the phases flown
 
     def check(self, name: str, t: float, y: np.ndarray) -> None:
         """Raise :class:`FlightStopped` when the next step would pass a bound."""
@@ -124,17 +144,19 @@ class _Bounds:
             raise FlightStopped("time_budget", f"the {name} phase stopped at the time budget of {self.wall_budget_s:g} s at t = {t:.1f} s", t, y.copy())
 
 
-def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: float, atol: np.ndarray, bounds: _Bounds) -> np.ndarray:
-    """DOP853 on [ph.t0, tf] from x, step by step (the steps solve_ivp takes) within ``bounds``."""
+def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: float, atol: np.ndarray, bounds: _Bounds, method: str) -> np.ndarray:
+    """``method`` on [ph.t0, tf] from x, step by step (the steps solve_ivp takes) within ``bounds``."""
 
     def rhs(t, y):
         return state_derivative(model, t, y, ph.direction(t)[0], ph.thrust, ph.mdot)
 
-    ode = DOP853(rhs, ph.t0, x, tf, rtol=rtol, atol=atol)
+    ode = INTEGRATORS[method](rhs, ph.t0, x, tf, rtol=rtol, atol=atol)
     while ode.status == "running":
         bounds.check(ph.name, ode.t, ode.y)
+        nfev = ode.nfev
         message = ode.step()
         bounds.steps += 1
+        bounds.evaluations += ode.nfev - nfev
         if ode.status == "failed":
             raise FlightStopped("failed", f"integration of the {ph.name} phase failed: {message}", ode.t, ode.y.copy())
         alt = float(np.linalg.norm(ode.y[:3])) - model.radius
@@ -143,23 +165,34 @@ def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: floa
     return ode.y.copy()
 
 
-def fly(model: Model, x0: np.ndarray, phases: list[BurnPhase], rtol: float = 1e-11, t_end: float | None = None, max_steps: int = MAX_STEPS, wall_budget_s: float = WALL_BUDGET_S):
+def fly(model: Model, x0: np.ndarray, phases: list[BurnPhase], rtol: float = 1e-11, t_end: float | None = None, max_steps: int = MAX_STEPS,
+        wall_budget_s: float = WALL_BUDGET_S, method: str = "DOP853", atol: np.ndarray | None = None, stats: dict | None = None):
     """Integrate the 7-state [r, v, m] (SI) through ``phases`` (stopping at t_end if given).
 
-    Returns the list of terminal states per phase flown (the last one at t_end if it cut short).
-    At most ``max_steps`` DOP853 steps and ``wall_budget_s`` seconds in all, and never below the
-    surface: past either bound, or on DOP853's failure, raises :class:`FlightStopped`.
+    ``method``: a key of :data:`INTEGRATORS`; ``atol``: [7], :data:`ATOL` if not given. Returns the
+    list of terminal states per phase flown (the last one at t_end if it cut short). At most
+    ``max_steps`` steps and ``wall_budget_s`` seconds in all, and never below the surface: past
+    either bound, or on the integrator's failure, raises :class:`FlightStopped`. ``stats``, if
+    given, receives the number of steps taken (``steps``) and of right-hand sides evaluated
+    (``evaluations``).
     """
+    if method not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {method!r}: one of {', '.join(INTEGRATORS)}")
     bounds = _Bounds(max_steps, wall_budget_s, time.perf_counter() + wall_budget_s)
     x = np.asarray(x0, float).copy()
     out = []
-    atol = np.array([1e-4] * 3 + [1e-7] * 3 + [1e-9])
-    for ph in phases:
-        tf = ph.tf if t_end is None else min(ph.tf, t_end)
-        x[6] -= ph.drop_mass
-        if tf > ph.t0:
-            x = _fly_phase(model, ph, x, tf, rtol, atol, bounds)
-        out.append(x.copy())
-        if t_end is not None and t_end <= ph.tf:
-            break
+    atol = ATOL if atol is None else np.asarray(atol, float)
+    try:
+        for ph in phases:
+            tf = ph.tf if t_end is None else min(ph.tf, t_end)
+            x[6] -= ph.drop_mass
+            if tf > ph.t0:
+                x = _fly_phase(model, ph, x, tf, rtol, atol, bounds, method)
+            out.append(x.copy())
+            if t_end is not None and t_end <= ph.tf:
+                break
+    finally:
+        if stats is not None:
+            stats["steps"] = bounds.steps
+            stats["evaluations"] = bounds.evaluations
     return out

@@ -273,6 +273,9 @@ def make_guess(warm_start, ps: PhaseSetup, ops: ChebOps) -> tuple[Guess | None, 
 
 
 WARM_STARTS = ("neighbour", "network", "none")
+# The warm start onboard: the replanner node's ``warm_start`` parameter by default, the Monte
+# Carlo's replanner, and what ``solve --warm-start onboard`` selects.
+ONBOARD_WARM_START = "neighbour"
 
 
 def make_warm_start(name: str, model: str | Path | None = None, neighbours: str | Path | None = None):

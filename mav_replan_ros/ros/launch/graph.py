@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from ...core.errors import InputError
+from ..foxglove_live import check_port
 from ..provenance import KEY_ENV, new_key
 from .environment import adopt, isolated_env
 from .launchers import run_multi, run_single
@@ -22,9 +23,12 @@ from .result import RunResult
 from .scenario import GraphScenario
 
 
-def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: bool = False, record: bool = True, executor: str = "events") -> RunResult:
+def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: bool = False, record: bool = True, executor: str = "events",
+        foxglove_port: int | None = None) -> RunResult:
     """Run the scenario through the graph: separate processes, or all nodes in this process on
     one ``executor`` ("events": rclpy's EventsExecutor; "multi-threaded": MultiThreadedExecutor).
+    ``foxglove_port`` (None: none; 0: any free port) serves the recorded topics live on a
+    Foxglove WebSocket server on localhost (``ros/foxglove_live.py``; needs foxglove-sdk).
 
     Measured here, one process at rtf 20 and 10 Hz samples: the multi-threaded executor kept
     about 4 sim s per wall s, the events executor the full 20 (its dispatch is C++). No callback
@@ -32,6 +36,10 @@ def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: 
     """
     if executor not in ("events", "multi-threaded"):
         raise InputError(f"unknown executor {executor!r} (events or multi-threaded)")
+    if foxglove_port is not None:
+        check_port(foxglove_port)
+        if not record:
+            raise InputError("--foxglove serves what the recorder records: it needs the recording")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -41,6 +49,8 @@ def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: 
     adopt(env)
     result = RunResult(sc, mcap)
     params = node_parameters(sc, mcap or out / "unused.mcap")
+    if foxglove_port is not None:
+        params["recorder"]["foxglove_port"] = int(foxglove_port)
     t0 = time.perf_counter()
     if single_process:
         run_single(sc, params, result, record, executor)

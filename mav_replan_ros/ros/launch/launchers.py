@@ -15,9 +15,9 @@ from .scenario import GraphScenario
 
 
 def _listeners(record: bool) -> dict:
-    """The simulator's start-up wait: the state's subscribers (monitor, detector, recorder) and the
-    navigation state's (replanner, recorder)."""
-    return {"wait_for_subscribers": 2 + int(record), "wait_for_nav_subscribers": 1 + int(record)}
+    """The simulator's start-up wait: the state's subscribers (monitor, detector, scene, recorder)
+    and the navigation state's (replanner, recorder)."""
+    return {"wait_for_subscribers": 3 + int(record), "wait_for_nav_subscribers": 1 + int(record)}
 
 
 def _spin_until(executor, cond, deadline: float) -> bool:
@@ -47,6 +47,7 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
     from ..nodes.detector import DetectorNode
     from ..nodes.recorder import RecorderNode
     from ..nodes.replanner import ReplannerNode
+    from ..nodes.scene import SceneNode
     from ..nodes.simulator import SimulatorNode
 
     ctx = Context()
@@ -58,7 +59,8 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
         rec = RecorderNode(context=ctx, **params["recorder"]) if record else None
         sim_params = dict(params["simulator"], **_listeners(record))
         rp_params = dict(params["replanner"], liveliness_heartbeat=True)  # see qos.py
-        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx), ReplannerNode(context=ctx, **rp_params), SimulatorNode(context=ctx, **sim_params)]
+        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx), SceneNode(context=ctx, **params["scene"]), ReplannerNode(context=ctx, **rp_params),
+                                                    SimulatorNode(context=ctx, **sim_params)]
         ex = _executor(executor, ctx)
         for n in nodes:
             ex.add_node(n)
@@ -117,7 +119,7 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
         mon = Monitor(mon_node, sc, result)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(mon_node)
-        for name in ["recorder"] * record + ["detector", "replanner"]:
+        for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
             procs[name] = _node_process(name, params[name], env)
         # start the simulator once the others are listening (state, navigation state, fault subscribers)
         def listening() -> bool:

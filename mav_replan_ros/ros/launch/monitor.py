@@ -1,6 +1,7 @@
 """The launcher's own node: injects the scenario's fault and records what the graph says (every
-fault event, plan, decision and diagnostic, the achieved orbit and whether it reached the decided
-type)."""
+fault event of the run's detector, plan, decision and diagnostic, the achieved orbit and whether it
+reached the decided type). A fault event that does not verify under the run's key (an outsider's)
+is kept apart, in ``refused_fault_events``."""
 from __future__ import annotations
 
 import time
@@ -24,6 +25,9 @@ class Monitor:
 
         self.cfg = load_config()
         self.g0 = self.cfg.mars.g0
+        from ..provenance import run_key
+
+        self.key = run_key()  # the run's key: the launcher put it in this process's environment
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
         from ..qos import LATEST
 
@@ -61,6 +65,11 @@ class Monitor:
         self.injected = True
 
     def on_fault(self, m) -> None:
+        from ..provenance import authentic
+
+        if not authentic(m, self.key):
+            self.r.refused_fault_events.append(msg_dict(m))
+            return
         self.r.fault_events.append(msg_dict(m))
         if self.r.fault_wall is None:
             self.r.fault_wall = time.perf_counter()

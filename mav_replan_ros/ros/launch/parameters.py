@@ -17,6 +17,7 @@ def node_parameters(sc: GraphScenario, mcap: Path) -> dict:
                       "imu_bias_mps2": float(sc.imu_bias_mps2), "drag_scale": float(sc.drag_scale), "enable_fault_injection": sc.t_fail_s is not None,
                       "dispersions": dispersions},
         "detector": {},
+        "scene": {},
         "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "warm_start": sc.warm_start},
         "recorder": {"output": str(mcap), "metadata_json": meta},
     }

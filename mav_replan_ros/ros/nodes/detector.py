@@ -9,6 +9,11 @@ pairing is a merge of two queues: a sample whose state never came (a newer state
 dropped, and so is a state without its sample. A message whose stamp does not move its stream
 forward is rejected. Counters of everything kept, dropped and rejected (the core's too) are
 published on /diagnostics every DIAGNOSTICS_PERIOD_S and with each declaration.
+
+Every declaration is signed (:mod:`..provenance`): ``publisher`` is this node's fully qualified
+name and ``auth`` the HMAC under the run's key (parameter ``plan_key``, else ``MAV_PLAN_KEY``, which
+the launcher sets), so that the replanner acts on this detector's declarations only. Without a key
+the declarations go out unsigned, and no replanner of a launch acts on them.
 """
 from __future__ import annotations
 
@@ -24,6 +29,7 @@ from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
 from .. import conversions as cv
 from .. import topics as T
+from ..provenance import run_key, sign
 from ..runner import spin_node
 
 DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between counter reports
@@ -39,6 +45,10 @@ class DetectorNode(Node):
         super().__init__("mav_fault_detector", context=context)
         g = lambda k: self.get_parameter(k).value
         self.declare_parameter("config_dir", overrides.pop("config_dir", ""))
+        self.declare_parameter("plan_key", overrides.pop("plan_key", ""))  # empty: the launch's MAV_PLAN_KEY
+        self.key = run_key(str(g("plan_key")))
+        if not self.key:
+            self.get_logger().warning("no run key (parameter plan_key or MAV_PLAN_KEY): fault events go out unsigned and no replanner of a launch will act on them")
         self.cfg = load_config(g("config_dir") or None)
         p = dataclasses.asdict(self.cfg.detector)  # the defaults: config/detector.yaml
         p.update(overrides)
@@ -102,7 +112,7 @@ class DetectorNode(Node):
         m.detection_time_s, m.estimated_fault_time_s = est.detection_time, est.fault_time
         m.estimated_eta, m.confidence, m.samples = est.eta, est.confidence, est.samples
         m.stage, m.sequence = est.stage, est.sequence
-        self.pub.publish(m)
+        self.pub.publish(sign(m, self.key, self.get_fully_qualified_name()))
         what = "thrust drop declared" if est.sequence == 1 else f"thrust estimate moved (declaration {est.sequence})"
         self.get_logger().info(f"stage {est.stage} {what} at {est.detection_time:.2f} s: onset {est.fault_time:.2f} s, eta {est.eta:.4f} "
                                f"({self.counters['paired']} IMU samples processed)")

@@ -5,6 +5,10 @@ time of the latest /clock (ns), publish_time the wall time of receipt. Every ``f
 of sim time (0.5 s) the chunk in progress is closed and flushed to the OS, so a SIGKILL loses at
 most that much of the recording (plus what was in flight); the cost is a lower compression ratio
 (see the closing notes for the measured size). The run's parameters go into the file as metadata.
+
+With ``foxglove_port`` >= 0 (``mav-replan launch --foxglove [PORT]``; 0: any free port) it also
+serves every message it records, live, on a Foxglove WebSocket server on localhost
+(``ros/foxglove_live.py``, the optional foxglove-sdk), with the same schemas and sim-time stamps.
 """
 from __future__ import annotations
 
@@ -15,6 +19,7 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from .. import topics as T
@@ -25,7 +30,7 @@ from ..runner import spin_node
 class RecorderNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_recorder", context=context)
-        p = {"output": "bags/run.mcap", "chunk_size": 1048576, "flush_period_s": 0.5, "metadata_json": "{}"}
+        p = {"output": "bags/run.mcap", "chunk_size": 1048576, "flush_period_s": 0.5, "metadata_json": "{}", "foxglove_port": -1}
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
@@ -43,9 +48,17 @@ class RecorderNode(Node):
         self.flush_ns = int(float(g("flush_period_s")) * 1e9)
         self.flushed_ns = 0
         self.channels = {}
+        self.live = None
+        if int(g("foxglove_port")) >= 0:
+            from ..foxglove_live import LiveServer
+
+            self.live = LiveServer(int(g("foxglove_port")))
+            self.get_logger().info(f"foxglove: live view on {self.live.url} (layout config/foxglove/mav_replan.json)")
         for topic, (tname, cls, qos) in T.TOPICS.items():
             sid = self.writer.register_schema(name=tname, encoding="ros2msg", data=full_text(tname).encode())
             self.channels[topic] = self.writer.register_channel(topic=topic, message_encoding="cdr", schema_id=sid)
+            if self.live is not None:
+                self.live.add_topic(topic, tname, full_text(tname), latched=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
             self.create_subscription(cls, topic, lambda data, topic=topic: self.on_message(topic, data), qos, raw=True)
         self.finished = False
 
@@ -56,6 +69,8 @@ class RecorderNode(Node):
             c = deserialize_message(data, T.TOPICS[T.CLOCK][1])
             self.sim_ns = c.clock.sec * 1_000_000_000 + c.clock.nanosec
         self.writer.add_message(channel_id=self.channels[topic], log_time=self.sim_ns, data=data, publish_time=time.time_ns(), sequence=self.count)
+        if self.live is not None:
+            self.live.log(topic, data, self.sim_ns)
         self.count += 1
         if self.sim_ns - self.flushed_ns >= self.flush_ns:
             # close the chunk in progress and push it to the OS: a SIGKILL loses at most this much
@@ -68,6 +83,8 @@ class RecorderNode(Node):
             self.finished = True
             self.writer.finish()
             self.fh.close()
+            if self.live is not None:
+                self.live.stop()
 
     def destroy_node(self):
         self.finish()  # whatever ends the run, the file is completed

@@ -11,6 +11,13 @@ a warm spare child) is :mod:`...runtime.replan_loop`'s, whose docstring states i
 The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz timer collects the
 answer and submits the next replan, and no callback ever waits for a solve.
 
+Fault events are acted on only when they are this run's detector's (:mod:`..provenance`): the tag
+verifies under the run's key (parameter ``plan_key``, else ``MAV_PLAN_KEY``) and ``publisher`` is
+the detector's name (parameter ``detector_name``). Any other event is refused before its content is
+looked at, logged with the reason and counted (``fault_events_refused``, and in
+``rejected_inputs``); a replanner without a key acts on no fault event (fails closed, like the
+simulator for plans). An old event of the run's detector is refused by its detection time.
+
 Inputs are checked at the boundary and counted: a navigation state must be finite, within the
 physical ranges of the detector's samples, with a stamp that moves forward; a fault estimate must
 have eta in (0, 1] (below the solver's eta floor the cycle's replan is "no thrust"), finite times
@@ -42,12 +49,13 @@ from ...core.flight.detection import FaultEstimate, sample_problem
 from ...core.flight.guidance import CycleParams
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
+from ...core.planning.warmstart import ONBOARD_WARM_START
 from ...runtime.replan_loop import GraphCycle, NavState, Outcome, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
-from ..provenance import run_key, sign
-from ..qos import LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
+from ..provenance import authentic, run_key, sign
+from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..runner import spin_node
 
 PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
@@ -56,9 +64,10 @@ PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
 class ReplannerNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_replanner", context=context)
-        p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "cadence_s": CycleParams.cadence_s, "warm_start": "neighbour", "config_dir": "",
+        p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "cadence_s": CycleParams.cadence_s, "warm_start": ONBOARD_WARM_START, "config_dir": "",
              "max_iterations": 0, "time_budget_s": 0.0, "solver_process": True, "solver_start_s": 20.0, "liveliness_heartbeat": False,
-             "plan_key": ""}  # empty: the launch's MAV_PLAN_KEY (see ros/provenance.py)
+             "plan_key": "",  # empty: the launch's MAV_PLAN_KEY (see ros/provenance.py)
+             "detector_name": "/mav_fault_detector"}  # the only publisher of fault events acted on
         p.update(overrides)
         for k, v in p.items():
             self.declare_parameter(k, v)
@@ -66,7 +75,9 @@ class ReplannerNode(Node):
         cfg = load_config(g("config_dir") or None)
         self.plan_key = run_key(str(g("plan_key")))
         if not self.plan_key:
-            self.get_logger().warning("no plan key (parameter plan_key or MAV_PLAN_KEY): plans go out unsigned and no simulator of a launch will fly them")
+            self.get_logger().error("no run key (parameter plan_key or MAV_PLAN_KEY): plans go out unsigned (no simulator of a launch flies them) "
+                                    "and no fault event is acted on")
+        self.detector_name = str(g("detector_name"))
         changes = {}
         if int(g("max_iterations")) > 0:
             changes["max_iterations"] = int(g("max_iterations"))
@@ -90,8 +101,9 @@ class ReplannerNode(Node):
         self._failures_reported = 0
         self._last_fault_t = -np.inf
         self.plan = None
+        self.plan_from_t = float("nan")
         self.plan_id = 0
-        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "rejected_inputs": 0, "stale_state": 0}
+        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
         self.latencies: list[float] = []  # wall seconds of the solves that answered
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
@@ -107,7 +119,7 @@ class ReplannerNode(Node):
         # on 2 cores), each in its own callback group and thread
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
-        self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2], callback_group=self.group)
+        self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=self.group)
         self.create_timer(0.02, self.tick, callback_group=self.group)
         if heartbeat:
             self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
@@ -146,7 +158,21 @@ class ReplannerNode(Node):
                 self.sim_rate = rate if self.sim_rate is None else 0.5 * (self.sim_rate + rate)
             self._ref = (now, t)
 
+    def fault_refusal(self, msg) -> str | None:
+        """Why a fault event is not this run's detector's, or None."""
+        if not self.plan_key:
+            return "no run key to check it against (fails closed)"
+        if not authentic(msg, self.plan_key):
+            return "not signed with this run's key"
+        if msg.publisher != self.detector_name:
+            return f"published by {msg.publisher!r}, not by the detector {self.detector_name!r}"
+        return None
+
     def on_fault(self, msg) -> None:
+        if (why := self.fault_refusal(msg)) is not None:
+            self.counters["fault_events_refused"] += 1
+            self._reject(f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {float(msg.estimated_eta)!r}): {why}")
+            return
         eta, t_fail, t_det = float(msg.estimated_eta), float(msg.estimated_fault_time_s), float(msg.detection_time_s)
         if not (np.isfinite(eta) and 0.0 < eta <= 1.0 and np.isfinite(t_fail) and t_fail >= 0.0 and np.isfinite(t_det) and msg.stage in (1, 2)):
             self._reject(f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}")
@@ -225,6 +251,7 @@ class ReplannerNode(Node):
             return
         self.plan_id += 1
         self.plan = plan
+        self.plan_from_t = out.request.t_s
         now = self.clock_s if self.clock_s is not None else out.request.t_s
         self.pub_plan.publish(sign(cv.plan_msg(plan, self.plan_id, now, out.cutoff_energy), self.plan_key, self.get_fully_qualified_name()))
         self.counters["published"] += 1
@@ -250,8 +277,9 @@ class ReplannerNode(Node):
                  "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,
                  "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}",
                  "plan_id": self.plan_id, "decided": cyc.decided}
-        if self.plan is not None:
-            vals |= {"iterations": self.plan.iterations, "status": self.plan.status, "orbit_type": self.plan.orbit_type}
+        if self.plan is not None:  # plan_from_t_s: the navigation state's time the plan in force was asked for at
+            vals |= {"iterations": self.plan.iterations, "status": self.plan.status, "orbit_type": self.plan.orbit_type,
+                     "plan_from_t_s": f"{self.plan_from_t:.3f}"}
         return vals
 
     def _diag(self, level: int, message: str) -> None:

@@ -2,8 +2,8 @@
 std_msgs/Header header          # stamp: sim time of publication
 uint32 plan_id                  # increasing per replanner; 0 is the nominal plan
 string publisher                # fully qualified name of the node that made the plan
-string auth                     # HMAC-SHA256 (hex) of this message serialised with auth empty, keyed
-                                # with the launch's per-run plan key (see mav_replan_ros/ros/provenance.py)
+string auth                     # HMAC-SHA256 (hex) of a canonical encoding of every other field, keyed with
+                                # the launch's per-run key (see mav_replan_ros/ros/provenance.py)
 string method                   # "sjtr" | "nominal"
 string status                   # solver status ("converged", "max_iterations", ...)
 bool converged

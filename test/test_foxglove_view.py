@@ -1,0 +1,357 @@
+"""Issue 13, item 4: the flight in Foxglove. The view's geometry (no ROS), its messages, the
+shipped layout, the live WebSocket server (no DDS), and, marked slow, a short fault scenario
+through the graph whose MCAP holds the view's topics and every topic the layout names while a
+WebSocket client watches it live."""
+from __future__ import annotations
+
+import json
+import math
+import socket
+import struct
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mav_replan_ros.core.model.dynamics import Model
+from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
+from mav_replan_ros.core.planning.reintegration import BurnPhase, fly
+from mav_replan_ros.core.planning.scene_geometry import (
+    Track,
+    circular_ring,
+    conic_ring,
+    decimate,
+    sample_flight,
+)
+
+LAYOUT = Path(__file__).resolve().parents[1] / "config" / "foxglove" / "mav_replan.json"
+SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts (not foxglove.websocket.v1)
+
+
+# --- geometry -------------------------------------------------------------------------------
+
+
+def test_target_ring_is_the_target_orbit(cfg):
+    tgt = cfg.mission.target
+    ring = circular_ring(tgt.radius, tgt.inclination, tgt.raan, 181)
+    assert ring.shape == (181, 3)
+    assert np.allclose(np.linalg.norm(ring, axis=1), tgt.radius)
+    assert np.max(np.abs(ring @ tgt.normal)) < 1e-6 * tgt.radius  # in the target plane
+    assert np.allclose(ring[0], ring[-1])  # closed
+    assert abs(ring[0][2]) < 1e-6 and ring[1][2] > 0  # from the ascending node, going north
+    assert math.isclose(math.atan2(ring[0][1], ring[0][0]) % (2 * math.pi), tgt.raan, abs_tol=1e-12)
+
+
+def test_conic_ring_is_the_osculating_orbit(cfg):
+    mu, a = cfg.mars.mu, cfg.mission.target.radius
+    r = np.array([a, 0.0, 0.0])
+    circ = conic_ring(mu, r, np.array([0.0, math.sqrt(mu / a), 0.0]))
+    assert circ is not None and np.allclose(np.linalg.norm(circ, axis=1), a, rtol=1e-12)
+    v = 1.05 * math.sqrt(mu / a)  # at perigee, faster than circular
+    ell = conic_ring(mu, r, np.array([0.0, 0.0, v]), 721)
+    e = a * v * v / mu - 1.0
+    radii = np.linalg.norm(ell, axis=1)
+    assert math.isclose(radii.min(), a, rel_tol=1e-9) and math.isclose(radii.max(), a * (1 + e) / (1 - e), rel_tol=1e-4)
+    assert np.max(np.abs(ell[:, 1])) < 1e-6 * a  # the plane of r and v: x-z
+    assert conic_ring(mu, r, np.array([0.0, 1.5 * math.sqrt(mu / a), 0.0])) is None  # escape: no ring
+    assert conic_ring(mu, r, np.array([100.0, 0.0, 0.0])) is None  # radial: no plane
+
+
+def test_a_plan_is_sampled_by_flying_it(cfg):
+    """The nominal ascent, flown by the sampler, ends where the verification's flight ends."""
+    model = Model.from_mars(cfg.mars)
+    phases = load_nominal_phases(cfg.mars.g0)
+    fs = launch_state(cfg)
+    x0 = np.concatenate([fs.r, fs.v, [fs.m]])
+    t0 = time.perf_counter()
+    s = sample_flight(model, x0, phases, 200)
+    took = time.perf_counter() - t0
+    ref = fly(model, x0, phases, rtol=1e-9, method="RK45")[-1]
+    assert s.complete and 190 <= len(s.t) <= 215
+    assert np.all(np.diff(s.t) >= 0) and s.t[0] == phases[0].t0 and s.t[-1] == phases[-1].tf
+    assert np.linalg.norm(s.x[-1, :3] - ref[:3]) < 100.0 and np.linalg.norm(s.x[-1, 3:6] - ref[3:6]) < 0.1
+    assert np.all(np.linalg.norm(s.x[:, :3], axis=1) >= cfg.mars.radius - 1.0)
+    assert took < 2.0, took  # cheap: a few tens of steps (measured 0.04 s on the loaded 2-core machine)
+
+
+def test_a_plan_into_the_ground_stops_at_the_surface(cfg):
+    model = Model.from_mars(cfg.mars)
+    r = np.array([cfg.mars.radius + 5e3, 0.0, 0.0])
+    s = sample_flight(model, np.concatenate([r, [-500.0, 0.0, 0.0], [200.0]]), [BurnPhase.coast(0.0, 100.0)], 50)
+    assert not s.complete and np.linalg.norm(s.x[-1, :3]) < cfg.mars.radius and s.t[-1] < 100.0
+
+
+def test_track_is_decimated_thinned_and_interpolated():
+    tr = Track(period_s=1.0, max_points=10)
+    kept = [tr.add(0.1 * k, np.array([0.1 * k, 0.0, 0.0]), "ascent") for k in range(40)]
+    assert sum(kept) == 4 and tr.t == pytest.approx([0.0, 1.0, 2.0, 3.0])
+    assert tr.add(3.05, np.array([3.05, 0, 0]), "coast")  # a phase change is always kept
+    assert not tr.add(2.0, np.zeros(3), "coast")  # not after the last: ignored
+    for k in range(4, 40):
+        tr.add(float(k), np.array([float(k), 0.0, 0.0]), "coast")
+    assert len(tr.t) <= 10 and tr.t[0] == 0.0 and tr.t[-1] == 39.0
+    assert tr.position_at(12.5)[0] == pytest.approx(12.5)
+    assert Track().position_at(1.0) is None
+    assert len(decimate(np.arange(1000), 200)) <= 200 and decimate(np.arange(5), 200).tolist() == [0, 1, 2, 3, 4]
+
+
+# --- messages and the layout ------------------------------------------------------------------
+
+
+def test_path_and_scene_messages(cfg):
+    pytest.importorskip("visualization_msgs")
+    from visualization_msgs.msg import Marker
+
+    from mav_replan_ros.ros import conversions as cv
+
+    pts = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
+    p = cv.path_msg([10.0, 11.5], pts, 12.0)
+    assert p.header.frame_id == "mci" and len(p.poses) == 2 and p.poses[1].header.stamp.sec == 11
+    assert (p.poses[1].pose.position.x, p.poses[1].pose.orientation.w) == (4.0, 1.0)
+    tgt = cfg.mission.target
+    ring = circular_ring(tgt.radius, tgt.inclination, tgt.raan, 31)
+    m = cv.scene_msg(cfg.mars.radius, ring, 5.0)
+    by_ns = {k.ns: k for k in m.markers}
+    assert by_ns["mars"].type == Marker.SPHERE and by_ns["mars"].scale.x == 2 * cfg.mars.radius
+    assert by_ns["target_orbit"].type == Marker.LINE_STRIP and len(by_ns["target_orbit"].points) == 31
+    assert all(by_ns[ns].action == Marker.DELETE for ns in ("decided_orbit", "fault"))  # none yet: none stale
+    m = cv.scene_msg(cfg.mars.radius, ring, 5.0, ring * 0.98, "C", ring[3], "fault: t 36.8 s")
+    by_ns = {k.ns: k for k in m.markers}
+    assert by_ns["decided_orbit"].action == Marker.ADD and by_ns["decided_orbit_label"].text == "decided: C"
+    assert by_ns["decided_orbit"].color.r == 1.0 and by_ns["fault"].pose.position.x == pytest.approx(ring[3][0])
+    assert all(k.header.frame_id == "mci" for k in m.markers)
+
+
+def layout_topics(layout: dict) -> set[str]:
+    """Every topic the layout names: 3D topics, topicToRender, and the topic of each message path."""
+    found = set()
+    for cfg in layout["configById"].values():
+        found |= set(cfg.get("topics", {}))
+        if "topicToRender" in cfg:
+            found.add(cfg["topicToRender"])
+        for p in cfg.get("paths", []):
+            v = p["value"]
+            found.add(v[: min(i for i in (v.find("."), v.find("{"), v.find("["), len(v)) if i >= 0)])
+    return found
+
+
+def _mosaic_ids(node) -> list[str]:
+    return [node] if isinstance(node, str) else _mosaic_ids(node["first"]) + _mosaic_ids(node["second"])
+
+
+def test_the_layout_shows_the_view_the_plots_and_the_diagnostics():
+    from mav_replan_ros.ros import topics as T
+
+    layout = json.loads(LAYOUT.read_text())
+    ids = layout["configById"]
+    assert sorted(_mosaic_ids(layout["layout"])) == sorted(ids)  # every panel placed, none missing
+    three_d = [c for k, c in ids.items() if k.startswith("3D!")]
+    assert len(three_d) == 1 and three_d[0]["followTf"] == "mci"
+    assert {T.PLANNED_PATH, T.FLOWN_PATH, T.SCENE} <= set(three_d[0]["topics"])
+    values = [p["value"] for c in ids.values() for p in c.get("paths", [])]
+    for wanted in ("/mav/state.altitude_m", "/mav/state.velocity_mps.@norm", "/mav/state.mass_kg", "/mav/fault.estimated_eta",
+                   "/mav/decision.orbit_type"):
+        assert wanted in values, wanted
+    assert any(k.startswith("DiagnosticSummary!") and c["topicToRender"] == T.DIAGNOSTICS for k, c in ids.items())
+    assert layout_topics(layout) <= set(T.TOPICS), layout_topics(layout) - set(T.TOPICS)
+
+
+# --- the live server, without DDS -----------------------------------------------------------------
+
+
+class WsClient:
+    """A minimal Foxglove WebSocket client: the advertised channels, subscriptions (id = channel
+    id), and the binary message frames (op 0x01: subscription id u32, log time u64, payload)."""
+
+    def __init__(self, url: str, timeout: float = 5.0):
+        from websockets.sync.client import connect
+
+        self._conn = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout)
+        self.ws = self._conn.__enter__()  # (websockets 17 wants the connection entered)
+        self.channels: dict[str, dict] = {}
+        self.received: dict[str, list[tuple[int, bytes]]] = {}
+        self.server_info: dict | None = None
+
+    def pump(self, until, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not until():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            try:
+                frame = self.ws.recv(timeout=min(left, 0.5))
+            except TimeoutError:
+                continue
+            if isinstance(frame, str):
+                m = json.loads(frame)
+                if m["op"] == "serverInfo":
+                    self.server_info = m
+                elif m["op"] == "advertise":
+                    self.channels.update({c["topic"]: c for c in m["channels"]})
+            elif frame[0] == 0x01:
+                sub, t_ns = struct.unpack_from("<IQ", frame, 1)
+                topic = next(t for t, c in self.channels.items() if c["id"] == sub)
+                self.received.setdefault(topic, []).append((t_ns, bytes(frame[13:])))
+        return True
+
+    def subscribe(self, topics) -> None:
+        subs = [{"id": self.channels[t]["id"], "channelId": self.channels[t]["id"]} for t in topics]
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    def close(self) -> None:
+        self._conn.__exit__(None, None, None)
+
+
+def test_live_server_advertises_and_sends_messages():
+    pytest.importorskip("foxglove")
+    pytest.importorskip("websockets")
+    from mav_replan_ros.ros.foxglove_live import LiveServer
+
+    s = LiveServer(0)
+    try:
+        s.add_topic("/latched", "std_msgs/msg/String", "string data\n", latched=True)
+        s.add_topic("/stream", "std_msgs/msg/String", "string data\n")
+        s.log("/latched", b"first", 5)  # before anyone listens
+        c = WsClient(s.url)
+        assert c.pump(lambda: {"/latched", "/stream"} <= set(c.channels), 5.0)
+        assert c.server_info is not None and c.server_info["name"] == "mav_replan"
+        ch = c.channels["/stream"]
+        assert (ch["encoding"], ch["schemaName"], ch["schemaEncoding"]) == ("cdr", "std_msgs/msg/String", "ros2msg")
+        c.subscribe(["/latched", "/stream"])
+        time.sleep(0.3)
+        s.log("/stream", b"abc", 7)
+        assert c.pump(lambda: "/stream" in c.received and "/latched" in c.received, 5.0)
+        assert c.received["/stream"] == [(7, b"abc")]
+        assert c.received["/latched"] == [(5, b"first")]  # the latched one, sent again to the late subscriber
+        c.close()
+    finally:
+        s.stop()
+    assert s.url.startswith("ws://127.0.0.1:")
+
+
+def test_foxglove_flag_parses_and_fails_in_one_line_without_the_package(monkeypatch, capsys):
+    from mav_replan_ros.cli.main import main
+    from mav_replan_ros.cli.parser import build_parser
+    from mav_replan_ros.ros import foxglove_live
+
+    p = build_parser()
+    assert p.parse_args(["launch"]).foxglove is None
+    assert p.parse_args(["launch", "--foxglove"]).foxglove == 8765
+    assert p.parse_args(["launch", "--foxglove", "0"]).foxglove == 0
+    monkeypatch.setattr(foxglove_live, "available", lambda: False)
+    assert main(["launch", "--scenario", "nofault", "--foxglove"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "foxglove-sdk" in err, err
+    monkeypatch.setattr(foxglove_live, "available", lambda: True)
+    assert main(["launch", "--scenario", "nofault", "--foxglove", "70000"]) == 2
+    assert "0..65535" in capsys.readouterr().err
+
+
+# --- through the graph (slow) ---------------------------------------------------------------------
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory):
+    """Case 2 to its decision, each node its own process, served live on a free port while a
+    client in a thread of this process connects, lists the channels, subscribes and receives."""
+    pytest.importorskip("rclpy")
+    pytest.importorskip("mav_replan_msgs")
+    pytest.importorskip("foxglove")
+    pytest.importorskip("websockets")
+    from test_reliability import fresh_domain
+
+    from mav_replan_ros.ros import topics as T
+    from mav_replan_ros.ros.launch.graph import run
+    from mav_replan_ros.ros.launch.scenario import FaultSpec, GraphScenario
+
+    port = _free_port()
+    seen: dict = {"error": None, "channels": {}, "received": {}}
+    stop = threading.Event()
+
+    from websockets.exceptions import ConnectionClosed
+
+    def watch():
+        deadline = time.monotonic() + 90.0
+        client = None
+        while client is None and not stop.is_set() and time.monotonic() < deadline:
+            try:
+                client = WsClient(f"ws://127.0.0.1:{port}", timeout=2.0)
+            except OSError:
+                time.sleep(0.2)
+        if client is None:
+            seen["error"] = "never connected"
+            return
+        try:
+            client.pump(lambda: T.SCENE in client.channels, 20.0)
+            seen["channels"] = dict(client.channels)
+            client.subscribe([T.STATE, T.SCENE, T.PLANNED_PATH])
+            client.pump(lambda: stop.is_set() or {T.STATE, T.SCENE, T.PLANNED_PATH} <= set(client.received), 60.0)
+            seen["received"] = {k: len(v) for k, v in client.received.items()}
+            seen["scene_bytes"] = client.received.get(T.SCENE, [(0, b"")])[0][1]
+        except (ConnectionClosed, OSError, KeyError, StopIteration) as exc:  # e.g. the server went away early
+            seen["error"] = f"{type(exc).__name__}: {exc}"
+        finally:
+            client.close()
+
+    th = threading.Thread(target=watch, daemon=True)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROS_DOMAIN_ID", str(fresh_domain()))
+        th.start()
+        sc = GraphScenario(name="t-foxglove", fault=FaultSpec(36.78, 0.2412), real_time_factor=20.0, stop_after_decision=True, max_wall_s=150.0)
+        res = run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False, foxglove_port=port)
+        stop.set()
+        th.join(timeout=10.0)
+    return res, seen
+
+
+@pytest.mark.slow
+def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from mav_replan_ros.ros import topics as T
+
+    res, _ = live_run
+    assert res.decision is not None and res.decision["orbit_type"] == "B", res.decision
+    counts: dict[str, int] = {}
+    paths, scenes = [], []
+    with open(res.mcap, "rb") as f:
+        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == T.PLANNED_PATH:
+                paths.append(msg)
+            elif channel.topic == T.SCENE:
+                scenes.append(msg)
+    assert counts.get(T.FLOWN_PATH, 0) > 0 and scenes
+    assert len(paths) >= 1 + len(res.plans)  # the nominal, then one per plan
+    assert all(p.header.frame_id == "mci" and len(p.poses) >= 190 for p in paths)
+    last = {k.ns: k for k in scenes[-1].markers}
+    assert last["mars"].scale.x == pytest.approx(2 * cfg.mars.radius)
+    assert last["decided_orbit"].action == 0 and last["decided_orbit_label"].text == "decided: B"  # 0: ADD
+    fault = np.array([last["fault"].pose.position.x, last["fault"].pose.position.y, last["fault"].pose.position.z])
+    assert 0.0 < np.linalg.norm(fault) - cfg.mars.radius < 100e3  # on the ascent, at the fault
+    missing = {t for t in layout_topics(json.loads(LAYOUT.read_text())) if counts.get(t, 0) == 0}
+    assert not missing, missing
+
+
+@pytest.mark.slow
+def test_live_server_serves_the_graph_to_a_websocket_client(live_run):
+    from mav_replan_ros.ros import topics as T
+
+    _, seen = live_run
+    assert seen["error"] is None, seen["error"]
+    assert set(T.TOPICS) <= set(seen["channels"])  # every recorded topic is advertised
+    assert seen["channels"][T.SCENE]["schemaName"] == "visualization_msgs/msg/MarkerArray"
+    assert all(seen["received"].get(t, 0) > 0 for t in (T.STATE, T.SCENE, T.PLANNED_PATH)), seen["received"]
+    from rclpy.serialization import deserialize_message
+
+    scene = deserialize_message(seen["scene_bytes"], T.TOPICS[T.SCENE][1])  # the CDR as recorded
+    assert any(k.ns == "mars" for k in scene.markers)
