@@ -167,3 +167,28 @@ def test_open_loop_is_the_product_before_the_cycle(cfg, replanner):
     assert res.plans[0].fault.t == pytest.approx(res.detection.detection_time + 5.0)
     assert [d["orbit_type"] for d in res.decisions] == ["A"]
     assert replace(sc, guidance="closed").cycle_params() == CycleParams()
+
+
+@pytest.mark.parametrize("corruption", ["nan", "backwards"])
+def test_a_burst_of_invalid_states_before_the_fault_does_not_lose_the_mission(cfg, monkeypatch, corruption):
+    """Issue 14, invalid and backwards states, by the mission outcome: 1 s of NaN states (or of
+    states stamped 5 s in the past) reaches the detector before the case-2 fault; the fault is
+    still detected and the flight still reaches the orbit it decides (B)."""
+    import math
+
+    from mav_replan_ros.core.flight import closed_loop as cl
+
+    update = cl.FaultDetector.update
+
+    def corrupted(self, t, f, r, v, m, phase):
+        if 10.0 <= t < 11.0:
+            if corruption == "nan":
+                return update(self, t, f, r * math.nan, v, m, phase)
+            return update(self, t - 5.0, f, r, v, m, phase)
+        return update(self, t, f, r, v, m, phase)
+
+    monkeypatch.setattr(cl.FaultDetector, "update", corrupted)
+    res = run_scenario(cfg, Scenario(t_fail=36.78, eta=0.2412, lead_s=1.0, seed=5, imu_rate_hz=10.0))
+    assert res.detection is not None and abs(res.detection.eta - 0.2412) < 0.02 and res.detection.fault_time > 30.0
+    decided = res.decisions[-1]["orbit_type"]
+    assert decided in ("A", "B") and reached(cfg, decided, res.achieved), (res.decisions, res.achieved)
