@@ -160,3 +160,45 @@ def test_a_periodic_replan_waits_for_the_plan_in_force_to_start_a_fault_does_not
     loop.solver.answers.append(replace(later, fault=replace(later.fault, t=90.0)))
     assert loop.collect(50.5).flown
     assert loop.submit(nav(cfg, 89.0), 2.0) is None and loop.submit(nav(cfg, 90.1), 2.0) is not None
+
+
+def test_the_look_ahead_rule_keeps_periodic_and_fault_replans_apart():
+    """A slow fault replan must not stretch the periodic replans' look-ahead, and a fault replan
+    is sized on the machine's current time per iteration (the CI run it was measured on: a
+    periodic replan of 7 iterations in 0.58 s, then a fault replan of 25 in 3.2 s)."""
+    from mav_replan_ros.core.flight.guidance import FAULT_REPLAN_ITERATIONS, Solved, expected_latency
+
+    prior = 0.6
+    assert expected_latency([], urgent=False, prior_s=prior) == prior == expected_latency([], urgent=True, prior_s=prior)
+    periodic = [Solved(0.58, 7, 0.42, urgent=False)]  # 0.06 s per iteration, 0.16 s besides
+    assert expected_latency(periodic, urgent=False, prior_s=prior) == 0.6
+    assert expected_latency(periodic, urgent=True, prior_s=prior) == pytest.approx(0.16 + FAULT_REPLAN_ITERATIONS * 0.06)  # 1.96 s, not 0.6
+    after_fault = periodic + [Solved(3.2, 25, 3.0, urgent=True), Solved(0.16, 2, 0.1, urgent=False), Solved(0.37, 5, 0.3, urgent=False)]
+    assert expected_latency(after_fault, urgent=False, prior_s=prior) == 0.6  # the fault's 3.2 s stays out
+    assert expected_latency(after_fault, urgent=True, prior_s=prior) == pytest.approx(0.2 + FAULT_REPLAN_ITERATIONS * 0.12)
+    # the window: only the last five of a kind count
+    many = after_fault + [Solved(0.1, 2, 0.05, urgent=False)] * 5
+    assert expected_latency(many, urgent=False, prior_s=0.0) == 0.1
+
+
+def test_the_node_sizes_its_look_ahead_by_the_kind_of_replan():
+    """ReplannerNode.look_ahead through the rule, without DDS traffic: after a slow fault replan
+    the periodic look-ahead stays at its own history's; the fault's is scaled by its margin."""
+    pytest.importorskip("rclpy")
+    import rclpy
+    from rclpy.context import Context
+
+    from mav_replan_ros.core.flight.guidance import LOOK_AHEAD_MARGIN, Solved
+    from mav_replan_ros.ros.nodes.replanner import ReplannerNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=97)
+    try:
+        node = ReplannerNode(context=ctx, solver_process=False, lead_s=0.0, expected_solve_s=0.1, plan_key="k")
+        node.sim_rate = 10.0
+        node.solved = [Solved(0.3, 5, 0.25, urgent=False), Solved(3.0, 25, 2.9, urgent=True)]
+        assert node.look_ahead(False) == pytest.approx(LOOK_AHEAD_MARGIN[False] * 10.0 * 0.3)
+        assert node.look_ahead(True) == pytest.approx(LOOK_AHEAD_MARGIN[True] * 10.0 * (0.1 + 30 * 2.9 / 25))
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -40,10 +40,14 @@ def _reaches_its_decision(cfg, r) -> bool:
 
 @pytest.fixture(scope="module")
 def fault_run(tmp_path_factory):
-    """The default scenario (paper case 2's fault on a dispersed vehicle, a fixed seed) at rtf 10."""
+    """The default scenario (paper case 2's fault on a dispersed vehicle, a fixed seed) at rtf 5.
+
+    Not at run.sh's rtf 10: on CI's two loaded cores a fault replan takes ~3 s of wall time, 30 s
+    of flight at rtf 10, and this flight's B is lost from a look-ahead of ~40 s (ROS-free loop,
+    fixed look-ahead: B from 5 and 20 s, C from 40 s). At rtf 5 the same load costs half that."""
     os.environ["ROS_DOMAIN_ID"] = _domain(0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    sc = GraphScenario.load(None).with_changes(name="t-case2-dispersed", real_time_factor=10.0, max_wall_s=300.0)
+    sc = GraphScenario.load(None).with_changes(name="t-case2-dispersed", real_time_factor=5.0, max_wall_s=400.0)
     assert sc.dispersions == "default" and sc.fault == FaultSpec(36.78, 0.2412)
     return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False)
 

@@ -43,6 +43,55 @@ ASCENT_MARGIN_KG = 0.5  # stage-1 propellant that must be left to plan with
 DEPLETION_RESERVE_KG = 0.5
 FLYING = FLIGHT_PHASES  # the flight phases a replan can start from
 RANK = {t: k for k, t in enumerate(ORBIT_TYPES)}  # A < B < C < D: a larger rank is a worse type
+# SCP iterations a replan on a new fault estimate is expected to take (warm from the plan in force,
+# which was made for the thrust no longer there): 15-33 on the graph's case-2 runs and the four
+# paper cases, 60 for case 3's rescue orbit; periodic replans take 2-7.
+FAULT_REPLAN_ITERATIONS = 30
+
+
+# The look-ahead is this times the expected latency: periodic replans | replans on a new fault
+# estimate (whose expectation already assumes FAULT_REPLAN_ITERATIONS, the upper end). On the
+# dispersed case-2 flight (ROS-free loop, fixed look-ahead) B was reached from look-aheads of 5 and
+# 20 s and lost from 40 and 60 s; a fault plan 14 s late lost it too.
+LOOK_AHEAD_MARGIN = {False: 2.5, True: 1.2}
+
+
+@dataclass(frozen=True)
+class Solved:
+    """One answered replan, as the latency rule needs it."""
+
+    latency_s: float  # request to answer [s] (wall or sim: the caller's)
+    iterations: int
+    iterating_s: float  # of which the SCP iterations' build and conic time [s]
+    urgent: bool  # it answered a new fault estimate
+
+    @classmethod
+    def of(cls, plan: Plan, latency_s: float, urgent: bool) -> "Solved":
+        t = plan.extra.get("timing", {})
+        return cls(latency_s, int(plan.iterations), float(t.get("build_s", 0.0) + t.get("conic_s", 0.0)), urgent)
+
+    def as_fault_replan(self) -> float:
+        """This replan's latency had it taken :data:`FAULT_REPLAN_ITERATIONS` iterations."""
+        per_iteration = self.iterating_s / self.iterations if self.iterations > 0 else 0.0
+        return self.latency_s - self.iterating_s + FAULT_REPLAN_ITERATIONS * per_iteration
+
+
+def expected_latency(history: list[Solved], urgent: bool, prior_s: float, window: int = 5) -> float:
+    """The latency to expect of the next replan [s], in the units of ``history``: the largest of
+    ``prior_s`` and the last ``window`` replans of the same kind; for a replan on a new fault
+    estimate, also the last ``window`` replans scaled to :data:`FAULT_REPLAN_ITERATIONS`.
+
+    Periodic replans (a few iterations) and fault replans (tens) are kept apart: with one window
+    for both, the 3.3 s of a loaded machine's fault replan set the look-ahead of every periodic
+    replan after it to 60 s of sim time, and a C flight cut off at e 0.0019 (CI, rtf 10). The
+    scaled term sizes the first fault replan on the machine's current speed: with only the prior,
+    the same run's case-2 fault plan (25 iterations, 3.2 s) arrived 14 s of sim time after its
+    start and B was lost."""
+    same = [s.latency_s for s in history if s.urgent == urgent][-window:]
+    expected = max([prior_s] + same)
+    if urgent:
+        expected = max([expected] + [s.as_fault_replan() for s in history[-window:]])
+    return expected
 
 
 def ascent_time_left(cfg: Config, m: float, eta: float) -> float:
@@ -271,6 +320,11 @@ class GuidanceCycle:
             self.eta = est.eta
         self.t_fail = est.fault_time if self.t_fail is None else self.t_fail
         self._urgent, self._next_due = True, -math.inf
+
+    @property
+    def urgent(self) -> bool:
+        """Whether the next replan answers a new fault estimate."""
+        return self._urgent
 
     def look_ahead(self) -> float:
         """The expected latency [s]: the fixed one, or ``latency_margin`` x the largest recent one."""

@@ -30,9 +30,11 @@ jitter of two streams' delivery through the executors, which is wall time (measu
 2 cores: up to 0.4 s, 8 s of sim).
 
 Look-ahead: each replan starts at the state predicted ``look_ahead()`` sim seconds after its
-navigation state, 2.5 x the measured sim rate x the expected solve time (at least ``lead_s``, at
+navigation state, a margin x the measured sim rate x the expected solve time (at least ``lead_s``, at
 most half the simulator's plan-start window), so that it is ready before it starts whatever the
 real-time factor; a plan that still arrives late is joined at the current time by the simulator.
+The expected solve time is :func:`~...core.flight.guidance.expected_latency`'s, per kind: periodic
+replans and replans on a new fault estimate are measured apart.
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ from rclpy.node import Node
 
 from ...core.config.params import load_config
 from ...core.flight.detection import FaultEstimate, sample_problem
-from ...core.flight.guidance import CycleParams
+from ...core.flight.guidance import LOOK_AHEAD_MARGIN, CycleParams, Solved, expected_latency
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
 from ...core.planning.warmstart import ONBOARD_WARM_START
@@ -105,6 +107,7 @@ class ReplannerNode(Node):
         self.plan_id = 0
         self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
         self.latencies: list[float] = []  # wall seconds of the solves that answered
+        self.solved: list[Solved] = []  # the same, with their iterations and kind (the look-ahead's rule)
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
         heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
@@ -192,11 +195,12 @@ class ReplannerNode(Node):
         self._diag(1, why)
 
     # -- the cycle
-    def look_ahead(self) -> float:
-        """lead_s, or 2.5 x (sim rate) x (expected solve wall time) when that is longer; at most
-        half the simulator's ``MAX_GAP_S`` (it refuses a plan that starts further ahead)."""
-        expected = max([self.expected_solve_s] + self.latencies[-5:])
-        return min(max(self.lead, 2.5 * (self.sim_rate or 1.0) * expected), 0.5 * MAX_GAP_S)
+    def look_ahead(self, urgent: bool) -> float:
+        """lead_s, or ``LOOK_AHEAD_MARGIN`` x (sim rate) x (expected solve wall time of a replan of
+        this kind) when that is longer; at most half the simulator's ``MAX_GAP_S`` (it refuses a
+        plan that starts further ahead)."""
+        expected = expected_latency(self.solved, urgent, self.expected_solve_s)
+        return min(max(self.lead, LOOK_AHEAD_MARGIN[urgent] * (self.sim_rate or 1.0) * expected), 0.5 * MAX_GAP_S)
 
     def stale_limit(self) -> float:
         """The staleness limit [s of sim time]: ``stale_after_s`` x the sim rate (at least 1)."""
@@ -220,7 +224,7 @@ class ReplannerNode(Node):
         if out is not None:
             self._publish(out)
         if not self.loop.busy and self.latest is not None and self._fresh(self.latest):
-            self.loop.submit(self.latest, self.look_ahead())
+            self.loop.submit(self.latest, self.look_ahead(self.loop.cycle.urgent))
         if self.loop.counters["failed"] > self._failures_reported:
             self._failures_reported = self.loop.counters["failed"]
             self._diag(2, f"replan failed: {self.loop.cycle.failures[-1][1]}; plan {self.plan_id} stays in force, retried from the newest state")
@@ -242,6 +246,7 @@ class ReplannerNode(Node):
     def _publish(self, out: Outcome) -> None:
         if out.plan is not None:
             self.latencies.append(out.latency_s)
+            self.solved.append(Solved.of(out.plan, out.latency_s, out.request.urgent))
         cyc = self.loop.cycle
         plan = out.plan
         if out.failure or plan is None:
