@@ -26,7 +26,7 @@ fi
 
 # The ROS interfaces (msg_defs/mav_replan_msgs), built with plain cmake into the venv prefix.
 msg_stamp=.venv/.msgs.sha
-msg_want=$(cat msg_defs/mav_replan_msgs/CMakeLists.txt msg_defs/mav_replan_msgs/package.xml msg_defs/mav_replan_msgs/msg/*.msg "$stamp" | sha256sum | cut -d' ' -f1)
+msg_want=$(cat msg_defs/mav_replan_msgs/CMakeLists.txt msg_defs/mav_replan_msgs/package.xml msg_defs/mav_replan_msgs/msg/*.msg msg_defs/mav_replan_msgs/action/*.action "$stamp" | sha256sum | cut -d' ' -f1)
 if [ ! -f "$msg_stamp" ] || [ "$(cat "$msg_stamp")" != "$msg_want" ]; then
   command -v g++ >/dev/null || { echo "setup: g++ is required to build the ROS interfaces (apt-get install g++)" >&2; exit 1; }
   echo "building ROS interfaces (about 30 s)..." >&2

@@ -192,3 +192,33 @@ def test_a_burst_of_invalid_states_before_the_fault_does_not_lose_the_mission(cf
     assert res.detection is not None and abs(res.detection.eta - 0.2412) < 0.02 and res.detection.fault_time > 30.0
     decided = res.decisions[-1]["orbit_type"]
     assert decided in ("A", "B") and reached(cfg, decided, res.achieved), (res.decisions, res.achieved)
+
+
+def _monte_carlo_flight(cfg, index: int, **kw) -> Scenario:
+    """Flight ``index`` of ``mav-replan montecarlo --seed 1 --faults none`` (default dispersions),
+    at a fixed latency of 0.5 s."""
+    from mav_replan_ros.core.flight.dispersions import dispersion_settings
+    from mav_replan_ros.studies.montecarlo import STUDY_IMU_RATE_HZ, flight_draws
+
+    disp, fault, noise_seed = flight_draws(cfg, [1, index], "none", dispersion_settings(cfg, "default"))
+    return Scenario(fault=fault, dispersion=disp, seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ, lead_s=0.5, **kw)
+
+
+def test_no_c_decision_where_b_is_reachable(cfg, replanner):
+    """No-fault flight 14 of seed 1: its stage-1 replan at 60 s ends on P5's C (298.8 km, plane
+    1.7 deg off), where P3 reaches B (300 km, plane 2.1 deg off). Before the B check the flight
+    decided C there (and P2 then flew a circular orbit 13 km above the target)."""
+    res = run_scenario(cfg, _monte_carlo_flight(cfg, 14, t_end_s=100.0), replanner)
+    types = [d["orbit_type"] for d in res.decisions]
+    assert types[-1] == "B" and "C" not in types, res.decisions
+
+
+@pytest.mark.slow
+def test_a_no_fault_flight_near_the_floor_is_not_lost(cfg, replanner):
+    """No-fault flight 57 of seed 1 (stage-1 Isp 1.6 sigma low, density 1.19): decided D in the
+    session-4 Monte Carlo, through P5's C at the orbit burn's start and P2 plans at the floor that
+    turned eccentric in the last 40 s. With the B check it decides B and reaches it."""
+    res = run_scenario(cfg, _monte_carlo_flight(cfg, 57), replanner)
+    types = [d["orbit_type"] for d in res.decisions]
+    r, v, _ = res.final_state
+    assert types[-1] == "B" and reached(cfg, "B", orbit_state(cfg, r, v)), res.decisions

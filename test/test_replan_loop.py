@@ -192,7 +192,9 @@ def test_the_node_sizes_its_look_ahead_by_the_kind_of_replan():
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
 
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=97)
+    from test_reliability import fresh_domain
+
+    rclpy.init(context=ctx, domain_id=fresh_domain())
     try:
         node = ReplannerNode(context=ctx, solver_process=False, lead_s=0.0, expected_solve_s=0.1, plan_key="k")
         node.sim_rate = 10.0

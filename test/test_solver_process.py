@@ -169,7 +169,7 @@ def test_poll_returns_at_once_while_an_answer_is_half_there(cfg):
     try:
         fs = case_fault(cfg, 4)
         sp.submit(fs)
-        assert FrameReader(req_r).next() == frame((fs, None))[8:]  # the request, as the child reads it
+        assert FrameReader(req_r).next() == frame((fs, None, {"progress": False, "warm_start": ""}))[8:]  # the request, as the child reads it
         answer = frame(("plan", "the plan"))
         os.write(ans_w, answer[:len(answer) // 2])
         t0 = time.monotonic()
@@ -182,4 +182,32 @@ def test_poll_returns_at_once_while_an_answer_is_half_there(cfg):
         for fd in (req_r, ans_w):
             os.close(fd)
         child.requests, child.answers = real
+        sp.close()
+
+
+@pytest.mark.parametrize("in_process", [False, True])
+def test_a_solve_asked_for_progress_reports_its_iterations(cfg, in_process):
+    """The Replan action's feedback: each SCP iteration reported while the child solves, and a
+    per-request warm start; a request without progress reports nothing; a bad name is refused here."""
+    sp = SolverProcess(None, {}, "none", wall_timeout=60.0, spare=False, in_process=in_process, wait_ready_s=60.0)
+    try:
+        fs = case_fault(cfg, 2)
+        sp.submit(fs, progress=True, warm_start="neighbour")
+        seen = set()
+        while (plan := sp.poll()) is None:
+            if sp.progress is not None:
+                seen.add(sp.progress[0])
+            time.sleep(0.002)
+        last = sp.progress if in_process else sp._active.progress
+        assert last is not None and last[0] == plan.iterations and np.isfinite(last[1:]).all()
+        assert plan.extra["warm_start"]["method"] == "neighbour"  # this request's, not the process's "none"
+        if not in_process:
+            assert len(seen) >= 2  # reported while it ran, not only at the end
+        sp.submit(fs)
+        while (plan2 := sp.poll()) is None:
+            time.sleep(0.002)
+        assert sp.progress is None and plan2.extra["warm_start"]["method"] != "neighbour"
+        with pytest.raises(InputError, match="unknown warm start"):
+            sp.submit(fs, warm_start="magic")
+    finally:
         sp.close()

@@ -157,6 +157,30 @@ def decision_msg(orbit_type: str, plan_id: int, stamp_s: float, reason: str, pla
     return m
 
 
+REPLAN_PHASES = ("ascent", "coast", "orbit")  # the flight phases a Replan goal may start from
+
+
+def fault_state_from_goal(goal, cfg) -> FaultState:
+    """A Replan goal's state and fault -> the core's FaultState; InputError with a one-line
+    reason for a goal no replan can start from (the node's state checks, eta in (0, 1])."""
+    from ..core.flight.detection import sample_problem
+
+    s = goal.state
+    t = float(s.t_s)
+    r, v, m = np.asarray(s.position_m, float), np.asarray(s.velocity_mps, float), float(s.mass_kg)
+    if (problem := sample_problem(cfg, t, np.zeros(3), r, v, m)) is not None:
+        raise InputError(f"goal state rejected ({problem.replace('_', ' ')}): t {t!r} s, |r| {float(np.linalg.norm(r)):.6g} m, m {m!r} kg")
+    if s.phase not in REPLAN_PHASES:
+        raise InputError(f"goal state phase {s.phase!r} is none of {', '.join(REPLAN_PHASES)}")
+    eta, eta2 = float(goal.eta), float(goal.eta2) or 1.0
+    if not (0.0 < eta <= 1.0 and 0.0 < eta2 <= 1.0):
+        raise InputError(f"goal thrust fractions outside (0, 1]: eta {eta!r}, eta2 {eta2!r}")
+    t_fail = float(goal.t_fail_s)
+    if not (math.isfinite(t_fail) and 0.0 <= t_fail <= t):
+        raise InputError(f"goal fault time {t_fail!r} s is not in [0, t_s = {t:g} s]")
+    return FaultState(t, r, v, m, eta, t_fail, phase=str(s.phase), eta2=eta2)
+
+
 def injection_msg(profile: FaultProfile) -> FaultInjection:
     """A fault profile as an injection request."""
     m = FaultInjection()

@@ -31,6 +31,10 @@ unpickled; an answer that fails to pickle in the child or to unpickle here is a 
   ready: a hung child is noticed within the solve's own budget, never the budget plus a start-up.
   A child's start-up is bounded on its own (``start_timeout_s``).
 - ``in_process=True`` runs the same code in the caller (tools, tests); results are identical.
+- A request may carry options (:func:`solve_request`): ``progress`` asks the child to report each
+  SCP iteration while it solves (a small frame per iteration, read by :attr:`SolverProcess.progress`:
+  the Replan action's feedback), ``warm_start`` selects another warm start for this request only
+  (built once per name in the child).
 """
 from __future__ import annotations
 
@@ -44,7 +48,8 @@ import sys
 import time
 from typing import Any, BinaryIO
 
-from ..core.planning.warmstart import make_warm_start
+from ..core.errors import InputError
+from ..core.planning.warmstart import WARM_STARTS, make_warm_start
 from .frames import FrameReader, FrameWriter, frame, read_frame
 
 _CHILD = "import sys; from mav_replan_ros.runtime.solver_process import _child; sys.exit(_child(sys.argv[1:]))"
@@ -60,6 +65,30 @@ class SolverUnavailable(RuntimeError):
 def solve_deadline(time_budget_s: float) -> float:
     """The wall limit on one solve [s]: the solver's own time budget plus ``SOLVE_MARGIN_S``."""
     return float(time_budget_s) + SOLVE_MARGIN_S
+
+
+def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]:
+    """One request's answer on the replanner ``rp``: ``("plan", plan)`` or ``("error", exc)``.
+    ``options``: ``progress`` (call ``report((iteration, merit, radius_u, radius_t_s))`` after each
+    SCP iteration), ``warm_start`` (a :func:`make_warm_start` name for this request only)."""
+    solvers = {id(x): x for x in (rp.solver, rp.reserve_solver)}.values()
+    default = rp.warm_start
+    try:
+        if options.get("warm_start"):
+            cache = rp.__dict__.setdefault("_warm_starts", {})
+            if options["warm_start"] not in cache:
+                cache[options["warm_start"]] = make_warm_start(options["warm_start"])
+            rp.warm_start = cache[options["warm_start"]]
+        if options.get("progress"):
+            for x in solvers:
+                x.on_iteration = lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s)))
+        return ("plan", rp.plan(fault, previous))
+    except Exception as exc:  # noqa: BLE001 - handed to the caller, which decides
+        return ("error", exc)
+    finally:
+        rp.warm_start = default
+        for x in solvers:
+            x.on_iteration = None
 
 
 def _build(config_dir: str | None, changes: dict, warm_start: str):
@@ -94,6 +123,7 @@ class _Child:
         self.requests, self.answers = FrameWriter(req_w), FrameReader(ans_r)
         self.started = time.monotonic()
         self.ready_at: float | None = None
+        self.progress: tuple | None = None  # the last progress report of the solve in progress
 
     @property
     def alive(self) -> bool:
@@ -109,6 +139,9 @@ class _Child:
                 return ("error", SolverUnavailable(f"the solver's answer could not be read ({type(exc).__name__}: {exc})"))
             if kind == "ready":
                 self.ready_at = time.monotonic()
+                continue
+            if kind == "progress":
+                self.progress = value
                 continue
             return (kind, value)
         return None
@@ -154,6 +187,7 @@ class SolverProcess:
         self.spare_restarts = 0  # idle spares that died and were started again
         self._pending: tuple[float, tuple[str, Any] | None] | None = None  # (submitted at, answer or None)
         self._local = _build(config_dir, changes, warm_start) if in_process else None
+        self._local_progress: tuple | None = None
         self._active: _Child | None = None
         self._spare: _Child | None = None
         self._use_spare = spare and not in_process
@@ -188,17 +222,27 @@ class SolverProcess:
             self._spare = _Child(self.args)
 
     # ------------------------------------------------------------------ API
-    def submit(self, fault, previous=None) -> None:
-        """Start a solve and return at once; :meth:`poll` collects it (one solve at a time)."""
+    @property
+    def progress(self) -> tuple | None:
+        """(iteration, merit, radius_u, radius_t_s) of the solve in progress, when it was submitted
+        with ``progress=True`` and has reported; else None."""
+        if self._local is not None:
+            return self._local_progress
+        return self._active.progress if self._active is not None and self._pending is not None else None
+
+    def submit(self, fault, previous=None, progress: bool = False, warm_start: str = "") -> None:
+        """Start a solve and return at once; :meth:`poll` collects it (one solve at a time).
+        ``progress``: report each iteration (:attr:`progress`); ``warm_start``: this request's
+        warm start instead of the process's (a :func:`make_warm_start` name)."""
         if self._pending is not None:
             raise RuntimeError("a solve is already in progress")
+        if warm_start and warm_start not in WARM_STARTS + ("cold",):
+            raise InputError(f"unknown warm start {warm_start!r} (one of {', '.join(WARM_STARTS)})")  # here, not in the child
+        options = {"progress": bool(progress), "warm_start": warm_start}
         t0 = time.monotonic()
         if self._local is not None:
-            try:
-                answer = ("plan", self._local.plan(fault, previous))
-            except Exception as exc:  # noqa: BLE001 - handed to the caller, as from the child
-                answer = ("error", exc)
-            self._pending = (t0, answer)
+            self._local_progress = None
+            self._pending = (t0, solve_request(self._local, fault, previous, options, lambda p: setattr(self, "_local_progress", p)))
             return
         self._keep_spare()
         for attempt in range(2):  # a child found dead, here or on the write, is replaced once
@@ -207,7 +251,8 @@ class SolverProcess:
                 self._replace()
                 continue
             try:
-                self._active.requests.send((fault, previous))  # queued for the child even while it starts
+                self._active.progress = None
+                self._active.requests.send((fault, previous, options))  # queued for the child even while it starts
                 self._pending = (t0, None)
                 return
             except OSError as exc:
@@ -327,8 +372,8 @@ def _child(argv: list[str]) -> int:
             except EOFError:
                 return 0
             try:
-                fault, previous = pickle.loads(payload)
-                answer = ("plan", rp.plan(fault, previous))
+                fault, previous, options = pickle.loads(payload)
             except Exception as exc:  # noqa: BLE001 - handed to the caller, which decides
-                answer = ("error", exc)
-            _answer(answers, *answer)
+                _answer(answers, "error", exc)
+                continue
+            _answer(answers, *solve_request(rp, fault, previous, options, lambda p: _answer(answers, "progress", p)))

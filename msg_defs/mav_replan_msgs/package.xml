@@ -3,13 +3,14 @@
 <package format="3">
   <name>mav_replan_msgs</name>
   <version>0.1.0</version>
-  <description>Interfaces of the MAV fault-replanning graph (state, fault, plan, decision).</description>
+  <description>Interfaces of the MAV fault-replanning graph (state, fault, plan, decision) and the Replan action.</description>
   <maintainer email="mav-replan@example.org">mav_replan_ros developers</maintainer>
   <license>Apache-2.0</license>
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
   <export>

@@ -30,9 +30,10 @@ from ..planning.nominal import load_nominal_phases
 from ..planning.plan import Plan, replan, result_to_plan
 from ..planning.previous_plan import guess_from_phases, guess_from_plan
 from ..planning.reintegration import BurnPhase, fly, node_times
-from ..planning.rescue import p2_for
+from ..planning.rescue import p2_for, plan_guess
 from ..scp.problem import FaultState, PhaseSetup
 from ..scp.solver import SJTRSolver
+from ..scp.terminal import p3_spec
 from .detection import FaultEstimate
 
 ASCENT_MARGIN_KG = 0.5  # stage-1 propellant that must be left to plan with
@@ -177,6 +178,7 @@ class Replanner:
         # the solver for replans once a burn to depletion is decided (B, C, D): the floor raised
         self.reserve_solver = SJTRSolver(cfg.with_solver(propellant_reserve=cfg.solver.propellant_reserve + reserve_kg)) if reserve_kg > 0 else self.solver
         self.warm_start = warm_start
+        self._p3: dict[int, SJTRSolver] = {}  # the B check's P3 solver for each of the two solvers above
         self.last: Plan | None = None
         self._nominal: list[BurnPhase] | None = None  # the nominal ascent's phases, read once
 
@@ -226,6 +228,29 @@ class Replanner:
                 return rescue
         p = replan(solver.cfg, fault, solver=solver, guess=guess)
         p.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": ""}
+        if p.verified and RANK[p.orbit_type] > RANK["B"] and RANK[previous.orbit_type] <= RANK["B"]:
+            return self._b_check(solver, fault, p)
+        return p
+
+    def _b_check(self, solver: SJTRSolver, fault: FaultState, p: Plan) -> Plan:
+        """``p`` (a verified P5 plan worse than B, from a plan in force of A or B) re-solved as P3
+        (target altitude and circular hard, least plane deviation: B's own problem, the
+        baseline's step 2), warm from ``p``; the P3 plan when it verifies as B, else ``p``.
+
+        Why: P5's L1 penalties price 1 deg of plane like ~3.9 km of altitude (weights 6e5 : 1e7),
+        so near the propellant floor P5 ends at C (e.g. 297.4 km, plane 0.45 deg off) where B
+        (300 km, plane 6 deg off) is reachable, and decisions never move back up. On the 200
+        no-fault flights of seed 1 (session 4) all 5 C decisions and the 2 D ones (each through
+        C) were such flights: once C was decided, P2 reached circular orbits 4 to 13 km above the
+        target altitude."""
+        key = id(solver)
+        if key not in self._p3:
+            b = solver.cfg.baseline
+            self._p3[key] = SJTRSolver(solver.cfg.with_solver(max_iterations=b.max_iterations), p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan))
+        p3 = result_to_plan(solver.cfg, self._p3[key].solve(fault, guess=plan_guess(p, PhaseSetup.build(solver.cfg, fault))))
+        if p3.verified and p3.orbit_type == "B":
+            p3.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": f"P3: B reachable where P5 gave {p.orbit_type}"}
+            return p3
         return p
 
 
@@ -389,10 +414,10 @@ class GuidanceCycle:
                 self.held += 1
                 return False
             if req.urgent:
-                self._decide(t, new, f"replan on a new fault estimate (eta {self.eta:.3f}, eta2 {self.eta2:.3f}) reaches {new}: {_orbit_text(plan)}")
+                self._decide(t, new, f"replan on a new fault estimate (eta {self.eta:.3f}, eta2 {self.eta2:.3f}) reaches {new}: {orbit_text(plan)}")
             else:
                 to = min(self._candidate or new, new, key=RANK.__getitem__)
-                self._decide(t, to, f"two replans in a row reach {self._candidate} then {new}: {_orbit_text(plan)}")
+                self._decide(t, to, f"two replans in a row reach {self._candidate} then {new}: {orbit_text(plan)}")
         self._candidate = None
         self._urgent = False
         self.plan, self.phases = plan, list(plan.phases)
@@ -414,7 +439,7 @@ class GuidanceCycle:
         self.decisions.append({"t_s": float(t), "orbit_type": orbit_type, "reason": reason})
 
 
-def _orbit_text(plan: Plan) -> str:
+def orbit_text(plan: Plan) -> str:
     o = plan.verification.orbit if plan.verification is not None else plan.final_orbit
     if o is None:
         return "no terminal orbit"

@@ -35,6 +35,7 @@ program and its Clarabel solver), :mod:`.trust_region` (step-size control), :mod
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -89,6 +90,9 @@ class SJTRSolver:
         self._layouts: dict[tuple[str, ...], Layout] = {}
         self.layout = self.layout_for(FULL)
         self.model = TrajectoryModel(self.ops, self.spec, cfg.solver)
+        # called with each iteration's record and the count so far (progress reports: the Replan
+        # action's feedback); None: nothing is called
+        self.on_iteration: Callable[[IterationRecord, int], None] | None = None
 
     def layout_for(self, phases: tuple[str, ...]) -> Layout:
         """The subproblem layout for a phase structure (built once per structure)."""
@@ -128,6 +132,8 @@ class SJTRSolver:
                 break
             out = search.iterate(z, traj)
             history.append(out.record)
+            if self.on_iteration is not None:
+                self.on_iteration(out.record, len(history))
             if out.z is not None and out.traj is not None:
                 z, traj = out.z, out.traj
             if out.status:

@@ -57,6 +57,7 @@ from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
 from ..provenance import authentic, run_key, sign
+from ..replan_action import ReplanAction
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..runner import spin_node
 
@@ -123,6 +124,7 @@ class ReplannerNode(Node):
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=self.group)
+        self.action = ReplanAction(self)  # /mav/replan, on the cycle's group and solver
         self.create_timer(0.02, self.tick, callback_group=self.group)
         if heartbeat:
             self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
@@ -219,10 +221,14 @@ class ReplannerNode(Node):
         return self.latest.t if self.latest is not None else 0.0
 
     def tick(self) -> None:
-        """Collect the solve in progress; submit the next replan the cycle wants."""
+        """Collect the solve in progress; drive the Replan action's goal; submit the next replan the
+        cycle wants when no goal holds or waits for the solver."""
         out = self.loop.collect(self.now_s())
         if out is not None:
             self._publish(out)
+        self.action.step()
+        if self.action.goal_pending:
+            return  # the Replan action holds (or waits for) the solver
         if not self.loop.busy and self.latest is not None and self._fresh(self.latest):
             self.loop.submit(self.latest, self.look_ahead(self.loop.cycle.urgent))
         if self.loop.counters["failed"] > self._failures_reported:
@@ -281,7 +287,7 @@ class ReplannerNode(Node):
         vals |= {"replans": cyc.replans, "failed_replans": cyc.failed_replans, "cold_starts": cyc.cold_starts, "held": cyc.held,
                  "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,
                  "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}",
-                 "plan_id": self.plan_id, "decided": cyc.decided}
+                 "plan_id": self.plan_id, "decided": cyc.decided} | {f"action_{k}": v for k, v in self.action.counters.items()}
         if self.plan is not None:  # plan_from_t_s: the navigation state's time the plan in force was asked for at
             vals |= {"iterations": self.plan.iterations, "status": self.plan.status, "orbit_type": self.plan.orbit_type,
                      "plan_from_t_s": f"{self.plan_from_t:.3f}"}
