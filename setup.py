@@ -14,6 +14,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config/nodes", glob("config/nodes/*.yaml")),
     ],
     install_requires=["numpy", "scipy", "clarabel", "PyYAML"],
     python_requires=">=3.10",

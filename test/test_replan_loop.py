@@ -166,7 +166,11 @@ def test_the_look_ahead_rule_keeps_periodic_and_fault_replans_apart():
     """A slow fault replan must not stretch the periodic replans' look-ahead, and a fault replan
     is sized on the machine's current time per iteration (the CI run it was measured on: a
     periodic replan of 7 iterations in 0.58 s, then a fault replan of 25 in 3.2 s)."""
-    from mav_replan_ros.core.flight.guidance import FAULT_REPLAN_ITERATIONS, Solved, expected_latency
+    from mav_replan_ros.core.flight.guidance import (
+        FAULT_REPLAN_ITERATIONS,
+        Solved,
+        expected_latency,
+    )
 
     prior = 0.6
     assert expected_latency([], urgent=False, prior_s=prior) == prior == expected_latency([], urgent=True, prior_s=prior)

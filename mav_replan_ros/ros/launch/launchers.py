@@ -9,6 +9,7 @@ import sys
 import time
 
 from .monitor import Monitor
+from ..node_parameters import params_file
 from .parameters import ros_args
 from .result import RunResult
 from .scenario import GraphScenario
@@ -74,7 +75,7 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
 
 
 def _node_process(name: str, params: dict, env: dict) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"] + ros_args(params), env=env)
+    return subprocess.Popen([sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"] + ros_args(params, params_file(name)), env=env)
 
 
 def _reap(procs: dict) -> None:

@@ -23,9 +23,10 @@ def node_parameters(sc: GraphScenario, mcap: Path) -> dict:
     }
 
 
-def ros_args(p: dict) -> list[str]:
-    """``--ros-args -p name:=value ...`` (booleans lower case, JSON-looking strings quoted)."""
-    out = ["--ros-args"]
+def ros_args(p: dict, params_file: Path | None = None) -> list[str]:
+    """``--ros-args [--params-file FILE] -p name:=value ...`` (booleans lower case, JSON-looking
+    strings quoted; a ``-p`` wins over the file)."""
+    out = ["--ros-args"] + (["--params-file", str(params_file)] if params_file is not None else [])
     for k, v in p.items():
         if isinstance(v, bool):
             v = "true" if v else "false"

@@ -29,6 +29,7 @@ from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
 from .. import conversions as cv
 from .. import topics as T
+from ..node_parameters import declare, detector_params
 from ..provenance import run_key, sign
 from ..runner import spin_node
 
@@ -44,16 +45,14 @@ class DetectorNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_fault_detector", context=context)
         g = lambda k: self.get_parameter(k).value
-        self.declare_parameter("config_dir", overrides.pop("config_dir", ""))
-        self.declare_parameter("plan_key", overrides.pop("plan_key", ""))  # empty: the launch's MAV_PLAN_KEY
+        cfg_dir = overrides.get("config_dir") or None  # the detector settings' defaults come from its detector.yaml
+        self.cfg = load_config(cfg_dir)
+        declare(self, "detector", overrides, extra=detector_params(self.cfg.detector))
+        if g("config_dir") != (cfg_dir or ""):
+            self.cfg = load_config(g("config_dir") or None)
         self.key = run_key(str(g("plan_key")))
         if not self.key:
             self.get_logger().warning("no run key (parameter plan_key or MAV_PLAN_KEY): fault events go out unsigned and no replanner of a launch will act on them")
-        self.cfg = load_config(g("config_dir") or None)
-        p = dataclasses.asdict(self.cfg.detector)  # the defaults: config/detector.yaml
-        p.update(overrides)
-        for k, v in p.items():
-            self.declare_parameter(k, v)
         self.det = FaultDetector(self.cfg, DetectorParams(**{k: g(k) for k in dataclasses.asdict(self.cfg.detector)}))
         self.states: deque = deque()  # (stamp ns, VehicleState) not yet paired, in stamp order
         self.imus: deque = deque()  # (stamp ns, Imu)

@@ -24,16 +24,14 @@ from rclpy.serialization import deserialize_message
 
 from .. import topics as T
 from ..bag.msgdefs import full_text
+from ..node_parameters import declare
 from ..runner import spin_node
 
 
 class RecorderNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_recorder", context=context)
-        p = {"output": "bags/run.mcap", "chunk_size": 1048576, "flush_period_s": 0.5, "metadata_json": "{}", "foxglove_port": -1}
-        p.update(overrides)
-        for k, v in p.items():
-            self.declare_parameter(k, v)
+        declare(self, "recorder", overrides)
         g = lambda k: self.get_parameter(k).value
         self.path = Path(g("output"))
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -48,17 +49,22 @@ from rclpy.node import Node
 
 from ...core.config.params import load_config
 from ...core.flight.detection import FaultEstimate, sample_problem
-from ...core.flight.guidance import LOOK_AHEAD_MARGIN, CycleParams, Solved, expected_latency
+from ...core.flight.guidance import (
+    LOOK_AHEAD_MARGIN,
+    CycleParams,
+    Solved,
+    expected_latency,
+)
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
-from ...core.planning.warmstart import ONBOARD_WARM_START
 from ...runtime.replan_loop import GraphCycle, NavState, Outcome, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
+from ..node_parameters import declare
 from ..provenance import authentic, run_key, sign
-from ..replan_action import ReplanAction
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
+from ..replan_action import ReplanAction
 from ..runner import spin_node
 
 PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
@@ -67,13 +73,7 @@ PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
 class ReplannerNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_replanner", context=context)
-        p = {"stale_after_s": 2.0, "lead_s": 2.0, "expected_solve_s": 0.6, "cadence_s": CycleParams.cadence_s, "warm_start": ONBOARD_WARM_START, "config_dir": "",
-             "max_iterations": 0, "time_budget_s": 0.0, "solver_process": True, "solver_start_s": 20.0, "liveliness_heartbeat": False,
-             "plan_key": "",  # empty: the launch's MAV_PLAN_KEY (see ros/provenance.py)
-             "detector_name": "/mav_fault_detector"}  # the only publisher of fault events acted on
-        p.update(overrides)
-        for k, v in p.items():
-            self.declare_parameter(k, v)
+        declare(self, "replanner", overrides)
         g = lambda k: self.get_parameter(k).value
         cfg = load_config(g("config_dir") or None)
         self.plan_key = run_key(str(g("plan_key")))
@@ -93,9 +93,8 @@ class ReplannerNode(Node):
         cycle = GraphCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), CycleParams(cadence_s=float(g("cadence_s"))))
         self.solver = solver
         self.loop = ReplanLoop(cycle, solver)
-        self.lead = float(g("lead_s"))
-        self.expected_solve_s = float(g("expected_solve_s"))
-        self.stale_after = float(g("stale_after_s"))
+        self._take_timing()
+        self.add_post_set_parameters_callback(lambda params: self._take_timing())  # they may change in flight
         self.sim_rate: float | None = None
         self._ref: tuple[float, float] | None = None  # (wall, sim) of the sim-rate window's start
         self.clock_s: float | None = None  # the node's sim clock: the newest /clock [s]
@@ -128,6 +127,13 @@ class ReplannerNode(Node):
         self.create_timer(0.02, self.tick, callback_group=self.group)
         if heartbeat:
             self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
+
+    def _take_timing(self) -> None:
+        """The parameters read on every use (node_parameters.REPLANNER: not read-only)."""
+        g = lambda k: float(self.get_parameter(k).value)
+        self.lead, self.expected_solve_s, self.stale_after = g("lead_s"), g("expected_solve_s"), g("stale_after_s")
+        if hasattr(self, "loop"):
+            self.loop.cycle.params = replace(self.loop.cycle.params, cadence_s=g("cadence_s"))
 
     # -- inputs
     def on_clock(self, msg) -> None:

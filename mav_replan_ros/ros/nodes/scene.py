@@ -32,6 +32,7 @@ from ...core.planning.scene_geometry import (
 )
 from .. import conversions as cv
 from .. import topics as T
+from ..node_parameters import declare
 from ..provenance import authentic, run_key
 from ..runner import spin_node
 
@@ -41,11 +42,7 @@ KEEP_PLANS = 16  # final states of the latest plans, by id, for the decision tha
 class SceneNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_scene", context=context)
-        p = {"config_dir": "", "plan_samples": 200, "track_period_s": 2.0, "publish_period_s": 5.0, "max_track_points": 1000,
-             "ring_points": 181, "plan_key": ""}
-        p.update(overrides)
-        for k, v in p.items():
-            self.declare_parameter(k, v)
+        declare(self, "scene", overrides)
         g = lambda k: self.get_parameter(k).value
         self.cfg = load_config(g("config_dir") or None)
         self.model = Model.from_mars(self.cfg.mars)

@@ -40,6 +40,7 @@ from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
 from .. import topics as T
+from ..node_parameters import declare
 from ..provenance import authentic, run_key
 from ..runner import spin_node
 
@@ -47,16 +48,7 @@ from ..runner import spin_node
 class SimulatorNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_simulator", context=context, parameter_overrides=[])
-        p = {
-            "real_time_factor": 20.0, "imu_rate_hz": 10.0, "imu_noise_mps2": 0.02, "imu_bias_mps2": 0.0,
-            "drag_scale": 1.0, "seed": 0, "enable_fault_injection": False, "tick_hz": 50.0, "max_sim_time_s": 1500.0,
-            "config_dir": "", "wait_for_subscribers": 0, "wait_for_nav_subscribers": 0, "wait_for_injection": False, "start_timeout_s": 20.0,
-            "dispersions": "none",  # none | default | FILE
-            "plan_key": "",  # empty: the launch's MAV_PLAN_KEY (see ros/provenance.py)
-        }
-        p.update(overrides)
-        for k, v in p.items():
-            self.declare_parameter(k, v)
+        declare(self, "simulator", overrides)
         g = lambda k: self.get_parameter(k).value
         self.cfg = load_config(g("config_dir") or None)
         self.rtf = float(g("real_time_factor"))

@@ -1,0 +1,9 @@
+# mav_fault_detector's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
+# `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
+# mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
+# The detector's thresholds are config/detector.yaml's (shared with the ROS-free closed loop);
+# override them with -p NAME:=VALUE or a params file of your own, under their detector.yaml names.
+mav_fault_detector:
+  ros__parameters:
+    config_dir: ''
+    plan_key: ''

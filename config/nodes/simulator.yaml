@@ -1,0 +1,21 @@
+# mav_simulator's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
+# `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
+# mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
+mav_simulator:
+  ros__parameters:
+    real_time_factor: 20.0
+    imu_rate_hz: 10.0
+    imu_noise_mps2: 0.02
+    imu_bias_mps2: 0.0
+    drag_scale: 1.0
+    seed: 0
+    enable_fault_injection: false
+    tick_hz: 50.0
+    max_sim_time_s: 1500.0
+    config_dir: ''
+    wait_for_subscribers: 0
+    wait_for_nav_subscribers: 0
+    wait_for_injection: false
+    start_timeout_s: 20.0
+    dispersions: none
+    plan_key: ''
