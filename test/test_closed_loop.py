@@ -213,7 +213,6 @@ def test_no_c_decision_where_b_is_reachable(cfg, replanner):
     assert types[-1] == "B" and "C" not in types, res.decisions
 
 
-@pytest.mark.slow
 def test_a_no_fault_flight_near_the_floor_is_not_lost(cfg, replanner):
     """No-fault flight 57 of seed 1 (stage-1 Isp 1.6 sigma low, density 1.19): decided D in the
     session-4 Monte Carlo, through P5's C at the orbit burn's start and P2 plans at the floor that

@@ -67,7 +67,7 @@ class Solved:
     urgent: bool  # it answered a new fault estimate
 
     @classmethod
-    def of(cls, plan: Plan, latency_s: float, urgent: bool) -> "Solved":
+    def of(cls, plan: Plan, latency_s: float, urgent: bool) -> Solved:
         t = plan.extra.get("timing", {})
         return cls(latency_s, int(plan.iterations), float(t.get("build_s", 0.0) + t.get("conic_s", 0.0)), urgent)
 
@@ -217,7 +217,8 @@ class Replanner:
         """Warm from the plan in force. Once rescue orbit II (C) is decided, the problem is P2's
         (the highest circular orbit, :mod:`..planning.rescue`): P5's penalties would pull back
         towards the unreachable target altitude and leave the orbit eccentric. P5 is the fallback
-        when P2 does not give a verified C."""
+        when P2 does not give a verified C. Before A or B is given up for C, P3 checks that B is
+        out of reach (:meth:`_b_check`)."""
         solver = self.reserve_solver if self._depleting(previous, fault) else self.solver
         ps = PhaseSetup.build(solver.cfg, fault)
         guess = guess_from_plan(previous, ps, solver.ops)
@@ -228,12 +229,12 @@ class Replanner:
                 return rescue
         p = replan(solver.cfg, fault, solver=solver, guess=guess)
         p.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": ""}
-        if p.verified and RANK[p.orbit_type] > RANK["B"] and RANK[previous.orbit_type] <= RANK["B"]:
+        if p.verified and p.orbit_type == "C" and RANK[previous.orbit_type] <= RANK["B"]:
             return self._b_check(solver, fault, p)
         return p
 
     def _b_check(self, solver: SJTRSolver, fault: FaultState, p: Plan) -> Plan:
-        """``p`` (a verified P5 plan worse than B, from a plan in force of A or B) re-solved as P3
+        """``p`` (a verified P5 plan of type C, from a plan in force of A or B) re-solved as P3
         (target altitude and circular hard, least plane deviation: B's own problem, the
         baseline's step 2), warm from ``p``; the P3 plan when it verifies as B, else ``p``.
 
@@ -403,7 +404,7 @@ class GuidanceCycle:
         self.latencies_s.append(latency_s)
         t = req.t_s + latency_s
         if plan is None or not plan.verified:
-            self.fail(t, reason or (f"plan not verified ({plan.status}: {plan.message})" if plan is not None else "no plan"), req.urgent)
+            self.fail(t, reason or (_unverified_text(plan) if plan is not None else "no plan"), req.urgent)
             return False
         self.replans += 1
         self.failures_in_row = 0
@@ -437,6 +438,14 @@ class GuidanceCycle:
     def _decide(self, t: float, orbit_type: str, reason: str) -> None:
         self.decided = orbit_type
         self.decisions.append({"t_s": float(t), "orbit_type": orbit_type, "reason": reason})
+
+
+def _unverified_text(plan: Plan) -> str:
+    """Why ``plan`` is not flown: the solver's status and message, and the re-integration's
+    disagreement when there is one (a converged plan that does not verify says nothing else)."""
+    v = plan.verification
+    why = f"; re-integration: {v.reason}" if v is not None and v.reason else ""
+    return f"plan not verified ({plan.status}: {plan.message}{why})"
 
 
 def orbit_text(plan: Plan) -> str:
