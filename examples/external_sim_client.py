@@ -6,7 +6,8 @@ Run from the repository root::
 
     .venv/bin/python examples/external_sim_client.py [--case 1..4] [--replan-every S]
 
-It starts the replanner node it needs (``python -m mav_replan_ros.ros.nodes.replanner``, on
+It starts the replanner node it needs (``python -m mav_replan_ros.ros.nodes.replanner --ros-args
+-p autostart:=true``: a managed node that configures and activates itself), on
 ``ROS_DOMAIN_ID`` if set, else a domain of its own), then flies the vehicle from the paper case's fault state (default: case 2,
 t_fail 36.78 s, eta 0.2412) with its own minimal simulator: point-mass RK4 in the Mars-centred
 inertial frame, central gravity, the plan's thrust, and drag in an exponential atmosphere
@@ -127,7 +128,7 @@ def main() -> int:
     case = cfg.cases[args.case]
     domain = int(os.environ.get("ROS_DOMAIN_ID") or 150 + os.getpid() % 50)  # the caller's, else one of its own
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MAV_PLAN_KEY=secrets.token_hex(16))
-    server = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    server = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("external_sim_client", context=ctx)

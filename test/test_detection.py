@@ -213,7 +213,7 @@ class NodeRig:
         from mav_replan_ros.ros.nodes.detector import DetectorNode
 
         self.T, self.cfg = T, cfg
-        self.det = DetectorNode(context=ctx)
+        self.det = DetectorNode(context=ctx, autostart=True)
         self.node = rclpy.create_node("test_detector_driver", context=ctx)
         self.pub_state = self.node.create_publisher(T.TOPICS[T.STATE][1], T.STATE, T.TOPICS[T.STATE][2])
         self.pub_imu = self.node.create_publisher(T.TOPICS[T.IMU][1], T.IMU, T.TOPICS[T.IMU][2])

@@ -290,7 +290,7 @@ def live_run(tmp_path_factory):
             seen["error"] = "never connected"
             return
         try:
-            client.pump(lambda: T.SCENE in client.channels, 20.0)
+            client.pump(lambda: set(T.TOPICS) <= set(client.channels), 20.0)  # all advertised (in T.TOPICS order)
             seen["channels"] = dict(client.channels)
             client.subscribe([T.STATE, T.SCENE, T.PLANNED_PATH])
             client.pump(lambda: stop.is_set() or {T.STATE, T.SCENE, T.PLANNED_PATH} <= set(client.received), 60.0)
@@ -322,11 +322,13 @@ def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
     res, _ = live_run
     assert res.decision is not None and res.decision["orbit_type"] == "B", res.decision
     counts: dict[str, int] = {}
-    paths, scenes = [], []
+    paths, scenes, transitions = [], [], set()
     with open(res.mcap, "rb") as f:
         for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic == T.PLANNED_PATH:
+            if channel.topic in T.TRANSITION_EVENTS:
+                transitions.add((channel.topic.split("/")[1], msg.goal_state.label))
+            elif channel.topic == T.PLANNED_PATH:
                 paths.append(msg)
             elif channel.topic == T.SCENE:
                 scenes.append(msg)
@@ -340,6 +342,10 @@ def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
     assert 0.0 < np.linalg.norm(fault) - cfg.mars.radius < 100e3  # on the ascent, at the fault
     missing = {t for t in layout_topics(json.loads(LAYOUT.read_text())) if counts.get(t, 0) == 0}
     assert not missing, missing
+    # managed nodes (issue 13, item 1): each one's lifecycle transitions are in the recording, the
+    # activation of those the recorder saw being activated after it
+    assert all(counts.get(t, 0) > 0 for t in T.TRANSITION_EVENTS), {t: counts.get(t, 0) for t in T.TRANSITION_EVENTS}
+    assert {(n, "active") for n in ("mav_fault_detector", "mav_replanner", "mav_simulator")} <= transitions, transitions
 
 
 @pytest.mark.slow

@@ -55,7 +55,7 @@ def replanner():
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=fresh_domain())
-    node = ReplannerNode(context=ctx, solver_process=False, plan_key="k")
+    node = ReplannerNode(context=ctx, solver_process=False, plan_key="k", autostart=True)
     client = rclpy.create_node("param_client", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)

@@ -106,7 +106,7 @@ def _graph(ctx, **replanner_params):
     from mav_replan_ros.ros.provenance import new_key
 
     key = new_key()
-    rp = ReplannerNode(context=ctx, warm_start="none", lead_s=0.0, expected_solve_s=0.0, plan_key=key, **replanner_params)
+    rp = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", lead_s=0.0, expected_solve_s=0.0, plan_key=key, **replanner_params)
     drv = Driver(ctx, key)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(rp)
@@ -205,7 +205,7 @@ def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg, monke
     assert spin_until(ex, lambda: rp.counters["fault_events"] == 1)
     assert rp.loop.cycle.eta == fs.eta and rp.loop.cycle.t_fail == fs.t_fail
     monkeypatch.delenv(KEY_ENV, raising=False)
-    keyless = ReplannerNode(context=ctx, warm_start="none", solver_process=False)
+    keyless = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", solver_process=False)
     keyless.on_fault(fault_msg(fs.t_fail, fs.eta, drv.key))  # a genuine event, but no key to check it
     assert keyless.counters["fault_events_refused"] == 1 and keyless.counters["fault_events"] == 0 and keyless.loop.cycle.eta == 1.0
     keyless.destroy_node()
@@ -217,7 +217,7 @@ def test_r10_injection_is_gated_and_validated(ctx):
     from mav_replan_ros.ros.conversions import injection_msg
     from mav_replan_ros.ros.nodes.simulator import SimulatorNode
 
-    off = SimulatorNode(context=ctx, enable_fault_injection=False, real_time_factor=1.0)
+    off = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=False, real_time_factor=1.0)
     drv = Driver(ctx)
     ex = SingleThreadedExecutor(context=ctx)
     for n in (off, drv.node):
@@ -230,7 +230,7 @@ def test_r10_injection_is_gated_and_validated(ctx):
     assert off.sim.fault is None
     ex.remove_node(off)
     off.destroy_node()
-    on = SimulatorNode(context=ctx, enable_fault_injection=True, real_time_factor=1.0)
+    on = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=True, real_time_factor=1.0)
     ex.add_node(on)
     # the injection topic is latched: the enabled simulator receives the last valid request
     assert spin_until(ex, lambda: on.sim.fault == FaultProfile.step(5.0, 0.3))
@@ -347,7 +347,7 @@ def test_r7_killed_recorder_loses_little(tmp_path):
     out = tmp_path / "killed.mcap"
     dom = str(fresh_domain())
     env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.recorder", "--ros-args", "-p", f"output:={out}", "-p", "flush_period_s:=0.5"], env=env)
+    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.recorder", "--ros-args", "-p", "autostart:=true", "-p", f"output:={out}", "-p", "flush_period_s:=0.5"], env=env)
     c = Context()
     rclpy.init(context=c, domain_id=int(dom))
     try:
@@ -393,9 +393,9 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
 
     dom = str(ctx.domain)
     env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "warm_start:=none"], env=env)
+    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true", "-p", "warm_start:=none"], env=env)
     try:
-        sim = SimulatorNode(context=ctx, real_time_factor=20.0)
+        sim = SimulatorNode(context=ctx, autostart=True, real_time_factor=20.0)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(sim)
         assert spin_until(ex, lambda: sim.replanner_alive is True, timeout=30)
@@ -416,7 +416,7 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
 # R3 (configuration): a bad node parameter ends the node with one line and status 2, no traceback
 def test_r3_bad_replanner_parameter_is_a_one_line_error():
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    r = subprocess.run([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "warm_start:=oracle"],
+    r = subprocess.run([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true", "-p", "warm_start:=oracle"],
                        env=env, capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 2
     assert "unknown warm start 'oracle'" in r.stderr and "Traceback" not in r.stderr
@@ -438,7 +438,7 @@ def test_r15_outsider_plans_are_refused_and_the_flight_reaches_its_orbit(ctx, cf
     from mav_replan_ros.ros.provenance import new_key, sign
 
     key = new_key()
-    sim_node = SimulatorNode(context=ctx, real_time_factor=1.0, plan_key=key)
+    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, plan_key=key)
     outsider = rclpy.create_node("outsider", context=ctx)
     pub = outsider.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, T.TOPICS[T.PLAN][2])
     ex = SingleThreadedExecutor(context=ctx)
@@ -471,7 +471,7 @@ def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg, monkeypatch):
     from mav_replan_ros.ros.provenance import KEY_ENV, new_key, sign
 
     key = new_key()
-    sim_node = SimulatorNode(context=ctx, real_time_factor=1.0, plan_key=key)
+    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, plan_key=key)
     sim = sim_node.sim
     while sim.t < 10.0:
         sim.step(0.1)
@@ -481,7 +481,7 @@ def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg, monkeypatch):
     sim_node.on_plan(msg)  # the same signed plan again: a replay
     assert sim_node.rejected["plan"] == 1 and sim.plan.plan_id == 1
     monkeypatch.delenv(KEY_ENV, raising=False)  # a launch earlier in this process leaves the run's key there
-    keyless = SimulatorNode(context=ctx, real_time_factor=1.0)
+    keyless = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0)
     keyless.sim.t, keyless.sim.r, keyless.sim.v, keyless.sim.m = sim.t, sim.r, sim.v, sim.m
     keyless.on_plan(sign(_plan_from_here(cfg, sim, 2), key.encode(), "/mav_replanner"))
     assert keyless.rejected["plan"] == 1 and keyless.sim.plan.plan_id == 0  # no key: fails closed

@@ -37,7 +37,7 @@ def server(tmp_path_factory):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MAV_PLAN_KEY=KEY)
     log = tmp_path_factory.mktemp("replan_action") / "replanner.log"
     with open(log, "wb") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner"], env=env, stdout=fh, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true"], env=env, stdout=fh, stderr=subprocess.STDOUT)
     yield domain
     print(log.read_text()[-4000:])
     proc.terminate()

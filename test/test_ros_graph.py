@@ -143,7 +143,7 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
 
 def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
     """A node process that ends on its own ends the launch at once, named, with a failed status
-    (issue 14, item 5): here the detector dies at start-up, before the simulator is started."""
+    (issue 14, item 5): here the detector dies at start-up, before the simulator is activated."""
     import subprocess
 
     from mav_replan_ros.ros.launch import launchers
@@ -161,8 +161,23 @@ def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
     t0 = time.perf_counter()
     r = run(sc, out_dir=tmp_path, single_process=False)
     assert r.node_failures == ["node detector exited early with status 3"]
-    assert not r.ok and "simulator" not in r.exit_codes  # the flight never started
+    assert not r.ok and r.achieved is None and not r.plans  # the flight never started
     # ended by the failure, not by max_wall_s (120 s): starting the other node processes took up to
     # 32 s with the suite on both CI cores, so the bound is loose
     assert time.perf_counter() - t0 < 0.5 * sc.max_wall_s
     assert "FAILED:    node detector exited early with status 3" in summary(r)
+
+
+def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_path, monkeypatch):
+    """The launch drives the managed nodes through their lifecycle services (issue 13, item 1): a
+    replanner whose configure is refused (its config_dir does not exist) ends the launch with one
+    line naming it and the state it did not reach; the simulator is never activated."""
+    from mav_replan_ros.ros.launch import launchers
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", _domain(2))
+    real = launchers._node_process
+    monkeypatch.setattr(launchers, "_node_process", lambda name, params, env: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env))
+    sc = GraphScenario(name="t-unconfigured", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
+    r = run(sc, out_dir=tmp_path, single_process=False)
+    assert len(r.node_failures) == 1 and r.node_failures[0].startswith("mav_replanner did not reach inactive: configure refused"), r.node_failures
+    assert not r.ok and r.achieved is None and "\n" not in r.node_failures[0]

@@ -5,5 +5,6 @@
 # override them with -p NAME:=VALUE or a params file of your own, under their detector.yaml names.
 mav_fault_detector:
   ros__parameters:
+    autostart: false
     config_dir: ''
     plan_key: ''

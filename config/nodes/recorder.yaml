@@ -3,6 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_recorder:
   ros__parameters:
+    autostart: false
     output: bags/run.mcap
     chunk_size: 1048576
     flush_period_s: 0.5

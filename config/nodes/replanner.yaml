@@ -3,6 +3,8 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_replanner:
   ros__parameters:
+    autostart: false
+    warm_up: true
     stale_after_s: 2.0
     lead_s: 2.0
     expected_solve_s: 0.6

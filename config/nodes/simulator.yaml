@@ -3,6 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_simulator:
   ros__parameters:
+    autostart: false
     real_time_factor: 20.0
     imu_rate_hz: 10.0
     imu_noise_mps2: 0.02

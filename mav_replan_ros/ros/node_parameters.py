@@ -61,7 +61,9 @@ SHARED = {
     "plan_key": Param("HMAC key of the run's plans and fault events (empty: the launch's MAV_PLAN_KEY)"),
 }
 
-SIMULATOR = SHARED | {
+MANAGED = {"autostart": Param("configure and activate at construction (a node used on its own); a launch drives the lifecycle instead")}
+
+SIMULATOR = SHARED | MANAGED | {
     "real_time_factor": Param("sim seconds per wall second", (0.01, 1000.0)),
     "imu_rate_hz": Param("IMU and state sample rate [Hz]", (1.0, 1000.0)),
     "imu_noise_mps2": Param("IMU white noise, 1 sigma per axis [m/s^2], when the dispersions draw none", (0.0, 10.0)),
@@ -78,9 +80,10 @@ SIMULATOR = SHARED | {
     "dispersions": Param("truth-model dispersions: none | default | a dispersions YAML file"),
 }
 
-DETECTOR = SHARED  # plus DetectorSettings' fields (detector_params)
+DETECTOR = SHARED | MANAGED  # plus DetectorSettings' fields (detector_params)
 
-REPLANNER = SHARED | {
+REPLANNER = SHARED | MANAGED | {
+    "warm_up": Param("run one solve (paper case 2's fault) at configure: its time sizes the first fault replan's look-ahead"),
     "stale_after_s": Param("no replan from a state older than this x the sim rate [s of wall time]", (0.01, 60.0), read_only=False),
     "lead_s": Param("the shortest look-ahead [s of sim time]", (0.0, 60.0), read_only=False),
     "expected_solve_s": Param("the solve time expected before any was measured [s of wall time]", (0.0, 60.0), read_only=False),
@@ -102,7 +105,7 @@ SCENE = SHARED | {
     "ring_points": Param("points per orbit ring", (8, 100000)),
 }
 
-RECORDER = {
+RECORDER = MANAGED | {
     "output": Param("the MCAP file written"),
     "chunk_size": Param("MCAP chunk size [bytes]", (1024, 2**30)),
     "flush_period_s": Param("the chunk in progress is written out every this [s of sim time]", (0.01, 60.0)),

@@ -1,5 +1,6 @@
 """Every topic of the graph: name -> (type name, message class, QoS)."""
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import TransitionEvent
 from mav_replan_msgs.msg import (
     FaultEvent,
     FaultInjection,
@@ -29,6 +30,9 @@ DIAGNOSTICS = "/diagnostics"
 PLANNED_PATH = "/mav/viz/planned_path"  # the plan in force, flown from its initial state: a new one per plan
 FLOWN_PATH = "/mav/viz/flown_path"  # the truth track so far, decimated
 SCENE = "/mav/viz/scene"  # Mars, the target orbit, the decided orbit, the fault point
+# each managed node's lifecycle transitions (ros/managed.py), as rclpy publishes them
+MANAGED_NODES = ("mav_recorder", "mav_fault_detector", "mav_replanner", "mav_simulator")  # in the launch's activation order
+TRANSITION_EVENTS = tuple(f"/{n}/transition_event" for n in MANAGED_NODES)
 
 TOPICS = {
     CLOCK: ("rosgraph_msgs/msg/Clock", Clock, STREAM),
@@ -44,4 +48,4 @@ TOPICS = {
     PLANNED_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     FLOWN_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     SCENE: ("visualization_msgs/msg/MarkerArray", MarkerArray, LATCHED),
-}
+} | {t: ("lifecycle_msgs/msg/TransitionEvent", TransitionEvent, COMMAND) for t in TRANSITION_EVENTS}

@@ -8,8 +8,10 @@ import subprocess
 import sys
 import time
 
-from .monitor import Monitor
+from .. import topics as T
 from ..node_parameters import params_file
+from .lifecycle import LifecycleDriver
+from .monitor import Monitor
 from .parameters import ros_args
 from .result import RunResult
 from .scenario import GraphScenario
@@ -19,6 +21,11 @@ def _listeners(record: bool) -> dict:
     """The simulator's start-up wait: the state's subscribers (monitor, detector, scene, recorder)
     and the navigation state's (replanner, recorder)."""
     return {"wait_for_subscribers": 3 + int(record), "wait_for_nav_subscribers": 1 + int(record)}
+
+
+def _managed(record: bool) -> tuple[str, ...]:
+    """The managed nodes in their activation order (the simulator last: its clock starts it all)."""
+    return tuple(n for n in T.MANAGED_NODES if record or n != "mav_recorder")
 
 
 def _spin_until(executor, cond, deadline: float) -> bool:
@@ -65,7 +72,11 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
         ex = _executor(executor, ctx)
         for n in nodes:
             ex.add_node(n)
-        _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
+        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record))
+        if why := driver.bring_up(_managed(record)):
+            result.node_failures.append(why)
+        else:
+            _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
         _spin_until(ex, lambda: False, time.perf_counter() + 0.3)  # let the last messages reach the recorder
         ex.shutdown()
     finally:
@@ -110,8 +121,6 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from .. import topics as T
-
     procs: dict[str, subprocess.Popen] = {}
     ctx = Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
@@ -122,16 +131,20 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
             procs[name] = _node_process(name, params[name], env)
-        # start the simulator once the others are listening (state, navigation state, fault subscribers)
-        def listening() -> bool:
-            want = _listeners(record)
-            return (mon_node.count_subscribers(T.STATE) >= want["wait_for_subscribers"] and mon_node.count_subscribers(T.NAV_STATE) >= want["wait_for_nav_subscribers"]
-                    and mon_node.count_subscribers(T.FAULT) >= 2)
+        procs["simulator"] = _node_process("simulator", dict(params["simulator"], **_listeners(record)), env)
 
-        _spin_until(ex, lambda: listening() or _early_exit(procs, result), time.perf_counter() + 30.0)
+        def listening() -> str:
+            """Activate the simulator once the others listen (state, navigation state, fault subscribers)."""
+            want = _listeners(record)
+            _spin_until(ex, lambda: (mon_node.count_subscribers(T.STATE) >= want["wait_for_subscribers"] and mon_node.count_subscribers(T.NAV_STATE) >= want["wait_for_nav_subscribers"]
+                                     and mon_node.count_subscribers(T.FAULT) >= 2) or _early_exit(procs, result), time.perf_counter() + 30.0)
+            return ""
+
+        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), abort=lambda: _early_exit(procs, result))
+        why = driver.bring_up(_managed(record), before_last=listening)
+        if why and not result.node_failures:
+            result.node_failures.append(why)
         if not result.node_failures:
-            sim_params = dict(params["simulator"], **_listeners(record))
-            procs["simulator"] = _node_process("simulator", sim_params, env)
             _spin_until(ex, lambda: mon.finished() or _early_exit(procs, result), time.perf_counter() + sc.max_wall_s)
             _spin_until(ex, lambda: False, time.perf_counter() + 0.5)
         mon_node.destroy_node()

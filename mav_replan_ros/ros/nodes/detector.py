@@ -23,13 +23,13 @@ from collections import deque
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 
 from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
 from .. import conversions as cv
 from .. import topics as T
-from ..node_parameters import declare, detector_params
+from ..managed import ManagedNode
+from ..node_parameters import detector_params
 from ..provenance import run_key, sign
 from ..runner import spin_node
 
@@ -41,15 +41,18 @@ def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-class DetectorNode(Node):
+class DetectorNode(ManagedNode):
+    """The detector, a managed node (:mod:`..managed`): samples are taken only while active."""
+
+    which = "detector"
+
     def __init__(self, context=None, **overrides):
-        super().__init__("mav_fault_detector", context=context)
+        defaults = load_config(overrides.get("config_dir") or None).detector  # the settings' defaults: its detector.yaml
+        super().__init__("mav_fault_detector", context, overrides, extra_params=detector_params(defaults))
+
+    def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
-        cfg_dir = overrides.get("config_dir") or None  # the detector settings' defaults come from its detector.yaml
-        self.cfg = load_config(cfg_dir)
-        declare(self, "detector", overrides, extra=detector_params(self.cfg.detector))
-        if g("config_dir") != (cfg_dir or ""):
-            self.cfg = load_config(g("config_dir") or None)
+        self.cfg = load_config(g("config_dir") or None)
         self.key = run_key(str(g("plan_key")))
         if not self.key:
             self.get_logger().warning("no run key (parameter plan_key or MAV_PLAN_KEY): fault events go out unsigned and no replanner of a launch will act on them")
@@ -64,7 +67,9 @@ class DetectorNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.TOPICS[T.STATE][2])
         self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.TOPICS[T.IMU][2])
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self.report)
+
+    def start(self) -> None:
+        self.timer(DIAGNOSTICS_PERIOD_S, self.report)
 
     def on_state(self, msg) -> None:
         self._queue("state", self.states, msg)
@@ -73,6 +78,8 @@ class DetectorNode(Node):
         self._queue("imu", self.imus, msg)
 
     def _queue(self, stream: str, queue: deque, msg) -> None:
+        if not self.active:
+            return
         ns = stamp_ns(msg)
         if ns <= self.last[stream]:
             self.counters[f"{stream}_stamp_not_forward"] += 1

@@ -18,20 +18,27 @@ import time
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from .. import topics as T
 from ..bag.msgdefs import full_text
-from ..node_parameters import declare
+from ..managed import ManagedNode
 from ..runner import spin_node
 
 
-class RecorderNode(Node):
+class RecorderNode(ManagedNode):
+    """The recorder, a managed node (:mod:`..managed`): configure opens the MCAP and subscribes to
+    every topic (each managed node's ``transition_event`` included) and records from then on (a
+    latched message delivered before activation, e.g. the scene's nominal path, is kept); cleanup
+    completes the file."""
+
+    which = "recorder"
+
     def __init__(self, context=None, **overrides):
-        super().__init__("mav_recorder", context=context)
-        declare(self, "recorder", overrides)
+        super().__init__("mav_recorder", context, overrides)
+
+    def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
         self.path = Path(g("output"))
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,9 +91,8 @@ class RecorderNode(Node):
             if self.live is not None:
                 self.live.stop()
 
-    def destroy_node(self):
-        self.finish()  # whatever ends the run, the file is completed
-        return super().destroy_node()
+    def release(self) -> None:
+        self.finish()  # whatever ends the run (cleanup, shutdown, destruction), the file is completed
 
 
 def main(args=None):

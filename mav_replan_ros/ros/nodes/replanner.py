@@ -45,7 +45,6 @@ from dataclasses import replace
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 
 from ...core.config.params import load_config
 from ...core.flight.detection import FaultEstimate, sample_problem
@@ -57,11 +56,12 @@ from ...core.flight.guidance import (
 )
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
+from ...core.scp.problem import FaultState
 from ...runtime.replan_loop import GraphCycle, NavState, Outcome, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
-from ..node_parameters import declare
+from ..managed import ManagedNode
 from ..provenance import authentic, run_key, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
@@ -70,10 +70,17 @@ from ..runner import spin_node
 PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
 
 
-class ReplannerNode(Node):
+class ReplannerNode(ManagedNode):
+    """The replanner, a managed node (:mod:`..managed`): configure builds the solver process and
+    runs the warm-up solve; activate starts the cycle's timer; deactivate stops it (the vehicle
+    flies its last plan); cleanup closes the solver process."""
+
+    which = "replanner"
+
     def __init__(self, context=None, **overrides):
-        super().__init__("mav_replanner", context=context)
-        declare(self, "replanner", overrides)
+        super().__init__("mav_replanner", context, overrides)
+
+    def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
         cfg = load_config(g("config_dir") or None)
         self.plan_key = run_key(str(g("plan_key")))
@@ -94,7 +101,9 @@ class ReplannerNode(Node):
         self.solver = solver
         self.loop = ReplanLoop(cycle, solver)
         self._take_timing()
-        self.add_post_set_parameters_callback(lambda params: self._take_timing())  # they may change in flight
+        if not getattr(self, "_timing_watched", False):
+            self.add_post_set_parameters_callback(lambda params: self._take_timing())  # they may change in flight
+            self._timing_watched = True
         self.sim_rate: float | None = None
         self._ref: tuple[float, float] | None = None  # (wall, sim) of the sim-rate window's start
         self.clock_s: float | None = None  # the node's sim clock: the newest /clock [s]
@@ -110,23 +119,48 @@ class ReplannerNode(Node):
         self.solved: list[Solved] = []  # the same, with their iterations and kind (the look-ahead's rule)
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
-        heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
-        self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if heartbeat else T.TOPICS[T.PLAN][2])
+        self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
+        self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if self.heartbeat else T.TOPICS[T.PLAN][2])
         self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
-        first = cycle.decisions[0]
-        target_km = (self.cfg.mission.target.radius - self.cfg.mars.radius) / 1e3
-        self.pub_dec.publish(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km))
-        self.counters["decisions"] += 1
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
         # on 2 cores), each in its own callback group and thread
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=self.group)
         self.action = ReplanAction(self)  # /mav/replan, on the cycle's group and solver
-        self.create_timer(0.02, self.tick, callback_group=self.group)
-        if heartbeat:
-            self.create_timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
+        if bool(g("warm_up")):
+            self._warm_up()
+
+    def _warm_up(self) -> None:
+        """One solve of paper case 2's fault at configure: it warms the solver child, and its time
+        sizes the first fault replan's look-ahead (:func:`expected_latency`) on this machine as it
+        is now, instead of the ``expected_solve_s`` prior alone."""
+        c = self.cfg.cases[2]
+        t0 = time.perf_counter()
+        try:
+            plan = self.solver.plan(FaultState(c.t_fail, c.r.copy(), c.v.copy(), c.m, c.eta, c.t_fail))
+        except Exception as exc:  # noqa: BLE001 - a failed warm-up leaves the prior; the node still works
+            self.get_logger().warning(f"warm-up solve failed ({type(exc).__name__}: {exc}); the look-ahead keeps its prior")
+            return
+        latency = time.perf_counter() - t0
+        self.solved.append(Solved.of(plan, latency, urgent=True))
+        self.get_logger().info(f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
+                               f"a fault replan is now expected to take {expected_latency(self.solved, True, self.expected_solve_s):.3f} s")
+
+    def start(self) -> None:
+        """Activate: the nominal decision (once), the cycle's timer, the liveliness heartbeat."""
+        if self.counters["decisions"] == 0:
+            first = self.loop.cycle.decisions[0]
+            target_km = (self.cfg.mission.target.radius - self.cfg.mars.radius) / 1e3
+            self.pub_dec.publish(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km))
+            self.counters["decisions"] += 1
+        self.timer(0.02, self.tick, callback_group=self.group)
+        if self.heartbeat:
+            self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
+
+    def release(self) -> None:
+        self.solver.close()
 
     def _take_timing(self) -> None:
         """The parameters read on every use (node_parameters.REPLANNER: not read-only)."""
@@ -280,10 +314,6 @@ class ReplannerNode(Node):
         self.get_logger().info(f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, {plan.solve_time:.3f} s, starts at {fs.t:.2f} s "
                                f"(planned at {out.request.t_s:.2f} s, look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})")
         self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type}; decided {cyc.decided})")
-
-    def destroy_node(self):
-        self.solver.close()
-        return super().destroy_node()
 
     def diagnostic_values(self) -> dict:
         """Every counter, the latency percentiles and the decision, as published on /diagnostics."""

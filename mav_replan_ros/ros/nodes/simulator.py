@@ -21,7 +21,6 @@ import sys
 from dataclasses import replace
 
 import numpy as np
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
@@ -40,15 +39,21 @@ from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
 from .. import topics as T
-from ..node_parameters import declare
+from ..managed import ManagedNode
 from ..provenance import authentic, run_key
 from ..runner import spin_node
 
 
-class SimulatorNode(Node):
+class SimulatorNode(ManagedNode):
+    """The simulator, a managed node (:mod:`..managed`): configure draws the dispersions and builds
+    the vehicle at the pad; the clock runs only while active (deactivate holds it)."""
+
+    which = "simulator"
+
     def __init__(self, context=None, **overrides):
-        super().__init__("mav_simulator", context=context, parameter_overrides=[])
-        declare(self, "simulator", overrides)
+        super().__init__("mav_simulator", context, overrides)
+
+    def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
         self.cfg = load_config(g("config_dir") or None)
         self.rtf = float(g("real_time_factor"))
@@ -87,12 +92,15 @@ class SimulatorNode(Node):
         self.wait_inject = bool(g("wait_for_injection"))
         self.start_deadline = self.get_clock().now().nanoseconds * 1e-9 + float(g("start_timeout_s"))
         self.started = self.wait_subs == (0, 0) and not self.wait_inject
-        tick = 1.0 / float(g("tick_hz"))
-        self.sim_per_tick = tick * self.rtf
+        self.tick_s = 1.0 / float(g("tick_hz"))
+        self.sim_per_tick = self.tick_s * self.rtf
         self.finished = False
-        self.timer = self.create_timer(tick, self.on_tick)
-        self.get_logger().info(f"simulator up: rtf {self.rtf:g}, dispersions {g('dispersions')} (seed {seed}), "
+        self.get_logger().info(f"simulator configured: rtf {self.rtf:g}, dispersions {g('dispersions')} (seed {seed}), "
                                f"fault injection {'enabled' if self.injection_enabled else 'disabled'}")
+
+    def start(self) -> None:
+        self.start_deadline = self.get_clock().now().nanoseconds * 1e-9 + float(self.get_parameter("start_timeout_s").value)
+        self.timer(self.tick_s, self.on_tick)
 
     def on_inject(self, msg) -> None:
         try:

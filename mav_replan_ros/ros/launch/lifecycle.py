@@ -1,0 +1,73 @@
+"""The launch's lifecycle manager: drives the managed nodes through ``lifecycle_msgs`` services
+(``/<node>/change_state``, ``/<node>/get_state``), as nav2's lifecycle manager does.
+
+Order: configure every node (the recorder first), then activate the recorder (so it records the
+others' transitions), the detector, the replanner and, once the graph listens, the simulator.
+A node that does not reach its state ends the launch with one line naming it."""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+
+# configure waits for the replanner's solver child and its warm-up solve (a few s; ~20 s loaded)
+TRANSITION_TIMEOUT_S = 90.0
+SERVICE_TIMEOUT_S = 60.0
+GOALS = {Transition.TRANSITION_CONFIGURE: ("inactive", "configure"), Transition.TRANSITION_ACTIVATE: ("active", "activate"),
+         Transition.TRANSITION_DEACTIVATE: ("inactive", "deactivate"), Transition.TRANSITION_CLEANUP: ("unconfigured", "cleanup")}
+
+
+class LifecycleDriver:
+    """Lifecycle service clients on ``node`` for ``names``, spun with ``spin_once(timeout)``;
+    ``abort()`` True ends any wait at once (a node process that died)."""
+
+    def __init__(self, node, spin_once: Callable[[float], None], names: tuple[str, ...], abort: Callable[[], bool] = lambda: False):
+        self.spin_once, self.abort = spin_once, abort
+        self.change = {n: node.create_client(ChangeState, f"/{n}/change_state") for n in names}
+        self.get = {n: node.create_client(GetState, f"/{n}/get_state") for n in names}
+
+    def _wait(self, done: Callable[[], bool], timeout_s: float) -> bool:
+        deadline = time.perf_counter() + timeout_s
+        while time.perf_counter() < deadline and not self.abort():
+            if done():
+                return True
+            self.spin_once(0.02)
+        return done()
+
+    def ready(self, name: str) -> str:
+        """'' once ``name``'s lifecycle services are there, else why not."""
+        if self._wait(lambda: self.change[name].service_is_ready() and self.get[name].service_is_ready(), SERVICE_TIMEOUT_S):
+            return ""
+        return f"{name}: no lifecycle services in {SERVICE_TIMEOUT_S:g} s"
+
+    def state(self, name: str) -> str:
+        fut = self.get[name].call_async(GetState.Request())
+        self._wait(fut.done, 10.0)
+        return fut.result().current_state.label if fut.done() and fut.result() is not None else "unknown"
+
+    def transition(self, name: str, transition: int) -> str:
+        """'' once ``name`` has made ``transition`` and reached its goal state, else one line why not."""
+        goal, verb = GOALS[transition]
+        if why := self.ready(name):
+            return why
+        fut = self.change[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
+        if not self._wait(fut.done, TRANSITION_TIMEOUT_S):
+            return f"{name} did not reach {goal}: no answer to {verb} in {TRANSITION_TIMEOUT_S:g} s"
+        if not fut.result().success:
+            return f"{name} did not reach {goal}: {verb} refused (now {self.state(name)}; its log says why)"
+        return ""
+
+    def bring_up(self, order: tuple[str, ...], before_last: Callable[[], str] = lambda: "") -> str:
+        """Configure all of ``order``, then activate them in order, calling ``before_last`` before
+        the last one is activated; '' on success, else the first failure."""
+        for name in order:
+            if why := self.transition(name, Transition.TRANSITION_CONFIGURE):
+                return why
+        for k, name in enumerate(order):
+            if k == len(order) - 1 and (why := before_last()):
+                return why
+            if why := self.transition(name, Transition.TRANSITION_ACTIVATE):
+                return why
+        return ""

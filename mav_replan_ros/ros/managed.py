@@ -1,0 +1,140 @@
+"""The managed (lifecycle) node every node of the graph is (issue 13, item 1).
+
+A :class:`ManagedNode` declares its parameters when constructed and does nothing else until it is
+driven through the ROS 2 lifecycle (``lifecycle_msgs`` services, by ``mav-replan launch`` or any
+lifecycle manager), with its state published on ``~/transition_event``:
+
+- ``configure`` -> :meth:`ManagedNode.setup`: configuration, publishers, subscriptions, solver;
+  a one-line InputError fails the transition (the node stays unconfigured and says why);
+- ``activate`` -> :meth:`ManagedNode.start`: the timers that make the node work;
+- ``deactivate`` -> :meth:`ManagedNode.stop`: those timers cancelled (a deactivated replanner
+  leaves the vehicle flying its last plan);
+- ``cleanup`` and ``shutdown`` -> :meth:`ManagedNode.release`: everything ``setup`` made;
+- ``error`` (an exception in a transition): reported on ``/diagnostics`` at level ERROR.
+
+``autostart`` (a parameter) runs configure and activate in the constructor, for a node used on its
+own (tests, ``examples/external_sim_client.py``).
+"""
+from __future__ import annotations
+
+import traceback
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+
+from ..core.errors import InputError
+from . import conversions as cv
+from . import topics as T
+from .node_parameters import declare
+
+OK, FAIL, ERROR = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE, TransitionCallbackReturn.ERROR
+
+
+class ManagedNode(LifecycleNode):
+    """A lifecycle node of the graph: ``which`` names its params file (config/nodes/<which>.yaml)."""
+
+    which = ""
+
+    def __init__(self, name: str, context=None, overrides: dict | None = None, extra_params: dict | None = None):
+        super().__init__(name, context=context)
+        declare(self, self.which, dict(overrides or {}), extra=extra_params)
+        self.active = False
+        self.configured = False
+        self._timers: list = []
+        self._error_pub = None
+        self.last_error = ""
+        if self.get_parameter("autostart").value:
+            self.bring_up()
+
+    # -- what each node provides
+    def setup(self) -> None:
+        """Configure: build what the node needs (InputError: refused, with its one-line reason)."""
+
+    def start(self) -> None:
+        """Activate: create the timers (:meth:`timer`)."""
+
+    def stop(self) -> None:
+        """Deactivate: the node's own work beyond cancelling its timers."""
+
+    def release(self) -> None:
+        """Clean up: close what ``setup`` opened (the node's publishers and subscriptions stay)."""
+
+    # -- helpers
+    def timer(self, period_s: float, callback, **kwargs):
+        """A timer of the active state: cancelled and destroyed on deactivate."""
+        t = self.create_timer(period_s, callback, **kwargs)
+        self._timers.append(t)
+        return t
+
+    def bring_up(self) -> None:
+        """Configure and activate from here (``autostart``); InputError if either fails."""
+        for name, trigger in (("configure", self.trigger_configure), ("activate", self.trigger_activate)):
+            trigger()
+            if not (self.configured if name == "configure" else self.active):
+                raise InputError(f"{self.get_name()}: {name} failed: {self.last_error or 'see the log'}")
+
+    # -- the lifecycle callbacks
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.setup()
+        except InputError as exc:
+            self.last_error = str(exc)
+            self.get_logger().error(f"configure refused: {exc}")
+            return FAIL
+        except Exception as exc:  # noqa: BLE001 - a defect: the error transition reports it (on_error)
+            self.last_error = f"configure raised {type(exc).__name__}: {exc}"
+            return ERROR
+        self.configured = True
+        return OK
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = True
+        self.start()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._drop_timers()
+        self.stop()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return OK
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._drop_timers()
+        self._release()
+        return OK
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        why = self.last_error or "an exception in a lifecycle transition"
+        self.get_logger().error(f"lifecycle error: {why}")
+        pub = self._error_pub or self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
+        self._error_pub = pub
+        arr = DiagnosticArray()
+        arr.status = [cv.diag(self.get_name(), 2, f"lifecycle error: {why}", {"state": state.label})]
+        pub.publish(arr)
+        self._drop_timers()
+        self._release()
+        return OK  # back to unconfigured: it may be configured again
+
+    def _drop_timers(self) -> None:
+        for t in self._timers:
+            t.cancel()
+            self.destroy_timer(t)
+        self._timers.clear()
+
+    def _release(self) -> None:
+        if self.configured:
+            self.configured = False
+            try:
+                self.release()
+            except Exception:  # noqa: BLE001 - a cleanup that raised is reported, not fatal
+                self.last_error = traceback.format_exc(limit=1).strip().splitlines()[-1]
+                self.get_logger().error(f"release failed: {self.last_error}")
+
+    def destroy_node(self):
+        self._release()
+        return super().destroy_node()

@@ -1,0 +1,84 @@
+"""Managed nodes (issue 13, item 1; ros/managed.py): a node does nothing until configured,
+works only while active, and releases what it made; configure runs the replanner's warm-up solve,
+which sizes the first fault replan's look-ahead; a refused configure says why in one line; an
+exception in a transition is reported on /diagnostics."""
+import pytest
+
+pytest.importorskip("rclpy")
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
+from test_reliability import fresh_domain
+
+from mav_replan_ros.core.errors import InputError
+from mav_replan_ros.ros import topics as T
+
+
+@pytest.fixture
+def ctx():
+    c = Context()
+    rclpy.init(context=c, domain_id=fresh_domain())
+    yield c
+    rclpy.try_shutdown(context=c)
+
+
+def test_the_replanner_through_its_lifecycle(ctx):
+    from mav_replan_ros.ros.nodes.replanner import ReplannerNode
+
+    node = ReplannerNode(context=ctx, solver_process=False, plan_key="k", lead_s=0.0)
+    try:
+        assert not node.configured and not node.active and not hasattr(node, "solver")  # nothing built yet
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS and node.configured
+        (warm,) = node.solved  # the warm-up solve, counted as a fault replan
+        assert warm.urgent and warm.iterations > 0 and warm.latency_s > 0
+        node.sim_rate = 10.0
+        assert node.look_ahead(True) >= 1.2 * 10.0 * warm.latency_s * 0.99  # sized on it
+        assert not node._timers
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active and node._timers
+        assert node.counters["decisions"] == 1  # the nominal decision, published on activation
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS and not node.active and not node._timers
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.counters["decisions"] == 1  # once
+        node.trigger_deactivate()
+        assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS and not node.configured
+    finally:
+        node.destroy_node()
+
+
+def test_a_refused_configure_leaves_the_node_unconfigured_with_its_reason(ctx, tmp_path):
+    from mav_replan_ros.ros.nodes.simulator import SimulatorNode
+
+    node = SimulatorNode(context=ctx, config_dir=str(tmp_path / "missing"))
+    try:
+        assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+        assert not node.configured and "missing" in node.last_error and "\n" not in node.last_error
+        with pytest.raises(InputError, match="configure failed"):
+            node.bring_up()
+    finally:
+        node.destroy_node()
+
+
+def test_an_exception_in_a_transition_is_reported_on_diagnostics(ctx, monkeypatch):
+    from mav_replan_ros.ros.nodes.detector import DetectorNode
+
+    got = []
+    listener = rclpy.create_node("diag_listener", context=ctx)
+    listener.create_subscription(DiagnosticArray, T.DIAGNOSTICS, got.append, T.TOPICS[T.DIAGNOSTICS][2])
+    node = DetectorNode(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(listener)
+    try:
+        monkeypatch.setattr(node, "setup", lambda: (_ for _ in ()).throw(RuntimeError("a defect in setup")))
+        node.trigger_configure()
+        assert not node.configured and node._error_pub is not None
+        for _ in range(100):
+            ex.spin_once(timeout_sec=0.05)
+            if got:
+                break
+        (status,) = got[-1].status
+        assert status.name == "mav_fault_detector" and status.level == b"\x02" and "lifecycle error: configure raised RuntimeError: a defect in setup" in status.message
+    finally:
+        node.destroy_node()
+        listener.destroy_node()
