@@ -120,6 +120,17 @@ def test_no_replan_in_the_final_hold_nor_in_the_last_of_stage_1(cfg, nominal):
     cyc = _cycle(cfg, nominal, final_hold_s=15.0)
     end = nominal[2].tf
     assert cyc.request(end - 10.0, np.zeros(3) + 4e6, np.zeros(3), 80.0, "orbit") is None and cyc.holding
+    # a stage-2 drop in the hold lifts it: at eta2 0.2 the last 10 s of burn are 50 s
+    cyc.on_estimate(FaultEstimate(end - 9.0, end - 9.2, 0.2, 1.0, 4, stage=2))
+    assert not cyc.holding and cyc._burn_end(end - 9.0) == pytest.approx(end - 9.0 + 9.0 / 0.2)
+    from mav_replan_ros.core.flight.guidance import predict_ahead
+
+    t = end - 8.5
+    x = np.concatenate(_state(cfg, 10.0)[:2] + (np.array([_state(cfg, 10.0)[2]]),))
+    s = predict_ahead(cfg, 10.0, x, "ascent", list(nominal), 1.0, 1.0, 10.0, t - 10.0)  # the nominal's state at t
+    assert s.phase == "orbit"
+    req = cyc.request(t, s.r, s.v, s.m, "orbit")
+    assert req is not None and req.urgent and req.fault.eta2 == 0.2
     cyc = _cycle(cfg, nominal)
     cyc.on_estimate(FaultEstimate(62.0, 61.9, 0.9, 1.0, 4))
     assert cyc.request(62.3, *_state(cfg, 62.3), "ascent") is None  # waits for the coast

@@ -94,7 +94,7 @@ def test_set_parameters_refuses_what_the_descriptor_forbids(replanner):
 @pytest.mark.parametrize("arg, says", [("real_time_factor:=0.0", "out of range"), ("real_time_factr:=1.0", "unknown parameter(s) real_time_factr")])
 def test_a_bad_value_at_start_up_is_one_line_naming_the_parameter(arg, says):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    out = subprocess.run([sys.executable, "-m", "mav_replan_ros.ros.nodes.simulator", "--ros-args", "--params-file", str(default_config_dir() / "nodes" / "simulator.yaml"),
+    out = subprocess.run(check=False, args=[sys.executable, "-m", "mav_replan_ros.ros.nodes.simulator", "--ros-args", "--params-file", str(default_config_dir() / "nodes" / "simulator.yaml"),
                           "-p", arg], env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 2, out.stderr
     last = out.stderr.strip().splitlines()[-1]

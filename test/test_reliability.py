@@ -25,10 +25,17 @@ from mav_replan_ros.ros import topics as T
 _DOMAINS = itertools.count()
 
 
+def xdist_worker() -> int:
+    """This pytest-xdist worker's number (gw0 -> 0), else the pid modulo 8: the range of domain ids
+    a worker uses. (By pid alone two workers collided when their pids were equal modulo 8.)"""
+    w = os.environ.get("PYTEST_XDIST_WORKER", "")
+    return int(w[2:]) % 8 if w.startswith("gw") and w[2:].isdigit() else os.getpid() % 8
+
+
 def fresh_domain() -> int:
     """A domain id no earlier test of this process used (DDS participants of a shut-down context
-    can linger and match), distinct across pytest-xdist workers too (by pid)."""
-    return 1 + (os.getpid() % 8) * 25 + next(_DOMAINS) % 25
+    can linger and match), distinct across pytest-xdist workers too."""
+    return 1 + xdist_worker() * 25 + next(_DOMAINS) % 25
 
 
 @pytest.fixture

@@ -148,7 +148,7 @@ def test_the_external_simulator_example_flies_the_fault_to_orbit():
     asking for replans, and exits 0 only when each came back verified and the orbit was reached."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
-    out = subprocess.run([sys.executable, "examples/external_sim_client.py"], cwd=root, env=env, capture_output=True, text=True, timeout=240)
+    out = subprocess.run([sys.executable, "examples/external_sim_client.py"], cwd=root, env=env, capture_output=True, text=True, timeout=240, check=False)
     assert out.returncode == 0, out.stdout + out.stderr
     lines = out.stdout.splitlines()
     assert lines[0].startswith("fault: t_fail 36.78 s, eta 0.2412") and len(lines) >= 4

@@ -23,8 +23,11 @@ pytestmark = pytest.mark.slow
 
 
 def _domain(k: int) -> str:
-    # distinct per test and per xdist worker (pid), away from test_reliability's range
-    return str(201 + (os.getpid() % 8) * 4 + k)
+    # distinct per test and per xdist worker, away from test_reliability's range
+    from test_reliability import xdist_worker
+
+    assert 0 <= k < 8  # 8 ids per worker (201..232: four workers); a test's own k, never shared
+    return str(201 + (xdist_worker() % 4) * 8 + k)
 
 
 def _replanner_counters(r) -> dict:
@@ -174,7 +177,7 @@ def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_
     line naming it and the state it did not reach; the simulator is never activated."""
     from mav_replan_ros.ros.launch import launchers
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", _domain(2))
+    monkeypatch.setenv("ROS_DOMAIN_ID", _domain(4))
     real = launchers._node_process
     monkeypatch.setattr(launchers, "_node_process", lambda name, params, env: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env))
     sc = GraphScenario(name="t-unconfigured", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)

@@ -18,6 +18,7 @@ own (tests, ``examples/external_sim_client.py``).
 from __future__ import annotations
 
 import traceback
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -41,7 +42,7 @@ class ManagedNode(LifecycleNode):
         self.active = False
         self.configured = False
         self._timers: list = []
-        self._error_pub = None
+        self._error_pub: Any = None  # /diagnostics, made by on_error when needed
         self.last_error = ""
         if self.get_parameter("autostart").value:
             self.bring_up()

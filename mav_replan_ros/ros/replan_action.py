@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 from mav_replan_msgs.action import Replan
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -46,7 +47,7 @@ WARM_START_CHOICES = ("",) + WARM_STARTS + ("previous",)
 
 @dataclass
 class _Goal:
-    handle: object  # rclpy ServerGoalHandle
+    handle: Any  # rclpy ServerGoalHandle
     seq: int
     accepted_at: float  # wall [s]
     fault: object = None  # the FaultState; None when rejected

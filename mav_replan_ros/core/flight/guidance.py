@@ -300,6 +300,8 @@ class GuidanceCycle:
       ``max_failures`` failed replans in a row the next one is a cold start.
     - Final hold: no replan starts when its state would lie within ``final_hold_s`` of the planned
       orbit-burn end; from then on the cut-off is commanded by energy (:func:`cutoff_energy`).
+      A new fault estimate lifts the hold: the burn end is judged again at the estimated thrust
+      (:meth:`_burn_end`).
     - Decisions (published with a reason): types only move down, A -> B -> C -> D. A replan worse
       than the decided type revises it at once when it answers a new fault estimate (the plan in
       force was made for a thrust no longer there); a periodic replan worse than the decided type
@@ -346,6 +348,7 @@ class GuidanceCycle:
             self.eta = est.eta
         self.t_fail = est.fault_time if self.t_fail is None else self.t_fail
         self._urgent, self._next_due = True, -math.inf
+        self.holding = False  # the hold was judged on the burn end at the thrust no longer there (_burn_end)
 
     @property
     def urgent(self) -> bool:
@@ -370,7 +373,7 @@ class GuidanceCycle:
         if not self._urgent and self.plan is not None and t < self.plan.fault.t:
             return None  # a periodic replan waits for the plan in force to start
         lead = self.look_ahead()
-        if t + lead >= self._burn_end() - self.params.final_hold_s:
+        if t + lead >= self._burn_end(t) - self.params.final_hold_s:
             self.holding = True
             return None
         if phase == "ascent":
@@ -432,8 +435,17 @@ class GuidanceCycle:
         if urgent:
             self._next_due = t + self.params.retry_s
 
-    def _burn_end(self) -> float:
-        return next(p.tf for p in self.phases if p.name == "orbit")
+    def _burn_end(self, t: float) -> float:
+        """When the orbit burn is expected to end [s], seen from time t: the plan in force's end,
+        with what is left of the burn stretched by the plan's stage-2 thrust over the estimated
+        one (the same propellant at a lower mass flow). Without the stretch a stage-2 drop inside
+        the final hold got no replan: 4 of the 7 unreached A-C flights of a 300-flight Monte
+        Carlo (seed 1) were stage-2 drops to eta2 0.16-0.28 after 565 s, flown open loop on the
+        old plan's directions until the propellant ran out, e 0.001-0.010."""
+        orbit = next(p for p in self.phases if p.name == "orbit")
+        planned_eta2 = self.plan.fault.eta2 if self.plan is not None else 1.0
+        start = max(orbit.t0, t)
+        return start + max(orbit.tf - start, 0.0) * planned_eta2 / max(self.eta2, 1e-9)
 
     def _decide(self, t: float, orbit_type: str, reason: str) -> None:
         self.decided = orbit_type

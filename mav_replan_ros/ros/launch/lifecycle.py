@@ -15,8 +15,10 @@ from lifecycle_msgs.srv import ChangeState, GetState
 # configure waits for the replanner's solver child and its warm-up solve (a few s; ~20 s loaded)
 TRANSITION_TIMEOUT_S = 90.0
 SERVICE_TIMEOUT_S = 60.0
-GOALS = {Transition.TRANSITION_CONFIGURE: ("inactive", "configure"), Transition.TRANSITION_ACTIVATE: ("active", "activate"),
-         Transition.TRANSITION_DEACTIVATE: ("inactive", "deactivate"), Transition.TRANSITION_CLEANUP: ("unconfigured", "cleanup")}
+ANSWER_WAIT_S = 10.0  # then ask the node's state (a lost request or answer)
+# transition -> (goal state, start state, verb)
+GOALS = {Transition.TRANSITION_CONFIGURE: ("inactive", "unconfigured", "configure"), Transition.TRANSITION_ACTIVATE: ("active", "inactive", "activate"),
+         Transition.TRANSITION_DEACTIVATE: ("inactive", "active", "deactivate"), Transition.TRANSITION_CLEANUP: ("unconfigured", "inactive", "cleanup")}
 
 
 class LifecycleDriver:
@@ -48,16 +50,32 @@ class LifecycleDriver:
         return fut.result().current_state.label if fut.done() and fut.result() is not None else "unknown"
 
     def transition(self, name: str, transition: int) -> str:
-        """'' once ``name`` has made ``transition`` and reached its goal state, else one line why not."""
-        goal, verb = GOALS[transition]
+        """'' once ``name`` has made ``transition`` and reached its goal state, else one line why not.
+
+        A request or its answer can be lost while DDS still matches the service's two topics
+        (seen on CI's loaded cores: a recorder's configure never answered in 90 s). So while no
+        answer has come, the node's state is asked every ``ANSWER_WAIT_S``: the goal state is
+        success; the start state means the request was lost, and it is sent again; anything else
+        (an intermediate state, or no answer while the node is busy in its transition) is waited
+        on, until ``TRANSITION_TIMEOUT_S``."""
+        goal, start, verb = GOALS[transition]
         if why := self.ready(name):
             return why
-        fut = self.change[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
-        if not self._wait(fut.done, TRANSITION_TIMEOUT_S):
-            return f"{name} did not reach {goal}: no answer to {verb} in {TRANSITION_TIMEOUT_S:g} s"
-        if not fut.result().success:
-            return f"{name} did not reach {goal}: {verb} refused (now {self.state(name)}; its log says why)"
-        return ""
+        deadline = time.perf_counter() + TRANSITION_TIMEOUT_S
+        fut = None
+        while time.perf_counter() < deadline and not self.abort():
+            if fut is None:
+                fut = self.change[name].call_async(ChangeState.Request(transition=Transition(id=transition)))
+            if self._wait(fut.done, ANSWER_WAIT_S):
+                if fut.result() is not None and fut.result().success:
+                    return ""
+                return f"{name} did not reach {goal}: {verb} refused (now {self.state(name)}; its log says why)"
+            now = self.state(name)
+            if now == goal:
+                return ""
+            if now == start:
+                fut = None  # lost: ask again
+        return f"{name} did not reach {goal}: no answer to {verb} in {TRANSITION_TIMEOUT_S:g} s"
 
     def bring_up(self, order: tuple[str, ...], before_last: Callable[[], str] = lambda: "") -> str:
         """Configure all of ``order``, then activate them in order, calling ``before_last`` before

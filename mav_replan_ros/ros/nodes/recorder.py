@@ -12,6 +12,7 @@ serves every message it records, live, on a Foxglove WebSocket server on localho
 """
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -64,7 +65,7 @@ class RecorderNode(ManagedNode):
             self.channels[topic] = self.writer.register_channel(topic=topic, message_encoding="cdr", schema_id=sid)
             if self.live is not None:
                 self.live.add_topic(topic, tname, full_text(tname), latched=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(cls, topic, lambda data, topic=topic: self.on_message(topic, data), qos, raw=True)
+            self.create_subscription(cls, topic, functools.partial(self.on_message, topic), qos, raw=True)
         self.finished = False
 
     def on_message(self, topic: str, data: bytes) -> None:

@@ -56,6 +56,7 @@ from ...core.flight.guidance import (
 )
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
+from ...core.planning.plan import Plan
 from ...core.scp.problem import FaultState
 from ...runtime.replan_loop import GraphCycle, NavState, Outcome, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
@@ -88,7 +89,7 @@ class ReplannerNode(ManagedNode):
             self.get_logger().error("no run key (parameter plan_key or MAV_PLAN_KEY): plans go out unsigned (no simulator of a launch flies them) "
                                     "and no fault event is acted on")
         self.detector_name = str(g("detector_name"))
-        changes = {}
+        changes: dict[str, float] = {}
         if int(g("max_iterations")) > 0:
             changes["max_iterations"] = int(g("max_iterations"))
         if float(g("time_budget_s")) > 0:
@@ -111,7 +112,7 @@ class ReplannerNode(ManagedNode):
         self._refused: float | None = None  # stamp of the last state refused as stale
         self._failures_reported = 0
         self._last_fault_t = -np.inf
-        self.plan = None
+        self.plan: Plan | None = None
         self.plan_from_t = float("nan")
         self.plan_id = 0
         self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
@@ -319,7 +320,7 @@ class ReplannerNode(ManagedNode):
         """Every counter, the latency percentiles and the decision, as published on /diagnostics."""
         cyc, solver = self.loop.cycle, self.solver
         p50, p99 = np.percentile(self.latencies, [50, 99]) if self.latencies else (np.nan, np.nan)
-        vals = dict(self.counters) | {f"solves_{k}": v for k, v in self.loop.counters.items()}
+        vals: dict[str, object] = {**self.counters, **{f"solves_{k}": v for k, v in self.loop.counters.items()}}
         vals |= {"replans": cyc.replans, "failed_replans": cyc.failed_replans, "cold_starts": cyc.cold_starts, "held": cyc.held,
                  "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,
                  "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}",

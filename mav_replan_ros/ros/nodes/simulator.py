@@ -67,7 +67,8 @@ class SimulatorNode(ManagedNode):
         self.dispersion = Dispersion.none() if settings is None else draw_dispersion(self.cfg, np.random.default_rng([seed, 2]), settings)
         d = self.dispersion
         noise = d.imu_noise_mps2 if d.imu_noise_mps2 > 0.0 else float(g("imu_noise_mps2"))
-        self.imu = replace(d, imu_noise_mps2=noise, imu_bias_mps2=tuple(float(b) + float(g("imu_bias_mps2")) for b in d.imu_bias_mps2))
+        bx, by, bz = (float(b) + float(g("imu_bias_mps2")) for b in d.imu_bias_mps2)
+        self.imu = replace(d, imu_noise_mps2=noise, imu_bias_mps2=(bx, by, bz))
         nominal = ActivePlan(0, load_nominal_phases(self.cfg.mars.g0), cutoff_energy=cutoff_energy(self.cfg, None))
         self.sim = VehicleSim.at_launch(self.cfg, nominal, dispersion=d, drag_scale=float(g("drag_scale")))
         self.rejected = {"injection": 0, "plan": 0}
