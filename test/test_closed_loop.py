@@ -36,7 +36,7 @@ def nominal(cfg):
 def _plan(nominal, orbit_type, verified=True, start_s=0.0):
     """A stand-in for a solved plan: what the cycle reads of one (``start_s``: its state's time)."""
     return SimpleNamespace(orbit_type=orbit_type, verified=verified, phases=nominal, status="converged", message="",
-                           verification=None, final_orbit=None, final=np.full(7, np.nan), fault=SimpleNamespace(t=start_s))
+                           verification=None, final_orbit=None, final=np.full(7, np.nan), fault=SimpleNamespace(t=start_s, eta2=1.0))
 
 
 def _cycle(cfg, nominal, **kw):
@@ -232,3 +232,19 @@ def test_a_no_fault_flight_near_the_floor_is_not_lost(cfg, replanner):
     types = [d["orbit_type"] for d in res.decisions]
     r, v, _ = res.final_state
     assert types[-1] == "B" and reached(cfg, "B", orbit_state(cfg, r, v)), res.decisions
+
+
+def test_the_plan_in_force_is_flown_at_the_estimated_stage2_thrust_once(cfg, nominal):
+    """A plan made after a stage-2 drop carries eta2 T2 in its orbit phase; the prediction flies
+    it at the cycle's eta2 T2, not eta2 times that (it was 0.09 T2 for two estimates of 0.3)."""
+    from dataclasses import replace
+
+    from mav_replan_ros.core.flight.guidance import remaining_phases
+
+    t2 = cfg.vehicle.stage2.thrust
+    orb = nominal[2]
+    assert orb.thrust == pytest.approx(t2)
+    made_at_03 = list(nominal[:2]) + [replace(orb, thrust=0.3 * orb.thrust, mdot=0.3 * orb.mdot)]
+    for phases in (list(nominal), made_at_03):
+        out = remaining_phases(cfg, phases, orb.t0 + 5.0, 200.0, "orbit", 1.0, 0.3)
+        assert out[-1].thrust == pytest.approx(0.3 * t2) and out[-1].mdot == pytest.approx(0.3 * orb.mdot)

@@ -119,7 +119,8 @@ def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, p
     """The plan in force from time t on, as the vehicle flies it from mass m in ``phase``.
 
     Stage 1 burns its propellant left at eta T1 (its burn-out follows from m), the coast ends at
-    the plan's coast end (not before burn-out), stage 2 burns at eta2 T2; the current phase
+    the plan's coast end (not before burn-out), stage 2 burns at eta2 T2 (whatever thrust the
+    plan was made for); the current phase
     starts at t, its directions resampled there, with no stage drop once stage 2 burns.
     """
     by = {p.name: p for p in phases}
@@ -136,7 +137,10 @@ def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, p
     orb = by["orbit"]
     tf = max(orb.tf, t0)
     u = orb.u if phase != "orbit" else _resampled(orb, t0, tf)
-    out.append(replace(orb, t0=t0, tf=tf, u=u, thrust=eta2 * orb.thrust, mdot=eta2 * orb.mdot, drop_mass=orb.drop_mass if phase != "orbit" else 0.0))
+    # the phase was planned at some thrust fraction of its own: fly it at eta2 T2, not eta2 times that
+    # (a plan made after a stage-2 drop to 0.3 was predicted at 0.09 T2)
+    k = eta2 * cfg.vehicle.stage2.thrust / orb.thrust if orb.thrust > 0.0 else 0.0
+    out.append(replace(orb, t0=t0, tf=tf, u=u, thrust=k * orb.thrust, mdot=k * orb.mdot, drop_mass=orb.drop_mass if phase != "orbit" else 0.0))
     return out
 
 
