@@ -27,7 +27,7 @@ pass instead of waiting.)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from mav_replan_msgs.action import Replan
@@ -56,7 +56,7 @@ class _Goal:
     submitted: bool = False
     result: Replan.Result | None = None  # set when the goal is over
     outcome: str = ""  # "succeed" | "abort" | "canceled"
-    fed: tuple | None = field(default=None)  # the last progress published
+    fed: tuple | None = None  # the last progress published
 
 
 class ReplanAction:

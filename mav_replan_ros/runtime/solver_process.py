@@ -38,6 +38,7 @@ unpickled; an answer that fails to pickle in the child or to unpickle here is a 
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import pickle
@@ -67,6 +68,12 @@ def solve_deadline(time_budget_s: float) -> float:
     return float(time_budget_s) + SOLVE_MARGIN_S
 
 
+@functools.cache
+def _warm_start(name: str):
+    """A request's warm start by name, built once per process (its tables are read from disk)."""
+    return make_warm_start(name)
+
+
 def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]:
     """One request's answer on the replanner ``rp``: ``("plan", plan)`` or ``("error", exc)``.
     ``options``: ``progress`` (call ``report((iteration, merit, radius_u, radius_t_s))`` after each
@@ -75,10 +82,7 @@ def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]
     default = rp.warm_start
     try:
         if options.get("warm_start"):
-            cache = rp.__dict__.setdefault("_warm_starts", {})
-            if options["warm_start"] not in cache:
-                cache[options["warm_start"]] = make_warm_start(options["warm_start"])
-            rp.warm_start = cache[options["warm_start"]]
+            rp.warm_start = _warm_start(options["warm_start"])
         if options.get("progress"):
             for x in solvers:
                 x.on_iteration = lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s)))
