@@ -199,10 +199,40 @@ def test_state_dispersion_perturbs_each_fault_the_same_way_every_time(cfg):
     from mav_replan_ros.studies.workers import disperse_state
 
     f = fault_from_nominal(cfg, 20.0, 0.3)
-    a, b = disperse_state(f, 7, (300.0, 3.0, 0.5)), disperse_state(f, 7, (300.0, 3.0, 0.5))
+    a, b = disperse_state(cfg, f, 7, (300.0, 3.0, 0.5)), disperse_state(cfg, f, 7, (300.0, 3.0, 0.5))
     np.testing.assert_array_equal(a.r, b.r)
     assert a.m == b.m and a.t == f.t and a.eta == f.eta
     dr, dv = np.linalg.norm(a.r - f.r), np.linalg.norm(a.v - f.v)
     assert 10.0 < dr < 2000.0 and 0.1 < dv < 20.0 and a.m != f.m
-    assert not np.array_equal(disperse_state(f, 8, (300.0, 3.0, 0.5)).r, a.r)  # another fault, another draw
-    assert disperse_state(f, 7, (0.0, 0.0, 0.0)) is f
+    assert not np.array_equal(disperse_state(cfg, f, 8, (300.0, 3.0, 0.5)).r, a.r)  # another fault, another draw
+    assert disperse_state(cfg, f, 7, (0.0, 0.0, 0.0)) is f
+
+
+@pytest.mark.parametrize("t_fail,what", [(0.2, "altitude"), (62.5, "mass")])
+def test_state_dispersion_never_makes_an_impossible_state(cfg, t_fail, what):
+    """A fault on the pad or in the last tenth of a second of the burn: its draws stay above the
+    surface and above stage 1's burn-out mass (mirrored), and validate."""
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.core.scp.problem import validate_fault
+    from mav_replan_ros.studies.workers import disperse_state
+
+    f = fault_from_nominal(cfg, t_fail, 0.3)
+    draws = [disperse_state(cfg, f, i, (300.0, 3.0, 0.5)) for i in range(200)]
+    alt = np.array([np.linalg.norm(d.r) - cfg.mars.radius for d in draws])
+    m = np.array([d.m for d in draws])
+    assert alt.min() >= 0.0 and m.min() >= cfg.vehicle.stage1_burnout_mass
+    for d in draws:
+        validate_fault(cfg, d)
+    spread = alt - (np.linalg.norm(f.r) - cfg.mars.radius) if what == "altitude" else m - f.m
+    assert spread.std() > (100.0 if what == "altitude" else 0.2)  # still dispersed
+
+
+def test_evaluate_on_dispersed_states_reports_latency_and_agreement_with_cold(capsys, tmp_path):
+    rc, out, err = _run(capsys, "evaluate", "--n", "3", "--seed", "2", "--out", str(tmp_path), "--variants", "cold,neighbour", "--workers", "1",
+                        "--state-dispersion", "300,3,0.5")
+    assert rc == 0, err
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for v in ("cold", "neighbour"):
+        assert s[v]["faults"] == 3 and s[v]["latency_p50_s"] > 0 and s[v]["latency_p99_s"] >= s[v]["latency_p50_s"]
+    assert s["cold"]["cold_agreement"] is None and s["neighbour"]["cold_agreement"] in (0.0, 1 / 3, 2 / 3, 1.0)
+    assert "orbit types equal the cold start's on" in out and (tmp_path / "orbit_type_map.png").exists()

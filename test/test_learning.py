@@ -227,3 +227,96 @@ def test_neighbour_guess_for_a_later_state_takes_the_tail_of_the_ascent(cfg, sol
     assert np.allclose(g1.u1[0], want / np.linalg.norm(want), atol=1e-9)
     assert np.allclose(g1.u1[-1], g0.u1[-1], atol=1e-9)  # both end at burn-out
     assert not np.allclose(g1.u1[0], g0.u1[0], atol=1e-3)
+
+
+def _state_table(path, rng, n=3000, degree=3):
+    """A table solved on dispersed states whose solution is linear in (t_fail, eta) and in the
+    state's deviation from the nominal: the state fit must be exact, the (t_fail, eta) fit not."""
+    from mav_replan_ros.core.planning.nominal_track import NominalTrack
+
+    t, e = rng.uniform(0, 62, n), rng.uniform(0.15, 0.5, n)
+    dev = rng.normal(size=(n, 7)) * np.array([300.0] * 3 + [3.0] * 3 + [0.5])
+    x = np.column_stack([rng.normal(size=(n, 7)), t, e])
+    k = np.array([0.01, -0.02, 0.005, 1.0, -2.0, 0.5, 10.0])  # s of coast per m, m/s, kg of deviation
+    coast = 100.0 + 2.0 * t - 50.0 * e + dev @ k
+    burn = 150.0 - 0.5 * t + 80.0 * e - 0.5 * dev @ k
+    tau = cgl_nodes(10)
+    u = np.column_stack([np.ones_like(tau), tau, tau**2])
+    track = NominalTrack(np.linspace(0.0, 62.6, 50), np.zeros((50, 7)), np.zeros((50, 3)), 1.0)
+    NeighbourWarmStart.save(path, x, coast, burn, [u] * n, [u] * n, degree, {"source": "synthetic"}, dev=dev, track=track)
+    return lambda tq, eq, d: (100.0 + 2.0 * tq - 50.0 * eq + d @ k, 150.0 - 0.5 * tq + 80.0 * eq - 0.5 * d @ k)
+
+
+def test_neighbour_fit_on_a_dispersed_table_is_linear_in_the_state_deviation(tmp_path, rng):
+    truth = _state_table(tmp_path / "dev.npz", rng)
+    ws = NeighbourWarmStart(tmp_path / "dev.npz")
+    assert ws.dev is not None and ws.k_state == 32
+    for tq, eq in [(12.3, 0.21), (40.0, 0.44)]:
+        d = np.array([250.0, -100.0, 40.0, 2.0, -3.0, 1.0, -0.4])
+        coast, burn, _, _ = ws.fit(np.array([tq, eq]), d)
+        assert coast == pytest.approx(truth(tq, eq, d)[0], abs=1e-6) and burn == pytest.approx(truth(tq, eq, d)[1], abs=1e-6)
+        blind = ws.fit(np.array([tq, eq]))[0]  # the (t_fail, eta) fit cannot see the deviation
+        assert abs(blind - truth(tq, eq, d)[0]) > 1.0
+
+
+def test_nominal_track_measures_a_state_against_the_nominal_flown_with_the_fault(cfg):
+    from dataclasses import replace
+
+    from mav_replan_ros.core.flight.guidance import predict_state
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.core.planning.nominal import load_nominal_phases
+    from mav_replan_ros.core.planning.nominal_track import nominal_track
+
+    track = nominal_track(cfg)
+    f = fault_from_nominal(cfg, 30.2, 0.3)
+    dev = track.deviation(f)
+    assert np.max(np.abs(dev[0:3])) < 1.0 and np.max(np.abs(dev[3:6])) < 0.02 and abs(dev[6]) < 1e-6  # between grid points
+    off = replace(f, r=f.r + np.array([100.0, 0.0, 0.0]), m=f.m - 0.3)
+    assert np.allclose(track.deviation(off) - dev, [100.0, 0, 0, 0, 0, 0, -0.3], atol=1e-9)
+    # flown on for 3 s after the fault on the nominal's direction: still (nearly) on the faulted nominal
+    later = predict_state(cfg, f.t, f.r, f.v, f.m, 0.3, 30.2, load_nominal_phases(cfg.mars.g0)[0], 3.0)
+    dl = track.deviation(later)
+    assert np.max(np.abs(dl[0:3])) < 5.0 and np.max(np.abs(dl[3:6])) < 0.5 and abs(dl[6]) < 1e-6
+    blind = np.concatenate([later.r, later.v, [later.m]]) - np.concatenate([f.r, f.v, [f.m]])  # vs the unfaulted nominal
+    assert np.max(np.abs(blind[3:6])) > 10.0
+    assert track.deviation(replace(later, t=70.0)) is None  # after the tabulated ascent
+
+
+def test_a_dataset_on_dispersed_states_trains_a_state_aware_table(cfg, tmp_path):
+    from mav_replan_ros.studies.records import DEVIATION_COLUMNS
+    from mav_replan_ros.studies.training import train
+
+    out = tmp_path / "ds"
+    generate(4, 3, out, workers=1, shard_size=4, progress=False, state_dispersion=(300.0, 3.0, 0.5))
+    t = read_dataset(out)
+    dev = np.stack([t[c].to_numpy() for c in DEVIATION_COLUMNS], axis=1)
+    assert np.all(np.abs(dev[:, :3]) > 0) and 50.0 < np.sqrt(np.mean(dev[:, :3] ** 2)) < 1500.0
+    nb = tmp_path / "nb.npz"
+    train(out, tmp_path / "m.npz", neighbours_out=nb, epochs=1, progress=False)
+    ws = NeighbourWarmStart(nb)
+    assert ws.dev is not None and ws.track is not None and len(ws.dev) == 3  # the training split
+    with pytest.raises(InputError, match="other settings"):  # the same directory, another dispersion
+        generate(4, 3, out, workers=1, shard_size=4, progress=False, state_dispersion=(100.0, 3.0, 0.5))
+
+
+def test_the_shipped_state_aware_warm_start_beats_cold_and_the_blind_fit_on_dispersed_faults(cfg, solver):
+    """Fault states dispersed by 300 m, 3 m/s and 0.5 kg (1 sigma, fixed draws): the shipped
+    table's fit, linear in the state's deviation, takes fewer iterations than the cold start on
+    each, and fewer in all than the same table's (t_fail, eta) fit."""
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.studies.workers import disperse_state
+
+    ws = NeighbourWarmStart()
+    blind = NeighbourWarmStart()
+    assert ws.dev is not None
+    blind.dev = None  # the same table, keyed on (t_fail, eta) alone
+    totals = {"cold": 0, "state": 0, "blind": 0}
+    for t, eta, draw in [(20.0, 0.3, 3), (45.0, 0.35, 5), (25.0, 0.45, 1)]:
+        f = disperse_state(cfg, fault_from_nominal(cfg, t, eta), draw, (300.0, 3.0, 0.5))
+        cold, warm, fit2 = (replan(cfg, f, solver=solver, warm_start=w) for w in (None, ws, blind))
+        assert warm.extra["warm_start"]["used"] and warm.verified and warm.orbit_type == cold.orbit_type
+        assert warm.iterations < cold.iterations, (t, eta, warm.iterations, cold.iterations)
+        totals["cold"] += cold.iterations
+        totals["state"] += warm.iterations
+        totals["blind"] += fit2.iterations
+    assert totals["state"] < totals["blind"] < totals["cold"], totals

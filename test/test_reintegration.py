@@ -81,3 +81,14 @@ def test_shipped_verification_accepts_the_plan_and_rejects_a_small_corruption(cf
     longer = plan.phases[:-1] + [replace(plan.phases[-1], tf=plan.phases[-1].tf + 0.05)]
     bad = verify(cfg, plan.fault, longer, plan.final)
     assert not bad.ok and "velocity differs" in bad.reason
+
+
+def test_direction_at_one_time_is_the_interpolant(rng):
+    from mav_replan_ros.core.planning.reintegration import BurnPhase
+
+    u = rng.normal(size=(31, 3))
+    ph = BurnPhase("ascent", 10.0, 60.0, 1e4, 3.0, u)
+    times = np.concatenate([rng.uniform(5.0, 65.0, 50), ph.node_times()])  # outside, inside, on the nodes
+    for t in times:
+        np.testing.assert_allclose(ph.direction_at(float(t)), ph.direction(t)[0], rtol=0, atol=1e-14)
+    assert not BurnPhase.coast(0.0, 5.0).direction_at(1.0).any()

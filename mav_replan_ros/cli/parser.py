@@ -79,6 +79,7 @@ def _add_dataset(sub) -> None:
     d.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: one per core)")
     d.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler instead of a local cluster")
     d.add_argument("--shard-size", type=int, default=50, help="faults per shard, the unit of resumption (default 50)")
+    _state_dispersion_option(d)
     d.set_defaults(func=cmd_dataset)
 
 
@@ -105,9 +106,13 @@ def _add_evaluate(sub) -> None:
     e.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     e.add_argument("--scheduler", metavar="ADDRESS")
     e.add_argument("--shard-size", type=int, default=25)
-    e.add_argument("--state-dispersion", default="0,0,0", metavar="SIGMA_R_M,SIGMA_V_MPS,SIGMA_M_KG",
-                   help="1-sigma errors added to each fault state (seeded per fault), e.g. 300,3,0.5")
+    _state_dispersion_option(e)
     e.set_defaults(func=cmd_evaluate)
+
+
+def _state_dispersion_option(p) -> None:
+    p.add_argument("--state-dispersion", default="0,0,0", metavar="SIGMA_R_M,SIGMA_V_MPS,SIGMA_M_KG",
+                   help="1-sigma errors added to each fault state (seeded per fault), e.g. 300,3,0.5")
 
 
 def _add_montecarlo(sub) -> None:

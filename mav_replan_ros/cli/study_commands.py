@@ -12,7 +12,8 @@ from .report import dataset_line, montecarlo_table, training_lines
 def cmd_dataset(args) -> int:
     from ..studies.dataset import generate
 
-    stats = generate(args.n, args.seed, args.out, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config)
+    stats = generate(args.n, args.seed, args.out, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config,
+                     state_dispersion=_state_dispersion(args.state_dispersion))
     print(dataset_line(args.out, stats, args.workers))
     return 0
 

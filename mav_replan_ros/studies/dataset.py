@@ -90,9 +90,13 @@ def start_client(workers: int, scheduler: str | None):
     return Client(cluster), cluster
 
 
-def generate(n: int, seed: int, out, workers: int = 2, scheduler: str | None = None, shard_size: int = 50, config_dir=None, progress: bool = True) -> dict:
-    """Generate (or complete) a dataset of cold-start SJTR solves; returns throughput figures."""
-    return run_sharded(solve_shard, {}, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "dataset")
+def generate(n: int, seed: int, out, workers: int = 2, scheduler: str | None = None, shard_size: int = 50, config_dir=None, progress: bool = True,
+             state_dispersion=(0.0, 0.0, 0.0)) -> dict:
+    """Generate (or complete) a dataset of cold-start SJTR solves, each fault state perturbed by
+    ``state_dispersion`` (1-sigma m, m/s, kg); returns throughput figures."""
+    sd = [float(x) for x in state_dispersion]
+    return run_sharded(solve_shard, {"state_dispersion": sd}, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "dataset",
+                       manifest_extra={"state_dispersion": sd} if any(sd) else None)  # undispersed: resumes older datasets
 
 
 def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, scheduler, shard_size: int, config_dir, progress: bool, desc: str,

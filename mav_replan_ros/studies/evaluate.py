@@ -52,7 +52,19 @@ def summarise(out, variants=VARIANTS) -> dict:
         }
         if "latency_s" in t:  # records written before the latency was recorded have none
             res[v] |= latency_summary(np.array(t["latency_s"])[m], {k: np.array(t[k])[m] for k in TIMING_SPLIT})
+        res[v]["cold_agreement"] = _agreement(t, var, v, "cold")
     return res
+
+
+def _agreement(t: dict, var: np.ndarray, v: str, ref: str) -> float | None:
+    """The share of faults solved by both variants on which ``v`` gives ``ref``'s orbit type
+    (None for ``ref`` itself, or without common faults)."""
+    if v == ref:
+        return None
+    idx, types = np.array(t["index"]), np.array(t["orbit_type"])
+    want = dict(zip(idx[var == ref].tolist(), types[var == ref].tolist()))
+    got = [(want[i], k) for i, k in zip(idx[var == v].tolist(), types[var == v].tolist()) if i in want]
+    return float(np.mean([a == b for a, b in got])) if got else None
 
 
 def render(summary: dict) -> str:
@@ -65,7 +77,8 @@ def render(summary: dict) -> str:
                     f"{100 * s['converged']:>5.1f}% {100 * s['verified']:>5.1f}% {100 * s['warm_used']:>8.1f}% {ab:>16} {agree:>18}")
         if "latency_p50_s" in s:
             split.append(f"{v:>9} latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms; median split: "
-                         + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT) + " ms")
+                         + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT) + " ms"
+                         + (f"; orbit types equal the cold start's on {100 * s['cold_agreement']:.1f}%" if s.get("cold_agreement") is not None else ""))
     return "\n".join(rows + split)
 
 

@@ -15,10 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.config.loader import default_config_dir
+from ..core.config.params import load_config
 from ..core.errors import InputError
+from ..core.planning.nominal_track import nominal_track
 from ..core.planning.warmstart import MLP, NeighbourWarmStart
 from .dataset import read_dataset
-from .records import INPUT_COLUMNS
+from .records import DEVIATION_COLUMNS, INPUT_COLUMNS
 
 OUTPUT_COLUMNS = ("t2f_s", "t3f_s")
 
@@ -33,7 +36,9 @@ def load_training_arrays(data_dir):
     u1 = np.stack(t["u1"].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3)
     u3 = np.stack(t["u3"].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3)
     t1 = t["t1f_s"].to_numpy()[ok]
-    return X, Y, u1, u3, t1, len(ok)
+    names = t.column_names
+    dev = np.stack([t[c].to_numpy() for c in DEVIATION_COLUMNS], axis=1)[ok] if all(c in names for c in DEVIATION_COLUMNS) else np.zeros((len(X), 7))
+    return X, Y, u1, u3, t1, dev, len(ok)
 
 
 def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, batch=128, lr=0.01, hidden=64, progress=True) -> dict:
@@ -41,7 +46,7 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     from torch import nn
 
     t_start = time.perf_counter()
-    X, Y, u1, u3, t1, n_all = load_training_arrays(data_dir)
+    X, Y, u1, u3, t1, dev, n_all = load_training_arrays(data_dir)
     rng = np.random.default_rng(seed)
     perm = rng.permutation(len(X))
     n_test = max(1, len(X) // 10)
@@ -93,8 +98,10 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     model.save(out)
     if neighbours_out:
+        dispersed = bool(np.all(dev.std(axis=0) > 0.0))
         NeighbourWarmStart.save(neighbours_out, X[tr], Y[tr, 0] - t1[tr], Y[tr, 1] - Y[tr, 0], u1[tr], u3[tr], degree=15,
-                                meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": len(tr)})
+                                meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": len(tr), "state_dispersed": dispersed},
+                                dev=dev[tr] if dispersed else None, track=nominal_track(load_config(default_config_dir())) if dispersed else None)
     if figure:
         error_histograms(err, figure)
     Path(str(out) + ".json").write_text(json.dumps(report, indent=1))

@@ -21,8 +21,10 @@ def _solvers(config_dir):
     return _cache[key]
 
 
-def solve_shard(config_dir, indices, faults) -> list[dict]:
-    """SJTR (cold start) on faults [(t_fail, eta)]; one record each (see records.plan_record)."""
+def solve_shard(config_dir, indices, faults, state_dispersion=(0.0, 0.0, 0.0)) -> list[dict]:
+    """SJTR (cold start) on faults [(t_fail, eta)], each state perturbed by ``state_dispersion``
+    (:func:`disperse_state`); one record each (see records.plan_record), with the state's
+    deviation from the nominal."""
     from ..core.planning.inputs import fault_from_nominal
     from ..core.planning.plan import replan
     from .records import plan_record
@@ -30,22 +32,38 @@ def solve_shard(config_dir, indices, faults) -> list[dict]:
     cfg, solver = _solvers(config_dir)
     out = []
     for i, (t, e) in zip(indices, faults):
-        plan = replan(cfg, fault_from_nominal(cfg, float(t), float(e)), solver=solver)
-        out.append(plan_record(plan, int(i)))
+        nominal = fault_from_nominal(cfg, float(t), float(e))
+        fault = disperse_state(cfg, nominal, int(i), state_dispersion)
+        out.append(plan_record(replan(cfg, fault, solver=solver), int(i), nominal))
     return out
 
 
-def disperse_state(fault: FaultState, index: int, sigmas) -> FaultState:
+def disperse_state(cfg, fault: FaultState, index: int, sigmas) -> FaultState:
     """``fault`` with its state perturbed by normal errors of 1 sigma ``sigmas`` = (position m
     per axis, velocity m/s per axis, mass kg), drawn from a generator seeded by the fault's index
-    and values (the same perturbation for the same fault in every variant and run)."""
+    and values (the same perturbation for the same fault in every variant and run).
+
+    An error that would make the state impossible is mirrored: a position error that would put
+    it below the surface (a fault in the first seconds) has its radial part turned upwards, a mass
+    error that would leave less than stage 1's burn-out mass (a fault in the last tenths of a
+    second) is added instead of subtracted, and one that would exceed the lift-off mass (on the
+    pad) is subtracted.
+    """
     from dataclasses import replace
 
     sr, sv, sm = (float(x) for x in sigmas)
     if sr == sv == sm == 0.0:
         return fault
     rng = np.random.default_rng([int(index), round(fault.t * 1e6), round(fault.eta * 1e6)])
-    return replace(fault, r=fault.r + rng.normal(0.0, sr, 3), v=fault.v + rng.normal(0.0, sv, 3), m=float(fault.m + rng.normal(0.0, sm)))
+    dr, dv, dm = rng.normal(0.0, sr, 3), rng.normal(0.0, sv, 3), float(rng.normal(0.0, sm))
+    if np.linalg.norm(fault.r + dr) < cfg.mars.radius:
+        up = fault.r / np.linalg.norm(fault.r)
+        dr -= 2.0 * min(float(dr @ up), 0.0) * up
+    if fault.phase == "ascent" and fault.m + dm < cfg.vehicle.stage1_burnout_mass:
+        dm = abs(dm)
+    if fault.m + dm > cfg.vehicle.liftoff_mass:
+        dm = -abs(dm)
+    return replace(fault, r=fault.r + dr, v=fault.v + dv, m=float(fault.m + dm))
 
 
 def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, baseline_upto, state_dispersion=(0.0, 0.0, 0.0)) -> list[dict]:
@@ -64,7 +82,7 @@ def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, bas
     starts = _cache[key]
     out = []
     for i, (t, e) in zip(indices, faults):
-        fault = disperse_state(fault_from_nominal(cfg, float(t), float(e)), int(i), state_dispersion)
+        fault = disperse_state(cfg, fault_from_nominal(cfg, float(t), float(e)), int(i), state_dispersion)
         general_type = ""
         if i < baseline_upto:
             gk = ("general", str(config_dir))

@@ -15,6 +15,7 @@ collects the direct effects; one adjoint solve K^T L = W^T (six right-hand sides
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,35 +72,43 @@ def propagate_phase(
     tol: float = 1e-12,
     max_iter: int = 200,
 ) -> PhaseSolution:
-    """Solve the discrete Picard fixed point of one phase (eq. 24-26)."""
+    """Solve the discrete Picard fixed point of one phase (eq. 24-26).
+
+    R and V are iterated as one stacked [2(N+1), 3] array X = B + [h^2 Q2; h Q] G(X): one
+    product and one convergence test per sweep. The thrust term (eta T / m) u is the same in
+    every sweep (m is known in closed form) and is computed once.
+    """
     tau1 = ops.tau + 1.0
+    n1 = len(tau1)
     m = m0 - mdot * h * tau1
     if np.any(m <= 0.0):
         raise PicardDivergence("mass becomes non-positive within the phase")
-    base_r = r0[None, :] + h * tau1[:, None] * v0[None, :]
-    if guess is None:
-        r, v = base_r.copy(), np.repeat(v0[None, :], len(tau1), axis=0)
-    else:
-        r, v = guess
-    hQ = h * ops.Q
-    h2Q2 = h * h * ops.Q2
+    base = np.concatenate([r0[None, :] + h * tau1[:, None] * v0[None, :], np.broadcast_to(v0, (n1, 3))])
+    x = base.copy() if guess is None else np.concatenate(guess)
+    QQ = np.concatenate([h * h * ops.Q2, h * ops.Q])
+    a_thrust = (thrust / m)[:, None] * u if thrust else None
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        return _picard(ops, model, r0, v0, u, h, thrust, mdot, m, r, v, base_r, hQ, h2Q2, tol, max_iter)
+        return _picard(model, u, h, thrust, mdot, m, x, base, QQ, a_thrust, tol, max_iter)
 
 
-def _picard(ops, model, r0, v0, u, h, thrust, mdot, m, r, v, base_r, hQ, h2Q2, tol, max_iter) -> PhaseSolution:
+def _forces(model: Model, x: np.ndarray, m: np.ndarray, a_thrust: np.ndarray | None) -> np.ndarray:
+    """G at the stacked node states x = [R; V]: gravity and drag, plus the fixed thrust term."""
+    n1 = len(m)
+    g = accel(model, x[:n1], x[n1:], None, m, 0.0)
+    return g if a_thrust is None else g + a_thrust
+
+
+def _picard(model, u, h, thrust, mdot, m, x, base, QQ, a_thrust, tol, max_iter) -> PhaseSolution:
+    n1 = len(m)
     err = np.inf
     for it in range(1, max_iter + 1):
-        g = accel(model, r, v, u, m, thrust)
-        v_new = v0[None, :] + hQ @ g
-        r_new = base_r + h2Q2 @ g
-        err = max(np.max(np.abs(r_new - r)), np.max(np.abs(v_new - v)))
-        r, v = r_new, v_new
-        if not np.isfinite(err):
+        x_new = base + QQ @ _forces(model, x, m, a_thrust)
+        err = float(np.max(np.abs(x_new - x)))
+        x = x_new
+        if not math.isfinite(err):
             break
         if err < tol:
-            g = accel(model, r, v, u, m, thrust)
-            return PhaseSolution(r, v, m, u, h, g, thrust, mdot, it)
+            return PhaseSolution(x[:n1], x[n1:], m, u, h, _forces(model, x, m, a_thrust), thrust, mdot, it)
     raise PicardDivergence(f"Picard iteration did not converge in {max_iter} sweeps (last change {err:.3g})")
 
 
@@ -157,12 +166,13 @@ def _adjoint(Gr, Gv, h2Q2, hQ, W, tol: float = 1e-13, max_iter: int = 60) -> np.
     """
     n1 = Gr.shape[0]
     w = np.transpose(W, (1, 2, 0))  # [j, b, o]
+    # (M^T L)[j, b, o] = sum_i (h2Q2[i, j] (Gr[i]^T L[i])[b, o] + hQ[i, j] (Gv[i]^T L[i])[b, o]):
+    # both node products in one batched product, both sums in one [N+1, 2(N+1)] product
+    GT = np.stack([Gr, Gv]).transpose(0, 1, 3, 2)  # [2, i, b, a]
+    QT = np.concatenate([h2Q2.T, hQ.T], axis=1)
     L = w.copy()
     for _ in range(max_iter):
-        # (M^T L)[j, b, o] = sum_i (h2Q2[i, j] (Gr[i]^T L[i])[b, o] + hQ[i, j] (Gv[i]^T L[i])[b, o])
-        yr = np.einsum("iab,iao->ibo", Gr, L).reshape(n1, 18)
-        yv = np.einsum("iab,iao->ibo", Gv, L).reshape(n1, 18)
-        L_new = w + (h2Q2.T @ yr + hQ.T @ yv).reshape(n1, 3, 6)
+        L_new = w + (QT @ (GT @ L).reshape(2 * n1, 18)).reshape(n1, 3, 6)
         change = np.max(np.abs(L_new - L))
         L = L_new
         if change <= tol * max(1.0, np.max(np.abs(L))):

@@ -242,7 +242,8 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     recorded in ``plan.extra['warm_start']``. From a coast or stage-2 state pass ``guess``
     (:func:`.previous_plan.guess_from_plan`) or take the cold start. The time spent on the guess
     counts in the solve time. A C decision whose orbit is not circular is rescued by a P2 solve
-    (:func:`.rescue.circularise`), so C always means a circular orbit above the safe altitude.
+    (:func:`.rescue.circularise`, from the warm start's guess when there is one), so C always
+    means a circular orbit above the safe altitude.
 
     ``plan.latency`` is the wall time of this call (the request to the verified plan), and
     ``plan.extra['timing']`` its split: the warm start's guess, the SCP build and conic time and
@@ -263,9 +264,11 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     solver = solver or SJTRSolver(cfg)
     t0 = time.perf_counter()
     info = None
+    table_guess = None  # a warm start's guess, P2's start too should SJTR decide C (see circularise)
     if guess is None and warm_start is not None:
         if fault.phase == "ascent":
             guess, info = make_guess(warm_start, PhaseSetup.build(cfg, fault), solver.ops)
+            table_guess = guess
         else:
             info = {"method": warm_start.name, "used": False, "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones"}
     t_guess = time.perf_counter() - t0
@@ -277,10 +280,11 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
         first = plan
         plan = result_to_plan(cfg, solver.solve(fault, guess=None))
         plan.solve_time += first.solve_time
+        table_guess = None
         info = {"method": info["method"], "used": False, "reason": f"its guess did not propagate ({first.message}): cold start"}
     plan.solve_time += t_guess
     plan.extra["warm_start"] = info
-    out = circularise(cfg, plan, p2_for(solver))
+    out = circularise(cfg, plan, p2_for(solver), table_guess)
     out.latency = time.perf_counter() - t_request
     solved = [plan] if out is plan else [plan, out]  # a rescued plan: the SJTR solve, then P2
     out.extra["timing"] = _timing(

@@ -13,6 +13,7 @@ a :class:`FlightStopped` that says which limit and when.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -87,6 +88,23 @@ class BurnPhase:
         n = np.linalg.norm(d, axis=1, keepdims=True)
         return d / np.where(n > 0, n, 1.0)
 
+    def direction_at(self, t: float) -> np.ndarray:
+        """:meth:`direction` at one time -> [3]: the same interpolant in a third of the time (the
+        integrators' right-hand side calls it at every stage)."""
+        if self.u is None:
+            return np.zeros(3)
+        ops = cheb_ops(len(self.u) - 1)
+        span = self.tf - self.t0
+        tau = min(max(2.0 * (t - self.t0) / span - 1.0, -1.0), 1.0) if span > 0 else -1.0
+        diff = tau - ops.tau
+        if diff.all():
+            k = ops.bary_w / diff
+            d = (k @ self.u) / k.sum()
+        else:
+            d = self.u[int(np.argmin(np.abs(diff)))]
+        n = math.sqrt(float(d @ d))
+        return d / n if n > 0 else d
+
 
 # The integrators a flight may use (scipy's explicit Runge-Kutta pairs, both independent of the
 # MCPI), by the name solver.yaml ``verification.method`` gives.
@@ -148,7 +166,7 @@ def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: floa
     """``method`` on [ph.t0, tf] from x, step by step (the steps solve_ivp takes) within ``bounds``."""
 
     def rhs(t, y):
-        return state_derivative(model, t, y, ph.direction(t)[0], ph.thrust, ph.mdot)
+        return state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot)
 
     ode = INTEGRATORS[method](rhs, ph.t0, x, tf, rtol=rtol, atol=atol)
     while ode.status == "running":

@@ -10,8 +10,10 @@ circular at 284.0 km on case 3. The rescued plan is decided on its verified orbi
 
 Measured: 31 P2 iterations on case 3 from the SJTR plan against 47 from the cold guess, and on
 12 sampled faults that SJTR decides C a median of 33 against 40, ending on the cold P2's orbit
-within 0.03 km. P2 leaves the
-plane free, so its orbit may reach the target altitude: then the rescue is B.
+within 0.03 km. A warm replan's own close guess is a better start still: the neighbour table
+holds circularised plans, so on 8 dispersed C faults (300 m, 3 m/s, 0.5 kg) P2 took 3-33
+iterations from it against 12-50 from the SJTR plan, to the same orbit within 0.01 km. P2 leaves
+the plane free, so its orbit may reach the target altitude: then the rescue is B.
 """
 from __future__ import annotations
 
@@ -71,8 +73,10 @@ def plan_guess(plan: Plan, ps: PhaseSetup) -> Guess:
     return Guess(u1=ascent.u if ascent is not None else None, u3=orbit.u, t2=(orbit.t0 - t0) / unit, t3=(orbit.tf - t0) / unit, close=True)
 
 
-def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None) -> Plan:
-    """``plan`` itself when it needs no rescue (:func:`needs_circularising`); else the P2 rescue.
+def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, guess: Guess | None = None) -> Plan:
+    """``plan`` itself when it needs no rescue (:func:`needs_circularising`); else the P2 rescue,
+    started from ``guess`` when it is a close one (a warm start's: the neighbour table holds
+    circularised plans, the plan in force of a C flight is one), else from the SJTR plan.
 
     The rescued plan carries the decision on its verified orbit: C when circular with its perigee
     at or above the safe altitude, B when P2's highest circular orbit reaches the target altitude
@@ -84,7 +88,8 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None) ->
         return plan
     t0 = time.perf_counter()
     solver = solver_p2 or p2_solver(cfg)
-    guess = plan_guess(plan, PhaseSetup.build(cfg, plan.fault))
+    if guess is None or not guess.close:
+        guess = plan_guess(plan, PhaseSetup.build(cfg, plan.fault))
     rescue = result_to_plan(cfg, solver.solve(plan.fault, guess=guess), method=plan.method)
     # the baseline's feasibility rule: a verified plan meeting the conditions is a certificate,
     # whether or not the SCP reached its convergence test (see baseline.py)

@@ -60,7 +60,7 @@ def sample_flight(model: Model, x0: np.ndarray, phases: list[BurnPhase], n: int 
             continue
 
         def rhs(t, y, ph=ph):
-            return state_derivative(model, t, y, ph.direction(t)[0], ph.thrust, ph.mdot)
+            return state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot)
 
         ode = RK45(rhs, ph.t0, x, ph.tf, rtol=rtol, atol=atol)
         k = 1  # times[0] is the phase start, taken above

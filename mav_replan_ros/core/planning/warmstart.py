@@ -21,6 +21,7 @@ import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import chebyshev as C
@@ -29,11 +30,13 @@ from ..mcpi.chebyshev import ChebOps
 from ..scp.guess import Guess, cold_guess
 from ..scp.problem import PhaseSetup
 from .data_files import DATA_DIR
+from .nominal_track import NominalTrack
 
 log = logging.getLogger("mav_replan_ros.warmstart")
 MODEL_FORMAT = 1
 DEFAULT_MODEL = DATA_DIR / "warmstart_network.npz"
 DEFAULT_NEIGHBOURS = DATA_DIR / "warmstart_neighbours.npz"
+STATE_FIT_K = 32  # neighbours of a fit linear in (t_fail, eta) and the 7 state deviations (10 unknowns)
 
 
 def fault_features(ps: PhaseSetup) -> np.ndarray:
@@ -185,28 +188,42 @@ class NeighbourWarmStart:
                 self.burn = z["burn_s"]
                 self.c1 = z["u1_cheb"].astype(float)
                 self.c3 = z["u3_cheb"].astype(float)
+                # a table solved on dispersed states (dataset --state-dispersion) also holds each
+                # entry's deviation from the nominal and the nominal itself (older tables: neither)
+                self.dev = z["dev"].astype(float) if "dev" in z.files else None
+                self.track = NominalTrack.from_arrays(z) if "nominal_x" in z.files else None
             from scipy.spatial import cKDTree
 
             self.mean = self.x.mean(axis=0)
             self.std = self.x.std(axis=0) + 1e-12
             self.x_min, self.x_max = self.x.min(axis=0), self.x.max(axis=0)
+            if self.dev is not None:
+                self.dev_scale = self.dev.std(axis=0)
+                if self.track is None or not np.all(self.dev_scale > 0.0):
+                    self.dev = None  # undispersed, or no nominal to measure a query against
             # the solution is a function of (t_fail, eta): neighbours and fit in those two z-scores
             self.z = (self.x[:, 7:9] - self.mean[7:9]) / self.std[7:9]
             self.tree = cKDTree(self.z)
             self.k = min(self.k, len(self.x))
+            self.k_state = min(max(self.k, STATE_FIT_K), len(self.x))
         except FileNotFoundError:
             self.error = f"warm-start neighbour table {self.path} not found"
         except (ValueError, KeyError, OSError) as exc:
             self.error = f"warm-start neighbour table {self.path} unusable: {exc}"
 
     @staticmethod
-    def save(path: str | Path, x, coast, burn, u1_nodes, u3_nodes, degree: int, meta: dict) -> None:
+    def save(path: str | Path, x, coast, burn, u1_nodes, u3_nodes, degree: int, meta: dict, dev=None, track: NominalTrack | None = None) -> None:
+        """Write a table; ``dev`` [n, 7] (each entry's deviation from the nominal, SI) and
+        ``track`` (that nominal) make the fit linear in the query state's deviation too."""
         c1 = np.stack([chebyshev_compress(u, degree) for u in u1_nodes]).astype(np.float32)
         c3 = np.stack([chebyshev_compress(u, degree) for u in u3_nodes]).astype(np.float32)
+        arrays: dict[str, Any] = {"meta": np.array(json.dumps(dict(meta, format=MODEL_FORMAT, degree=degree))), "x": np.asarray(x, float),
+                                  "coast_s": np.asarray(coast, float), "burn_s": np.asarray(burn, float), "u1_cheb": c1, "u3_cheb": c3}
+        if dev is not None and track is not None:
+            arrays |= {"dev": np.asarray(dev, np.float32), **track.arrays()}
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez_compressed(tmp, meta=np.array(json.dumps(dict(meta, format=MODEL_FORMAT, degree=degree))), x=np.asarray(x, float),
-                            coast_s=np.asarray(coast, float), burn_s=np.asarray(burn, float), u1_cheb=c1, u3_cheb=c3)
+        np.savez_compressed(tmp, **arrays)
         tmp.replace(path)
 
     def guess(self, ps: PhaseSetup, ops: ChebOps) -> tuple[Guess | None, str]:
@@ -218,7 +235,8 @@ class NeighbourWarmStart:
         span = (self.x_max - self.x_min)[7:9]
         if np.any(x[7:9] < self.x_min[7:9] - 0.02 * span) or np.any(x[7:9] > self.x_max[7:9] + 0.02 * span):
             return None, f"(t_fail, eta) = ({x[7]:.2f} s, {x[8]:.3f}) outside the range of the neighbour table"
-        coast, burn_s, c1, c3 = self.fit(x[7:9])
+        dev = self.track.deviation(ps.fault) if self.dev is not None and self.track is not None else None
+        coast, burn_s, c1, c3 = self.fit(x[7:9], dev)
         sc = ps.scale
         # the table's ascent runs from t_fail to burn-out; this replan's from its own start t0 >=
         # t_fail to the same burn-out (the propellant flow since the fault is the same): its CGL
@@ -234,26 +252,34 @@ class NeighbourWarmStart:
         t2, t3 = feasible_times(ps, ps.t1 + coast / sc.time, burn_s / sc.time)
         return Guess(u1=u1 / n1, u3=u3 / n3, t2=t2, t3=t3, close=True), ""
 
-    def fit(self, te: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
-        """(coast s, burn s, ascent and orbit-burn Chebyshev coefficients) at (t_fail s, eta).
+    def fit(self, te: np.ndarray, dev: np.ndarray | None = None) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """(coast s, burn s, ascent and orbit-burn Chebyshev coefficients) at (t_fail s, eta) and,
+        for a table solved on dispersed states, the query's deviation ``dev`` [7] from the nominal.
 
-        Locally weighted linear regression over the k nearest table entries in z-scored
-        (t_fail, eta), tricube weights on the distance: exact for data linear in the two inputs,
-        so the guess follows the solution between table points instead of jumping to the nearest.
-        Falls back to the nearest entry when the neighbourhood is degenerate.
+        Locally weighted linear regression over the nearest table entries in z-scored
+        (t_fail, eta), tricube weights on that distance: exact for data linear in the inputs, so
+        the guess follows the solution between table points instead of jumping to the nearest.
+        With ``dev``, the regression is also linear in the entries' deviations less the query's
+        (scaled by their spread), over ``STATE_FIT_K`` entries: the table's own first-order answer
+        to "how does the solution move with the state". Falls back to the nearest entry when the
+        neighbourhood is degenerate.
         """
         assert self.tree is not None
+        use_dev = dev is not None and self.dev is not None
         zq = (te - self.mean[7:9]) / self.std[7:9]
-        d, idx = self.tree.query(zq, k=self.k)
+        d, idx = self.tree.query(zq, k=self.k_state if use_dev else self.k)
         idx = np.atleast_1d(idx)
         d = np.atleast_1d(d)
         nc1 = self.c1[0].size
         Y = np.concatenate([self.coast[idx, None], self.burn[idx, None], self.c1[idx].reshape(len(idx), -1), self.c3[idx].reshape(len(idx), -1)], axis=1)
         y = Y[0]
-        if len(idx) >= 4:
+        columns = [np.ones((len(idx), 1)), self.z[idx] - zq]
+        if dev is not None and self.dev is not None:
+            columns.append((self.dev[idx] - dev) / self.dev_scale)
+        A = np.concatenate(columns, axis=1)
+        if len(idx) >= (2 * A.shape[1] if use_dev else 4):
             h = 1.0001 * float(d.max()) + 1e-12
             w = (1.0 - (d / h) ** 3) ** 3
-            A = np.concatenate([np.ones((len(idx), 1)), self.z[idx] - zq], axis=1)
             M = A.T @ (w[:, None] * A)
             if np.linalg.cond(M) < 1e8:
                 y = np.linalg.solve(M, A.T @ (w[:, None] * Y))[0]
