@@ -30,7 +30,8 @@ def test_bounded_flight_is_the_solve_ivp_flight(cfg):
     f = fault_on_nominal(cfg, 20.0, 0.3)
     ph = BurnPhase.ascent(cfg, f.t, f.t + 60.0, f.eta, _up(f))
     model = Model.from_mars(cfg.mars)
-    ref = solve_ivp(lambda t, y: state_derivative(model, t, y, ph.direction(t)[0], ph.thrust, ph.mdot), (ph.t0, ph.tf), _state(f), method="DOP853", rtol=1e-11, atol=ATOL)
+    # the same right-hand side (direction_at agrees with direction to rounding: test below)
+    ref = solve_ivp(lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot), (ph.t0, ph.tf), _state(f), method="DOP853", rtol=1e-11, atol=ATOL)
     assert np.array_equal(fly(model, _state(f), [ph])[-1], ref.y[:, -1])
 
 
@@ -91,4 +92,4 @@ def test_direction_at_one_time_is_the_interpolant(rng):
     times = np.concatenate([rng.uniform(5.0, 65.0, 50), ph.node_times()])  # outside, inside, on the nodes
     for t in times:
         np.testing.assert_allclose(ph.direction_at(float(t)), ph.direction(t)[0], rtol=0, atol=1e-14)
-    assert not BurnPhase.coast(0.0, 5.0).direction_at(1.0).any()
+    assert BurnPhase.coast(0.0, 5.0).direction_at(1.0) == (0.0, 0.0, 0.0)

@@ -153,14 +153,18 @@ def accel_one(model: Model, r, v, u, m: float, thrust: float, density_scale: flo
     the simulator and the verification integrate one state at a time, where numpy's per-call
     overhead is most of :func:`accel`'s cost (measured here: about 5x slower for one state).
     """
-    x, y, z = float(r[0]), float(r[1]), float(r[2])
-    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    return np.array(_accel_floats(model, float(r[0]), float(r[1]), float(r[2]), float(v[0]), float(v[1]), float(v[2]),
+                                  float(u[0]), float(u[1]), float(u[2]), m, thrust, density_scale))
+
+
+def _accel_floats(model: Model, x, y, z, vx, vy, vz, ux, uy, uz, m: float, thrust: float, density_scale: float) -> tuple[float, float, float]:
+    """:func:`accel_one` on plain numbers: (ax, ay, az)."""
     rn = math.sqrt(x * x + y * y + z * z)
     g = -model.mu / (rn * rn * rn)
     ax, ay, az = g * x, g * y, g * z
     if thrust:
         k = thrust / m
-        ax, ay, az = ax + k * float(u[0]), ay + k * float(u[1]), az + k * float(u[2])
+        ax, ay, az = ax + k * ux, ay + k * uy, az + k * uz
     h = rn - model.radius
     if model.rho0 > 0.0 and h < model.h_top:
         rho = model.rho0 * math.exp(-h / model.h0)
@@ -169,7 +173,7 @@ def accel_one(model: Model, r, v, u, m: float, thrust: float, density_scale: flo
         wx, wy, wz = vx + model.omega * y, vy - model.omega * x, vz  # relative_velocity
         d = 0.5 * model.cda * density_scale * rho * math.sqrt(wx * wx + wy * wy + wz * wz) / m
         ax, ay, az = ax - d * wx, ay - d * wy, az - d * wz
-    return np.array([ax, ay, az])
+    return ax, ay, az
 
 
 def _density_only(model: Model, h: np.ndarray) -> np.ndarray:
@@ -214,5 +218,5 @@ def accel_jacobians(model: Model, r, v, u, m, thrust):
 
 def state_derivative(model: Model, t: float, x: np.ndarray, u: np.ndarray, thrust: float, mdot: float) -> np.ndarray:
     """Full 7-state derivative [r', v', m'] for one state (eq. 3-5), used by the integrators."""
-    a = accel_one(model, x[0:3], x[3:6], u, float(x[6]), thrust)
-    return np.concatenate([x[3:6], a, [-mdot]])
+    r0, r1, r2, v0, v1, v2, m = x.tolist()
+    return np.array([v0, v1, v2, *_accel_floats(model, r0, r1, r2, v0, v1, v2, *u, m, thrust, 1.0), -mdot])

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.integrate import DOP853, RK45
@@ -88,22 +89,28 @@ class BurnPhase:
         n = np.linalg.norm(d, axis=1, keepdims=True)
         return d / np.where(n > 0, n, 1.0)
 
-    def direction_at(self, t: float) -> np.ndarray:
-        """:meth:`direction` at one time -> [3]: the same interpolant in a third of the time (the
-        integrators' right-hand side calls it at every stage)."""
+    def direction_at(self, t: float) -> tuple[float, float, float]:
+        """:meth:`direction` at one time, as plain numbers: the same interpolant in a fifth of
+        the time (the integrators' right-hand side calls it at every stage)."""
         if self.u is None:
-            return np.zeros(3)
-        ops = cheb_ops(len(self.u) - 1)
-        span = self.tf - self.t0
-        tau = min(max(2.0 * (t - self.t0) / span - 1.0, -1.0), 1.0) if span > 0 else -1.0
-        diff = tau - ops.tau
-        if diff.all():
-            k = ops.bary_w / diff
-            d = (k @ self.u) / k.sum()
+            return 0.0, 0.0, 0.0
+        tau = min(max(2.0 * (t - self.t0) / (self.tf - self.t0) - 1.0, -1.0), 1.0) if self.tf > self.t0 else -1.0
+        nodes, weights, values = self._barycentric
+        diff = tau - nodes
+        if tau == -1.0 or tau == 1.0 or not diff.all():  # on a node (the phase's ends, or by chance)
+            dx, dy, dz = self.u[int(np.argmin(np.abs(diff)))].tolist()
         else:
-            d = self.u[int(np.argmin(np.abs(diff)))]
-        n = math.sqrt(float(d @ d))
-        return d / n if n > 0 else d
+            dx, dy, dz, total = ((weights / diff) @ values).tolist()  # sum_j k_j u_j and sum_j k_j at once
+            dx, dy, dz = dx / total, dy / total, dz / total
+        n = math.sqrt(dx * dx + dy * dy + dz * dz)
+        return (dx / n, dy / n, dz / n) if n > 0 else (dx, dy, dz)
+
+    @cached_property
+    def _barycentric(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(CGL nodes, barycentric weights, [u | 1]) of :meth:`direction_at`."""
+        assert self.u is not None
+        ops = cheb_ops(len(self.u) - 1)
+        return ops.tau, ops.bary_w, np.column_stack([self.u, np.ones(len(self.u))])
 
 
 # The integrators a flight may use (scipy's explicit Runge-Kutta pairs, both independent of the
