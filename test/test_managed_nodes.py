@@ -34,6 +34,9 @@ def test_the_replanner_through_its_lifecycle(ctx):
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS and node.configured
         (warm,) = node.solved  # the warm-up solve, counted as a fault replan
         assert warm.urgent and warm.iterations > 0 and warm.latency_s > 0
+        diag = node.diagnostic_values()  # the latency's split, the warm-up's so far (issue 12 item 1)
+        parts = {k: float(diag[f"latency_{k}_p50_ms"]) for k in ("guess", "build", "conic", "verification", "other")}
+        assert parts["build"] > 0 and parts["conic"] > 0 and parts["verification"] > 0 and sum(parts.values()) <= 1e3 * warm.latency_s * 1.01
         node.sim_rate = 10.0
         assert node.look_ahead(True) >= 1.2 * 10.0 * warm.latency_s * 0.99  # sized on it
         assert not node._timers

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 from dataclasses import replace
 
 import numpy as np
@@ -56,7 +57,7 @@ from ...core.flight.guidance import (
 )
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
-from ...core.planning.plan import Plan
+from ...core.planning.plan import TIMING_SPLIT, Plan
 from ...core.scp.problem import FaultState
 from ...runtime.replan_loop import GraphCycle, NavState, Outcome, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
@@ -67,6 +68,8 @@ from ..provenance import authentic, run_key, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
 from ..runner import spin_node
+
+SPLIT_WINDOW = 50  # the recent plans whose latency split /diagnostics summarises
 
 PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
 
@@ -117,6 +120,7 @@ class ReplannerNode(ManagedNode):
         self.plan_id = 0
         self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
         self.latencies: list[float] = []  # wall seconds of the solves that answered
+        self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # their plans' latency split (plan contract ``timing``), the warm-up's too
         self.solved: list[Solved] = []  # the same, with their iterations and kind (the look-ahead's rule)
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
@@ -146,6 +150,7 @@ class ReplannerNode(ManagedNode):
             return
         latency = time.perf_counter() - t0
         self.solved.append(Solved.of(plan, latency, urgent=True))
+        self.splits.append(plan.extra.get("timing", {}))
         self.get_logger().info(f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
                                f"a fault replan is now expected to take {expected_latency(self.solved, True, self.expected_solve_s):.3f} s")
 
@@ -294,6 +299,7 @@ class ReplannerNode(ManagedNode):
         if out.plan is not None:
             self.latencies.append(out.latency_s)
             self.solved.append(Solved.of(out.plan, out.latency_s, out.request.urgent))
+            self.splits.append(out.plan.extra.get("timing", {}))
         cyc = self.loop.cycle
         plan = out.plan
         if out.failure or plan is None:
@@ -323,12 +329,18 @@ class ReplannerNode(ManagedNode):
         vals: dict[str, object] = {**self.counters, **{f"solves_{k}": v for k, v in self.loop.counters.items()}}
         vals |= {"replans": cyc.replans, "failed_replans": cyc.failed_replans, "cold_starts": cyc.cold_starts, "held": cyc.held,
                  "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,
-                 "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}",
+                 "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}", **self._split_medians(),
                  "plan_id": self.plan_id, "decided": cyc.decided} | {f"action_{k}": v for k, v in self.action.counters.items()}
         if self.plan is not None:  # plan_from_t_s: the navigation state's time the plan in force was asked for at
             vals |= {"iterations": self.plan.iterations, "status": self.plan.status, "orbit_type": self.plan.orbit_type,
                      "plan_from_t_s": f"{self.plan_from_t:.3f}"}
         return vals
+
+    def _split_medians(self) -> dict[str, str]:
+        """The median of each part of the recent plans' latency split (guess, build, conic,
+        verification, other), ``latency_<part>_p50_ms``; nan before the first plan."""
+        return {f"latency_{k[:-2]}_p50_ms": f"{1e3 * float(np.median([t.get(k, np.nan) for t in self.splits])) if self.splits else np.nan:.2f}"
+                for k in TIMING_SPLIT}
 
     def _diag(self, level: int, message: str) -> None:
         arr = DiagnosticArray()
