@@ -56,6 +56,24 @@ def test_other_arguments_refuse_the_directory(tiny):
     out, _ = tiny
     with pytest.raises(InputError, match="other settings"):
         generate(6, 12, out, workers=1, shard_size=2, progress=False)
+    with pytest.raises(InputError, match="state_dispersion"):  # undispersed shards never mix with dispersed ones
+        generate(6, 11, out, workers=1, shard_size=2, progress=False, state_dispersion=(300.0, 3.0, 0.5))
+
+
+def test_a_dataset_from_before_state_dispersion_still_resumes_and_reads(tiny):
+    """A manifest written before ``--state-dispersion`` existed has no such key: it means none.
+    Undispersed shards carry no deviation columns, so old and new shards read as one table."""
+    import json
+
+    out, _ = tiny
+    m = out / "manifest.json"
+    have = json.loads(m.read_text())
+    try:
+        m.write_text(json.dumps({k: v for k, v in have.items() if k != "state_dispersion"}))
+        assert generate(6, 11, out, workers=1, shard_size=2, progress=False)["solved"] == 0
+    finally:
+        m.write_text(json.dumps(have))
+    assert not any(c.startswith("dev_") for c in read_dataset(out).column_names)
 
 
 @pytest.fixture(scope="module")
@@ -257,6 +275,26 @@ def test_neighbour_fit_on_a_dispersed_table_is_linear_in_the_state_deviation(tmp
         assert coast == pytest.approx(truth(tq, eq, d)[0], abs=1e-6) and burn == pytest.approx(truth(tq, eq, d)[1], abs=1e-6)
         blind = ws.fit(np.array([tq, eq]))[0]  # the (t_fail, eta) fit cannot see the deviation
         assert abs(blind - truth(tq, eq, d)[0]) > 1.0
+
+
+def test_a_table_dispersed_in_some_components_fits_those(tmp_path, rng):
+    """A dataset made with a zero sigma (here the mass) has a constant deviation column: the
+    fit is linear in the others, not dropped."""
+    from mav_replan_ros.core.planning.nominal_track import NominalTrack
+
+    n, degree = 2000, 3
+    t, e = rng.uniform(0, 62, n), rng.uniform(0.15, 0.5, n)
+    dev = rng.normal(size=(n, 7)) * np.array([300.0] * 3 + [3.0] * 3 + [0.0])
+    coast = 100.0 + 2.0 * t + dev[:, 3]
+    tau = cgl_nodes(10)
+    u = np.column_stack([np.ones_like(tau), tau, tau**2])
+    track = NominalTrack(np.linspace(0.0, 62.6, 50), np.zeros((50, 7)), np.zeros((50, 3)), 1.0)
+    NeighbourWarmStart.save(tmp_path / "dev6.npz", np.column_stack([rng.normal(size=(n, 7)), t, e]), coast, coast, [u] * n, [u] * n, degree, {},
+                            dev=dev, track=track)
+    ws = NeighbourWarmStart(tmp_path / "dev6.npz")
+    assert ws.dev is not None and list(ws.dev_cols) == [0, 1, 2, 3, 4, 5]
+    d = np.array([10.0, -20.0, 30.0, 2.5, 0.0, -1.0])
+    assert ws.fit(np.array([30.0, 0.3]), d)[0] == pytest.approx(100.0 + 60.0 + 2.5, abs=1e-6)
 
 
 def test_nominal_track_measures_a_state_against_the_nominal_flown_with_the_fault(cfg):

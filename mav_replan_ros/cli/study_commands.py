@@ -21,7 +21,7 @@ def cmd_dataset(args) -> int:
 def cmd_train(args) -> int:
     from ..studies.training import train
 
-    rep = train(args.data, args.out, neighbours_out=args.neighbours_out, figure=args.figure, epochs=args.epochs, seed=args.seed)
+    rep = train(args.data, args.out, neighbours_out=args.neighbours_out, figure=args.figure, epochs=args.epochs, seed=args.seed, config_dir=args.config)
     print(training_lines(rep, args.out, args.neighbours_out, args.figure))
     return 0
 

@@ -32,11 +32,15 @@ def config_hash(config_dir: Path) -> str:
     return h.hexdigest()[:16]
 
 
+# What a manifest written before a setting existed meant by its absence.
+MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0]}
+
+
 def _manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: Path, extra: dict | None = None) -> dict:
     want = {"n": n, "seed": seed, "shard_size": shard_size, "config_hash": config_hash(config_dir), "format": 1} | (extra or {})
     path = out / MANIFEST
     if path.exists():
-        have = json.loads(path.read_text())
+        have = MANIFEST_DEFAULTS | json.loads(path.read_text())
         diff = {k: (have.get(k), v) for k, v in want.items() if have.get(k) != v}
         if diff:
             raise InputError(f"{out} holds a dataset made with other settings ({', '.join(f'{k}: {a} != {b}' for k, (a, b) in diff.items())}); use another --out")
@@ -96,7 +100,7 @@ def generate(n: int, seed: int, out, workers: int = 2, scheduler: str | None = N
     ``state_dispersion`` (1-sigma m, m/s, kg); returns throughput figures."""
     sd = [float(x) for x in state_dispersion]
     return run_sharded(solve_shard, {"state_dispersion": sd}, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "dataset",
-                       manifest_extra={"state_dispersion": sd} if any(sd) else None)  # undispersed: resumes older datasets
+                       manifest_extra={"state_dispersion": sd})
 
 
 def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, scheduler, shard_size: int, config_dir, progress: bool, desc: str,

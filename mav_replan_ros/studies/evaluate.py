@@ -57,8 +57,8 @@ def summarise(out, variants=VARIANTS) -> dict:
 
 
 def _agreement(t: dict, var: np.ndarray, v: str, ref: str) -> float | None:
-    """The share of faults solved by both variants on which ``v`` gives ``ref``'s orbit type
-    (None for ``ref`` itself, or without common faults)."""
+    """The share of the faults both variants attempted (converged or not) on which ``v`` gives
+    ``ref``'s orbit type (None for ``ref`` itself, or without common faults)."""
     if v == ref:
         return None
     idx, types = np.array(t["index"]), np.array(t["orbit_type"])

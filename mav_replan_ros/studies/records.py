@@ -9,14 +9,14 @@ from ..core.scp.problem import FaultState
 INPUT_COLUMNS = ("rx_m", "ry_m", "rz_m", "vx_mps", "vy_mps", "vz_mps", "m_kg", "t_fail_s", "eta")
 """The network's input alpha = [x_fail (7), t_fail, eta] (paper eq. 32), in this column order."""
 DEVIATION_COLUMNS = ("dev_rx_m", "dev_ry_m", "dev_rz_m", "dev_vx_mps", "dev_vy_mps", "dev_vz_mps", "dev_m_kg")
-"""x_fail less the nominal ascent's state at t_fail (zero unless the dataset disperses states)."""
+"""x_fail less the nominal ascent's state at t_fail (only in datasets that disperse states)."""
 
 
 def plan_record(plan: Plan, index: int, nominal: FaultState | None = None) -> dict:
-    """One dataset row; ``nominal`` is the nominal fault state the plan's was perturbed from."""
+    """One dataset row; ``nominal``: the nominal fault state the plan's was perturbed from, whose
+    deviation (:data:`DEVIATION_COLUMNS`) the row then carries."""
     f = plan.fault
-    ref = nominal or f
-    dev = np.concatenate([f.r - ref.r, f.v - ref.v, [f.m - ref.m]])
+    dev = {} if nominal is None else dict(zip(DEVIATION_COLUMNS, np.concatenate([f.r - nominal.r, f.v - nominal.v, [f.m - nominal.m]]).tolist()))
     ascent, coast, orbit = plan.phases
     v = plan.verification
     o = v.orbit if v is not None else plan.final_orbit
@@ -26,7 +26,7 @@ def plan_record(plan: Plan, index: int, nominal: FaultState | None = None) -> di
         "rx_m": float(f.r[0]), "ry_m": float(f.r[1]), "rz_m": float(f.r[2]),
         "vx_mps": float(f.v[0]), "vy_mps": float(f.v[1]), "vz_mps": float(f.v[2]),
         "m_kg": float(f.m), "t_fail_s": float(f.t_fail), "eta": float(f.eta),
-        **{k: float(d) for k, d in zip(DEVIATION_COLUMNS, dev)},
+        **dev,
         "t1f_s": float(ascent.tf), "t2f_s": float(coast.tf), "t3f_s": float(orbit.tf),
         "orbit_type": plan.orbit_type,
         "status": plan.status,

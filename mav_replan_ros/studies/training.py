@@ -41,7 +41,9 @@ def load_training_arrays(data_dir):
     return X, Y, u1, u3, t1, dev, len(ok)
 
 
-def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, batch=128, lr=0.01, hidden=64, progress=True) -> dict:
+def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, batch=128, lr=0.01, hidden=64, progress=True, config_dir=None) -> dict:
+    """``config_dir``: the configuration the dataset was made with (the nominal a dispersed
+    table measures its queries against); the default config if not given."""
     import torch
     from torch import nn
 
@@ -98,10 +100,10 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     model.save(out)
     if neighbours_out:
-        dispersed = bool(np.all(dev.std(axis=0) > 0.0))
+        dispersed = bool(np.any(dev.std(axis=0) > 0.0))
         NeighbourWarmStart.save(neighbours_out, X[tr], Y[tr, 0] - t1[tr], Y[tr, 1] - Y[tr, 0], u1[tr], u3[tr], degree=15,
                                 meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": len(tr), "state_dispersed": dispersed},
-                                dev=dev[tr] if dispersed else None, track=nominal_track(load_config(default_config_dir())) if dispersed else None)
+                                dev=dev[tr] if dispersed else None, track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None)
     if figure:
         error_histograms(err, figure)
     Path(str(out) + ".json").write_text(json.dumps(report, indent=1))

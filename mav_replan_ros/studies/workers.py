@@ -24,7 +24,8 @@ def _solvers(config_dir):
 def solve_shard(config_dir, indices, faults, state_dispersion=(0.0, 0.0, 0.0)) -> list[dict]:
     """SJTR (cold start) on faults [(t_fail, eta)], each state perturbed by ``state_dispersion``
     (:func:`disperse_state`); one record each (see records.plan_record), with the state's
-    deviation from the nominal."""
+    deviation from the nominal when dispersed (an undispersed dataset keeps the older columns,
+    so that older shards and new ones still read as one table)."""
     from ..core.planning.inputs import fault_from_nominal
     from ..core.planning.plan import replan
     from .records import plan_record
@@ -34,7 +35,7 @@ def solve_shard(config_dir, indices, faults, state_dispersion=(0.0, 0.0, 0.0)) -
     for i, (t, e) in zip(indices, faults):
         nominal = fault_from_nominal(cfg, float(t), float(e))
         fault = disperse_state(cfg, nominal, int(i), state_dispersion)
-        out.append(plan_record(replan(cfg, fault, solver=solver), int(i), nominal))
+        out.append(plan_record(replan(cfg, fault, solver=solver), int(i), nominal if any(state_dispersion) else None))
     return out
 
 

@@ -10,7 +10,8 @@ A replan from a state flown on after the fault (the closed loop's look-ahead) is
 the nominal flown on with the fault's thrust: to first order in the time since the fault, the
 lost thrust (1 - eta) T1 along the nominal direction takes (1 - eta) a_T dt from the velocity
 and half that times dt from the position, and the lower mass flow leaves (1 - eta) mdot dt of
-propellant on board.
+propellant on board. The deviation found is referred back to t_fail (to first order: the
+position less the velocity deviation times dt), where the table's entries hold theirs.
 """
 from __future__ import annotations
 
@@ -40,7 +41,10 @@ class NominalTrack:
 
     def deviation(self, fault: FaultState) -> np.ndarray | None:
         """[r, v, m] of ``fault`` less the nominal flown to ``fault.t`` with stage 1 at ``fault.eta``
-        since ``fault.t_fail`` [7] (SI); None outside the tabulated ascent."""
+        since ``fault.t_fail``, referred back to t_fail (the table's entries hold their deviation
+        at t_fail: a velocity deviation dv has moved the position by dv dt since), [7] SI. None
+        outside the tabulated ascent, i.e. after the nominal burn-out (a degraded stage 1 burns
+        longer; such a replan takes the (t_fail, eta) fit)."""
         if not (self.t[0] <= fault.t_fail <= fault.t <= self.t[-1]):
             return None
         dt = fault.t - fault.t_fail
@@ -50,7 +54,9 @@ class NominalTrack:
         ref[3:6] -= lost * a * dt
         ref[0:3] -= 0.5 * lost * a * dt * dt
         ref[6] += lost * self.mdot * dt
-        return np.concatenate([fault.r, fault.v, [fault.m]]) - ref
+        dev = np.concatenate([fault.r, fault.v, [fault.m]]) - ref
+        dev[0:3] -= dev[3:6] * dt
+        return dev
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The track as named arrays (stored in the warm-start table's ``.npz``)."""

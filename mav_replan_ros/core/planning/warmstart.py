@@ -6,7 +6,8 @@
   inference needs no torch. Controls are the cold-start ones.
 - :class:`NeighbourWarmStart`: the solved faults of a dataset nearest in (t_fail, eta) give the
   whole guess: coast and burn durations and thrust-direction profiles, by a locally weighted
-  linear fit over the k nearest (k = 1: the nearest one as it is). Profiles are kept as truncated
+  linear fit over the k nearest (k = 1: the nearest one as it is) -- for a table solved on
+  dispersed states, over max(k, STATE_FIT_K) and linear in the state's deviation too. Profiles are kept as truncated
   Chebyshev series per burn (they are smooth), so a 10 000-fault table is a few MB, and the fit
   is linear in the coefficients. A replan from a state after the fault (the closed loop's
   look-ahead) takes the tail of the ascent profile from the replan time on.
@@ -36,7 +37,7 @@ log = logging.getLogger("mav_replan_ros.warmstart")
 MODEL_FORMAT = 1
 DEFAULT_MODEL = DATA_DIR / "warmstart_network.npz"
 DEFAULT_NEIGHBOURS = DATA_DIR / "warmstart_neighbours.npz"
-STATE_FIT_K = 32  # neighbours of a fit linear in (t_fail, eta) and the 7 state deviations (10 unknowns)
+STATE_FIT_K = 32  # neighbours (at least) of a fit linear in (t_fail, eta) and the 7 state deviations (10 unknowns)
 
 
 def fault_features(ps: PhaseSetup) -> np.ndarray:
@@ -198,9 +199,10 @@ class NeighbourWarmStart:
             self.std = self.x.std(axis=0) + 1e-12
             self.x_min, self.x_max = self.x.min(axis=0), self.x.max(axis=0)
             if self.dev is not None:
-                self.dev_scale = self.dev.std(axis=0)
-                if self.track is None or not np.all(self.dev_scale > 0.0):
-                    self.dev = None  # undispersed, or no nominal to measure a query against
+                # the deviations the dataset dispersed (a zero sigma leaves its column constant)
+                self.dev_cols = np.flatnonzero(self.dev.std(axis=0) > 0.0)
+                self.dev = self.dev[:, self.dev_cols] if self.track is not None and self.dev_cols.size else None
+                self.dev_scale = self.dev.std(axis=0) if self.dev is not None else None
             # the solution is a function of (t_fail, eta): neighbours and fit in those two z-scores
             self.z = (self.x[:, 7:9] - self.mean[7:9]) / self.std[7:9]
             self.tree = cKDTree(self.z)
@@ -236,7 +238,7 @@ class NeighbourWarmStart:
         if np.any(x[7:9] < self.x_min[7:9] - 0.02 * span) or np.any(x[7:9] > self.x_max[7:9] + 0.02 * span):
             return None, f"(t_fail, eta) = ({x[7]:.2f} s, {x[8]:.3f}) outside the range of the neighbour table"
         dev = self.track.deviation(ps.fault) if self.dev is not None and self.track is not None else None
-        coast, burn_s, c1, c3 = self.fit(x[7:9], dev)
+        coast, burn_s, c1, c3 = self.fit(x[7:9], dev[self.dev_cols] if dev is not None else None)
         sc = ps.scale
         # the table's ascent runs from t_fail to burn-out; this replan's from its own start t0 >=
         # t_fail to the same burn-out (the propellant flow since the fault is the same): its CGL
@@ -254,7 +256,8 @@ class NeighbourWarmStart:
 
     def fit(self, te: np.ndarray, dev: np.ndarray | None = None) -> tuple[float, float, np.ndarray, np.ndarray]:
         """(coast s, burn s, ascent and orbit-burn Chebyshev coefficients) at (t_fail s, eta) and,
-        for a table solved on dispersed states, the query's deviation ``dev`` [7] from the nominal.
+        for a table solved on dispersed states, the query's deviation ``dev`` from the nominal (the
+        table's dispersed components, ``dev_cols`` of the 7).
 
         Locally weighted linear regression over the nearest table entries in z-scored
         (t_fail, eta), tricube weights on that distance: exact for data linear in the inputs, so
