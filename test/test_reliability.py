@@ -410,8 +410,9 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
         os.kill(proc.pid, getattr(signal, how))
         t0 = time.perf_counter()
         assert spin_until(ex, lambda: sim.replanner_alive is False, timeout=10)
-        # visible within the lease plus DDS slack: 3.0 s measured under the suite's two xdist workers
-        assert time.perf_counter() - t0 <= LIVELINESS_LEASE_S + 3.0
+        # visible within the lease plus DDS slack: 3.0 s measured under the suite's two xdist
+        # workers (2026-12-14), 3.05 s in a fresh clone's CI run (2026-12-18, SIGKILL)
+        assert time.perf_counter() - t0 <= LIVELINESS_LEASE_S + 4.0
         assert sim.sim.t > t_before and sim.sim.plan.plan_id == 0  # still flying its last valid plan
     finally:
         if how == "SIGSTOP":
