@@ -12,14 +12,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.params import SolverParams
+from ..config.params import SolverParams, VerificationParams
 from ..mcpi.picard import PicardDivergence
+from ..model.dynamics import Scaling
 from .layout import Layout
 from .problem import PhaseSetup
 from .step import project, second_order_correction, small_step
 from .subproblem import ConicAnswer, Subproblem
 from .terminal import TerminalSpec
-from .trajectory import Trajectory, TrajectoryModel
+from .trajectory import Trajectory, TrajectoryModel, throttle_loss
 from .trust_region import ProximalWeight, TrustRegion
 
 
@@ -49,6 +50,12 @@ class Outcome:
     message: str = ""
 
 
+def row_tolerances(spec: TerminalSpec, ver: VerificationParams, sc: Scaling) -> np.ndarray:
+    """Each terminal row's verification tolerance in the row's own units (nondimensional)."""
+    per_kind = {"length": ver.position_tol / sc.length, "speed": ver.velocity_tol / sc.speed, "angle": ver.angle_tol}
+    return np.array([per_kind[k] for k in spec.kinds])
+
+
 def _ratio(merit: float, actual: float, pred_red: float) -> float:
     """Actual over predicted merit reduction (-1 where the model predicts none)."""
     return (merit - actual) / pred_red if pred_red > 0 else -1.0
@@ -63,6 +70,7 @@ class Search:
         self.sub = Subproblem(layout, spec, self.sol, model.smoothing_matrix(layout))
         self.prox = ProximalWeight(self.sol)
         self.burn_cap = spec.burn_cap(ps)
+        self.row_tol = row_tolerances(spec, self.sol.verification, ps.scale)
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
         """One subproblem at iterate (z, traj); an unusable answer shrinks the region."""
@@ -85,7 +93,7 @@ class Search:
         actual = traj_new.merit if traj_new is not None else np.inf
         pred_red = traj.merit - predicted
         tr_limited = any(self.region.at_edge(z_new - z, lay))
-        if traj_new is not None and self._stationary(traj.merit, pred_red, tr_limited):
+        if traj_new is not None and (self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, tr_limited)):
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
         ratio = _ratio(traj.merit, actual, pred_red)
         if ratio < self.region.p.grow_ratio and traj_new is not None:
@@ -143,6 +151,29 @@ class Search:
         """
         unresolvable = pred_red <= max(self.sol.conic_tol, 1e-12) * max(1.0, abs(merit))
         return pred_red <= self._threshold(merit) and (not tr_limited or unresolvable)
+
+    def _negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, tr_limited: bool) -> bool:
+        """The model's step changes nothing the plan's own accuracy can tell apart: the burn by
+        less than the paper's time tolerance, every terminal row by less than ``physical`` (a
+        tenth) of the verification tolerance of its kind; and the iterate flies at full thrust
+        to within that fraction of the velocity tolerance (:func:`.trajectory.throttle_loss`: the
+        relaxation |u| <= 1 tightens over the iterations, and the engine cannot throttle).
+
+        A step the trust region cut short counts too (the model then sees no more than that to
+        gain within the region), unless the region is already smaller than the paper's control
+        tolerance: a region shrunk that far by rejected steps shows nothing. Without this test the
+        penalised merit (1e7 per unit of row) keeps a met plan iterating on millimetres, or an
+        unreachable orbit's slacks on metres, long after the plan has stopped changing (README,
+        "When a solve stops").
+        """
+        frac = self.sol.physical_stationary
+        if frac <= 0.0 or tr_limited and self.region.du < self.sol.tol.control:
+            return False
+        lay, sc = self.lay, self.ps.scale
+        t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
+        burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
+        rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= frac * self.row_tol))
+        return burn_change <= self.sol.tol.time and rows_ok and throttle_loss(self.model.ops, traj) * sc.speed <= frac * self.sol.verification.velocity_tol
 
     def _early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
         """An interior step to the model's own minimiser, and the model was right about it to

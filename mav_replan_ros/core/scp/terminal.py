@@ -31,14 +31,23 @@ TIE_BREAK = 1.0e-3
 TerminalFn = Callable[[np.ndarray, np.ndarray, "object"], tuple[np.ndarray, np.ndarray]]
 
 
+# What each row of phi (eq. 8-12) measures: |r| - a* over a*, |v| - v* over v*, and angles
+# (nearly, near the target orbit): r.v over a* v* the flight-path angle, r.1h over a* and v.1h
+# over v* the two components of the plane's tilt. A row's tolerance is the verification's for
+# its kind (see iteration.Search._negligible).
+PHI_KINDS = ("length", "speed", "angle", "angle", "angle")
+
+
 @dataclass(frozen=True)
 class TerminalSpec:
-    """A problem's terminal part. weights[i] > 0: cost w |psi_i|; else cost linear[i] psi_i."""
+    """A problem's terminal part. weights[i] > 0: cost w |psi_i|; else cost linear[i] psi_i.
+    kinds[i]: what psi_i measures ("length" over a*, "speed" over v*, or an "angle" in rad)."""
 
     name: str
     functions: TerminalFn
     weights: np.ndarray
     linear: np.ndarray
+    kinds: tuple[str, ...]
     time_cost: float = 1.0
     mass_floor: bool = True
 
@@ -62,12 +71,12 @@ def _phi(r, v, ps):
 
 def sjtr_spec(weights) -> TerminalSpec:
     """P5: the paper's penalised terminal slacks (eq. 27, 29-30)."""
-    return TerminalSpec("P5", _phi, np.asarray(weights, float), np.zeros(5))
+    return TerminalSpec("P5", _phi, np.asarray(weights, float), np.zeros(5), PHI_KINDS)
 
 
 def p4_spec(hard: float) -> TerminalSpec:
     """P4: all five terminal constraints, maximise final mass, no final-mass floor."""
-    return TerminalSpec("P4", _phi, np.full(5, hard), np.zeros(5), time_cost=1.0, mass_floor=False)
+    return TerminalSpec("P4", _phi, np.full(5, hard), np.zeros(5), PHI_KINDS, time_cost=1.0, mass_floor=False)
 
 
 def _plane_elements(r, v, ps):
@@ -102,7 +111,7 @@ def p3_spec(hard: float, lam_i: float, lam_raan: float) -> TerminalSpec:
         pl, Jp = _plane_elements(r, v, ps)
         return np.concatenate([phi[:3], pl]), np.vstack([J[:3], Jp])
 
-    return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), time_cost=TIE_BREAK)
+    return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), PHI_KINDS[:3] + ("angle", "angle"), time_cost=TIE_BREAK)
 
 
 def p2_spec(hard: float, altitude_gain: float) -> TerminalSpec:
@@ -122,4 +131,4 @@ def p2_spec(hard: float, altitude_gain: float) -> TerminalSpec:
         J[2, :3] = r / (rn * ps.a_star)
         return psi, J
 
-    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), time_cost=TIE_BREAK)
+    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), ("speed", "angle", "length"), time_cost=TIE_BREAK)

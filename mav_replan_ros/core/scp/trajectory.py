@@ -30,6 +30,16 @@ class Trajectory:
     merit: float
 
 
+def throttle_loss(ops: ChebOps, traj: Trajectory) -> float:
+    """The speed (nd) a trajectory loses to |u| < 1 against full thrust: the sum over its burns
+    of h int (T/m)(1 - |u|) dtau by the CGL quadrature (eq. 24's last row of Q)."""
+    loss = 0.0
+    for p in traj.phases:
+        if p.thrust:
+            loss += p.h * float(ops.Q[-1] @ (p.thrust / p.m * (1.0 - np.linalg.norm(p.u, axis=1))))
+    return loss
+
+
 class TrajectoryModel:
     """Propagation, merit and terminal sensitivities for one discretisation and one problem."""
 

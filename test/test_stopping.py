@@ -1,0 +1,86 @@
+"""When an SCP solve stops: a step that changes nothing the plan's accuracy can tell apart
+(iteration.Search._negligible) ends it, so that a met plan does not iterate on millimetres."""
+import math
+
+import numpy as np
+import pytest
+from conftest import case_fault
+
+from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.scp.guess import cold_guess
+from mav_replan_ros.core.scp.iteration import Search, row_tolerances
+from mav_replan_ros.core.scp.problem import PhaseSetup
+from mav_replan_ros.core.scp.solver import SJTRSolver
+from mav_replan_ros.core.scp.terminal import p2_spec, sjtr_spec
+from mav_replan_ros.core.scp.trust_region import TrustRegion
+
+
+def test_row_tolerances_are_the_verification_tolerances_of_each_kind(cfg):
+    ps = PhaseSetup.build(cfg, case_fault(cfg, 1))
+    ver, sc = cfg.solver.verification, ps.scale
+    tol = row_tolerances(sjtr_spec(cfg.solver.weights), ver, sc)
+    assert tol[0] * sc.length == pytest.approx(ver.position_tol)  # |r| - a*
+    assert tol[1] * sc.speed == pytest.approx(ver.velocity_tol)  # |v| - v*
+    np.testing.assert_allclose(tol[2:], ver.angle_tol)  # flight-path angle and the plane's tilt
+    p2 = row_tolerances(p2_spec(1e6, 1.0), ver, sc)  # circular speed, r.v, the radius it maximises
+    np.testing.assert_allclose(p2 * [sc.speed, 1.0, sc.length], [ver.velocity_tol, ver.angle_tol, ver.position_tol])
+
+
+@pytest.fixture(scope="module")
+def search(cfg):
+    """A Search at the cold guess of case 1, with its iterate and trajectory."""
+    solver = SJTRSolver(cfg)
+    ps = PhaseSetup.build(cfg, case_fault(cfg, 1))
+    lay = solver.layout_for(ps.phases)
+    g = cold_guess(ps, solver.ops)
+    z = lay.pack(g.u1, g.u3, g.t2, g.t3)
+    traj = solver.propagate(ps, *lay.unpack(z))
+    s = Search(solver.model, lay, solver.spec, ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
+    return s, z, traj, solver
+
+
+def test_a_step_is_negligible_only_below_every_tolerance(search, cfg):
+    s, z, traj, _ = search
+    sc, frac = s.ps.scale, cfg.solver.physical_stationary
+    assert frac > 0  # on by default (solver.yaml)
+    assert s._negligible(z, z, traj, traj.phi, False)  # no step at all, at full thrust
+    later = z.copy()
+    later[s.lay.t3] += 1.5 * cfg.solver.tol.time / sc.time  # the burn 0.15 s longer
+    assert not s._negligible(z, later, traj, traj.phi, False)
+    for row in range(5):
+        for factor, negligible in ((0.9, True), (1.1, False)):
+            moved = traj.phi.copy()
+            moved[row] += factor * frac * s.row_tol[row]
+            assert s._negligible(z, z, traj, moved, False) is negligible, (row, factor)
+
+
+def test_a_collapsed_region_or_a_throttled_iterate_shows_nothing(search, cfg):
+    s, z, traj, solver = search
+    assert s._negligible(z, z, traj, traj.phi, True)  # cut short by a region of its warm size
+    du = s.region.du
+    try:
+        s.region.du = 0.5 * cfg.solver.tol.control  # shrunk below the paper's control tolerance
+        assert not s._negligible(z, z, traj, traj.phi, True)
+        assert s._negligible(z, z, traj, traj.phi, False)  # an interior step still counts
+    finally:
+        s.region.du = du
+    throttled = z.copy()
+    throttled[s.lay.u] *= 0.999  # |u| = 0.999 everywhere: ~1 m/s short of full thrust
+    traj_t = solver.propagate(s.ps, *s.lay.unpack(throttled))
+    assert not s._negligible(throttled, throttled, traj_t, traj_t.phi, False)
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_stopping_on_a_negligible_step_saves_iterations_and_changes_nothing_that_matters(cfg, k):
+    """Paper cases 1 (A) and 2 (B), cold: fewer iterations, the same type, both verified, and the
+    plan within the tolerances the test names (final mass 0.1 kg, altitude 20 m, plane 0.002 deg)."""
+    fault = case_fault(cfg, k)
+    off = cfg.with_solver(physical_stationary=0.0)
+    before = replan(off, fault, solver=SJTRSolver(off))
+    after = replan(cfg, fault, solver=SJTRSolver(cfg))
+    assert before.verified and after.verified and after.orbit_type == before.orbit_type == cfg.cases[k].expected_orbit_type
+    assert after.iterations < before.iterations
+    assert after.final_mass == pytest.approx(before.final_mass, abs=0.1)
+    ob, oa = before.final_orbit, after.final_orbit
+    assert abs(oa.altitude - ob.altitude) < 20.0
+    assert abs(math.degrees(abs(oa.delta_i) - abs(ob.delta_i))) < 2e-3
