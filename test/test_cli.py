@@ -236,3 +236,26 @@ def test_evaluate_on_dispersed_states_reports_latency_and_agreement_with_cold(ca
         assert s[v]["faults"] == 3 and s[v]["latency_p50_s"] > 0 and s[v]["latency_p99_s"] >= s[v]["latency_p50_s"]
     assert s["cold"]["cold_agreement"] is None and s["neighbour"]["cold_agreement"] in (0.0, 1 / 3, 2 / 3, 1.0)
     assert "orbit types equal the cold start's on" in out and (tmp_path / "orbit_type_map.png").exists()
+
+
+def test_evaluate_compares_orbit_types_with_a_reference_run_of_the_same_faults(capsys, tmp_path):
+    """``--reference DIR``: each variant's types against the cold start of another run on the
+    same faults (the N = 100 comparison of issue 12); a run of other faults is refused."""
+    from mav_replan_ros.studies.dataset import read_dataset
+
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    common = ["--n", "2", "--seed", "2", "--workers", "1", "--state-dispersion", "300,3,0.5"]
+    assert _run(capsys, "evaluate", *common, "--out", str(ref), "--variants", "cold")[0] == 0
+    rc, out, err = _run(capsys, "evaluate", *common, "--out", str(run), "--variants", "neighbour", "--reference", str(ref))
+    assert rc == 0, err
+    s = json.loads((run / "summary.json").read_text())["neighbour"]
+    want = {i: k for i, k in zip(*(read_dataset(ref).to_pydict()[c] for c in ("index", "orbit_type")))}
+    got = read_dataset(run).to_pydict()
+    assert s["reference_faults"] == 2
+    assert s["reference_agreement"] == np.mean([want[i] == k for i, k in zip(got["index"], got["orbit_type"])])
+    assert "the reference cold start's on" in out
+    for bad, why in ((["--seed", "3"], "other faults"), (["--reference", str(tmp_path)], "no evaluate run")):
+        args = ["evaluate", "--n", "2", "--seed", "2", "--workers", "1", "--state-dispersion", "300,3,0.5", "--out", str(tmp_path / "x"), "--variants", "neighbour",
+                "--reference", str(ref)] + bad
+        rc, _, err = _run(capsys, *args)
+        assert rc == 2 and why in err and len(err.strip().splitlines()) == 1, err

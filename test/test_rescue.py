@@ -65,3 +65,15 @@ def test_failed_rescue_keeps_the_sjtr_plan_as_d(cfg, solver, solver_p2):
     assert plan is sjtr and plan.orbit_type == "D"
     assert "below the safe altitude" in plan.extra["decision_reason"]
     assert plan.extra["circularise"]["status"] == "converged"
+
+
+def test_a_rescue_that_gave_d_counts_in_the_latency_split(cfg, solver):
+    """The P2 attempt is no part of the plan kept, but its build, conic and verification time
+    are part of the replan's latency and of its split, not of ``other_s``."""
+    plan = replan(cfg, fault_from_nominal(cfg, 11.8074, 0.2558), solver=solver)
+    assert plan.orbit_type == "D" and "circularise" in plan.extra
+    attempt, split = plan.extra["circularise"]["timing"], plan.extra["timing"]
+    for k in ("build_s", "conic_s", "verification_s"):
+        assert split[k] > attempt[k] > 0.0, k  # the SJTR solve's own part and the attempt's
+    parts = sum(split[k] for k in ("guess_s", "build_s", "conic_s", "verification_s"))
+    assert parts <= plan.latency and split["other_s"] == pytest.approx(plan.latency - parts, abs=1e-12)

@@ -106,6 +106,7 @@ def _add_evaluate(sub) -> None:
     e.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     e.add_argument("--scheduler", metavar="ADDRESS")
     e.add_argument("--shard-size", type=int, default=25)
+    e.add_argument("--reference", metavar="DIR", help="another evaluate run on the same faults (e.g. N = 100 by --config): orbit-type agreement with its cold start")
     _state_dispersion_option(e)
     e.set_defaults(func=cmd_evaluate)
 

@@ -57,7 +57,7 @@ def cmd_evaluate(args) -> int:
         raise InputError("--baseline must be >= 0")
     stats, summary = evaluate(args.n, args.seed, args.out, variants=variants, model=args.model or DEFAULT_MODEL, neighbours=args.neighbours or DEFAULT_NEIGHBOURS,
                               baseline=args.baseline, workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config,
-                              state_dispersion=_state_dispersion(args.state_dispersion))
+                              state_dispersion=_state_dispersion(args.state_dispersion), reference=args.reference)
     print(render(summary))
     fig = Path(args.out) / "orbit_type_map.png"
     orbit_type_map(args.out, fig, variants)

@@ -3,13 +3,15 @@ with the statistics of the paper's Section IV-A and the orbit-type map (its Fig.
 variant, plus agreement with the multi-step baseline on a subset."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
+from ..core.errors import InputError
 from ..core.planning.plan import TIMING_SPLIT, latency_summary
 from ..core.planning.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS
-from .dataset import read_dataset, run_sharded
+from .dataset import MANIFEST, MANIFEST_DEFAULTS, read_dataset, run_sharded
 from .workers import evaluate_shard
 
 VARIANTS = ("cold", "network", "neighbour")
@@ -17,17 +19,37 @@ TYPE_COLOURS = {"A": "tab:green", "B": "tab:blue", "C": "tab:orange", "D": "tab:
 
 
 def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DEFAULT_NEIGHBOURS, baseline=0, workers=2, scheduler=None, shard_size=25, config_dir=None, progress=True,
-             state_dispersion=(0.0, 0.0, 0.0)):
-    """``state_dispersion``: 1-sigma errors (m, m/s, kg) added to each fault state (seeded per fault)."""
+             state_dispersion=(0.0, 0.0, 0.0), reference=None):
+    """``state_dispersion``: 1-sigma errors (m, m/s, kg) added to each fault state (seeded per fault).
+    ``reference``: another evaluate run on the same faults (say at N = 100, by ``--config``);
+    each variant's orbit types are then compared with its cold start's too."""
     sd = [float(x) for x in state_dispersion]
+    ref = reference_types(reference, seed, sd) if reference is not None else None  # refused before any solve
     kwargs = {"variants": list(variants), "model": str(model), "neighbours": str(neighbours), "baseline_upto": int(baseline), "state_dispersion": sd}
     stats = run_sharded(evaluate_shard, kwargs, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "evaluate",
                         manifest_extra={"variants": list(variants), "baseline": int(baseline), "model": Path(model).name, "neighbours": Path(neighbours).name,
                                         "state_dispersion": sd})
-    return stats, summarise(out, variants)
+    return stats, summarise(out, variants, ref)
 
 
-def summarise(out, variants=VARIANTS) -> dict:
+def reference_types(reference, seed: int, state_dispersion: list[float]) -> dict[int, str]:
+    """{fault index: orbit type} of the cold start in another evaluate run of the same seed and
+    state dispersion; a one-line InputError if it is none."""
+    d = Path(reference)
+    if not (d / MANIFEST).is_file():
+        raise InputError(f"--reference {d}: no evaluate run there (no {MANIFEST})")
+    have = MANIFEST_DEFAULTS | json.loads((d / MANIFEST).read_text())
+    if have.get("seed") != seed or have.get("state_dispersion") != state_dispersion:
+        raise InputError(f"--reference {d} holds other faults (seed {have.get('seed')}, state dispersion {have.get('state_dispersion')}; "
+                         f"here seed {seed}, {state_dispersion})")
+    t = read_dataset(d).to_pydict()
+    cold = [(i, k) for i, k, v in zip(t.get("index", []), t.get("orbit_type", []), t.get("variant", [])) if v == "cold"]
+    if not cold:
+        raise InputError(f"--reference {d} holds no cold-start results (run it with --variants cold)")
+    return dict(cold)
+
+
+def summarise(out, variants=VARIANTS, reference: dict[int, str] | None = None) -> dict:
     t = read_dataset(out).to_pydict()
     res = {}
     var = np.array(t["variant"])
@@ -53,6 +75,10 @@ def summarise(out, variants=VARIANTS) -> dict:
         if "latency_s" in t:  # records written before the latency was recorded have none
             res[v] |= latency_summary(np.array(t["latency_s"])[m], {k: np.array(t[k])[m] for k in TIMING_SPLIT})
         res[v]["cold_agreement"] = _agreement(t, var, v, "cold")
+        if reference is not None:
+            pairs = [(reference[i], k) for i, k in zip(np.array(t["index"])[m].tolist(), types.tolist()) if i in reference]
+            res[v]["reference_faults"] = len(pairs)
+            res[v]["reference_agreement"] = float(np.mean([a == b for a, b in pairs])) if pairs else None
     return res
 
 
@@ -78,7 +104,8 @@ def render(summary: dict) -> str:
         if "latency_p50_s" in s:
             split.append(f"{v:>9} latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms; median split: "
                          + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT) + " ms"
-                         + (f"; orbit types equal the cold start's on {100 * s['cold_agreement']:.1f}%" if s.get("cold_agreement") is not None else ""))
+                         + (f"; orbit types equal the cold start's on {100 * s['cold_agreement']:.1f}%" if s.get("cold_agreement") is not None else "")
+                         + (f"; the reference cold start's on {100 * s['reference_agreement']:.1f}% of {s['reference_faults']}" if s.get("reference_agreement") is not None else ""))
     return "\n".join(rows + split)
 
 

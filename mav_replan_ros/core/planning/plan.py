@@ -225,7 +225,7 @@ def latency_summary(latency, split: dict) -> dict:
 
 def _timing(guess: float, build: float, conic: float, verification: float, latency: float, solve_time: float, iterations: int) -> dict:
     """The plan contract's ``timing``: the latency's split [s] (``other_s``: the rest, i.e. set-up,
-    the cold guess, the final propagation and decision, a P2 rescue that gave D) and ms/iteration."""
+    the cold guess, the final propagation and decision) and ms/iteration."""
     return {
         "guess_s": guess, "build_s": build, "conic_s": conic, "verification_s": verification,
         "other_s": max(latency - guess - build - conic - verification, 0.0),
@@ -287,11 +287,8 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     out = circularise(cfg, plan, p2_for(solver), table_guess)
     out.latency = time.perf_counter() - t_request
     solved = [plan] if out is plan else [plan, out]  # a rescued plan: the SJTR solve, then P2
-    out.extra["timing"] = _timing(
-        t_guess,
-        sum(p.extra["timing"]["build_s"] for p in solved),
-        sum(p.extra["timing"]["conic_s"] for p in solved),
-        sum(p.verification.time for p in solved if p.verification is not None),
-        out.latency, out.solve_time, out.iterations,
-    )
+    parts = [p.extra["timing"] | {"verification_s": p.verification.time if p.verification is not None else 0.0} for p in solved]
+    if out is plan and "timing" in plan.extra.get("circularise", {}):
+        parts.append(plan.extra["circularise"]["timing"])  # a P2 rescue that gave D: its time counts too
+    out.extra["timing"] = _timing(t_guess, *(sum(p[k] for p in parts) for k in ("build_s", "conic_s", "verification_s")), out.latency, out.solve_time, out.iterations)
     return out
