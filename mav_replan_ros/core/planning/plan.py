@@ -290,5 +290,6 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     parts = [p.extra["timing"] | {"verification_s": p.verification.time if p.verification is not None else 0.0} for p in solved]
     if out is plan and "timing" in plan.extra.get("circularise", {}):
         parts.append(plan.extra["circularise"]["timing"])  # a P2 rescue that gave D: its time counts too
-    out.extra["timing"] = _timing(t_guess, *(sum(p[k] for p in parts) for k in ("build_s", "conic_s", "verification_s")), out.latency, out.solve_time, out.iterations)
+    build, conic, verification = (sum(p[k] for p in parts) for k in ("build_s", "conic_s", "verification_s"))
+    out.extra["timing"] = _timing(t_guess, build, conic, verification, out.latency, out.solve_time, out.iterations)
     return out
