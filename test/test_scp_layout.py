@@ -67,7 +67,7 @@ def linearised(cfg, solver):
     z = lay.pack(g.u1, g.u3, g.t2, g.t3)
     traj = solver.propagate(ps, g.u1, g.u3, g.t2, g.t3)
     D = solver.terminal_jacobian(ps, traj)
-    sub = Subproblem(lay, solver.spec, cfg.solver, solver.model.smoothing_matrix(lay))
+    sub = Subproblem(solver.structure_for(lay.phases))
     sub.b[: lay.n_nonneg] = np.nan  # the refresh must write every nonnegative row
     radii = TrustRegion(cfg.solver.trust, ps.scale.time, close=False).radii(lay)
     burn_cap = solver.spec.burn_cap(ps)
@@ -117,3 +117,23 @@ def test_the_answer_meets_the_rows_as_the_layout_names_them(linearised):
     assert x[lay.t2] >= s.ps.t2_min - tol and x[lay.t2] - tol <= x[lay.t3] <= x[lay.t2] + s.burn_cap + tol
     resid = np.abs(s.sub.w * (s.traj.phi[s.sub.pen] + s.D[s.sub.pen] @ step))
     assert np.all(x[lay.slacks] >= resid - 1e-5 * np.maximum(resid, 1.0))
+
+
+def test_replans_share_the_structure_without_changing_it(cfg):
+    """The subproblem structure is built once per phase structure and shared by every replan of
+    a solver: a solve leaves it as it found it, and a solve after another gives what a fresh
+    solver gives."""
+    from mav_replan_ros.core.scp.solver import SJTRSolver
+
+    shared, fresh = SJTRSolver(cfg), SJTRSolver(cfg)
+    st = shared.structure_for(shared.layout.phases)
+    before = (st.A.data.copy(), st.b.copy(), st.P.data.copy(), st.q.copy())
+    shared.solve(case_fault(cfg, 2))
+    a = shared.solve(case_fault(cfg, 1))
+    assert shared.structure_for(shared.layout.phases) is st
+    for x, y in zip(before, (st.A.data, st.b, st.P.data, st.q)):
+        np.testing.assert_array_equal(x, y)
+    b = fresh.solve(case_fault(cfg, 1))
+    assert a.iterations == b.iterations
+    np.testing.assert_array_equal(a.u1, b.u1)
+    np.testing.assert_array_equal(a.u3, b.u3)

@@ -35,7 +35,7 @@ def search(cfg):
     g = cold_guess(ps, solver.ops)
     z = lay.pack(g.u1, g.u3, g.t2, g.t3)
     traj = solver.propagate(ps, *lay.unpack(z))
-    s = Search(solver.model, lay, solver.spec, ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
+    s = Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
     return s, z, traj, solver
 
 

@@ -15,10 +15,9 @@ import numpy as np
 from ..config.params import SolverParams, VerificationParams
 from ..mcpi.picard import PicardDivergence
 from ..model.dynamics import Scaling
-from .layout import Layout
 from .problem import PhaseSetup
 from .step import project, second_order_correction, small_step
-from .subproblem import ConicAnswer, Subproblem
+from .subproblem import ConicAnswer, Subproblem, SubproblemStructure
 from .terminal import TerminalSpec
 from .trajectory import Trajectory, TrajectoryModel, throttle_loss
 from .trust_region import ProximalWeight, TrustRegion
@@ -64,13 +63,13 @@ def _ratio(merit: float, actual: float, pred_red: float) -> float:
 class Search:
     """The iterations of one replan: the subproblem, trust region and proximal weight they share."""
 
-    def __init__(self, model: TrajectoryModel, layout: Layout, spec: TerminalSpec, ps: PhaseSetup, region: TrustRegion, deadline: float):
-        self.model, self.lay, self.ps, self.region, self.deadline = model, layout, ps, region, deadline
+    def __init__(self, model: TrajectoryModel, structure: SubproblemStructure, ps: PhaseSetup, region: TrustRegion, deadline: float):
+        self.model, self.lay, self.ps, self.region, self.deadline = model, structure.layout, ps, region, deadline
         self.sol: SolverParams = model.sol
-        self.sub = Subproblem(layout, spec, self.sol, model.smoothing_matrix(layout))
+        self.sub = Subproblem(structure)
         self.prox = ProximalWeight(self.sol)
-        self.burn_cap = spec.burn_cap(ps)
-        self.row_tol = row_tolerances(spec, self.sol.verification, ps.scale)
+        self.burn_cap = structure.spec.burn_cap(ps)
+        self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
         """One subproblem at iterate (z, traj); an unusable answer shrinks the region."""

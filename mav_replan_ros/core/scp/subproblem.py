@@ -131,15 +131,19 @@ def _settings(sol: SolverParams, time_limit: float, refinement: bool) -> clarabe
     return st
 
 
-class Subproblem:
-    """The subproblem of one replan: structure once, then refresh and solve per iteration.
+class SubproblemStructure:
+    """What every subproblem of one layout and problem shares: the sparsity pattern of A and P
+    with their constant entries, the constant parts of b and q, the cones and the settings. Built
+    once per solver and phase structure (:meth:`.solver.SJTRSolver.structure_for`); each replan's
+    :class:`Subproblem` copies the arrays it rewrites.
 
-    Clarabel is set up once and updated in place. From the stage-1 burn with solver.yaml's
-    refinement and radial reward, without an ascent refined, with :data:`LATE_RADIAL_REWARD`."""
+    From the stage-1 burn with solver.yaml's refinement and radial reward, without an ascent
+    refined, with :data:`LATE_RADIAL_REWARD`."""
 
     def __init__(self, layout: Layout, spec: TerminalSpec, sol: SolverParams, smoothing: sp.csc_matrix):
         lay = self.layout = layout
         late = layout.u1 is None  # no ascent: the late settings
+        self.spec = spec
         self.refinement = late or sol.iterative_refinement
         self.radial_reward = LATE_RADIAL_REWARD if late else sol.radial_reward
         self.sol, self.smoothing = sol, smoothing
@@ -153,7 +157,6 @@ class Subproblem:
             self.q[lay.t2] = -spec.time_cost
         self.q[lay.t3] = spec.time_cost
         self.q[lay.slacks] = 1.0
-        self.q_it = self.q.copy()
         self.cones = [clarabel.NonnegativeConeT(lay.n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (lay.nb * lay.n1)
         self.P = sp.triu(smoothing + sp.eye(lay.nx), format="csc")  # the diagonal is structurally present
         self.P.sort_indices()
@@ -161,6 +164,20 @@ class Subproblem:
         self.diag_slots = np.array([P.indptr[j] + np.searchsorted(P.indices[P.indptr[j] : P.indptr[j + 1]], j) for j in range(lay.nx)])
         self.P_base = P.data.copy()
         self.P_base[self.diag_slots] -= 1.0  # the smoothing's own diagonal remains
+
+
+class Subproblem:
+    """The subproblem of one replan: refreshed and solved per iteration, on a shared
+    :class:`SubproblemStructure`. Clarabel is set up on the first solve and updated in place."""
+
+    def __init__(self, structure: SubproblemStructure):
+        st = self.structure = structure
+        self.layout, self.sol, self.smoothing = st.layout, st.sol, st.smoothing
+        self.refinement, self.radial_reward = st.refinement, st.radial_reward
+        self.pen, self.w, self.lin, self.q = st.pen, st.w, st.lin, st.q
+        self.dense_slots, self.diag_slots, self.P_base, self.cones = st.dense_slots, st.diag_slots, st.P_base, st.cones
+        self.A, self.b, self.P = st.A.copy(), st.b.copy(), st.P.copy()  # the arrays each iteration rewrites
+        self.q_it = self.q.copy()
         self._solver: clarabel.DefaultSolver | None = None
 
     def refresh(self, D: np.ndarray, phi: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, prox_u: float, prox_t: float) -> None:
