@@ -358,3 +358,115 @@ def test_the_shipped_state_aware_warm_start_beats_cold_and_the_blind_fit_on_disp
         totals["state"] += warm.iterations
         totals["blind"] += fit2.iterations
     assert totals["state"] < totals["blind"] < totals["cold"], totals
+
+
+def test_a_rescued_plan_keeps_its_sjtr_plan_in_the_record(cfg, case_plans):
+    """Case 3: SJTR decides C on an eccentric orbit and P2 circularises it. Its dataset record
+    holds both plans: the final (circular) one and the SJTR one (the SJTR solve's warm start)."""
+    from mav_replan_ros.studies.records import plan_record
+
+    plan = case_plans[3]
+    assert plan.orbit_type == "C" and plan.rescued_from is not None
+    rec = plan_record(plan, 0)
+    sjtr_orbit = plan.rescued_from.phases[2]
+    np.testing.assert_array_equal(rec["sjtr_u3"], np.asarray(sjtr_orbit.u, np.float32).ravel())
+    assert rec["sjtr_t3f_s"] == sjtr_orbit.tf and rec["t3f_s"] == plan.phases[2].tf
+    assert not np.array_equal(rec["sjtr_u3"], rec["u3"])
+    plain = plan_record(case_plans[1], 1)  # no rescue: the two are the same plan
+    assert case_plans[1].rescued_from is None
+    np.testing.assert_array_equal(plain["sjtr_u3"], plain["u3"])
+    assert plain["sjtr_t2f_s"] == plain["t2f_s"]
+    assert "rescued_from" not in plan.to_dict()
+
+
+def test_a_dataset_of_older_records_is_refused_for_new_ones(tiny):
+    """Records before the SJTR plan columns (format 1: a manifest without ``records``) do not
+    mix with new ones in one directory: one line says why."""
+    import json
+
+    out, _ = tiny
+    m = out / "manifest.json"
+    have = json.loads(m.read_text())
+    try:
+        m.write_text(json.dumps({k: v for k, v in have.items() if k != "records"}))
+        with pytest.raises(InputError, match="records: 1 != 2"):
+            generate(6, 11, out, workers=1, shard_size=2, progress=False)
+    finally:
+        m.write_text(json.dumps(have))
+
+
+def _two_plan_table(path, rng, n=400, degree=3):
+    """A synthetic table whose entries with eta < 0.3 were rescued: their final plans differ."""
+    t, e = rng.uniform(0, 62, n), rng.uniform(0.15, 0.5, n)
+    tau = cgl_nodes(10)
+    u = np.column_stack([np.ones_like(tau), tau, tau**2])
+    v = np.column_stack([tau, np.ones_like(tau), tau**2])
+    coast, burn = 100.0 + 2.0 * t, 150.0 + 0.0 * t
+    rescued = e < 0.3
+    final = (coast + 10.0 * rescued, burn - 5.0 * rescued, [u] * n, [v if r else u for r in rescued])
+    NeighbourWarmStart.save(path, np.column_stack([rng.normal(size=(n, 7)), t, e]), coast, burn, [u] * n, [u] * n, degree, {}, rescue=final)
+    return rescued
+
+
+def test_a_table_with_rescued_plans_guesses_sjtr_and_p2_apart(cfg, tmp_path, rng):
+    rescued = _two_plan_table(tmp_path / "two.npz", rng)
+    ws = NeighbourWarmStart(tmp_path / "two.npz")
+    with np.load(tmp_path / "two.npz") as z:
+        np.testing.assert_array_equal(z["rescue_index"], np.flatnonzero(rescued))  # only the rescued entries are stored twice
+    fits = ws.fit(np.array([30.0, 0.2]), with_rescue=True)
+    assert len(fits) == 8
+    assert fits[0] == pytest.approx(160.0, abs=1e-6) and fits[4] == pytest.approx(170.0, abs=1e-6)  # SJTR's coast, P2's
+    assert fits[1] == pytest.approx(150.0, abs=1e-6) and fits[5] == pytest.approx(145.0, abs=1e-6)
+    assert len(ws.fit(np.array([30.0, 0.4]))) == 4
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.core.scp.problem import PhaseSetup
+    from mav_replan_ros.core.scp.solver import SJTRSolver
+
+    ps = PhaseSetup.build(cfg, fault_from_nominal(cfg, 30.0, 0.2))
+    g, why = ws.guess(ps, SJTRSolver(cfg).ops)
+    assert why == "" and g is not None and g.rescue is not None and g.rescue.close
+    assert g.rescue.t2 > g.t2  # the circularised plans coast 10 s longer
+    _two_plan_table(tmp_path / "old.npz", rng)
+    with np.load(tmp_path / "old.npz") as z:  # a table without the rescue arrays: one guess for both
+        NeighbourWarmStart.save(tmp_path / "one.npz", z["x"], z["coast_s"], z["burn_s"], [chebyshev_nodes_of(c) for c in z["u1_cheb"]],
+                                [chebyshev_nodes_of(c) for c in z["u3_cheb"]], 3, {})
+    g1, _ = NeighbourWarmStart(tmp_path / "one.npz").guess(ps, SJTRSolver(cfg).ops)
+    assert g1 is not None and g1.rescue is None
+
+
+def chebyshev_nodes_of(coeffs):
+    from mav_replan_ros.core.planning.warmstart import chebyshev_expand
+
+    return chebyshev_expand(coeffs.astype(float), cgl_nodes(10))
+
+
+def test_replan_hands_the_p2_rescue_the_warm_starts_rescue_guess(cfg, solver, monkeypatch):
+    """SJTR starts from the warm start's guess; the P2 rescue, should SJTR decide C, from the
+    rescue guess the warm start attached to it (a table's circularised plans)."""
+    from dataclasses import replace
+
+    from mav_replan_ros.core.planning import rescue
+    from mav_replan_ros.core.scp.guess import cold_guess
+    from mav_replan_ros.core.scp.problem import PhaseSetup
+
+    fault = case_fault(cfg, 3)
+    base = cold_guess(PhaseSetup.build(cfg, fault), solver.ops)
+    marker = replace(base, close=True)
+    given = replace(base, close=True, rescue=marker)
+
+    class Stub:
+        name = "stub"
+
+        def guess(self, ps, ops):
+            return given, ""
+
+    seen = {}
+    real = rescue.circularise
+
+    def spy(cfg_, plan, p2=None, guess=None):
+        seen["guess"] = guess
+        return real(cfg_, plan, p2, guess)
+
+    monkeypatch.setattr(rescue, "circularise", spy)
+    plan = replan(cfg, fault, solver=solver, warm_start=Stub())
+    assert plan.orbit_type == "C" and seen["guess"] is marker

@@ -18,6 +18,7 @@ import numpy as np
 from ..core.config.params import default_config_dir, load_config
 from ..core.errors import InputError
 from ..runtime.threads import SINGLE_THREAD_ENV
+from .records import RECORDS_FORMAT
 from .sampling import sample_faults
 from .workers import solve_shard
 
@@ -33,7 +34,7 @@ def config_hash(config_dir: Path) -> str:
 
 
 # What a manifest written before a setting existed meant by its absence.
-MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0]}
+MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0], "records": 1}
 
 
 def _manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: Path, extra: dict | None = None) -> dict:
@@ -100,7 +101,7 @@ def generate(n: int, seed: int, out, workers: int = 2, scheduler: str | None = N
     ``state_dispersion`` (1-sigma m, m/s, kg); returns throughput figures."""
     sd = [float(x) for x in state_dispersion]
     return run_sharded(solve_shard, {"state_dispersion": sd}, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "dataset",
-                       manifest_extra={"state_dispersion": sd})
+                       manifest_extra={"state_dispersion": sd, "records": RECORDS_FORMAT})
 
 
 def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, scheduler, shard_size: int, config_dir, progress: bool, desc: str,

@@ -42,4 +42,18 @@ def plan_record(plan: Plan, index: int, nominal: FaultState | None = None) -> di
         # controls at the CGL nodes of each burn, float32, flattened [N+1, 3] -> [3 (N+1)]
         "u1": np.asarray(ascent.u, np.float32).ravel(),
         "u3": np.asarray(orbit.u, np.float32).ravel(),
+        # the SJTR solve's own plan: the same as above unless P2 rescued it (a C decision)
+        **sjtr_columns(plan.rescued_from or plan),
     }
+
+
+SJTR_COLUMNS = ("sjtr_t2f_s", "sjtr_t3f_s", "sjtr_u1", "sjtr_u3")
+"""The SJTR plan of a fault whose final plan is a P2 rescue (else the final plan's own values);
+records of format 2 (:data:`RECORDS_FORMAT`) have them."""
+RECORDS_FORMAT = 2  # 1: before SJTR_COLUMNS
+
+
+def sjtr_columns(plan: Plan) -> dict:
+    _, coast, orbit = plan.phases
+    return {"sjtr_t2f_s": float(coast.tf), "sjtr_t3f_s": float(orbit.tf),
+            "sjtr_u1": np.asarray(plan.phases[0].u, np.float32).ravel(), "sjtr_u3": np.asarray(orbit.u, np.float32).ravel()}

@@ -21,7 +21,7 @@ from ..core.errors import InputError
 from ..core.planning.nominal_track import nominal_track
 from ..core.planning.warmstart import MLP, NeighbourWarmStart
 from .dataset import read_dataset
-from .records import DEVIATION_COLUMNS, INPUT_COLUMNS
+from .records import DEVIATION_COLUMNS, INPUT_COLUMNS, SJTR_COLUMNS
 
 OUTPUT_COLUMNS = ("t2f_s", "t3f_s")
 
@@ -38,7 +38,11 @@ def load_training_arrays(data_dir):
     t1 = t["t1f_s"].to_numpy()[ok]
     names = t.column_names
     dev = np.stack([t[c].to_numpy() for c in DEVIATION_COLUMNS], axis=1)[ok] if all(c in names for c in DEVIATION_COLUMNS) else np.zeros((len(X), 7))
-    return X, Y, u1, u3, t1, dev, len(ok)
+    sjtr = None
+    if all(c in names for c in SJTR_COLUMNS):  # records of format 2: the SJTR plans of rescued faults too
+        sjtr = (np.stack([t[c].to_numpy() for c in SJTR_COLUMNS[:2]], axis=1)[ok],
+                *(np.stack(t[c].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3) for c in SJTR_COLUMNS[2:]))
+    return X, Y, u1, u3, t1, dev, len(ok), sjtr
 
 
 def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, batch=128, lr=0.01, hidden=64, progress=True, config_dir=None) -> dict:
@@ -48,7 +52,7 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     from torch import nn
 
     t_start = time.perf_counter()
-    X, Y, u1, u3, t1, dev, n_all = load_training_arrays(data_dir)
+    X, Y, u1, u3, t1, dev, n_all, sjtr = load_training_arrays(data_dir)
     rng = np.random.default_rng(seed)
     perm = rng.permutation(len(X))
     n_test = max(1, len(X) // 10)
@@ -101,9 +105,16 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     model.save(out)
     if neighbours_out:
         dispersed = bool(np.any(dev.std(axis=0) > 0.0))
-        NeighbourWarmStart.save(neighbours_out, X[tr], Y[tr, 0] - t1[tr], Y[tr, 1] - Y[tr, 0], u1[tr], u3[tr], degree=15,
+        final = (Y[tr, 0] - t1[tr], Y[tr, 1] - Y[tr, 0], u1[tr], u3[tr])
+        if sjtr is None:  # older records: the final plans serve both solves
+            main, rescue = final, None
+        else:  # the SJTR plans guess the SJTR solve, the circularised ones its P2 rescue
+            ys, s1, s3 = sjtr
+            main, rescue = (ys[tr, 0] - t1[tr], ys[tr, 1] - ys[tr, 0], s1[tr], s3[tr]), final
+        NeighbourWarmStart.save(neighbours_out, X[tr], *main, degree=15,
                                 meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": len(tr), "state_dispersed": dispersed},
-                                dev=dev[tr] if dispersed else None, track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None)
+                                dev=dev[tr] if dispersed else None, track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None,
+                                rescue=rescue)
     if figure:
         error_histograms(err, figure)
     Path(str(out) + ".json").write_text(json.dumps(report, indent=1))

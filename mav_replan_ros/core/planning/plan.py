@@ -59,6 +59,8 @@ class Plan:
     # s, wall time from the request to this verified plan: guess, SCP(s) and verification(s).
     # :func:`replan` measures it; :func:`result_to_plan` alone gives the solve plus its verification.
     latency: float = 0.0
+    # the SJTR plan a P2 rescue replaced (:func:`.rescue.circularise`); not part of the contract
+    rescued_from: Plan | None = field(default=None, repr=False)
 
     @property
     def final_mass(self) -> float:
@@ -268,7 +270,7 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
     if guess is None and warm_start is not None:
         if fault.phase == "ascent":
             guess, info = make_guess(warm_start, PhaseSetup.build(cfg, fault), solver.ops)
-            table_guess = guess
+            table_guess = guess.rescue if guess is not None and guess.rescue is not None else guess
         else:
             info = {"method": warm_start.name, "used": False, "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones"}
     t_guess = time.perf_counter() - t0

@@ -117,6 +117,7 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, gu
         plan.extra["circularise"] = info
         return plan
     rescue.orbit_type, rescue.verified = orbit_type, verified
+    rescue.rescued_from = plan
     rescue.iterations += plan.iterations
     rescue.solve_time = plan.solve_time + elapsed
     rescue.extra["decision_reason"] = reason

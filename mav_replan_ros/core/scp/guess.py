@@ -39,6 +39,9 @@ class Guess:
     t2: float
     t3: float
     close: bool = False
+    # a warm start's guess for the P2 rescue, should SJTR decide C on an eccentric orbit (a table
+    # that holds each C fault's circularised plan besides its SJTR plan); None: this guess
+    rescue: Guess | None = None
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
