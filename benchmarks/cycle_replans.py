@@ -1,7 +1,9 @@
 """The guidance cycle's replans by their start (a benchmark, not a test; issue 12 item 4): how
 many iterations and how long a replan takes warm-started from the plan in force, against the
-first replan after a fault (the onboard warm-start table) or without one (the nominal ascent),
-per flight phase of the state it starts from.
+first replan after a fault (the onboard warm-start table, or the cold start where the table cannot
+serve: an estimated eta outside its range, a coast or stage-2 state) or without one (the nominal
+ascent), per flight phase of the state it starts from. A replan that fails keeps the plan in
+force, so a flight whose first fault replan fails asks again from the cold start.
 
     .venv/bin/python benchmarks/cycle_replans.py [--n 20] [--seed 1] [--faults random|none]
         [--json benchmarks/results/cycle_replans.json]
@@ -42,7 +44,13 @@ class Recording(Replanner):
     def plan(self, fault, previous=None):
         t0 = time.perf_counter()
         p = super().plan(fault, previous)
-        start = "plan in force" if previous is not None else ("warm-start table" if fault.eta < 1.0 or fault.eta2 < 1.0 else "nominal ascent")
+        used = p.extra.get("warm_start", {}).get("used", False)
+        if previous is not None:
+            start = "plan in force"
+        elif fault.eta >= 1.0 and fault.eta2 >= 1.0:
+            start = "nominal ascent"
+        else:  # the first replan on a fault: the table, or the cold start where it cannot serve
+            start = "warm-start table" if used else "cold start"
         self.log.append({"start": start, "phase": fault.phase, "iterations": int(p.iterations), "latency_ms": 1e3 * (time.perf_counter() - t0),
                          "verified": bool(p.verified)})
         return p

@@ -254,7 +254,7 @@ def test_evaluate_compares_orbit_types_with_a_reference_run_of_the_same_faults(c
     assert s["reference_faults"] == 2
     assert s["reference_agreement"] == np.mean([want[i] == k for i, k in zip(got["index"], got["orbit_type"])])
     assert "the reference cold start's on" in out
-    for bad, why in ((["--seed", "3"], "other faults"), (["--reference", str(tmp_path)], "no evaluate run")):
+    for bad, why in ((["--seed", "3"], "other faults"), (["--n", "3"], "other faults"), (["--reference", str(tmp_path)], "no evaluate run")):
         args = ["evaluate", "--n", "2", "--seed", "2", "--workers", "1", "--state-dispersion", "300,3,0.5", "--out", str(tmp_path / "x"), "--variants", "neighbour",
                 "--reference", str(ref)] + bad
         rc, _, err = _run(capsys, *args)

@@ -24,7 +24,7 @@ def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DE
     ``reference``: another evaluate run on the same faults (say at N = 100, by ``--config``);
     each variant's orbit types are then compared with its cold start's too."""
     sd = [float(x) for x in state_dispersion]
-    ref = reference_types(reference, seed, sd) if reference is not None else None  # refused before any solve
+    ref = reference_types(reference, n, seed, sd) if reference is not None else None  # refused before any solve
     kwargs = {"variants": list(variants), "model": str(model), "neighbours": str(neighbours), "baseline_upto": int(baseline), "state_dispersion": sd}
     stats = run_sharded(evaluate_shard, kwargs, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "evaluate",
                         manifest_extra={"variants": list(variants), "baseline": int(baseline), "model": Path(model).name, "neighbours": Path(neighbours).name,
@@ -32,16 +32,17 @@ def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DE
     return stats, summarise(out, variants, ref)
 
 
-def reference_types(reference, seed: int, state_dispersion: list[float]) -> dict[int, str]:
-    """{fault index: orbit type} of the cold start in another evaluate run of the same seed and
-    state dispersion; a one-line InputError if it is none."""
+def reference_types(reference, n: int, seed: int, state_dispersion: list[float]) -> dict[int, str]:
+    """{fault index: orbit type} of the cold start in another evaluate run of the same faults
+    (n, seed and state dispersion: :func:`.sampling.sample_faults` draws other faults for another
+    n); a one-line InputError if it is none."""
     d = Path(reference)
     if not (d / MANIFEST).is_file():
         raise InputError(f"--reference {d}: no evaluate run there (no {MANIFEST})")
     have = MANIFEST_DEFAULTS | json.loads((d / MANIFEST).read_text())
-    if have.get("seed") != seed or have.get("state_dispersion") != state_dispersion:
-        raise InputError(f"--reference {d} holds other faults (seed {have.get('seed')}, state dispersion {have.get('state_dispersion')}; "
-                         f"here seed {seed}, {state_dispersion})")
+    if (have.get("n"), have.get("seed"), have.get("state_dispersion")) != (n, seed, state_dispersion):
+        raise InputError(f"--reference {d} holds other faults (n {have.get('n')}, seed {have.get('seed')}, state dispersion {have.get('state_dispersion')}; "
+                         f"here n {n}, seed {seed}, {state_dispersion})")
     t = read_dataset(d).to_pydict()
     cold = [(i, k) for i, k, v in zip(t.get("index", []), t.get("orbit_type", []), t.get("variant", [])) if v == "cold"]
     if not cold:

@@ -13,7 +13,8 @@ from ..core.planning.nominal import stage1_burnout_time
 
 
 def sample_faults(cfg: Config, n: int, seed: int) -> np.ndarray:
-    """[n, 2] array of (t_fail s, eta), reproducible from ``seed`` (index i is always the same fault)."""
+    """[n, 2] array of (t_fail s, eta), reproducible from ``seed`` and ``n``: index i is the same
+    fault for the same (seed, n); another n draws other etas (its t_fail are the same)."""
     rng = np.random.default_rng(seed)
     t = rng.uniform(0.0, stage1_burnout_time(cfg), n)
     eta = rng.uniform(*ETA_RANGE, n)
