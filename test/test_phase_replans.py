@@ -147,3 +147,29 @@ def test_the_previous_plan_must_hold_the_phases_to_fly(cfg, solver, flight, repl
     later = replans["orbit", "warm"]  # holds the stage-2 burn only
     with pytest.raises(ValueError, match="no coast phase"):
         guess_from_plan(later, PhaseSetup.build(cfg, flight["coast"]), solver.ops)
+
+
+def test_a_burn_replan_that_stops_throttled_is_restarted_at_full_thrust(cfg, case_plans, monkeypatch):
+    """Case 1 (A: the burn's end free), 60 % into the stage-2 burn, from the plan in force with
+    its directions throttled to |u| = 0.8: the paper's small-step test stops at |u| < 1, which
+    the engine cannot fly. The restart at |u| = 1 (burn shortened by the lost speed) converges at
+    full thrust and verifies; without it the plan stays throttled and fails verification."""
+    from mav_replan_ros.core.planning.plan import result_to_plan
+    from mav_replan_ros.core.scp.iteration import full_thrust
+    from mav_replan_ros.core.scp.solver import SJTRSolver
+
+    plan = case_plans[1]
+    orb = plan.phases[-1]
+    fs = _state_on(cfg, plan, "orbit", orb.t0 + 0.6 * (orb.tf - orb.t0))
+    solver = SJTRSolver(cfg)
+    ps = PhaseSetup.build(cfg, fs)
+    g = guess_from_plan(plan, ps, solver.ops)
+    throttled = dataclasses.replace(g, u3=0.8 * g.u3)
+    res = solver.solve(fs, throttled)
+    assert res.converged and full_thrust(cfg.solver, solver.ops, res.trajectory, ps.scale)
+    assert np.linalg.norm(res.u3, axis=1).min() > 0.9999
+    assert result_to_plan(cfg, res).verified
+    monkeypatch.setattr(SJTRSolver, "_restart_at_full_thrust", lambda self, ps, z, traj, history, t_start, kept: kept)
+    bare = SJTRSolver(cfg).solve(fs, throttled)
+    assert bare.converged and not full_thrust(cfg.solver, solver.ops, bare.trajectory, ps.scale)
+    assert not result_to_plan(cfg, bare).verified

@@ -55,6 +55,13 @@ def row_tolerances(spec: TerminalSpec, ver: VerificationParams, sc: Scaling) -> 
     return np.array([per_kind[k] for k in spec.kinds])
 
 
+def full_thrust(sol: SolverParams, ops, traj: Trajectory, sc: Scaling) -> bool:
+    """Whether a trajectory flies at full thrust to within ``stationary.physical`` (a tenth) of
+    the verification's velocity tolerance of lost speed (:func:`.trajectory.throttle_loss`;
+    always, with that fraction 0)."""
+    return sol.physical_stationary <= 0.0 or throttle_loss(ops, traj) * sc.speed <= sol.physical_stationary * sol.verification.velocity_tol
+
+
 def _ratio(merit: float, actual: float, pred_red: float) -> float:
     """Actual over predicted merit reduction (-1 where the model predicts none)."""
     return (merit - actual) / pred_red if pred_red > 0 else -1.0
@@ -172,7 +179,7 @@ class Search:
         t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
         burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
         rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= frac * self.row_tol))
-        return burn_change <= self.sol.tol.time and rows_ok and throttle_loss(self.model.ops, traj) * sc.speed <= frac * self.sol.verification.velocity_tol
+        return burn_change <= self.sol.tol.time and rows_ok and full_thrust(self.sol, self.model.ops, traj, sc)
 
     def _early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
         """An interior step to the model's own minimiser, and the model was right about it to

@@ -44,15 +44,21 @@ from ..config.params import Config
 from ..mcpi.chebyshev import ChebOps, cheb_ops
 from ..mcpi.picard import PicardDivergence
 from .guess import Guess, cold_guess
-from .iteration import IterationRecord, Search
+from .iteration import IterationRecord, Search, full_thrust
 from .layout import FULL, Layout
 from .problem import FaultState, PhaseSetup
 from .subproblem import SubproblemStructure
 from .terminal import TerminalSpec, sjtr_spec
-from .trajectory import Trajectory, TrajectoryModel
+from .trajectory import Trajectory, TrajectoryModel, throttle_loss
 from .trust_region import TrustRegion
 
 __all__ = ["IterationRecord", "SJTRResult", "SJTRSolver", "Trajectory"]
+
+# Iterations the restart at full thrust may take (SJTRSolver._restart_at_full_thrust). Measured:
+# of the 4 restarts in the replans of 20 Monte Carlo flights (benchmarks/cycle_replans.py), the 3
+# that converged took 2-3 iterations, the fourth ran 25 without; case 1's burn replan from a
+# guess throttled to 0.8 took 3. One that does not converge keeps the throttled answer.
+RESTART_ITERATIONS = 10
 
 
 @dataclass
@@ -133,10 +139,22 @@ class SJTRSolver:
             traj = self.propagate(ps, *lay.unpack(z))
         except PicardDivergence as exc:
             return self._result(ps, t_start, z, None, [], "propagation_failed", str(exc))
-        search = Search(self.model, self.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, g.close), t_start + sol.time_budget)
         history: list[IterationRecord] = []
+        z, traj, status, message = self._iterate(ps, z, traj, g.close, history, t_start)
+        if status == "converged" and not full_thrust(sol, self.ops, traj, ps.scale):
+            z, traj, status, message = self._restart_at_full_thrust(ps, z, traj, history, t_start, (z, traj, status, message))
+        return self._result(ps, t_start, z, traj, history, status, message)
+
+    def _iterate(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, close: bool, history: list[IterationRecord], t_start: float,
+                 cap: int | None = None) -> tuple[np.ndarray, Trajectory, str, str]:
+        """The SCP iterations from (z, traj) until a stop, the cap (``max_iterations`` unless
+        smaller, counting ``history``, which each iteration's record joins) or the time budget:
+        (z, traj, status, message)."""
+        sol = self.cfg.solver
+        cap = sol.max_iterations if cap is None else min(cap, sol.max_iterations)
+        search = Search(self.model, self.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, close), t_start + sol.time_budget)
         status, message = "max_iterations", f"no convergence in {sol.max_iterations} iterations"
-        while len(history) < sol.max_iterations:
+        while len(history) < cap:
             if time.perf_counter() - t_start > sol.time_budget:
                 status, message = "time_budget", f"time budget of {sol.time_budget:g} s spent"
                 break
@@ -149,7 +167,30 @@ class SJTRSolver:
             if out.status:
                 status, message = out.status, out.message
                 break
-        return self._result(ps, t_start, z, traj, history, status, message)
+        return z, traj, status, message
+
+    def _restart_at_full_thrust(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, history: list[IterationRecord], t_start: float, kept):
+        """A converged iterate that still flies |u| < 1 (:func:`.iteration.full_thrust`), set to
+        |u| = 1 with its orbit burn shortened by the speed the throttle lost, then iterated again
+        from there; the restart's answer if it converges at full thrust, else ``kept``.
+
+        The relaxation |u| <= 1 tightens only as the radial term pushes it, within the trust
+        region: a type-A burn with its end free loses the merit little by |u| < 1, and 1-phase
+        replans late in the burn stopped by the paper's small-step test at |u| down to 0.82,
+        15 m/s from their re-integration (verification failed, the plan in force kept)."""
+        lay = self.layout_for(ps.phases)
+        zf = z.copy()
+        u = zf[lay.u].reshape(-1, 3)
+        zf[lay.u] = (u / np.linalg.norm(u, axis=1, keepdims=True)).ravel()
+        burn = traj.phases[-1]
+        t2 = zf[lay.t2] if lay.t2 is not None else 0.0
+        zf[lay.t3] = max(zf[lay.t3] - throttle_loss(self.ops, Trajectory([burn], traj.phi, traj.dphi_dx, traj.merit)) * burn.m[-1] / burn.thrust, t2)
+        try:
+            tf = self.propagate(ps, *lay.unpack(zf), guesses=[(p.r, p.v) for p in traj.phases])
+        except PicardDivergence:
+            return kept
+        out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + RESTART_ITERATIONS)
+        return out if out[2] == "converged" and full_thrust(self.cfg.solver, self.ops, out[1], ps.scale) else kept
 
     def _result(self, ps: PhaseSetup, t_start: float, z: np.ndarray, traj: Trajectory | None, history: list[IterationRecord], status: str, message: str) -> SJTRResult:
         u1, u3, t2, t3 = self.layout_for(ps.phases).unpack(z)
