@@ -39,10 +39,12 @@ def insertion_error_figure(runs: dict[str, list[dict]], limits: dict[str, tuple]
     per error, one line per guidance in ``runs``; ``limits[type]`` = the "reached" bounds
     (altitude, eccentricity, plane; None where the type has none), drawn as dashed lines."""
     plt = _pyplot()
+    from matplotlib.ticker import NullFormatter
+
     types = [t for t in "ABC" if any(f["orbit_type"] == t for fl in runs.values() for f in fl)]
     fig, axes = plt.subplots(max(len(types), 1), 3, figsize=(12, 2.8 * max(len(types), 1)), squeeze=False, constrained_layout=True)
     for row, t in zip(axes, types):
-        labels = ("perigee altitude [km]" if t == "C" else "|dh| [km]", "eccentricity", "plane error max(|di|, |dRAAN|) [deg]")
+        labels = ("perigee altitude [km] (axis from 150 km below the floor)" if t == "C" else "|dh| [km]", "eccentricity", "plane error max(|di|, |dRAAN|) [deg]")
         for j, ax in enumerate(row):
             for g, flights in runs.items():
                 x = np.sort([insertion_errors(f, t)[j] for f in flights if f["orbit_type"] == t])
@@ -54,6 +56,9 @@ def insertion_error_figure(runs: dict[str, list[dict]], limits: dict[str, tuple]
                 ax.axvline(lim, color="k", ls="--", lw=0.8, label="reached bound")
             if not (t == "C" and j == 0):
                 ax.set_xscale("log")
+                ax.xaxis.set_minor_formatter(NullFormatter())  # a span under a decade labels its minor ticks, which overlap
+            elif lim is not None:  # C's perigee: the flights near the floor, not an open loop's suborbital few
+                ax.set_xlim(left=max(ax.get_xlim()[0], lim - 150.0))
             ax.set_ylim(0, 102)
             ax.set_xlabel(labels[j])
             ax.set_ylabel(f"type {t}: flights [%]")
