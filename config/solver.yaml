@@ -57,10 +57,12 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-6 is centimetres at most.
 # early_exit: also converged after an interior step the model predicted to within that threshold
 # (what is left to gain is then below it too; saves the one confirming subproblem).
-# physical: also converged when an interior model step would move the burn by less than the
-# time tolerance and every terminal row by less than this fraction of the verification tolerance
-# of its kind, with full thrust to that fraction of the velocity tolerance (0: off; see
-# iteration.Search._negligible). The merit's 1e7 weights otherwise keep a solve on millimetres.
+# physical: also converged when the model step (interior, or cut short by a region no smaller
+# than the tolerances) would move the burn by less than the time tolerance and every terminal row
+# by less than this fraction of the verification tolerance of its kind, at full thrust to that
+# fraction of the velocity tolerance; a converged plan short of full thrust is restarted at it
+# (iteration.Search._negligible, solver.SJTRSolver._restart_at_full_thrust). 0: neither. The
+# merit's 1e7 weights otherwise keep a solve on millimetres.
 stationary: {abs: 1.0e-4, rel: 1.0e-6, early_exit: true, physical: 0.1}
 clarabel:
   iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases

@@ -24,8 +24,9 @@ def _solvers(config_dir):
 def solve_shard(config_dir, indices, faults, state_dispersion=(0.0, 0.0, 0.0)) -> list[dict]:
     """SJTR (cold start) on faults [(t_fail, eta)], each state perturbed by ``state_dispersion``
     (:func:`disperse_state`); one record each (see records.plan_record), with the state's
-    deviation from the nominal when dispersed (an undispersed dataset keeps the older columns,
-    so that older shards and new ones still read as one table)."""
+    deviation from the nominal when dispersed (only then: an undispersed dataset's shards carry
+    no deviation columns). Records of another format never share a directory (the manifest's
+    ``records``)."""
     from ..core.planning.inputs import fault_from_nominal
     from ..core.planning.plan import replan
     from .records import plan_record

@@ -172,7 +172,7 @@ class SolverParams:
     conic_tol: float = key("clarabel.tol", gt=0, lt=1)  # Clarabel's gap and feasibility tolerances
     radial_reward: float = key("radial_reward", ge=0)  # merit units per node, see the subproblem
     early_exit: bool = key("stationary.early_exit")  # converged on an interior, well-predicted step whose gain was stationary-small
-    physical_stationary: float = key("stationary.physical", ge=0, lt=1)  # converged on an interior step that moves the burn < tol.time and every terminal row < this fraction of its verification tolerance (0: off)
+    physical_stationary: float = key("stationary.physical", ge=0, lt=1)  # converged on a step that moves the burn < tol.time and every terminal row < this fraction of its verification tolerance, at full thrust (Search._negligible; 0: off, and no restart at full thrust either)
     eta_floor: float = key("eta_floor", ge=0, lt=1)  # a stage-1 eta below this is "no thrust": type D, no solve
     propellant_reserve: float = key("propellant_reserve_kg", "kg", ge=0, le=10)  # raises the final-mass floor (eq. 13) of the plans
 

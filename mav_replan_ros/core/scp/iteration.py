@@ -98,8 +98,9 @@ class Search:
         traj_new = self._propagate(z_new, traj)
         actual = traj_new.merit if traj_new is not None else np.inf
         pred_red = traj.merit - predicted
-        tr_limited = any(self.region.at_edge(z_new - z, lay))
-        if traj_new is not None and (self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, tr_limited)):
+        edge = self.region.at_edge(z_new - z, lay)
+        tr_limited = any(edge)
+        if traj_new is not None and (self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge)):
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
         ratio = _ratio(traj.merit, actual, pred_red)
         if ratio < self.region.p.grow_ratio and traj_new is not None:
@@ -158,28 +159,33 @@ class Search:
         unresolvable = pred_red <= max(self.sol.conic_tol, 1e-12) * max(1.0, abs(merit))
         return pred_red <= self._threshold(merit) and (not tr_limited or unresolvable)
 
-    def _negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, tr_limited: bool) -> bool:
-        """The model's step changes nothing the plan's own accuracy can tell apart: the burn by
-        less than the paper's time tolerance, every terminal row by less than ``physical`` (a
-        tenth) of the verification tolerance of its kind; and the iterate flies at full thrust
-        to within that fraction of the velocity tolerance (:func:`.trajectory.throttle_loss`: the
-        relaxation |u| <= 1 tightens over the iterations, and the engine cannot throttle).
+    def _negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, edge: tuple[bool, bool]) -> bool:
+        """The model's step changes nothing the plan's own accuracy can tell apart: the burn's
+        length by less than the paper's time tolerance, every terminal row by less than
+        ``physical`` (a tenth) of the verification tolerance of its kind; and the iterate flies at
+        full thrust (:func:`full_thrust`).
 
-        A step the trust region cut short counts too (the model then sees no more than that to
-        gain within the region), unless the region is already smaller than the paper's control
-        tolerance: a region shrunk that far by rejected steps shows nothing. Without this test the
-        penalised merit (1e7 per unit of row) keeps a met plan iterating on millimetres, or an
-        unreachable orbit's slacks on metres, long after the plan has stopped changing (README,
-        "When a solve stops").
+        ``edge``: whether the step's u part and its time part reached the trust region's boundary
+        (:meth:`.trust_region.TrustRegion.at_edge`). A step cut short counts too, the model then
+        seeing no more than that to gain within the region, with two guards. The cut part's
+        radius must be no smaller than the paper's tolerance for it (control 1e-3, time 0.1 s),
+        since a region shrunk that far by rejected steps shows nothing. And when the times are
+        cut, the burn's length must move by less than ``physical`` of the time tolerance: a burn
+        still lengthening at the edge may want to go on (P4, which maximises the final mass,
+        stopped 0.1 kg short on case 1 without this guard; a burn at its propellant bound, as in
+        B and C plans, does not move). Without this test the penalised merit (1e7 per unit of
+        row) keeps a met plan iterating on millimetres, or an unreachable orbit's slacks on
+        metres, long after the plan has stopped changing (README, "Convergence").
         """
-        frac = self.sol.physical_stationary
-        if frac <= 0.0 or tr_limited and self.region.du < self.sol.tol.control:
+        frac, tol, sc = self.sol.physical_stationary, self.sol.tol, self.ps.scale
+        u_edge, t_edge = edge
+        if frac <= 0.0 or u_edge and self.region.du < tol.control or t_edge and self.region.dt_s < tol.time:
             return False
-        lay, sc = self.lay, self.ps.scale
+        lay = self.lay
         t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
         burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
         rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= frac * self.row_tol))
-        return burn_change <= self.sol.tol.time and rows_ok and full_thrust(self.sol, self.model.ops, traj, sc)
+        return burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and full_thrust(self.sol, self.model.ops, traj, sc)
 
     def _early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
         """An interior step to the model's own minimiser, and the model was right about it to
