@@ -102,11 +102,16 @@ def render(summary: dict) -> str:
         agree = f"{100 * s['baseline_agreement']:.1f}% of {s['baseline_faults']}" if s["baseline_agreement"] is not None else "-"
         rows.append(f"{v:>9} {s['faults']:>6} {s['mean_ms']:>8.1f} {s['median_ms']:>9.1f} {s['p99_ms']:>8.1f} {s['mean_iterations']:>7.2f} {s['median_iterations']:>9.1f} "
                     f"{100 * s['converged']:>5.1f}% {100 * s['verified']:>5.1f}% {100 * s['warm_used']:>8.1f}% {ab:>16} {agree:>18}")
-        if "latency_p50_s" in s:
-            split.append(f"{v:>9} latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms; median split: "
-                         + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT) + " ms"
-                         + (f"; orbit types equal the cold start's on {100 * s['cold_agreement']:.1f}%" if s.get("cold_agreement") is not None else "")
-                         + (f"; the reference cold start's on {100 * s['reference_agreement']:.1f}% of {s['reference_faults']}" if s.get("reference_agreement") is not None else ""))
+        parts = []
+        if "latency_p50_s" in s:  # records written before the latency was recorded have none
+            parts.append(f"latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms; median split: "
+                         + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT) + " ms")
+        if s.get("cold_agreement") is not None:
+            parts.append(f"orbit types equal the cold start's on {100 * s['cold_agreement']:.1f}%")
+        if s.get("reference_agreement") is not None:
+            parts.append(f"the reference cold start's on {100 * s['reference_agreement']:.1f}% of {s['reference_faults']}")
+        if parts:
+            split.append(f"{v:>9} " + "; ".join(parts))
     return "\n".join(rows + split)
 
 
