@@ -5,12 +5,14 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import case_fault
 
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.detection import FaultEstimate
 from mav_replan_ros.core.flight.dispersions import draw_dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.flight.guidance import (
+    DEPLETION_RESERVE_KG,
     CycleParams,
     GuidanceCycle,
     Replanner,
@@ -248,3 +250,14 @@ def test_the_plan_in_force_is_flown_at_the_estimated_stage2_thrust_once(cfg, nom
     for phases in (list(nominal), made_at_03):
         out = remaining_phases(cfg, phases, orb.t0 + 5.0, 200.0, "orbit", 1.0, 0.3)
         assert out[-1].thrust == pytest.approx(0.3 * t2) and out[-1].mdot == pytest.approx(0.3 * orb.mdot)
+
+
+def test_replans_after_a_fault_keep_the_reserve_whatever_the_type(cfg, replanner, case_plans):
+    """Case 1 (A with 0.21 kg over the floor): the first plan after the fault is the paper's A,
+    without the reserve; a replan warm from that A plan keeps DEPLETION_RESERVE_KG unburnt, and A
+    is then out of reach (B)."""
+    floor = cfg.vehicle.final_mass_floor + cfg.solver.propellant_reserve
+    first = replanner.plan(case_fault(cfg, 1))
+    assert first.orbit_type == "A" and first.verified and first.final[6] < floor + DEPLETION_RESERVE_KG
+    again = replanner.plan(case_fault(cfg, 1), previous=first)
+    assert again.verified and again.orbit_type == "B" and again.final[6] >= floor + DEPLETION_RESERVE_KG - 1e-6

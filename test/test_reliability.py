@@ -134,7 +134,8 @@ def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
     # the declared reason is the one forced: the iteration cap, or the time budget (R6)
     reason = "max_iterations" if "max_iterations" in params else "time_budget"
     declared = lambda: any(s.level[0] == 2 and "replan failed" in s.message and reason in s.message for d in drv.diags for s in d.status)
-    assert spin_until(ex, lambda: rp.loop.counters["failed"] >= 1 and declared(), timeout=60), [s.message for d in drv.diags for s in d.status]
+    # the latched nominal decision may reach the driver after the failure on a loaded machine
+    assert spin_until(ex, lambda: rp.loop.counters["failed"] >= 1 and declared() and drv.decisions, timeout=60), [s.message for d in drv.diags for s in d.status]
     assert drv.plans == [] and [d.plan_id for d in drv.decisions] == [0]  # only the nominal ascent's decision
     keys = {kv.key: kv.value for d in drv.diags for s in d.status for kv in s.values}
     assert "latency_p50_s" in keys and "latency_p99_s" in keys
@@ -406,14 +407,14 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(sim)
         assert spin_until(ex, lambda: sim.replanner_alive is True, timeout=30)
-        t_before = sim.sim.t
+        t_before, in_force = sim.sim.t, sim.sim.plan.plan_id  # a periodic replan may have landed
         os.kill(proc.pid, getattr(signal, how))
         t0 = time.perf_counter()
         assert spin_until(ex, lambda: sim.replanner_alive is False, timeout=10)
         # visible within the lease plus DDS slack: 3.0 s measured under the suite's two xdist
         # workers (2026-12-14), 3.05 s in a fresh clone's CI run (2026-12-18, SIGKILL)
         assert time.perf_counter() - t0 <= LIVELINESS_LEASE_S + 4.0
-        assert sim.sim.t > t_before and sim.sim.plan.plan_id == 0  # still flying its last valid plan
+        assert sim.sim.t > t_before and sim.sim.plan.plan_id == in_force  # still flying its last valid plan
     finally:
         if how == "SIGSTOP":
             os.kill(proc.pid, signal.SIGCONT)

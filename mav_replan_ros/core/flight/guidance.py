@@ -37,10 +37,11 @@ from ..scp.terminal import p3_spec
 from .detection import FaultEstimate
 
 ASCENT_MARGIN_KG = 0.5  # stage-1 propellant that must be left to plan with
-# Stage-2 propellant a replan leaves unburnt once the decision is a burn to depletion (B, C, D):
-# the energy cut-off then comes before the propellant runs out. Sized on the dispersions: stage-2
-# Isp (0.5 %, ~0.25 kg of its 51 kg) and the navigation mass bias (0.2 kg) give ~0.32 kg 1 sigma;
-# without a reserve, 21 % of B and 25 % of C flights (200-flight Monte Carlo) ran dry before cut-off.
+# Stage-2 propellant the replans leave unburnt once a fault is estimated (:func:`keeps_reserve`):
+# a burn to depletion's energy cut-off then comes before the propellant runs out. Sized
+# on the dispersions: stage-2 Isp (0.5 %, ~0.25 kg of its 51 kg) and the navigation mass bias
+# (0.2 kg) give ~0.32 kg 1 sigma; without a reserve, 21 % of B and 25 % of C flights (200-flight
+# Monte Carlo) ran dry before cut-off, and 19 of 445 A flights (1 000) with it on B, C, D only.
 DEPLETION_RESERVE_KG = 0.5
 FLYING = FLIGHT_PHASES  # the flight phases a replan can start from
 RANK = {t: k for k, t in enumerate(ORBIT_TYPES)}  # A < B < C < D: a larger rank is a worse type
@@ -173,6 +174,32 @@ def cutoff_energy(cfg: Config, plan: Plan | None) -> float | None:
     return e if math.isfinite(e) else None
 
 
+def faulted(fault: FaultState) -> bool:
+    """Whether a thrust fault is estimated (eta or eta2 below 1)."""
+    return fault.eta < 1.0 or fault.eta2 < 1.0
+
+
+def keeps_reserve(fault: FaultState) -> bool:
+    """Whether a replan warm from the plan in force keeps :data:`DEPLETION_RESERVE_KG` unburnt:
+    whenever a thrust fault is estimated, whatever type is decided.
+
+    A plan without a plan in force (:meth:`Replanner.plan` with no ``previous``: the paper cases,
+    a fault before the cycle's first periodic replan, a cold start after failures) is the paper's
+    decision, without the reserve: case 2 is B at the propellant floor, and would be C with it.
+    The replans after it downgrade the decision when its orbit is out of reach with the reserve:
+    case 1, A with 0.21 kg to spare, then flies B. A fault-free flight keeps none, whatever its
+    type: with one, each downgrade made the next type unreachable (no-fault flight 14 of seed 1
+    went A -> B -> D; session 5: 100 no-fault flights B -> C -> D, 78 % reached A).
+
+    A plan's final mass is the model's: the stage-2 Isp (0.5 %, 1 sigma) and the navigation mass
+    bias (0.2 kg) make the vehicle's ~0.32 kg (1 sigma) less or more. On 1 000 faulted flights
+    (seed 1), with the reserve on B, C and D only, every decided flight that missed its orbit was
+    an A flight that ran dry (19 of 445, at the 75.4 kg floor, e 0.0013-0.012); with it on A too,
+    704 of 704 reach their orbit, and A reached falls from 426 to 296 (B 122 to 288): the price
+    of a sure orbit is the plane of the marginal A flights (README, "Closed-loop guidance")."""
+    return faulted(fault)
+
+
 class Replanner:
     """SJTR with the look-ahead and warm-start policy; one solver, reused."""
 
@@ -193,7 +220,7 @@ class Replanner:
         (the cold start by default)."""
         if previous is not None:
             p = self._from_previous(fault, previous)
-        elif fault.eta >= 1.0 and fault.eta2 >= 1.0:
+        elif not faulted(fault):
             p = self._from_nominal(fault)
         else:
             p = replan(self.cfg, fault, solver=self.solver, warm_start=self.warm_start)
@@ -208,22 +235,13 @@ class Replanner:
         p.extra["warm_start"] = {"method": "nominal", "used": True, "reason": "no thrust fault: the nominal ascent is the plan in force"}
         return p
 
-    def _depleting(self, plan: Plan, fault: FaultState) -> bool:
-        """Whether to keep the reserve: the plan in force burns to depletion (B, C or D decided)
-        because of a thrust fault (an estimated eta or eta2 below 1). An A plan keeps its margin and
-        no reserve: on 200 dispersed faults a reserve on A plans near the floor too turned 38 of 71
-        A decisions (70 of them reached without it) into B. A fault-free flight downgraded by the
-        dispersions keeps none either: with it, 100 no-fault flights spiralled B -> C -> D (each
-        reserve makes the type above it unreachable), 78 % reached A."""
-        return plan.orbit_type != "A" and (fault.eta < 1.0 or fault.eta2 < 1.0)
-
     def _from_previous(self, fault: FaultState, previous: Plan) -> Plan:
         """Warm from the plan in force. Once rescue orbit II (C) is decided, the problem is P2's
         (the highest circular orbit, :mod:`..planning.rescue`): P5's penalties would pull back
         towards the unreachable target altitude and leave the orbit eccentric. P5 is the fallback
         when P2 does not give a verified C. Before A or B is given up for C, P3 checks that B is
         out of reach (:meth:`_b_check`)."""
-        solver = self.reserve_solver if self._depleting(previous, fault) else self.solver
+        solver = self.reserve_solver if keeps_reserve(fault) else self.solver
         ps = PhaseSetup.build(solver.cfg, fault)
         guess = guess_from_plan(previous, ps, solver.ops)
         if previous.orbit_type == "C":
