@@ -252,7 +252,7 @@ def test_the_plan_in_force_is_flown_at_the_estimated_stage2_thrust_once(cfg, nom
         assert out[-1].thrust == pytest.approx(0.3 * t2) and out[-1].mdot == pytest.approx(0.3 * orb.mdot)
 
 
-def test_replans_after_a_fault_keep_the_reserve_whatever_the_type(cfg, replanner, case_plans):
+def test_replans_after_a_fault_keep_the_reserve_whatever_the_type(cfg, replanner):
     """Case 1 (A with 0.21 kg over the floor): the first plan after the fault is the paper's A,
     without the reserve; a replan warm from that A plan keeps DEPLETION_RESERVE_KG unburnt, and A
     is then out of reach (B)."""
@@ -261,3 +261,4 @@ def test_replans_after_a_fault_keep_the_reserve_whatever_the_type(cfg, replanner
     assert first.orbit_type == "A" and first.verified and first.final[6] < floor + DEPLETION_RESERVE_KG
     again = replanner.plan(case_fault(cfg, 1), previous=first)
     assert again.verified and again.orbit_type == "B" and again.final[6] >= floor + DEPLETION_RESERVE_KG - 1e-6
+

@@ -238,7 +238,9 @@ def test_outsider_fault_events_are_refused_and_the_flight_reaches_a(tmp_path, mo
     assert int(values["fault_events_refused"]) == 2 and int(values["fault_events"]) == 0, values
     refusals = [m for m in _replanner_messages(r) if m.startswith("fault event refused")]
     assert len(refusals) == 2 and all("not signed with this run's key" in m for m in refusals), refusals
-    assert r.fault_events == [] and len(r.refused_fault_events) == 2  # the launch's record keeps the outsider's apart
+    # the launch's record keeps the outsider's apart; its reader may see only the second of the two
+    # (a latched topic keeps one event per reader: a busy monitor can take the second's place first)
+    assert r.fault_events == [] and 1 <= len(r.refused_fault_events) <= 2
     # the outcome: nothing was planned on the forged estimate and the nominal A is reached
     assert r.plans and all(p["eta"] == 1.0 and p["orbit_type"] == "A" for p in r.plans), text
     assert [d["orbit_type"] for d in r.decisions] == ["A"], text

@@ -407,14 +407,16 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(sim)
         assert spin_until(ex, lambda: sim.replanner_alive is True, timeout=30)
-        t_before, in_force = sim.sim.t, sim.sim.plan.plan_id  # a periodic replan may have landed
         os.kill(proc.pid, getattr(signal, how))
         t0 = time.perf_counter()
         assert spin_until(ex, lambda: sim.replanner_alive is False, timeout=10)
         # visible within the lease plus DDS slack: 3.0 s measured under the suite's two xdist
         # workers (2026-12-14), 3.05 s in a fresh clone's CI run (2026-12-18, SIGKILL)
         assert time.perf_counter() - t0 <= LIVELINESS_LEASE_S + 4.0
-        assert sim.sim.t > t_before and sim.sim.plan.plan_id == in_force  # still flying its last valid plan
+        # still flying its last valid plan (a periodic replan may have landed before the kill)
+        t_lost, in_force = sim.sim.t, sim.sim.plan.plan_id
+        assert spin_until(ex, lambda: sim.sim.t > t_lost + 1.0, timeout=10)
+        assert sim.sim.plan.plan_id == in_force
     finally:
         if how == "SIGSTOP":
             os.kill(proc.pid, signal.SIGCONT)

@@ -195,18 +195,22 @@ def keeps_reserve(fault: FaultState) -> bool:
     bias (0.2 kg) make the vehicle's ~0.32 kg (1 sigma) less or more. On 1 000 faulted flights
     (seed 1), with the reserve on B, C and D only, every decided flight that missed its orbit was
     an A flight that ran dry (19 of 445, at the 75.4 kg floor, e 0.0013-0.012); with it on A too,
-    704 of 704 reach their orbit, and A reached falls from 426 to 296 (B 122 to 288): the price
-    of a sure orbit is the plane of the marginal A flights (README, "Closed-loop guidance")."""
+    705 of 705 reach their orbit, and A reached falls from 432 to 296 (B 120 to 288, a rerun of
+    the same flights): the price of a sure orbit is the plane of the marginal A flights (README,
+    "Closed-loop guidance"). Spending the reserve when keeping it gives D (a retry without it)
+    was measured and not kept: 792 flights reached an orbit, but 34 of 826 decided ones missed
+    it, every one run dry at the floor (32 C, 2 B)."""
     return faulted(fault)
 
 
 class Replanner:
-    """SJTR with the look-ahead and warm-start policy; one solver, reused."""
+    """SJTR with the look-ahead and warm-start policy; two solvers (without and with the
+    reserve), each reused."""
 
     def __init__(self, cfg: Config, warm_start=None, reserve_kg: float = DEPLETION_RESERVE_KG):
         self.cfg = cfg
         self.solver = SJTRSolver(cfg)
-        # the solver for replans once a burn to depletion is decided (B, C, D): the floor raised
+        # the solver for the replans that keep the reserve (keeps_reserve): the floor raised
         self.reserve_solver = SJTRSolver(cfg.with_solver(propellant_reserve=cfg.solver.propellant_reserve + reserve_kg)) if reserve_kg > 0 else self.solver
         self.warm_start = warm_start
         self._p3: dict[int, SJTRSolver] = {}  # the B check's P3 solver for each of the two solvers above
