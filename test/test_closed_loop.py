@@ -261,4 +261,3 @@ def test_replans_after_a_fault_keep_the_reserve_whatever_the_type(cfg, replanner
     assert first.orbit_type == "A" and first.verified and first.final[6] < floor + DEPLETION_RESERVE_KG
     again = replanner.plan(case_fault(cfg, 1), previous=first)
     assert again.verified and again.orbit_type == "B" and again.final[6] >= floor + DEPLETION_RESERVE_KG - 1e-6
-
