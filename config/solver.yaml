@@ -12,6 +12,12 @@ trust_region:
   grow: 3.0
   accept_ratio: 0.1                     # actual/predicted merit reduction below this: reject
   grow_ratio: 0.75                      # above this (and at the boundary): grow
+  # An accepted step whose time part reaches the radius turning back on the last one halves the
+  # time radius, and a turned step never grows it (trust_region.TrustRegion.accepted): the phase
+  # times zig-zag across their optimum at the radius, which the model (first order in them) cannot
+  # see while the ratio stays good. P2 rescues of 20 C faults: 406 -> 287 iterations, orbits within
+  # 0.1 km (benchmarks/results/README.md, "Session 9").
+  shrink_on_turn: true
 tolerances:                             # successive-iterate convergence (paper Section IV-A)
   position_m: 1.0
   velocity_m_s: 0.1
@@ -47,6 +53,10 @@ verification:                           # re-integration vs. prediction
   position_tol_m: 100.0
   velocity_tol_m_s: 0.1
   angle_tol_deg: 0.01
+# The cap on the thrust-sphere curvature correction's alpha (scp/curvature.py: the cone |u| <= 1
+# lends the model a curvature along the sphere that the merit does not have; the correction takes
+# up to this fraction of it away, following the ratio). 0: none. 0.5 ended some rescues 0.8 km low.
+curvature_correction: 0.3
 # Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
 # among the many that satisfy the linearised terminal rows equally well.
 proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}

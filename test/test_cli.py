@@ -41,8 +41,8 @@ def test_solve_case_json_contract(capsys, cfg):
 
 def test_latency_is_the_whole_request_and_its_split(case_plans):
     """latency >= solve time, and guess + build + conic + verification + other = latency, each part
-    >= 0; a rescued plan (case 3 on an idle machine: SJTR, then P2) counts both solves and both
-    verifications."""
+    >= 0; a rescued plan (case 3 on an idle machine: SJTR, then P2) counts both solves and the one
+    verification it had: the SJTR plan it replaced is not re-integrated (rescue.circularise)."""
     from mav_replan_ros.core.planning.plan import TIMING_SPLIT
 
     for k, plan in case_plans.items():
@@ -53,10 +53,9 @@ def test_latency_is_the_whole_request_and_its_split(case_plans):
         assert parts <= plan.latency + 1e-6, (k, t, plan.latency)
         assert sum(t[p] for p in TIMING_SPLIT) == pytest.approx(plan.latency, abs=1e-9)
         assert t["other_s"] <= 0.25 * plan.latency + 0.01, (k, t)  # the four named parts are nearly all of it
+        assert t["verification_s"] == plan.verification.time
         if "circularise" in plan.extra:
-            assert t["verification_s"] > plan.verification.time  # the SJTR plan's and the P2 plan's
-        else:
-            assert t["verification_s"] == plan.verification.time
+            assert plan.rescued_from is not None and plan.rescued_from.verification is None
 
 
 def test_solve_readable_summary(capsys):

@@ -74,7 +74,26 @@ def test_a_periodic_downgrade_needs_two_replans_that_agree(cfg, nominal):
     assert cyc.decided == "B" and [d["orbit_type"] for d in cyc.decisions] == ["A", "B"]
     assert "two replans" in cyc.decisions[-1]["reason"]
     req = cyc.request(61.5, *_state(cfg, 55.0), "ascent")
-    assert cyc.receive(req, _plan(nominal, "A"), 0.5) and cyc.decided == "B"  # never back up
+    assert cyc.receive(req, _plan(nominal, "A"), 0.5) and cyc.decided == "B"  # one better replan: flown, B stays
+
+
+def test_a_decision_moves_up_once_on_two_better_replans_in_a_row(cfg, nominal):
+    cyc = _cycle(cfg, nominal, cadence_s=1.0)
+    t = [20.0]
+
+    def replan(orbit_type):
+        t[0] += 1.0
+        return cyc.receive(cyc.request(t[0], *_state(cfg, t[0]), "ascent"), _plan(nominal, orbit_type), 0.5)
+
+    assert replan("A") and not replan("C") and replan("C")  # down to C on two in a row
+    assert cyc.decided == "C"
+    assert replan("A") and not replan("D") and replan("A")  # a held worse replan between: no move up
+    assert cyc.decided == "C" and not cyc.upgraded
+    assert replan("B") and cyc.decided == "B"  # two better in a row: up to the worse of the two
+    assert "better than C" in cyc.decisions[-1]["reason"] and cyc.upgraded
+    assert not replan("C") and replan("C") and cyc.decided == "C"  # down again, on two in a row
+    assert replan("A") and replan("A") and cyc.decided == "C"  # but up only once per flight
+    assert [d["orbit_type"] for d in cyc.decisions] == ["A", "C", "B", "C"]
 
 
 def test_a_periodic_replan_waits_for_the_plan_in_force_to_start(cfg, nominal):

@@ -149,27 +149,35 @@ def test_the_previous_plan_must_hold_the_phases_to_fly(cfg, solver, flight, repl
         guess_from_plan(later, PhaseSetup.build(cfg, flight["coast"]), solver.ops)
 
 
-def test_a_burn_replan_that_stops_throttled_is_restarted_at_full_thrust(cfg, case_plans, monkeypatch):
+def test_a_burn_replan_that_stops_throttled_is_restarted_at_full_thrust(cfg, case_plans):
     """Case 1 (A: the burn's end free), 60 % into the stage-2 burn, from the plan in force with
-    its directions throttled to |u| = 0.8: the paper's small-step test stops at |u| < 1, which
-    the engine cannot fly. The restart at |u| = 1 (burn shortened by the lost speed) converges at
-    full thrust and verifies; without it the plan stays throttled and fails verification."""
+    its directions throttled to |u| = 0.8, as a stop of the paper's small-step test can leave it
+    (|u| down to 0.82 in the cycle's orbit-burn replans; whether a given solve stops so depends
+    on the last bits of its arithmetic: this one did on one machine and not on another). That
+    iterate, which the engine cannot fly, fails verification; restarted at |u| = 1 (the burn
+    shortened by the lost speed) it converges at full thrust and verifies."""
+    import time
+
     from mav_replan_ros.core.planning.plan import result_to_plan
     from mav_replan_ros.core.scp.iteration import full_thrust
-    from mav_replan_ros.core.scp.solver import SJTRSolver
+    from mav_replan_ros.core.scp.solver import RESTART_ITERATIONS, SJTRSolver
 
     plan = case_plans[1]
     orb = plan.phases[-1]
     fs = _state_on(cfg, plan, "orbit", orb.t0 + 0.6 * (orb.tf - orb.t0))
     solver = SJTRSolver(cfg)
     ps = PhaseSetup.build(cfg, fs)
+    lay = solver.layout_for(ps.phases)
     g = guess_from_plan(plan, ps, solver.ops)
-    throttled = dataclasses.replace(g, u3=0.8 * g.u3)
-    res = solver.solve(fs, throttled)
-    assert res.converged and full_thrust(cfg.solver, solver.ops, res.trajectory, ps.scale)
+    z = lay.pack(g.u1, 0.8 * g.u3, g.t2, g.t3)
+    traj = solver.propagate(ps, *lay.unpack(z))
+    assert not full_thrust(cfg.solver, solver.ops, traj, ps.scale)
+    t0 = time.perf_counter()
+    assert not result_to_plan(cfg, solver._result(ps, t0, z, traj, [], "converged", "")).verified
+    history: list = []
+    zr, trr, status, _ = solver._restart_at_full_thrust(ps, z, traj, history, t0, (z, traj, "converged", ""))
+    assert status == "converged" and 0 < len(history) <= RESTART_ITERATIONS
+    assert full_thrust(cfg.solver, solver.ops, trr, ps.scale)
+    res = solver._result(ps, t0, zr, trr, history, status, "")
     assert np.linalg.norm(res.u3, axis=1).min() > 0.9999
     assert result_to_plan(cfg, res).verified
-    monkeypatch.setattr(SJTRSolver, "_restart_at_full_thrust", lambda self, ps, z, traj, history, t_start, kept: kept)
-    bare = SJTRSolver(cfg).solve(fs, throttled)
-    assert bare.converged and not full_thrust(cfg.solver, solver.ops, bare.trajectory, ps.scale)
-    assert not result_to_plan(cfg, bare).verified

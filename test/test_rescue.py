@@ -46,7 +46,7 @@ def test_case3_circularised_is_c(cfg, sjtr3, case_plans, solver_p2):
     info = plan.extra["circularise"]
     assert info["sjtr_orbit"]["eccentricity"] == pytest.approx(sjtr.verification.orbit.eccentricity)
     assert plan.iterations == sjtr.iterations + info["iterations"]
-    assert plan.extra["decision_reason"].startswith("circular at 284.0 km")
+    assert plan.extra["decision_reason"].startswith(f"circular at {o.altitude / 1e3:.1f} km")
     assert [ph.name for ph in plan.phases] == [ph.name for ph in sjtr.phases]
     assert case_plans[3].orbit_type == "C" and "circularise" in case_plans[3].extra  # replan() applies it
 
@@ -65,6 +65,28 @@ def test_failed_rescue_keeps_the_sjtr_plan_as_d(cfg, solver, solver_p2):
     assert plan is sjtr and plan.orbit_type == "D"
     assert "below the safe altitude" in plan.extra["decision_reason"]
     assert plan.extra["circularise"]["status"] == "converged"
+
+
+def test_an_unverified_sjtr_plan_is_verified_only_when_it_is_kept(cfg, solver, solver_p2):
+    """replan() hands circularise() the SJTR plan unverified (result_to_plan verified=False): a
+    plan that needs no rescue, or whose rescue gives D, comes back verified and decided exactly as
+    the verified one; a rescued plan's SJTR part stays unverified (it is never flown)."""
+    from conftest import case_fault
+
+    from mav_replan_ros.core.planning.plan import result_to_plan
+
+    for fault in (case_fault(cfg, 1), fault_from_nominal(cfg, 11.8074, 0.2558)):  # kept as A; kept as D after P2 gave D
+        res = solver.solve(fault)
+        ref = circularise(cfg, result_to_plan(cfg, res), solver_p2)
+        lazy = result_to_plan(cfg, res, verified=False)
+        assert lazy.verification is None and not lazy.verified
+        out = circularise(cfg, lazy, solver_p2)
+        assert out is lazy and out.verification is not None and out.verified == ref.verified
+        assert (out.orbit_type, out.extra["decision_reason"]) == (ref.orbit_type, ref.extra["decision_reason"])
+        assert out.extra["timing"]["verification_s"] == out.verification.time > 0.0
+    lazy3 = result_to_plan(cfg, solver.solve(case_fault(cfg, 3)), verified=False)
+    rescued = circularise(cfg, lazy3, solver_p2)
+    assert rescued.orbit_type == "C" and rescued.verified and rescued.rescued_from is lazy3 and lazy3.verification is None
 
 
 def test_a_rescue_that_gave_d_counts_in_the_latency_split(cfg, solver):

@@ -126,6 +126,7 @@ class TrustRegion:
     grow_ratio: float = key("grow_ratio", gt=0, le=1)
     u0_warm: float = key("initial_warm.u", gt=0)  # initial radii for a close guess (Guess.close)
     t0_warm: float = key("initial_warm.t_s", "s", gt=0)  # s
+    shrink_on_turn: bool = key("shrink_on_turn")  # a time step at the radius that turns back on the last one shrinks the time radius
 
 
 @schema
@@ -171,6 +172,7 @@ class SolverParams:
     verification: VerificationParams = section("verification")
     conic_tol: float = key("clarabel.tol", gt=0, lt=1)  # Clarabel's gap and feasibility tolerances
     radial_reward: float = key("radial_reward", ge=0)  # merit units per node, see the subproblem
+    curvature_max: float = key("curvature_correction", ge=0, lt=1)  # the cap on alpha of scp/curvature.py (0: no correction)
     early_exit: bool = key("stationary.early_exit")  # converged on an interior, well-predicted step whose gain was stationary-small
     physical_stationary: float = key("stationary.physical", ge=0, lt=1)  # converged on a step that moves the burn < tol.time and every terminal row < this fraction of its verification tolerance, at full thrust (Search._negligible; 0: off, and no restart at full thrust either)
     eta_floor: float = key("eta_floor", ge=0, lt=1)  # a stage-1 eta below this is "no thrust": type D, no solve

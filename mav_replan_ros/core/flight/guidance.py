@@ -328,13 +328,16 @@ class GuidanceCycle:
       orbit-burn end; from then on the cut-off is commanded by energy (:func:`cutoff_energy`).
       A new fault estimate lifts the hold: the burn end is judged again at the estimated thrust
       (:meth:`_burn_end`).
-    - Decisions (published with a reason): types only move down, A -> B -> C -> D. A replan worse
-      than the decided type revises it at once when it answers a new fault estimate (the plan in
-      force was made for a thrust no longer there); a periodic replan worse than the decided type
-      is not flown but held as a candidate and confirmed by the next replan (due at once): when
-      that one is worse too, the decision moves to the better of the two and the later plan is
-      flown; when it is not, the candidate is dropped. A replan better than the decided type is
-      flown (its orbit also meets the decided type's rule) without changing the decision.
+    - Decisions (published with a reason). A replan worse than the decided type revises it at
+      once when it answers a new fault estimate (the plan in force was made for a thrust no
+      longer there); a periodic replan worse than the decided type is not flown but held as a
+      candidate and confirmed by the next replan (due at once): when that one is worse too, the
+      decision moves to the better of the two and the later plan is flown; when it is not, the
+      candidate is dropped. A replan better than the decided type is flown (its orbit also meets
+      the decided type's rule); when the next flown replan is better too, the decision moves up
+      to the worse of the two, once per flight (:meth:`_better`). Against flip-flopping: every
+      change needs two replans in a row that agree (but a fault estimate's downgrade), and a
+      decision moves up at most once, so a flight publishes at most A -> B -> A -> B.
     - Failures (an unusable state, no plan, a plan that does not verify): the plan in force is kept
       and the failure counted; a failed urgent replan is retried after ``retry_s``.
     """
@@ -360,6 +363,8 @@ class GuidanceCycle:
     _next_due: float = 0.0
     _urgent: bool = False
     _candidate: str | None = None
+    _better: str | None = None  # the type of the last flown replan, when better than the decided one
+    upgraded: bool = False  # the decision has moved up once (the rule allows one move up per flight)
 
     def __post_init__(self):
         self._next_due = self.params.cadence_s
@@ -441,6 +446,7 @@ class GuidanceCycle:
         if RANK[new] > RANK[self.decided]:
             if not req.urgent and self._candidate is None:
                 self._candidate, self._next_due = new, t
+                self._better = None  # a worse replan between two better ones: not two in a row
                 self.held += 1
                 return False
             if req.urgent:
@@ -448,10 +454,27 @@ class GuidanceCycle:
             else:
                 to = min(self._candidate or new, new, key=RANK.__getitem__)
                 self._decide(t, to, f"two replans in a row reach {self._candidate} then {new}: {orbit_text(plan)}")
+        self._better = self._better_after(t, new, plan) if RANK[new] < RANK[self.decided] else None
         self._candidate = None
         self._urgent = False
         self.plan, self.phases = plan, list(plan.phases)
         return True
+
+    def _better_after(self, t: float, new: str, plan: Plan) -> str | None:
+        """A flown replan better than the decided type: the decision moves up to the worse of it
+        and the last flown replan when that one was better too, once per flight; returns what the
+        next replan compares with (None after a move up).
+
+        Why: a decision moved down in the stage-1 burn, on states whose drag and thrust the model
+        does not know yet, stayed there while every later plan reached the better type. Of 200
+        no-fault flights (seed 1, session 9), 6 of the 18 decided B did so at 60-80 s; 3 of
+        them reached A's orbit, plane within 0.01 deg, and were counted B."""
+        if self._better is None or self.upgraded:
+            return new
+        to = max(self._better, new, key=RANK.__getitem__)
+        self.upgraded = True
+        self._decide(t, to, f"two replans in a row reach {self._better} then {new}, better than {self.decided}: {orbit_text(plan)}")
+        return None
 
     def fail(self, t: float, reason: str, urgent: bool = False) -> None:
         """A failed replan: the plan in force stays; counted."""

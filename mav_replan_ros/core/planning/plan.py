@@ -160,19 +160,22 @@ def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: n
     return Verification(xf, o_ver, dr, dv, di, dw, not reasons, time.perf_counter() - t, "; ".join(reasons), stats["evaluations"])
 
 
-def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr") -> Plan:
+def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr", verified: bool = True) -> Plan:
+    """The plan of an SCP result, verified (:func:`verify`) and decided on its verified orbit; with
+    ``verified`` False, not yet verified (:func:`complete_verification` does it later) and decided
+    on its predicted orbit: :func:`replan` verifies an SJTR plan only once it is not to be replaced
+    by its P2 rescue (a re-integration saved on every rescued C plan)."""
     t_entry = time.perf_counter()
     sc = res.setup.scale
     phases = plan_phases(cfg, res)
     if res.trajectory is None:
         final = np.full(7, np.nan)
-        ver = None
         o = None
     else:
         p3 = res.trajectory.phases[-1]
         final = np.concatenate([p3.r[-1] * sc.length, p3.v[-1] * sc.speed, [p3.m[-1] * sc.mass]])
         o = orbit_state(cfg, final[:3], final[3:6])
-        ver = verify(cfg, res.setup.fault, phases, final)
+    ver = verify(cfg, res.setup.fault, phases, final) if (verified and o is not None) else None
     verified = bool(ver is not None and ver.ok and res.converged)
     decided_on = ver.orbit if (ver is not None and ver.ok) else o
     orbit_type, decision_reason = classify_with_reason(cfg, decided_on, feasible=decided_on is not None and res.converged)
@@ -200,6 +203,22 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr") -> Plan:
             "max_thrust_direction_norm_error": max(float(np.max(np.abs(np.linalg.norm(u, axis=1) - 1))) for u in (res.u1, res.u3) if u is not None),
         },
     )
+
+
+def complete_verification(cfg: Config, plan: Plan) -> Plan:
+    """A plan made with ``verified=False`` (:func:`result_to_plan`), now verified and decided on
+    its verified orbit, as :func:`result_to_plan` would have made it; a plan already verified, or
+    with no trajectory, as it is."""
+    if plan.verification is not None or plan.final_orbit is None:
+        return plan
+    t = time.perf_counter()
+    ver = plan.verification = verify(cfg, plan.fault, plan.phases, plan.final)
+    plan.verified = bool(ver.ok and plan.converged)
+    decided_on = ver.orbit if ver.ok else plan.final_orbit
+    plan.orbit_type, plan.extra["decision_reason"] = classify_with_reason(cfg, decided_on, feasible=plan.converged)
+    plan.latency += time.perf_counter() - t
+    plan.extra["timing"]["verification_s"] = ver.time
+    return plan
 
 
 def no_thrust_plan(cfg: Config, fault: FaultState, reason: str) -> Plan:
@@ -275,12 +294,12 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
             info = {"method": warm_start.name, "used": False, "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones"}
     t_guess = time.perf_counter() - t0
     info = info or {"method": "given" if guess is not None else "cold", "used": guess is not None, "reason": ""}
-    plan = result_to_plan(cfg, solver.solve(fault, guess=guess))
+    plan = result_to_plan(cfg, solver.solve(fault, guess=guess), verified=False)
     if guess is not None and plan.status == "propagation_failed" and plan.iterations == 0:
         # the warm guess itself does not propagate (e.g. a network's times for a severe early
         # fault): the cold start, whose guess is built to propagate, rather than no plan
         first = plan
-        plan = result_to_plan(cfg, solver.solve(fault, guess=None))
+        plan = result_to_plan(cfg, solver.solve(fault, guess=None), verified=False)
         plan.solve_time += first.solve_time
         table_guess = None
         info = {"method": info["method"], "used": False, "reason": f"its guess did not propagate ({first.message}): cold start"}

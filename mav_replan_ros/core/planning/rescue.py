@@ -26,7 +26,7 @@ from ..scp.guess import Guess
 from ..scp.problem import PhaseSetup
 from ..scp.solver import SJTRSolver
 from ..scp.terminal import p2_spec
-from .plan import Plan, result_to_plan
+from .plan import Plan, complete_verification, result_to_plan
 
 
 def p2_solver(cfg: Config) -> SJTRSolver:
@@ -74,7 +74,7 @@ def plan_guess(plan: Plan, ps: PhaseSetup) -> Guess:
 
 
 def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, guess: Guess | None = None) -> Plan:
-    """``plan`` itself when it needs no rescue (:func:`needs_circularising`); else the P2 rescue,
+    """``plan`` itself, verified, when it needs no rescue (:func:`needs_circularising`); else the P2 rescue,
     started from ``guess`` when it is a close one (a warm start's: the neighbour table holds
     circularised plans, the plan in force of a C flight is one), else from the SJTR plan.
 
@@ -82,10 +82,15 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, gu
     at or above the safe altitude, B when P2's highest circular orbit reaches the target altitude
     (P2 leaves the plane free), and ``extra['circularise']``: the P2 iterations, time and status,
     and the SJTR orbit it replaced. Its solve time and iterations are the sum of both solves.
-    When P2 gives D too, the SJTR plan is kept, decided D with the reasons of both.
+    When P2 gives D too, the SJTR plan is kept, verified, and decided D with the reasons of both.
+
+    ``plan`` may come unverified (:func:`.plan.result_to_plan` with ``verified=False``): whether
+    it needs the rescue is then judged on its predicted orbit, which is what a verification that
+    fails leaves too, and one that passes agrees with it on the orbit type (:func:`.plan.verify`).
+    It is verified only if it is kept: a rescued plan's SJTR part is never flown.
     """
     if not needs_circularising(cfg, plan):
-        return plan
+        return complete_verification(cfg, plan)
     t0 = time.perf_counter()
     solver = solver_p2 or p2_solver(cfg)
     if guess is None or not guess.close:
@@ -97,6 +102,8 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, gu
     orbit = ver.orbit if ver is not None and ver.ok else None
     verified = orbit is not None
     orbit_type, reason = classify_with_reason(cfg, orbit, feasible=verified)
+    if orbit_type == "D":
+        complete_verification(cfg, plan)  # kept, so verified and decided on its verified orbit
     sjtr_orbit = decided_orbit(plan)
     sjtr_type, sjtr_reason = classify_with_reason(cfg, sjtr_orbit)
     elapsed = time.perf_counter() - t0

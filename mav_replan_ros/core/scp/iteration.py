@@ -3,7 +3,7 @@
 At the iterate Lambda^k: the terminal sensitivities (eq. 27-28), the subproblem (eq. 27, 29-31) and its
 answer, clipped feasible; the model's predicted merit against the propagated one; stationarity
 of the model; a second-order correction when the ratio disappoints; then accept or reject, and
-adapt the trust region and the proximal weight.
+adapt the trust region, the proximal weight and the curvature correction (:mod:`.curvature`).
 """
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import numpy as np
 from ..config.params import SolverParams, VerificationParams
 from ..mcpi.picard import PicardDivergence
 from ..model.dynamics import Scaling
+from .curvature import CurvatureCorrection
 from .problem import PhaseSetup
 from .step import project, second_order_correction, small_step
 from .subproblem import ConicAnswer, Subproblem, SubproblemStructure
@@ -77,15 +78,17 @@ class Search:
         self.prox = ProximalWeight(self.sol)
         self.burn_cap = structure.spec.burn_cap(ps)
         self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
+        self.curvature = CurvatureCorrection(self.sol.curvature_max)
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
         """One subproblem at iterate (z, traj); an unusable answer shrinks the region."""
         tb = time.perf_counter()
         D = self.model.terminal_jacobian(self.ps, traj)
         radii = self.region.radii(self.lay)
-        self.sub.refresh(D, traj.phi, z, radii, self.ps.t2_min, self.burn_cap, *self.prox.weights(traj.merit))
+        self.sub.refresh(D, traj.phi, z, radii, self.ps.t2_min, self.burn_cap, *self.prox.weights(traj.merit), self.curvature.weights())
         ans = self.sub.solve(self.deadline - time.perf_counter())
         if ans.usable:
+            self.curvature.observe(ans.cone_multipliers)
             return self._judge(z, traj, D, radii, ans, tb)
         return self._not_taken(self._record(tb, ans, traj.merit), "subproblem_failed", f"conic subproblem ended with {ans.name}")
 
@@ -110,6 +113,7 @@ class Search:
                 actual = traj_new.merit
                 ratio = _ratio(traj.merit, actual, pred_red)
         accepted = traj_new is not None and ratio >= self.region.p.accept_ratio
+        self.curvature.adapt(ratio, accepted, not edge[0])
         record = self._record(tb, ans, traj.merit, predicted, ratio, accepted)
         if not accepted:
             self.prox.rejected()
@@ -141,8 +145,7 @@ class Search:
         done = small_step(self.lay, self.sol.tol, self.ps.scale, traj, traj_new, step)
         very_good = ratio > self.region.p.grow_ratio
         self.prox.accepted(very_good)
-        if very_good:
-            self.region.grow(step, self.lay)
+        self.region.accepted(step, self.lay, very_good)
         return done
 
     def _threshold(self, merit: float) -> float:

@@ -49,6 +49,7 @@ class ConicAnswer:
     x: np.ndarray
     iterations: int
     solve_s: float
+    cone_multipliers: np.ndarray  # each node's |u_j| <= 1 multiplier (the cone's first dual entry)
 
     @property
     def name(self) -> str:
@@ -178,11 +179,15 @@ class Subproblem:
         self.dense_slots, self.diag_slots, self.P_base, self.cones = st.dense_slots, st.diag_slots, st.P_base, st.cones
         self.A, self.b, self.P = st.A.copy(), st.b.copy(), st.P.copy()  # the arrays each iteration rewrites
         self.q_it = self.q.copy()
+        self.curvature: np.ndarray | None = None  # c_j of this iteration's curvature correction (merit units)
+        self.uhat = np.zeros((structure.layout.nb * structure.layout.n1, 3))  # the iterate's directions
         self._solver: clarabel.DefaultSolver | None = None
 
-    def refresh(self, D: np.ndarray, phi: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, prox_u: float, prox_t: float) -> None:
+    def refresh(self, D: np.ndarray, phi: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, prox_u: float, prox_t: float,
+                curvature: np.ndarray | None = None) -> None:
         """The data at iterate z = Lambda^k: psi^k = phi, d psi / d Lambda = D, trust box radii,
-        phase-time bounds and the proximal weights on u and on the times."""
+        phase-time bounds, the proximal weights on u and on the times, and the curvature
+        correction's c_j (:mod:`.curvature`; None: none)."""
         lay, pen, w = self.layout, self.pen, self.w
         wD = w[:, None] * D[pen]
         self.A.data[self.dense_slots] = np.concatenate([wD, -wD]).ravel()
@@ -199,10 +204,13 @@ class Subproblem:
         q_lin[lay.controls] = self.lin @ D  # linear terminal costs (P2's -a_f)
         # linear term: the proximal part is centred on the iterate, the smoothing part is not
         self.q_it = self.q + q_lin - prox * np.concatenate([z, np.zeros(lay.npen)])
-        if self.radial_reward > 0.0:
-            # -eps uhat_j . u_j: no pull along the sphere at u = uhat, only outward onto it
-            uh = z[lay.u].reshape(-1, 3)
-            self.q_it[lay.u] -= self.radial_reward * (uh / np.maximum(np.linalg.norm(uh, axis=1, keepdims=True), 1e-9)).ravel()
+        uh = z[lay.u].reshape(-1, 3)
+        self.uhat = uh / np.maximum(np.linalg.norm(uh, axis=1, keepdims=True), 1e-9)
+        # -eps uhat_j . u_j: no pull along the sphere at u = uhat, only outward onto it
+        self.q_it[lay.u] -= self.radial_reward * self.uhat.ravel()
+        self.curvature = curvature
+        if curvature is not None:  # + c_j uhat_j . u_j (its constant -c_j is in model_merit)
+            self.q_it[lay.u] += (curvature[:, None] * self.uhat).ravel()
 
     def solve(self, time_left: float) -> ConicAnswer:
         """Solve with the refreshed data; the Clarabel solver is set up on the first call (its
@@ -213,9 +221,16 @@ class Subproblem:
             self._solver.update(P=self.P.data, q=self.q_it, A=self.A.data, b=self.b)
         ts = time.perf_counter()
         res = self._solver.solve()
-        return ConicAnswer(res.status, np.asarray(res.x), res.iterations, time.perf_counter() - ts)
+        lay = self.layout
+        cones = np.asarray(res.z)[lay.soc_rows.start + 4 * np.arange(lay.nb * lay.n1)]
+        return ConicAnswer(res.status, np.asarray(res.x), res.iterations, time.perf_counter() - ts, cones)
 
     def model_merit(self, x: np.ndarray, phi_model: np.ndarray) -> float:
         """The model's merit at answer x, with phi_model = phi + D (z_new - z): the linear part
-        plus the (exact, quadratic) smoothing; the proximal and radial terms are no part of it."""
-        return float(self.q @ x + self.lin @ phi_model + 0.5 * x @ (self.smoothing @ x))
+        plus the (exact, quadratic) smoothing and the curvature correction; the proximal and radial
+        terms are no part of it."""
+        m = float(self.q @ x + self.lin @ phi_model + 0.5 * x @ (self.smoothing @ x))
+        if self.curvature is not None:
+            u = x[self.layout.u].reshape(-1, 3)
+            m += float(self.curvature @ (np.einsum("jk,jk->j", self.uhat, u) - 1.0))
+        return m

@@ -3,6 +3,9 @@
 The trust region is a box of half-width du on every thrust-direction component and dt on every
 free phase end time (nondimensional). It shrinks on a rejected or unusable step, grows after a very
 good step that reached its boundary, and the SCP gives up when both radii fall below their minima.
+Its time radius also shrinks on an accepted step that reaches it turning back on the last one
+(``shrink_on_turn``): on the P2 rescues the coast's end had zig-zagged by the full radius, 464 s
+-> 471 s -> 464 s, for 30 iterations while the ratio stayed near 0.6.
 
 The proximal term 1/2 rho |Lambda - Lambda^k|^2 picks the least-change step on the large
 degenerate face the linearised terminal rows leave the controls once they are met. Its weight on
@@ -28,6 +31,7 @@ class TrustRegion:
         self.p, self.time_scale = params, time_scale
         u0, t0 = (params.u0_warm, params.t0_warm) if close else (params.u0, params.t0)
         self.du, self.dt = u0, t0 / time_scale
+        self._last_times: np.ndarray | None = None  # the time part of the last accepted step
 
     @property
     def dt_s(self) -> float:
@@ -49,12 +53,26 @@ class TrustRegion:
         """Both radii below their minima: no step left to try."""
         return self.du < self.p.u_min and self.dt < self.p.t_min / self.time_scale
 
-    def grow(self, step: np.ndarray, layout: Layout) -> None:
-        """After a very good step: enlarge each radius the step reached, up to its maximum."""
+    def accepted(self, step: np.ndarray, layout: Layout, very_good: bool) -> None:
+        """Adapt to an accepted step. A step whose time part reached the boundary pointing back
+        against the last accepted step's shrinks the time radius (``shrink_on_turn``): the times
+        zig-zag across their optimum at the radius, which the model, first order in them, cannot
+        see, while the ratio stays good. A very good step grows each radius it reached
+        (:meth:`grow`), the time radius only when its step did not turn."""
+        times = step[layout.times]
         u_edge, t_edge = self.at_edge(step, layout)
-        if u_edge:
+        turned = self.p.shrink_on_turn and self._last_times is not None and float(times @ self._last_times) < 0.0
+        self._last_times = times.copy()
+        if t_edge and turned:
+            self.dt *= self.p.shrink
+        if very_good:
+            self.grow(u_edge, t_edge and not turned)
+
+    def grow(self, u: bool, t: bool) -> None:
+        """Enlarge the u radius (``u``) and the time radius (``t``), each up to its maximum."""
+        if u:
             self.du = min(self.du * self.p.grow, self.p.u_max)
-        if t_edge:
+        if t:
             self.dt = min(self.dt * self.p.grow, self.p.t_max / self.time_scale)
 
 
