@@ -13,11 +13,13 @@ from mav_replan_ros.core.flight.dispersions import draw_dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.flight.guidance import (
     DEPLETION_RESERVE_KG,
+    UPGRADE_PLANE_SHARE,
     CycleParams,
     GuidanceCycle,
     Replanner,
     cutoff_energy,
     predict_ahead,
+    upgrade_type,
 )
 from mav_replan_ros.core.model.orbit import orbit_state, reached, specific_energy
 from mav_replan_ros.core.planning.nominal import fault_on_nominal, load_nominal_phases
@@ -94,6 +96,30 @@ def test_a_decision_moves_up_once_on_two_better_replans_in_a_row(cfg, nominal):
     assert not replan("C") and replan("C") and cyc.decided == "C"  # down again, on two in a row
     assert replan("A") and replan("A") and cyc.decided == "C"  # but up only once per flight
     assert [d["orbit_type"] for d in cyc.decisions] == ["A", "C", "B", "C"]
+
+
+def test_only_a_plane_well_within_the_tolerance_moves_a_decision_up_to_a(cfg, nominal):
+    tol = cfg.mission.classification.plane_tol
+
+    def plan_a(off):
+        p = _plan(nominal, "A")
+        p.final_orbit = SimpleNamespace(delta_i=off, delta_raan=-0.1 * off, altitude=300e3, eccentricity=1e-5)
+        return p
+
+    assert upgrade_type(cfg, plan_a(0.9 * UPGRADE_PLANE_SHARE * tol)) == "A"
+    assert upgrade_type(cfg, plan_a(1.1 * UPGRADE_PLANE_SHARE * tol)) == "B"  # an A, but at the edge
+    assert upgrade_type(cfg, _plan(nominal, "A")) == "B"  # no orbit to judge the plane on
+    assert upgrade_type(cfg, _plan(nominal, "C")) == "C"
+    cyc = _cycle(cfg, nominal, cadence_s=1.0)
+    t = [20.0]
+
+    def replan(p):
+        t[0] += 1.0
+        return cyc.receive(cyc.request(t[0], *_state(cfg, t[0]), "ascent"), p, 0.5)
+
+    assert not replan(_plan(nominal, "B")) and replan(_plan(nominal, "B")) and cyc.decided == "B"
+    assert replan(plan_a(0.8 * tol)) and replan(plan_a(0.8 * tol)) and cyc.decided == "B"  # flown, no move up
+    assert replan(plan_a(0.2 * tol)) and replan(plan_a(0.3 * tol)) and cyc.decided == "A"
 
 
 def test_a_periodic_replan_waits_for_the_plan_in_force_to_start(cfg, nominal):

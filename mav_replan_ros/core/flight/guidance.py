@@ -51,6 +51,13 @@ RANK = {t: k for k, t in enumerate(ORBIT_TYPES)}  # A < B < C < D: a larger rank
 FAULT_REPLAN_ITERATIONS = 30
 
 
+# A plan of type A counts as A for moving a decision up only with its plane within this share of
+# mission.yaml's plane tolerance (:func:`upgrade_type`). On 1 000 faulted flights (seed 1) with no
+# margin, 31 decisions moved up to A and 2 of them missed A's plane by 0.002-0.004 deg: a plan at
+# the edge of the tolerance, flown with navigation errors, lands on either side of it.
+UPGRADE_PLANE_SHARE = 0.5
+
+
 # The look-ahead is this times the expected latency: periodic replans | replans on a new fault
 # estimate (whose expectation already assumes FAULT_REPLAN_ITERATIONS, the upper end). On the
 # dispersed case-2 flight (ROS-free loop, fixed look-ahead) B was reached from look-aheads of 5 and
@@ -172,6 +179,18 @@ def cutoff_energy(cfg: Config, plan: Plan | None) -> float | None:
         return -mu / (2.0 * cfg.mission.target.radius)
     e = specific_energy(mu, plan.final[:3], plan.final[3:6])
     return e if math.isfinite(e) else None
+
+
+def upgrade_type(cfg: Config, plan: Plan) -> str:
+    """The type ``plan`` counts as for moving a decision up: its own, but B for an A plan whose
+    plane is off by more than :data:`UPGRADE_PLANE_SHARE` of the tolerance (the hysteresis that
+    keeps a marginal plane from moving the decision up and the next plan from moving it down)."""
+    if plan.orbit_type != "A":
+        return plan.orbit_type
+    v = plan.verification
+    o = v.orbit if (v is not None and v.ok) else plan.final_orbit
+    tol = UPGRADE_PLANE_SHARE * cfg.mission.classification.plane_tol  # rad
+    return "A" if o is not None and max(abs(o.delta_i), abs(o.delta_raan)) <= tol else "B"
 
 
 def faulted(fault: FaultState) -> bool:
@@ -454,16 +473,17 @@ class GuidanceCycle:
             else:
                 to = min(self._candidate or new, new, key=RANK.__getitem__)
                 self._decide(t, to, f"two replans in a row reach {self._candidate} then {new}: {orbit_text(plan)}")
-        self._better = self._better_after(t, new, plan) if RANK[new] < RANK[self.decided] else None
+        up = upgrade_type(self.cfg, plan)
+        self._better = self._better_after(t, up, plan) if RANK[up] < RANK[self.decided] else None
         self._candidate = None
         self._urgent = False
         self.plan, self.phases = plan, list(plan.phases)
         return True
 
     def _better_after(self, t: float, new: str, plan: Plan) -> str | None:
-        """A flown replan better than the decided type: the decision moves up to the worse of it
-        and the last flown replan when that one was better too, once per flight; returns what the
-        next replan compares with (None after a move up).
+        """A flown replan better than the decided type (``new``: its :func:`upgrade_type`): the
+        decision moves up to the worse of it and the last flown replan when that one was better
+        too, once per flight; returns what the next replan compares with (None after a move up).
 
         Why: a decision moved down in the stage-1 burn, on states whose drag and thrust the model
         does not know yet, stayed there while every later plan reached the better type. Of 200
