@@ -354,9 +354,10 @@ class GuidanceCycle:
       decision moves to the better of the two and the later plan is flown; when it is not, the
       candidate is dropped. A replan better than the decided type is flown (its orbit also meets
       the decided type's rule); when the next flown replan is better too, the decision moves up
-      to the worse of the two, once per flight (:meth:`_better`). Against flip-flopping: every
+      to the worse of the two, once per flight (:meth:`_better_after`). Against flip-flopping: every
       change needs two replans in a row that agree (but a fault estimate's downgrade), and a
-      decision moves up at most once, so a flight publishes at most A -> B -> A -> B.
+      decision moves up at most once, so it turns back at most once (A -> B -> A -> B, or
+      A -> B -> C -> B -> C -> D: flight 105 of the 1 000 faulted flights of seed 1).
     - Failures (an unusable state, no plan, a plan that does not verify): the plan in force is kept
       and the failure counted; a failed urgent replan is retried after ``retry_s``.
     """
@@ -487,8 +488,8 @@ class GuidanceCycle:
 
         Why: a decision moved down in the stage-1 burn, on states whose drag and thrust the model
         does not know yet, stayed there while every later plan reached the better type. Of 200
-        no-fault flights (seed 1, session 9), 6 of the 18 decided B did so at 60-80 s; 3 of
-        them reached A's orbit, plane within 0.01 deg, and were counted B."""
+        no-fault flights (seed 1, session 9), 6 of the 18 decided B did so at 60-80 s, and 2 of
+        them ended 0.001-0.003 deg from A's inclination with 0.4-0.6 kg unburnt, counted B."""
         if self._better is None or self.upgraded:
             return new
         to = max(self._better, new, key=RANK.__getitem__)
