@@ -175,40 +175,38 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr", verified:
         p3 = res.trajectory.phases[-1]
         final = np.concatenate([p3.r[-1] * sc.length, p3.v[-1] * sc.speed, [p3.m[-1] * sc.mass]])
         o = orbit_state(cfg, final[:3], final[3:6])
-    ver = verify(cfg, res.setup.fault, phases, final) if (verified and o is not None) else None
-    verified = bool(ver is not None and ver.ok and res.converged)
-    decided_on = ver.orbit if (ver is not None and ver.ok) else o
-    orbit_type, decision_reason = classify_with_reason(cfg, decided_on, feasible=decided_on is not None and res.converged)
+    orbit_type, decision_reason = classify_with_reason(cfg, o, feasible=o is not None and res.converged)
     latency = res.solve_time + (time.perf_counter() - t_entry)
-    return Plan(
+    plan = Plan(
         method=method,
         orbit_type=orbit_type,
         converged=res.converged,
-        verified=verified,
+        verified=False,
         iterations=res.iterations,
         solve_time=res.solve_time,
         fault=res.setup.fault,
         phases=phases,
         final=final,
         final_orbit=o,
-        verification=ver,
+        verification=None,
         status=res.status,
         g0=cfg.mars.g0,
         message=res.message,
         latency=latency,
         extra={
-            "timing": _timing(0.0, res.build_time, res.conic_time, ver.time if ver is not None else 0.0, latency, res.solve_time, res.iterations),
+            "timing": _timing(0.0, res.build_time, res.conic_time, 0.0, latency, res.solve_time, res.iterations),
             "slacks": res.slacks.tolist(),
             "decision_reason": decision_reason,
             "max_thrust_direction_norm_error": max(float(np.max(np.abs(np.linalg.norm(u, axis=1) - 1))) for u in (res.u1, res.u3) if u is not None),
         },
     )
+    return complete_verification(cfg, plan) if verified else plan
 
 
 def complete_verification(cfg: Config, plan: Plan) -> Plan:
-    """A plan made with ``verified=False`` (:func:`result_to_plan`), now verified and decided on
-    its verified orbit, as :func:`result_to_plan` would have made it; a plan already verified, or
-    with no trajectory, as it is."""
+    """A plan made with ``verified=False`` (:func:`result_to_plan`), now verified and decided on its
+    verified orbit where the verification agrees (else still on the predicted one); its latency
+    and split count the re-integration. A plan already verified, or with no trajectory, as it is."""
     if plan.verification is not None or plan.final_orbit is None:
         return plan
     t = time.perf_counter()
