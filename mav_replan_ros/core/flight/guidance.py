@@ -30,7 +30,7 @@ from ..planning.nominal import load_nominal_phases
 from ..planning.plan import Plan, replan, result_to_plan
 from ..planning.previous_plan import guess_from_phases, guess_from_plan
 from ..planning.reintegration import BurnPhase, fly, node_times
-from ..planning.rescue import p2_for, plan_guess
+from ..planning.rescue import decided_orbit, p2_for, plan_guess
 from ..scp.problem import FaultState, PhaseSetup
 from ..scp.solver import SJTRSolver
 from ..scp.terminal import p3_spec
@@ -187,8 +187,7 @@ def upgrade_type(cfg: Config, plan: Plan) -> str:
     keeps a marginal plane from moving the decision up and the next plan from moving it down)."""
     if plan.orbit_type != "A":
         return plan.orbit_type
-    v = plan.verification
-    o = v.orbit if (v is not None and v.ok) else plan.final_orbit
+    o = decided_orbit(plan)
     tol = UPGRADE_PLANE_SHARE * cfg.mission.classification.plane_tol  # rad
     return "A" if o is not None and max(abs(o.delta_i), abs(o.delta_raan)) <= tol else "B"
 
