@@ -73,7 +73,13 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # fraction of the velocity tolerance; a converged plan short of full thrust is restarted at it
 # (iteration.Search._negligible, solver.SJTRSolver._restart_at_full_thrust). 0: neither. The
 # merit's 1e7 weights otherwise keep a solve on millimetres.
-stationary: {abs: 1.0e-4, rel: 1.0e-6, early_exit: true, physical: 0.1}
+# objective: that fraction for an objective row (P2's terminal radius, which it maximises) while
+# the iterate lies at least decision_margin_km from every altitude where a circular orbit changes
+# type (the safe altitude, the target's band). P2 climbs linearly, each step gaining ~0.8 of the
+# last: at 0.3 the 21 slowest rescues of `evaluate` seed 2 took 221 -> 150 P2 iterations and ended
+# 0.02-0.28 km lower, every type kept (benchmarks/results/README.md, "Session 10"); within the
+# margin, where the orbit type depends on it, the rows' own 0.1.
+stationary: {abs: 1.0e-4, rel: 1.0e-6, early_exit: true, physical: 0.1, objective: 0.3, decision_margin_km: 1.0}
 clarabel:
   iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases
   # gap and feasibility tolerance of each subproblem. 1e-8 (Clarabel's default) costs more

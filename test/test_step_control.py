@@ -98,7 +98,10 @@ def test_the_correction_lowers_the_model_merit_along_the_sphere_only(cfg, solver
 
 
 def _rescue(cfg, turn: bool, curvature: float):
-    c = cfg.with_solver(trust=replace(cfg.solver.trust, shrink_on_turn=turn), curvature_max=curvature)
+    # at the rows' own stopping fraction for the altitude P2 maximises (stationary.objective coarser
+    # stops each variant at its own few hundred metres below the optimum: test_stopping.py)
+    c = cfg.with_solver(trust=replace(cfg.solver.trust, shrink_on_turn=turn), curvature_max=curvature,
+                        objective_stationary=cfg.solver.physical_stationary)
     p = replan(c, case_fault(c, 3))
     assert p.orbit_type == "C" and p.verified
     return p.extra["circularise"]["iterations"], p.final_orbit.altitude

@@ -11,7 +11,7 @@ from mav_replan_ros.core.scp.guess import cold_guess
 from mav_replan_ros.core.scp.iteration import Search, row_tolerances
 from mav_replan_ros.core.scp.problem import PhaseSetup
 from mav_replan_ros.core.scp.solver import SJTRSolver
-from mav_replan_ros.core.scp.terminal import p2_spec, sjtr_spec
+from mav_replan_ros.core.scp.terminal import p2_spec, p2_spec_for, sjtr_spec
 from mav_replan_ros.core.scp.trust_region import TrustRegion
 
 
@@ -93,3 +93,53 @@ def test_stopping_on_a_negligible_step_saves_iterations_and_changes_nothing_that
     ob, oa = before.final_orbit, after.final_orbit
     assert abs(oa.altitude - ob.altitude) < 20.0
     assert abs(math.degrees(abs(oa.delta_i) - abs(ob.delta_i))) < 2e-3
+
+
+def test_p2_knows_the_altitudes_where_a_circular_orbit_changes_type(cfg):
+    """P2's decision values sit on its radius row at the safe altitude and at the target band's edges."""
+    spec, a, R = p2_spec_for(cfg), cfg.mission.target.radius, cfg.mars.radius
+    tol = cfg.mission.classification.altitude_tol
+    def row(h):  # circular speed and r.v met, the radius at altitude h
+        return np.array([0.0, 0.0, (R + h) / a - 1.0])
+
+    for h in (cfg.mission.safe_altitude, 300e3 - tol, 300e3 + tol):
+        assert spec.decision_distance(row(h)) * a == pytest.approx(0.0, abs=1e-6)
+    assert spec.decision_distance(row(270e3)) * a == pytest.approx(20e3)
+    assert spec.decision_distance(row(240e3)) * a == pytest.approx(10e3)
+    assert sjtr_spec(cfg.solver.weights).decision_distance(np.zeros(5)) == math.inf  # P5: no objective row
+
+
+def test_an_objective_row_is_resolved_coarsely_only_far_from_where_the_type_changes(cfg):
+    """The negligible test's fraction for P2's radius row: stationary.objective at least
+    stationary.decision_margin_km from every decision altitude, the rows' own fraction within it;
+    the constraint rows (circular speed, r.v) always their own."""
+    sol = cfg.solver
+    assert sol.objective_stationary > sol.physical_stationary > 0 and sol.decision_margin > 0
+    solver = SJTRSolver(cfg, p2_spec_for(cfg))
+    ps = PhaseSetup.build(cfg, case_fault(cfg, 3))
+    s = Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, True), math.inf)
+    a, R = cfg.mission.target.radius, cfg.mars.radius
+    m = sol.decision_margin
+    for h, coarse in ((270e3, True), (240e3, True), (250e3 + 1.1 * m, True), (250e3 + 0.9 * m, False), (250e3 - 0.9 * m, False),
+                      (299.5e3 - 0.9 * m, False), (299.5e3 - 1.1 * m, True), (305e3, True)):
+        frac = s._row_fractions(np.array([0.0, 0.0, (R + h) / a - 1.0]))
+        np.testing.assert_allclose(frac[:2], sol.physical_stationary)
+        assert frac[2] == (sol.objective_stationary if coarse else sol.physical_stationary), h
+
+
+def test_case3_rescue_resolves_its_altitude_to_the_objective_fraction(cfg, solver):
+    """Case 3's P2 rescue (284.0 km circular at the rows' own fraction, as the general method
+    finds it) ends within 0.3 km of that at the default stationary.objective, in fewer P2
+    iterations, and C either way: 284 km is 34 km above the safe altitude."""
+    from mav_replan_ros.core.planning.plan import result_to_plan
+    from mav_replan_ros.core.planning.rescue import circularise, p2_solver
+
+    tight = cfg.with_solver(objective_stationary=cfg.solver.physical_stationary)
+    sjtr = result_to_plan(cfg, solver.solve(case_fault(cfg, 3)))
+    plans = {name: circularise(c, sjtr, p2_solver(c)) for name, c in (("tight", tight), ("default", cfg))}
+    h = {k: p.verification.orbit.altitude for k, p in plans.items()}
+    assert all(p.orbit_type == "C" and p.verified for p in plans.values())
+    assert h["tight"] == pytest.approx(284.0e3, abs=0.1e3)
+    assert 0.0 <= h["tight"] - h["default"] <= 0.3e3
+    it = {k: p.extra["circularise"]["iterations"] for k, p in plans.items()}
+    assert it["default"] < it["tight"], it

@@ -24,6 +24,12 @@ from .workers import solve_shard
 
 MANIFEST = "manifest.json"
 
+# Dask's own sampling inside each local worker, on by default: its statistical profiler walks the
+# task thread's stack every 10 ms and its GIL monitor samples every 1 ms. Both take the GIL from
+# the replan they watch, and `evaluate` measures replan latency: off (a cluster given by
+# --scheduler keeps its own settings).
+QUIET_WORKER = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
+
 
 def config_hash(config_dir: Path) -> str:
     h = hashlib.sha256()
@@ -90,7 +96,7 @@ def start_client(workers: int, scheduler: str | None):
 
     if scheduler:
         return Client(scheduler), None
-    dask.config.set({"distributed.nanny.pre-spawn-environ": dict(SINGLE_THREAD_ENV)})
+    dask.config.set({"distributed.nanny.pre-spawn-environ": dict(SINGLE_THREAD_ENV)} | QUIET_WORKER)
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40)
     return Client(cluster), cluster
 

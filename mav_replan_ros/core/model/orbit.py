@@ -169,6 +169,15 @@ def classify_with_reason(cfg: Config, orbit: OrbitState | None, feasible: bool =
     return "C", f"circular at {h_km:.1f} km ({orbit.delta_h / 1e3:+.1f} km from the target), e = {e:.2g}, perigee {hp_km:.1f} km >= the safe altitude {safe_km:g} km"
 
 
+def decision_altitudes(cfg: Config) -> tuple[float, float, float]:
+    """The altitudes [m] at which :func:`classify_with_reason` changes the type of a circular
+    orbit: the safe altitude (C above, D below) and the edges of the target's altitude band
+    (A or B inside, C outside)."""
+    tol = cfg.mission.classification.altitude_tol
+    h = cfg.mission.target.radius - cfg.mars.radius
+    return cfg.mission.safe_altitude, h - tol, h + tol
+
+
 def reached(cfg: Config, orbit_type: str, orbit: OrbitState | None) -> bool:
     """Whether a flown orbit reached the decided type, by mission.yaml ``reached`` (issue 11, item 6).
 

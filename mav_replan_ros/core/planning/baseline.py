@@ -31,7 +31,7 @@ from ..config.params import Config
 from ..model.orbit import classify
 from ..scp.problem import FaultState
 from ..scp.solver import SJTRSolver
-from ..scp.terminal import p2_spec, p3_spec, p4_spec
+from ..scp.terminal import p2_spec_for, p3_spec, p4_spec
 from .plan import Plan, result_to_plan
 
 
@@ -70,7 +70,7 @@ class GeneralReplanner:
         self.solvers = {
             "P4": SJTRSolver(cfg, p4_spec(b.hard_p4)),
             "P3": SJTRSolver(cfg, p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan)),
-            "P2": SJTRSolver(cfg, p2_spec(b.hard_p2, b.altitude_gain)),
+            "P2": SJTRSolver(cfg, p2_spec_for(cfg)),
         }
 
     def _step(self, name: str, fault: FaultState) -> Plan:

@@ -25,14 +25,14 @@ from ..model.orbit import OrbitState, classify_with_reason
 from ..scp.guess import Guess
 from ..scp.problem import PhaseSetup
 from ..scp.solver import SJTRSolver
-from ..scp.terminal import p2_spec
+from ..scp.terminal import p2_spec_for
 from .plan import Plan, complete_verification, result_to_plan
 
 
 def p2_solver(cfg: Config) -> SJTRSolver:
     """The P2 solver as the baseline builds it (baseline.yaml: its weights and iteration cap)."""
     b = cfg.baseline
-    return SJTRSolver(cfg.with_solver(max_iterations=b.max_iterations), p2_spec(b.hard_p2, b.altitude_gain))
+    return SJTRSolver(cfg.with_solver(max_iterations=b.max_iterations), p2_spec_for(cfg))
 
 
 _P2_FOR: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

@@ -187,8 +187,21 @@ class Search:
         lay = self.lay
         t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
         burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
-        rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= frac * self.row_tol))
+        rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= self._row_fractions(traj.phi) * self.row_tol))
         return burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and full_thrust(self.sol, self.model.ops, traj, sc)
+
+    def _row_fractions(self, phi: np.ndarray) -> np.ndarray:
+        """Each terminal row's fraction of its tolerance in :meth:`_negligible`: ``stationary.physical``,
+        and ``stationary.objective`` for an objective row while ``phi`` lies at least
+        ``stationary.decision_margin_km`` from every decision value
+        (:meth:`.terminal.TerminalSpec.decision_distance`; the radius row is over a*, so times
+        a* is metres). An objective decides nothing there; what resolving it further buys is
+        the last few hundred metres of P2's altitude, a step of ~0.8 of the last at a time."""
+        spec, sol = self.model.spec, self.sol
+        frac = np.full(spec.n, sol.physical_stationary)
+        if spec.decision_distance(phi) * self.ps.a_star * self.ps.scale.length >= sol.decision_margin:
+            frac[spec.objective_rows] = sol.objective_stationary
+        return frac
 
     def _early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
         """An interior step to the model's own minimiser, and the model was right about it to

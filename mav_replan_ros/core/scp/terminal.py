@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.orbit import terminal_constraints, wrap_angle
+from ..config.params import Config
+from ..model.orbit import decision_altitudes, terminal_constraints, wrap_angle
 from .problem import PhaseSetup
 
 # P2 and P3 say nothing about propellant; where their optimum leaves it free (a reachable plane,
@@ -50,6 +51,10 @@ class TerminalSpec:
     kinds: tuple[str, ...]
     time_cost: float = 1.0
     mass_floor: bool = True
+    # the values of the objective rows (linear cost) at which the orbit type decided on the plan
+    # changes (P2: its radius row at the safe altitude and at the edges of the target's altitude
+    # band, :func:`p2_spec`); () for a problem whose objective decides no type
+    decision_values: tuple[float, ...] = ()
 
     @property
     def n(self) -> int:
@@ -58,6 +63,18 @@ class TerminalSpec:
     @property
     def penalised(self) -> np.ndarray:
         return self.weights > 0
+
+    @property
+    def objective_rows(self) -> np.ndarray:
+        """The rows with a linear cost (an objective, not a constraint)."""
+        return (self.weights == 0) & (self.linear != 0)
+
+    def decision_distance(self, psi: np.ndarray) -> float:
+        """The least distance (row units) of an objective row of ``psi`` from a decision value;
+        inf for a problem with none."""
+        if not self.decision_values:
+            return math.inf
+        return float(np.min(np.abs(psi[self.objective_rows][:, None] - np.asarray(self.decision_values)[None, :])))
 
     def burn_cap(self, ps: PhaseSetup) -> float:
         """Upper bound on t3f - t2f (nd): the propellant bound of eq. 13, or where the problem
@@ -103,6 +120,12 @@ def _plane_elements(r, v, ps):
     return np.array([inc - tgt.inclination, wrap_angle(raan - tgt.raan)]), J
 
 
+def p2_spec_for(cfg: Config) -> TerminalSpec:
+    """P2 with the baseline's weights (baseline.yaml) and the decision radii of the orbit types."""
+    b, a = cfg.baseline, cfg.mission.target.radius
+    return p2_spec(b.hard_p2, b.altitude_gain, tuple((cfg.mars.radius + h) / a for h in decision_altitudes(cfg)))
+
+
 def p3_spec(hard: float, lam_i: float, lam_raan: float) -> TerminalSpec:
     """P3: target altitude, circular (eq. 8-10 hard); least weighted plane deviation."""
 
@@ -114,8 +137,13 @@ def p3_spec(hard: float, lam_i: float, lam_raan: float) -> TerminalSpec:
     return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), PHI_KINDS[:3] + ("angle", "angle"), time_cost=TIE_BREAK)
 
 
-def p2_spec(hard: float, altitude_gain: float) -> TerminalSpec:
-    """P2: the highest circular orbit: |v| = sqrt(mu/|r|) (eq. 16), r.v = 0 (eq. 10), max a_f."""
+def p2_spec(hard: float, altitude_gain: float, decision_radii: tuple[float, ...] = ()) -> TerminalSpec:
+    """P2: the highest circular orbit: |v| = sqrt(mu/|r|) (eq. 16), r.v = 0 (eq. 10), max a_f.
+
+    ``decision_radii``: the terminal radii over a* (the radius row is r_f / a* - 1) at which a
+    circular orbit changes type (:func:`~..model.orbit.decision_altitudes`): where the iterate is
+    far from all of them, the solve may stop on a coarser step (``stationary.objective``).
+    """
 
     def fn(r, v, ps):
         rn = float(np.linalg.norm(r))
@@ -131,4 +159,5 @@ def p2_spec(hard: float, altitude_gain: float) -> TerminalSpec:
         J[2, :3] = r / (rn * ps.a_star)
         return psi, J
 
-    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), ("speed", "angle", "length"), time_cost=TIE_BREAK)
+    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), ("speed", "angle", "length"), time_cost=TIE_BREAK,
+                        decision_values=tuple(float(x) - 1.0 for x in decision_radii))
