@@ -43,7 +43,8 @@ propellant_reserve_kg: 0.0
 initial_guess:
   pitch_deg: 20.0                       # final pitch of the ascent-direction blend
 verification:                           # re-integration vs. prediction
-  # The independent check: scipy's RK45 on the physical density (atol = rtol x (1e7 m, 1e4 m/s,
+  # The independent check: RK45 (Dormand-Prince 5(4): scipy's method and step control on plain
+  # numbers, core/planning/dormand_prince.py) on the physical density (atol = rtol x (1e7 m, 1e4 m/s,
   # 100 kg)). Chosen by benchmarks/verification_tolerance.py on 42 plans: against DOP853 at rtol
   # 1e-12 its worst error is 3.0 % / 4.7 % / 0.9 % of the position / velocity / plane tolerances
   # below (the requirement: 10 %), at a median 396 right-hand sides per plan, 4.5x fewer than

@@ -1,4 +1,6 @@
-"""The re-integration is bounded: a step cap, a wall-time budget and the surface (issue 14, item 5)."""
+"""The re-integration is bounded: a step cap, a wall-time budget and the surface (issue 14, item 5); its RK45 stepper takes scipy's steps."""
+import math
+
 import numpy as np
 import pytest
 from conftest import case_fault
@@ -93,3 +95,54 @@ def test_direction_at_one_time_is_the_interpolant(rng):
     for t in times:
         np.testing.assert_allclose(ph.direction_at(float(t)), ph.direction(t)[0], rtol=0, atol=1e-14)
     assert BurnPhase.coast(0.0, 5.0).direction_at(1.0) == (0.0, 0.0, 0.0)
+
+
+def _same_steps(ref, ours) -> int:
+    """Step scipy's stepper ``ref`` and ours side by side to the end; the number of steps."""
+    assert ours.h_abs == pytest.approx(ref.h_abs, rel=1e-12)
+    steps = 0
+    while ref.status == "running":
+        ref.step()
+        ours.step()
+        steps += 1
+        # the step control raises the error norm to -1/5: rounding apart, the steps agree to 1e-8
+        assert ours.t == pytest.approx(ref.t, rel=1e-8)
+        np.testing.assert_allclose(ours.y, ref.y, rtol=1e-8, atol=1e-6)
+    assert ours.status == "finished" and ours.nfev == ref.nfev
+    return steps
+
+
+def test_the_verification_stepper_takes_scipys_rk45_steps(cfg):
+    """dormand_prince.DormandPrince45 (the verification's RK45) against scipy's RK45 on the same
+    right-hand side: the same steps and states to rounding (1e-8) on a burn at the verification's
+    tolerance, and on y' = -50 (y - cos t), whose steps grow until some are rejected."""
+    from scipy.integrate import RK45
+
+    from mav_replan_ros.core.model.dynamics import state_derivative_floats
+    from mav_replan_ros.core.planning.dormand_prince import DormandPrince45
+
+    f = fault_on_nominal(cfg, 20.0, 0.3)
+    ph = BurnPhase.ascent(cfg, f.t, f.t + 60.0, f.eta, _up(f))
+    model = Model.from_mars(cfg.mars)
+    atol = scaled_atol(1e-9)
+    ref = RK45(lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot), ph.t0, _state(f), ph.tf, rtol=1e-9, atol=atol)
+    ours = DormandPrince45(lambda t, y: state_derivative_floats(model, y, ph.direction_at(t), ph.thrust, ph.mdot), ph.t0, _state(f), ph.tf, 1e-9, atol)
+    assert _same_steps(ref, ours) > 5
+    ref = RK45(lambda t, y: -50.0 * (y - np.cos(t)), 0.0, [0.0], 10.0, rtol=1e-6, atol=1e-9)
+    ours = DormandPrince45(lambda t, y: (-50.0 * (y[0] - math.cos(t)),), 0.0, [0.0], 10.0, 1e-6, [1e-9])
+    steps = _same_steps(ref, ours)
+    assert ref.nfev > 6 * steps + 2  # rejected steps were retried, by both
+
+
+def test_the_verification_stepper_reports_a_step_size_underflow():
+    """A right-hand side that blows up at t = 1 (y' = 1 / (1 - t)^2): the step shrinks until it
+    is below the spacing of the numbers, and the stepper fails with a message, as scipy's does."""
+    from mav_replan_ros.core.planning.dormand_prince import DormandPrince45
+
+    ode = DormandPrince45(lambda t, y: (1.0 / (1.0 - t) ** 2,), 0.0, [1.0], 2.0, 1e-9, [1e-12])
+    message = None
+    for _ in range(10_000):
+        message = ode.step()
+        if ode.status != "running":
+            break
+    assert ode.status == "failed" and "step size" in message and ode.t < 1.0

@@ -67,7 +67,7 @@ def test_unusable_conic_answers_end_with_subproblem_failed(cfg, monkeypatch):
 
 def test_steps_that_are_always_rejected_end_with_stalled(cfg, monkeypatch):
     """Every candidate step diverges when propagated (the guess itself propagates): the ratio test
-    rejects each one, and no stationarity can be claimed without a propagated candidate."""
+    rejects each one, and no stationarity can be claimed at the guess without a propagated candidate."""
     propagate = TrajectoryModel.propagate
 
     def candidates_diverge(self, ps, u1, u3, t2, t3, guesses=None):

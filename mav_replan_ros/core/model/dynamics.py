@@ -218,6 +218,11 @@ def accel_jacobians(model: Model, r, v, u, m, thrust):
 
 def state_derivative(model: Model, t: float, x: np.ndarray, u: np.ndarray, thrust: float, mdot: float) -> np.ndarray:
     """Full 7-state derivative [r', v', m'] for one state (eq. 3-5), used by the integrators."""
-    r0, r1, r2, v0, v1, v2, m = x.tolist()
+    return np.array(state_derivative_floats(model, x.tolist(), u, thrust, mdot))
+
+
+def state_derivative_floats(model: Model, x, u, thrust: float, mdot: float) -> tuple[float, ...]:
+    """:func:`state_derivative` on plain numbers: x a sequence of 7, u of 3; returns a tuple of 7."""
+    r0, r1, r2, v0, v1, v2, m = x
     ux, uy, uz = u
-    return np.array([v0, v1, v2, *_accel_floats(model, r0, r1, r2, v0, v1, v2, ux, uy, uz, m, thrust, 1.0), -mdot])
+    return (v0, v1, v2, *_accel_floats(model, r0, r1, r2, v0, v1, v2, ux, uy, uz, m, thrust, 1.0), -mdot)

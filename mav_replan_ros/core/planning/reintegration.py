@@ -1,10 +1,11 @@
 """Flying a plan: thrust-direction profiles between nodes and high-accuracy re-integration.
 
-This is the independent check of a plan (re-integrate its controls from its initial state with one
-of scipy's explicit Runge-Kutta pairs, solver.yaml ``verification.method``, RK45 at rtol 1e-9 as
-chosen by ``benchmarks/verification_tolerance.py``, and the physical density model, thrust
-direction normalised as the engine flies it), and the reference integrator (DOP853 by default)
-for a nominal-ascent state at a given time.
+This is the independent check of a plan (re-integrate its controls from its initial state with an
+explicit Runge-Kutta pair, solver.yaml ``verification.method``, RK45 at rtol 1e-9 as chosen by
+``benchmarks/verification_tolerance.py``, and the physical density model, thrust direction
+normalised as the engine flies it), and the reference integrator (DOP853 by default) for a
+nominal-ascent state at a given time. RK45 is :mod:`.dormand_prince`'s, scipy's method and step
+control on plain numbers; DOP853 is scipy's.
 
 Every flight is bounded (issue 14, "every wait is bounded"): a cap on the integrator's steps, a
 wall-time budget, and a stop when the state goes below the surface (a point mass integrated
@@ -19,12 +20,13 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.integrate import DOP853, RK45
+from scipy.integrate import DOP853
 
 from ..config.params import Config
 from ..mcpi.chebyshev import barycentric, cgl_nodes, cheb_ops
-from ..model.dynamics import Model, state_derivative
+from ..model.dynamics import Model, state_derivative, state_derivative_floats
 from ..model.propulsion import mass_flow, stage1_mass_flow, stage2_mass_flow
+from .dormand_prince import DormandPrince45
 
 
 def node_times(t0: float, tf: float, tau: np.ndarray) -> np.ndarray:
@@ -97,10 +99,10 @@ class BurnPhase:
         tau = min(max(2.0 * (t - self.t0) / (self.tf - self.t0) - 1.0, -1.0), 1.0) if self.tf > self.t0 else -1.0
         nodes, weights, values = self._barycentric
         diff = tau - nodes
-        if tau == -1.0 or tau == 1.0 or not diff.all():  # on a node (the phase's ends, or by chance)
+        if tau == -1.0 or tau == 1.0 or np.count_nonzero(diff) < len(diff):  # on a node (the phase's ends, or by chance)
             dx, dy, dz = self.u[int(np.argmin(np.abs(diff)))].tolist()
         else:
-            dx, dy, dz, total = ((weights / diff) @ values).tolist()  # sum_j k_j u_j and sum_j k_j at once
+            dx, dy, dz, total = np.dot(weights / diff, values).tolist()  # sum_j k_j u_j and sum_j k_j at once
             dx, dy, dz = dx / total, dy / total, dz / total
         n = math.sqrt(dx * dx + dy * dy + dz * dz)
         return (dx / n, dy / n, dz / n) if n > 0 else (dx, dy, dz)
@@ -113,9 +115,10 @@ class BurnPhase:
         return ops.tau, ops.bary_w, np.column_stack([self.u, np.ones(len(self.u))])
 
 
-# The integrators a flight may use (scipy's explicit Runge-Kutta pairs, both independent of the
-# MCPI), by the name solver.yaml ``verification.method`` gives.
-INTEGRATORS = {"DOP853": DOP853, "RK45": RK45}
+# The integrators a flight may use (explicit Runge-Kutta pairs, both independent of the MCPI), by
+# the name solver.yaml ``verification.method`` gives: scipy's DOP853, and the Dormand-Prince 5(4)
+# pair of scipy's RK45 on plain numbers (the verification's: 2-3x faster, the same steps).
+INTEGRATORS = {"DOP853": DOP853, "RK45": DormandPrince45}
 
 # The absolute tolerance of a flight that gives none: [m] x3, [m/s] x3, [kg]. Below rtol |y| for
 # any rtol >= 1e-11, so the relative test governs.
@@ -175,7 +178,11 @@ def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: floa
     def rhs(t, y):
         return state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot)
 
-    ode = INTEGRATORS[method](rhs, ph.t0, x, tf, rtol=rtol, atol=atol)
+    def rhs_floats(t, y):
+        return state_derivative_floats(model, y, ph.direction_at(t), ph.thrust, ph.mdot)
+
+    integrator = INTEGRATORS[method]
+    ode = integrator(rhs_floats if getattr(integrator, "floats", False) else rhs, ph.t0, x, tf, rtol=rtol, atol=atol)
     while ode.status == "running":
         bounds.check(ph.name, ode.t, ode.y)
         nfev = ode.nfev
@@ -184,9 +191,10 @@ def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: floa
         bounds.evaluations += ode.nfev - nfev
         if ode.status == "failed":
             raise FlightStopped("failed", f"integration of the {ph.name} phase failed: {message}", ode.t, ode.y.copy())
-        alt = float(np.linalg.norm(ode.y[:3])) - model.radius
+        y = ode.y
+        alt = math.hypot(y[0], y[1], y[2]) - model.radius
         if alt < 0.0:
-            raise FlightStopped("impact", f"the {ph.name} phase goes below the surface at t = {ode.t:.1f} s (altitude {alt / 1e3:.3f} km)", ode.t, ode.y.copy())
+            raise FlightStopped("impact", f"the {ph.name} phase goes below the surface at t = {ode.t:.1f} s (altitude {alt / 1e3:.3f} km)", ode.t, y.copy())
     return ode.y.copy()
 
 

@@ -79,6 +79,7 @@ class Search:
         self.burn_cap = structure.spec.burn_cap(ps)
         self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
         self.curvature = CurvatureCorrection(self.sol.curvature_max)
+        self.moved = False  # an accepted step has moved the iterate from the guess
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
         """One subproblem at iterate (z, traj); an unusable answer shrinks the region."""
@@ -93,18 +94,28 @@ class Search:
         return self._not_taken(self._record(tb, ans, traj.merit), "subproblem_failed", f"conic subproblem ended with {ans.name}")
 
     def _judge(self, z: np.ndarray, traj: Trajectory, D: np.ndarray, radii: np.ndarray, ans: ConicAnswer, tb: float) -> Outcome:
-        """The ratio test on the candidate step, after stationarity and a second-order correction."""
+        """The ratio test on the candidate step, after stationarity and a second-order correction.
+
+        Stationarity and a negligible step end the solve at the current iterate. At an iterate an
+        accepted step has reached (a propagated candidate that passed the ratio test) they are
+        judged on the model alone, before the step is propagated, so the last iteration of a
+        solve that moved propagates nothing (one MCPI pass over the phases saved per replan). At
+        the guess itself they need the candidate to propagate: a model whose every step diverges
+        shows no stationarity."""
         lay, ps = self.lay, self.ps
         z_new = project(lay, ans.x[lay.controls], z, radii, ps.t2_min, self.burn_cap)
         phi_model = traj.phi + D @ (z_new - z)
         predicted = self.sub.model_merit(ans.x, phi_model)
-        traj_new = self._propagate(z_new, traj)
-        actual = traj_new.merit if traj_new is not None else np.inf
         pred_red = traj.merit - predicted
         edge = self.region.at_edge(z_new - z, lay)
         tr_limited = any(edge)
-        if traj_new is not None and (self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge)):
+        done = self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge)
+        if done and self.moved:
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
+        traj_new = self._propagate(z_new, traj)
+        if done and traj_new is not None:
+            return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
+        actual = traj_new.merit if traj_new is not None else np.inf
         ratio = _ratio(traj.merit, actual, pred_red)
         if ratio < self.region.p.grow_ratio and traj_new is not None:
             corrected = self._correct(D, phi_model, z_new, traj_new)
@@ -143,6 +154,7 @@ class Search:
     def _accept(self, step: np.ndarray, traj: Trajectory, traj_new: Trajectory, ratio: float) -> bool:
         """Adapt the step control to an accepted step; True if it passes the paper's test."""
         done = small_step(self.lay, self.sol.tol, self.ps.scale, traj, traj_new, step)
+        self.moved = True
         very_good = ratio > self.region.p.grow_ratio
         self.prox.accepted(very_good)
         self.region.accepted(step, self.lay, very_good)
