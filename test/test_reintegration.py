@@ -146,3 +146,20 @@ def test_the_verification_stepper_reports_a_step_size_underflow():
         if ode.status != "running":
             break
     assert ode.status == "failed" and "step size" in message and ode.t < 1.0
+
+
+def test_the_verification_stepper_checks_its_tolerances():
+    """A scalar atol stands for every component, one of the wrong length or negative is refused
+    (zip would cut it short), and rtol is floored at 100 machine epsilons as scipy floors it."""
+    import sys
+
+    from mav_replan_ros.core.planning.dormand_prince import DormandPrince45
+
+    def rhs(t, y):
+        return (y[1], -y[0])
+
+    assert DormandPrince45(rhs, 0.0, [1.0, 0.0], 1.0, 1e-9, 1e-12).atol == [1e-12, 1e-12]
+    for atol in ([1e-12], [1e-12, 1e-12, 1e-12], [1e-12, -1.0]):
+        with pytest.raises(ValueError, match="atol"):
+            DormandPrince45(rhs, 0.0, [1.0, 0.0], 1.0, 1e-9, atol)
+    assert DormandPrince45(rhs, 0.0, [1.0, 0.0], 1.0, 0.0, 1e-12).rtol == 100 * sys.float_info.epsilon

@@ -82,3 +82,26 @@ def test_steps_that_are_always_rejected_end_with_stalled(cfg, monkeypatch):
     assert res.message == "trust region collapsed without an acceptable step"
     assert all(h.status in ("Solved", "AlmostSolved") and np.isfinite(h.predicted) for h in res.history)
     _assert_collapsed_from_the_guess(cfg, res, fault)
+
+
+@pytest.mark.parametrize("k", [1, 2])
+def test_a_solve_that_has_moved_stops_on_the_model_without_propagating(cfg, monkeypatch, k):
+    """Paper cases 1 and 2, cold: the solve ends on a stationary or negligible model step (the
+    last record has no ratio) after accepted steps, and that last iteration propagates nothing
+    (iteration.Search._judge, ``moved``); every earlier iteration propagated its candidate."""
+    calls = []
+    propagate = TrajectoryModel.propagate
+
+    def counting(self, *args, **kwargs):
+        calls.append(1)
+        return propagate(self, *args, **kwargs)
+
+    monkeypatch.setattr(TrajectoryModel, "propagate", counting)
+    solver = SJTRSolver(cfg)
+    after = []  # propagations so far, after each iteration
+    solver.on_iteration = lambda record, n: after.append(len(calls))
+    res = solver.solve(case_fault(cfg, k))
+    assert res.converged and res.iterations >= 3 and any(h.accepted for h in res.history)
+    assert np.isnan(res.history[-1].ratio)  # stopped on the model, before a ratio test
+    per_iteration = np.diff([1] + after)  # the guess's own propagation comes first
+    assert per_iteration[-1] == 0 and np.all(per_iteration[:-1] >= 1)

@@ -125,6 +125,9 @@ def test_an_objective_row_is_resolved_coarsely_only_far_from_where_the_type_chan
         frac = s._row_fractions(np.array([0.0, 0.0, (R + h) / a - 1.0]))
         np.testing.assert_allclose(frac[:2], sol.physical_stationary)
         assert frac[2] == (sol.objective_stationary if coarse else sol.physical_stationary), h
+    bare = SJTRSolver(cfg, p2_spec(cfg.baseline.hard_p2, cfg.baseline.altitude_gain))  # P2 without decision values
+    s = Search(bare.model, bare.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, True), math.inf)
+    np.testing.assert_allclose(s._row_fractions(np.array([0.0, 0.0, (R + 270e3) / a - 1.0])), sol.physical_stationary)
 
 
 def test_case3_rescue_resolves_its_altitude_to_the_objective_fraction(cfg, solver):

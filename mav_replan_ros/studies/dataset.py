@@ -25,9 +25,10 @@ from .workers import solve_shard
 MANIFEST = "manifest.json"
 
 # Dask's own sampling inside each local worker, on by default: its statistical profiler walks the
-# task thread's stack every 10 ms and its GIL monitor samples every 1 ms. Both take the GIL from
-# the replan they watch, and `evaluate` measures replan latency: off (a cluster given by
-# --scheduler keeps its own settings).
+# task thread's stack every 10 ms, taking the GIL from the replan it watches, and `evaluate`
+# measures replan latency: off. So is the GIL monitor (every 1 ms; it runs only where the
+# gilknocker package is installed, not in this project's environment). A cluster given by
+# --scheduler keeps its own settings.
 QUIET_WORKER = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
 
 

@@ -13,7 +13,10 @@ tolerance chosen by ``benchmarks/verification_tolerance.py`` holds for it.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Sequence
+
+import numpy as np
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 ERROR_EXPONENT = -1.0 / 5.0  # the embedded error estimate is of order 4
@@ -44,11 +47,13 @@ class DormandPrince45:
 
     floats = True  # the right-hand side works on plain numbers (reintegration picks it by this)
 
-    def __init__(self, fun: Rhs, t0: float, y0: Sequence[float], t_bound: float, rtol: float, atol: Sequence[float]):
+    def __init__(self, fun: Rhs, t0: float, y0: Sequence[float], t_bound: float, rtol: float, atol: float | Sequence[float]):
         self.fun, self.t, self.t_bound = fun, float(t0), float(t_bound)
         self._y = [float(v) for v in y0]
-        self.rtol = float(rtol)
-        self.atol = [float(a) for a in atol]
+        self.rtol = max(float(rtol), 100.0 * sys.float_info.epsilon)  # scipy's floor on rtol
+        self.atol = [float(atol)] * len(self._y) if isinstance(atol, (int, float)) else [float(a) for a in atol]
+        if len(self.atol) != len(self._y) or min(self.atol) < 0.0:
+            raise ValueError(f"atol must be a non-negative number or one per state component ({len(self._y)}), not {atol!r}")
         self.direction = 1.0 if self.t_bound >= self.t else -1.0
         self.status = "running"
         self.nfev = 0
@@ -56,9 +61,7 @@ class DormandPrince45:
         self.h_abs = self._initial_step()
 
     @property
-    def y(self):
-        import numpy as np
-
+    def y(self) -> np.ndarray:
         return np.array(self._y)
 
     def _call(self, t: float, y: list[float]) -> Sequence[float]:

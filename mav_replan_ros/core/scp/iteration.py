@@ -101,7 +101,9 @@ class Search:
         judged on the model alone, before the step is propagated, so the last iteration of a
         solve that moved propagates nothing (one MCPI pass over the phases saved per replan). At
         the guess itself they need the candidate to propagate: a model whose every step diverges
-        shows no stationarity."""
+        shows no stationarity. Past the guess the iterate was reached by a propagated, accepted
+        step, and whether a step the model calls negligible would diverge is not asked (the plan
+        is the iterate, not the step)."""
         lay, ps = self.lay, self.ps
         z_new = project(lay, ans.x[lay.controls], z, radii, ps.t2_min, self.burn_cap)
         phi_model = traj.phi + D @ (z_new - z)
@@ -211,7 +213,8 @@ class Search:
         the last few hundred metres of P2's altitude, a step of ~0.8 of the last at a time."""
         spec, sol = self.model.spec, self.sol
         frac = np.full(spec.n, sol.physical_stationary)
-        if spec.decision_distance(phi) * self.ps.a_star * self.ps.scale.length >= sol.decision_margin:
+        # a problem that names no decision values is never resolved coarsely (P2 built without them)
+        if spec.decision_values and spec.decision_distance(phi) * self.ps.a_star * self.ps.scale.length >= sol.decision_margin:
             frac[spec.objective_rows] = sol.objective_stationary
         return frac
 

@@ -142,7 +142,8 @@ def p2_spec(hard: float, altitude_gain: float, decision_radii: tuple[float, ...]
 
     ``decision_radii``: the terminal radii over a* (the radius row is r_f / a* - 1) at which a
     circular orbit changes type (:func:`~..model.orbit.decision_altitudes`): where the iterate is
-    far from all of them, the solve may stop on a coarser step (``stationary.objective``).
+    far from all of them, the solve may stop on a coarser step (``stationary.objective``); without
+    them (the default) it never does (:func:`p2_spec_for` gives them).
     """
 
     def fn(r, v, ps):
