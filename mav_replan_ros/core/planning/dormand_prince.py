@@ -4,9 +4,10 @@ The same method, step-size control and initial step as scipy's ``RK45`` (Dormand
 J. Comput. Appl. Math. 6, 19; the step control of Hairer, Norsett & Wanner, Solving ODEs I,
 Sec. II.4: error in the RMS norm of err / (atol + rtol max(|y|, |y_new|)), safety 0.9, factors in
 [0.2, 10], exponent -1/5, no growth right after a rejected step), written for a state of seven
-numbers. scipy's stepper spends most of a verification on numpy calls on 7-element arrays
-(two-thirds of its time in a profile of 300 dispersed replans); here a step is a few list
-comprehensions, and the right-hand side returns a tuple (:func:`..model.dynamics.state_derivative_floats`).
+numbers. scipy's stepper works on numpy arrays of 7 numbers, where each call's overhead is most
+of its cost; here a step is a few list comprehensions, and the right-hand side returns a tuple
+(:func:`..model.dynamics.state_derivative_floats`). Measured on paper cases 1-4, five
+verifications each: 4.4 / 3.6 / 3.7 / 4.0 ms with scipy's stepper, 2.8 / 2.2 / 2.3 / 2.6 ms.
 It takes the same steps as scipy's RK45 up to rounding (``test_reintegration.py``), so the
 tolerance chosen by ``benchmarks/verification_tolerance.py`` holds for it.
 """

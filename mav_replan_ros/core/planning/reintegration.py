@@ -117,7 +117,7 @@ class BurnPhase:
 
 # The integrators a flight may use (explicit Runge-Kutta pairs, both independent of the MCPI), by
 # the name solver.yaml ``verification.method`` gives: scipy's DOP853, and the Dormand-Prince 5(4)
-# pair of scipy's RK45 on plain numbers (the verification's: 2-3x faster, the same steps).
+# pair of scipy's RK45 on plain numbers (the verification's: about 1.6x faster, the same steps).
 INTEGRATORS = {"DOP853": DOP853, "RK45": DormandPrince45}
 
 # The absolute tolerance of a flight that gives none: [m] x3, [m/s] x3, [kg]. Below rtol |y| for
