@@ -78,7 +78,7 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # the iterate lies at least decision_margin_km from every altitude where a circular orbit changes
 # type (the safe altitude, the target's band). P2 climbs linearly, each step gaining ~0.8 of the
 # last: at 0.3 the 21 slowest rescues of `evaluate` seed 2 took 221 -> 150 P2 iterations and ended
-# 0.02-0.28 km lower, every type kept (benchmarks/results/README.md, "Session 10"); within the
+# 0.02-0.29 km lower, every type kept (benchmarks/results/README.md, "Session 10"); within the
 # margin, where the orbit type depends on it, the rows' own 0.1.
 stationary: {abs: 1.0e-4, rel: 1.0e-6, early_exit: true, physical: 0.1, objective: 0.3, decision_margin_km: 1.0}
 clarabel:
