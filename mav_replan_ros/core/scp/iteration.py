@@ -112,10 +112,8 @@ class Search:
         edge = self.region.at_edge(z_new - z, lay)
         tr_limited = any(edge)
         done = self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge)
-        if done and self.moved:
-            return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
-        traj_new = self._propagate(z_new, traj)
-        if done and traj_new is not None:
+        traj_new = None if done and self.moved else self._propagate(z_new, traj)
+        if done and (self.moved or traj_new is not None):
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
         actual = traj_new.merit if traj_new is not None else np.inf
         ratio = _ratio(traj.merit, actual, pred_red)
