@@ -17,5 +17,7 @@ echo "== closed-loop Monte Carlo, random faults, default dispersions (N flights,
 N=${N:-1000}
 $B montecarlo --n "$N" --seed 1 --guidance closed --out "$OUT/montecarlo"
 $B montecarlo --n "$N" --seed 1 --guidance open --out "$OUT/montecarlo"
-$B montecarlo --n "$N" --seed 1 --faults none --guidance closed --out "$OUT/montecarlo"
+$B montecarlo --n "$N" --seed 1 --faults none --guidance closed --out "$OUT/montecarlo" --json > "$OUT/closed_none.json"
+echo "== the no-fault flights' propellant for A, flight by flight (omniscient re-solve of each)"
+.venv/bin/python benchmarks/margin_budget.py --flights "$OUT/closed_none.json" --json "$OUT/margin_per_flight.json"
 echo "== cadence study"; .venv/bin/python benchmarks/cadence_study.py

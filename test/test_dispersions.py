@@ -12,9 +12,11 @@ from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.flight.dispersions import (
     DensityPerturbation,
     Dispersion,
+    dispersion_from_dict,
     dispersion_settings,
     draw_dispersion,
     nav_error,
+    told_config,
 )
 from mav_replan_ros.core.flight.faults import ETA_RANGE, FaultProfile, random_fault
 from mav_replan_ros.core.flight.simulation import CUTOFF_TOL, ActivePlan, VehicleSim
@@ -55,6 +57,25 @@ def test_draws_are_reproducible_from_a_seed(cfg):
     assert a != draw_dispersion(cfg, np.random.default_rng(8))
     json.dumps(a.as_dict())  # a record: plain numbers and lists
     assert set(a.as_dict()) == {f.name for f in dataclasses.fields(Dispersion)}
+
+
+def test_a_record_gives_back_its_dispersion(cfg):
+    a = draw_dispersion(cfg, np.random.default_rng(7))
+    assert dispersion_from_dict(json.loads(json.dumps(a.as_dict()))) == a
+
+
+def test_the_told_config_is_the_vehicle_the_truth_model_flies(cfg):
+    d = Dispersion(density_scale=1.2, thrust_scale=(0.98, 1.01), isp_scale=(1.004, 0.995), liftoff_mass_delta_kg=0.7, prop1_scale=0.998)
+    told, sim = told_config(cfg, d), VehicleSim.at_launch(cfg, dispersion=d)
+    assert told.vehicle.liftoff_mass == pytest.approx(sim.m, abs=1e-12)
+    assert told.vehicle.stage1.propellant == pytest.approx(sim.prop1, abs=1e-12)
+    assert told.vehicle.final_mass_floor == pytest.approx(sim.upper_dry, abs=1e-12)
+    for k, stage in ((1, told.vehicle.stage1), (2, told.vehicle.stage2)):
+        assert (stage.thrust, stage.isp) == (d.thrust(cfg, k), d.isp(cfg, k))
+    assert told.mars.rho0 == pytest.approx(1.2 * cfg.mars.rho0)
+    assert told_config(cfg, d, density_factor=0.9).mars.rho0 == pytest.approx(0.9 * cfg.mars.rho0)
+    same = told_config(cfg, Dispersion.none())
+    assert (same.vehicle, same.mars.rho0) == (cfg.vehicle, cfg.mars.rho0)
 
 
 def test_draws_have_the_configured_spread_and_are_truncated(cfg):

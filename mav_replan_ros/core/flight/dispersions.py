@@ -13,7 +13,7 @@ dispersions whatever the caller does with them. Normal draws are clipped at ``tr
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -96,6 +96,31 @@ class Dispersion:
         d = asdict(self)
         d["density"] = {k: list(v) if isinstance(v, tuple) else v for k, v in d["density"].items()}
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = None) -> Config:
+    """``cfg`` told the vehicle and atmosphere that ``disp`` flies: an omniscient planner's model.
+
+    Each stage's thrust and Isp as flown; stage 1's dry mass carries the lift-off mass error and
+    its propellant load is scaled, as ``simulation.VehicleSim.at_launch`` flies them (the error
+    leaves at separation); the density is scaled by ``density_factor``, by default the profile's
+    scale ``disp.density_scale`` (the altitude perturbation has no place in the planner's
+    exponential model: a caller may fold in its drag-weighted mean). Navigation and IMU errors
+    are not the vehicle's: they are left out.
+    """
+    v, mars = cfg.vehicle, cfg.mars
+    s1 = replace(v.stage1, thrust=disp.thrust(cfg, 1), isp=disp.isp(cfg, 1),
+                 dry_mass=v.stage1.dry_mass + disp.liftoff_mass_delta_kg, propellant=v.stage1.propellant * disp.prop1_scale)
+    s2 = replace(v.stage2, thrust=disp.thrust(cfg, 2), isp=disp.isp(cfg, 2))
+    scale = disp.density_scale if density_factor is None else density_factor
+    return replace(cfg, vehicle=replace(v, stage1=s1, stage2=s2), mars=replace(mars, rho0=mars.rho0 * scale))
+
+
+def dispersion_from_dict(d: dict) -> Dispersion:
+    """The :class:`Dispersion` of a record (:meth:`Dispersion.as_dict`)."""
+    tup = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "density"}
+    dens = {k: tuple(v) if isinstance(v, list) else v for k, v in d["density"].items()}
+    return Dispersion(density=DensityPerturbation(**dens), **tup)
 
 
 def _stage(cfg: Config, stage: int) -> StageParams:
