@@ -65,7 +65,10 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # stationary point of the penalised problem. One merit unit is one nondimensional time unit of
 # burn (1086 s), so abs = 1e-4 is 0.11 s of stage-2 burn (28 g of propellant), the
 # paper's own 0.1 s time tolerance; on a penalised
-# merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-6 is centimetres at most.
+# merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-5 is a few metres of slack on
+# the largest merits (1e5-1e6: plans decided D far from any orbit), centimetres on a B plan's
+# (1e3) and nothing on the others. Against 1e-6:
+# 2 857 -> 2 794 iterations on the 1 000 faults of `evaluate` seed 2, every type kept.
 # early_exit: also converged after an interior step the model predicted to within that threshold
 # (what is left to gain is then below it too; saves the one confirming subproblem).
 # physical: also converged when the model step (interior, or cut short by a region no smaller
@@ -80,7 +83,7 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # last: at 0.3 the 21 slowest rescues of `evaluate` seed 2 took 221 -> 150 P2 iterations and ended
 # 0.02-0.29 km lower, every type kept (benchmarks/results/README.md, "Session 10"); within the
 # margin, where the orbit type depends on it, the rows' own 0.1.
-stationary: {abs: 1.0e-4, rel: 1.0e-6, early_exit: true, physical: 0.1, objective: 0.3, decision_margin_km: 1.0}
+stationary: {abs: 1.0e-4, rel: 1.0e-5, early_exit: true, physical: 0.1, objective: 0.3, decision_margin_km: 1.0}
 clarabel:
   iterative_refinement: false   # 2x faster subproblems, same answers on the reference cases
   # gap and feasibility tolerance of each subproblem. 1e-8 (Clarabel's default) costs more

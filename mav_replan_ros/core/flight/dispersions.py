@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -116,10 +117,10 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
     return replace(cfg, vehicle=replace(v, stage1=s1, stage2=s2), mars=replace(mars, rho0=mars.rho0 * scale))
 
 
-def dispersion_from_dict(d: dict) -> Dispersion:
+def dispersion_from_dict(d: dict[str, Any]) -> Dispersion:
     """The :class:`Dispersion` of a record (:meth:`Dispersion.as_dict`)."""
-    tup = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "density"}
-    dens = {k: tuple(v) if isinstance(v, list) else v for k, v in d["density"].items()}
+    tup: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "density"}
+    dens: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d["density"].items()}
     return Dispersion(density=DensityPerturbation(**dens), **tup)
 
 
