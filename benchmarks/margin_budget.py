@@ -18,10 +18,14 @@ cost no propellant to an omniscient guidance).
 ``--flights`` takes the output of ``mav-replan montecarlo --faults none --json`` and re-solves the
 nominal once per flight with the planner told all of that flight's draws (``told_config``; the
 density's altitude perturbation folded into its scale by the nominal's drag-loss weighting, where
-its effect lies at 10-40 km): each flight's own margin, no normal model. It counts the flights
-that can reach A at all, cross-tabulates them with what the closed loop did, and gives the
-guidance's loss (omniscient margin less the propellant left at cut-off) on the flights that
-reached A.
+its effect lies at 10-40 km): each flight's own margin, no normal model. A flight whose warm
+re-solve is no verified A is re-solved from the six cold starts, and if that fails too, P4 (the
+target orbit hard, the final mass maximised, no floor) says by how much it misses: its final mass
+below the floor means A takes more propellant than the vehicle has, at P4's optimum (a local
+one: like every SCP answer, not a proof). It counts the flights that can reach A (margin above
+``MARGIN_EPS_KG``), cross-tabulates them with what the closed loop did, and gives the guidance's
+loss (told margin less the propellant left at cut-off) on the flights that reached A; the told
+re-solves converge to within about 0.01 kg, so that loss can come out a little negative.
 """
 from __future__ import annotations
 
@@ -36,6 +40,7 @@ import numpy as np
 from mav_replan_ros.core.config.params import default_config_dir, load_config
 from mav_replan_ros.core.flight.dispersions import (
     Dispersion,
+    dispersion_at,
     dispersion_from_dict,
     told_config,
 )
@@ -45,28 +50,18 @@ from mav_replan_ros.core.planning.nominal import (
     load_nominal_phases,
     solve_nominal,
 )
+from mav_replan_ros.core.planning.plan import result_to_plan
+from mav_replan_ros.core.planning.previous_plan import guess_from_plan
 from mav_replan_ros.core.planning.reintegration import fly
+from mav_replan_ros.core.scp.problem import PhaseSetup
+from mav_replan_ros.core.scp.solver import SJTRSolver
+from mav_replan_ros.core.scp.terminal import p4_spec
 
 
 def dispersed(cfg, name: str, z: float):
-    """``cfg`` told one dispersion ``name`` at ``z`` sigma alone (``dispersions.told_config``: the
-    way the truth model flies it)."""
-    s = cfg.dispersions
-    if name.startswith(("thrust", "isp")):
-        k = int(name[-1])
-        sig = getattr(s, f"stage{k}")
-        sigma = sig.thrust_sigma if name.startswith("thrust") else sig.isp_sigma
-        scales = tuple(1.0 + sigma * z if j == k else 1.0 for j in (1, 2))
-        disp = Dispersion(**{"thrust_scale" if name.startswith("thrust") else "isp_scale": scales})
-    elif name == "liftoff_mass":
-        disp = Dispersion(liftoff_mass_delta_kg=s.liftoff_mass_sigma * z)
-    elif name == "prop1_load":
-        disp = Dispersion(prop1_scale=1.0 + s.prop1_load_sigma * z)
-    elif name == "density_scale":
-        disp = Dispersion(density_scale=math.exp(s.density_scale_sigma * z))
-    else:
-        raise ValueError(name)
-    return told_config(cfg, disp)
+    """``cfg`` told one dispersion ``name`` (a draw of ``dispersions.dispersion_at``) at ``z``
+    sigma alone, the way the truth model flies it (``told_config``)."""
+    return told_config(cfg, dispersion_at(cfg, {name: z}))
 
 
 def drag_weights(cfg, dt: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
@@ -93,42 +88,87 @@ def effective_density_factor(disp: Dispersion, hs: np.ndarray, w: np.ndarray) ->
     return disp.density_scale * float(w @ np.exp([disp.density(h) for h in hs]))
 
 
-def per_flight(cfg, base, flights: list[dict]) -> dict:
-    """Each no-fault flight's omniscient margin, and what the flown guidance made of it."""
+# A told re-solve's margin above this [kg] can reach A; at or below it (margins of ~1e-11 kg:
+# the plan burns to the floor) it cannot, with nothing to spare.
+MARGIN_EPS_KG = 1e-6
+
+
+def told_solve(told, base):
+    """The told vehicle's nominal: warm from ``base``, and if that is not a verified A, from the
+    six cold starts (``solve_nominal``); (plan, the start that gave a verified A or None)."""
+    warm = solve_nominal(told, start=base)
+    if warm.verified and warm.orbit_type == "A":
+        return warm, "warm"
+    cold = solve_nominal(told)
+    return (cold, "cold") if cold.verified and cold.orbit_type == "A" else (warm, None)
+
+
+def p4_final_mass(told, base) -> float | None:
+    """P4 for the told vehicle (the target orbit hard, the final mass maximised, no final-mass
+    floor; warm from ``base``): its verified final mass [kg], below the floor when A takes more
+    propellant than the vehicle has (at P4's optimum); None if it does not verify."""
+    fs = launch_state(told)
+    solver = SJTRSolver(told.with_solver(max_iterations=told.baseline.max_iterations), p4_spec(told.baseline.hard_p4))
+    plan = result_to_plan(told, solver.solve(fs, guess=guess_from_plan(base, PhaseSetup.build(told, fs), solver.ops)))
+    return float(plan.verification.final[6]) if plan.verification is not None and plan.verification.ok else None
+
+
+def flight_row(cfg, base, f: dict, hs: np.ndarray, w: np.ndarray) -> dict:
+    """One no-fault flight record's told re-solve against what the closed loop flew."""
     floor = cfg.vehicle.final_mass_floor
-    hs, w = drag_weights(cfg)
-    rows = []
-    for k, f in enumerate(flights):
-        disp = dispersion_from_dict(f["dispersion"])
-        p = solve_nominal(told_config(cfg, disp, effective_density_factor(disp, hs, w)), start=base)
-        margin = p.final[6] - floor if p.verified and p.orbit_type == "A" else None
-        rows.append({"index": f["index"], "margin_kg": margin, "nav_mass_bias_kg": disp.nav_mass_kg, "decisions": [d["orbit_type"] for d in f["decisions"]],
-                     "reached_a": f["orbit_type"] == "A" and f["reached"], "reached": f["reached"], "left_kg": f["final"]["m_kg"] - floor})
-        if (k + 1) % 100 == 0:
-            print(f"  {k + 1}/{len(flights)} flights", flush=True)
-    can = [r for r in rows if r["margin_kg"] is not None and r["margin_kg"] > 0]
+    disp = dispersion_from_dict(f["dispersion"])
+    told = told_config(cfg, disp, effective_density_factor(disp, hs, w))
+    p, start = told_solve(told, base)
+    return {"index": f["index"], "margin_kg": p.final[6] - floor if start else None, "start": start,
+            "told_type": p.orbit_type, "p4_final_kg": None if start else p4_final_mass(told, base),
+            "nav_mass_bias_kg": disp.nav_mass_kg, "decisions": [d["orbit_type"] for d in f["decisions"]],
+            "reached_a": f["orbit_type"] == "A" and f["reached"], "reached": f["reached"], "left_kg": f["final"]["m_kg"] - floor}
+
+
+def summarise_rows(cfg, rows: list[dict]) -> dict:
+    """Counts over the rows of :func:`flight_row`: who can reach A, what the closed loop did."""
+    floor = cfg.vehicle.final_mass_floor
+    can = [r for r in rows if r["margin_kg"] is not None and r["margin_kg"] > MARGIN_EPS_KG]
+    cannot = [r for r in rows if r not in can]
     missed = [r for r in can if not r["reached_a"]]
     loss = np.array([r["margin_kg"] - r["left_kg"] for r in can if r["reached_a"]])
     return {
         "flights": len(rows),
         "can_reach_a": len(can),
+        "cannot": {"all": len(cannot), "at_the_floor": sum(r["margin_kg"] is not None for r in cannot),
+                   "p4_below_the_floor": sum(r["p4_final_kg"] is not None and r["p4_final_kg"] < floor for r in cannot),
+                   "unresolved": sum(r["margin_kg"] is None and (r["p4_final_kg"] is None or r["p4_final_kg"] >= floor) for r in cannot)},
         "reached_a": sum(r["reached_a"] for r in rows),
-        "reached_a_without_margin": sum(r["reached_a"] for r in rows if r not in can),
+        "reached_a_without_margin": sum(r["reached_a"] for r in cannot),
         "missed_a_with_margin": {"all": len(missed), "decided_b": sum("B" in r["decisions"] for r in missed),
                                  "navigation_mass_low": sum(r["nav_mass_bias_kg"] < 0 for r in missed)},
-        "guidance_loss_kg": {"mean": float(loss.mean()), "p50": float(np.median(loss)), "p95": float(np.percentile(loss, 95))} if loss.size else None,
-        "rows": rows,
+        "guidance_loss_kg": {"mean": float(loss.mean()), "p50": float(np.median(loss)), "p95": float(np.percentile(loss, 95)),
+                             "min": float(loss.min())} if loss.size else None,
     }
 
 
+def per_flight(cfg, base, flights: list[dict]) -> dict:
+    """Each no-fault flight's omniscient margin (:func:`flight_row`) and their summary."""
+    hs, w = drag_weights(cfg)
+    rows = []
+    for k, f in enumerate(flights):
+        rows.append(flight_row(cfg, base, f, hs, w))
+        if (k + 1) % 100 == 0:
+            print(f"  {k + 1}/{len(flights)} flights", flush=True)
+    return summarise_rows(cfg, rows) | {"rows": rows}
+
+
 def print_per_flight(out: dict) -> None:
+    """The summary of :func:`per_flight` in three lines."""
     n, can, got = out["flights"], out["can_reach_a"], out["reached_a"]
-    miss, loss = out["missed_a_with_margin"], out["guidance_loss_kg"]
+    miss, loss, no = out["missed_a_with_margin"], out["guidance_loss_kg"], out["cannot"]
     print(f"{can} of {n} flights ({100 * can / n:.1f} %) have the propellant for A (omniscient guidance); the closed loop reached A on {got} "
           f"({100 * got / n:.1f} % of all, {100 * got / max(can, 1):.1f} % of those that could; {out['reached_a_without_margin']} without a margin)")
+    print(f"cannot: {no['all']} ({no['at_the_floor']} only at the floor, {no['p4_below_the_floor']} with P4's final mass below the floor, "
+          f"{no['unresolved']} unresolved)")
     print(f"missed A with a margin: {miss['all']} ({miss['decided_b']} decided B; {miss['navigation_mass_low']} with the navigation mass below the truth)")
     if loss:
-        print(f"guidance loss on the flights that reached A: mean {loss['mean']:.3f} kg, median {loss['p50']:.3f}, p95 {loss['p95']:.3f}")
+        print(f"guidance loss on the flights that reached A: mean {loss['mean']:.3f} kg, median {loss['p50']:.3f}, p95 {loss['p95']:.3f}, least {loss['min']:.3f}")
 
 
 DISPERSIONS = ("isp1", "isp2", "thrust1", "thrust2", "liftoff_mass", "prop1_load", "density_scale")
@@ -151,7 +191,7 @@ def main() -> None:
     print(f"nominal: {base.orbit_type}, final mass {base.final[6]:.3f} kg, margin {margin:.3f} kg over the {floor:.1f} kg floor")
     if args.flights:
         flights = [f for f in json.loads(Path(args.flights).read_text())["flights"] if f["fault"] is None]
-        out = per_flight(cfg, base, flights) | {"source": str(args.flights)}
+        out = per_flight(cfg, base, flights) | {"source": Path(args.flights).name}
         print_per_flight(out)
         if args.json:
             Path(args.json).write_text(json.dumps(out, indent=1))

@@ -66,8 +66,8 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # burn (1086 s), so abs = 1e-4 is 0.11 s of stage-2 burn (28 g of propellant), the
 # paper's own 0.1 s time tolerance; on a penalised
 # merit one unit is 1e-7 of relative radius (0.37 m), so rel = 1e-5 is a few metres of slack on
-# the largest merits (1e5-1e6: plans decided D far from any orbit), centimetres on a B plan's
-# (1e3) and nothing on the others. Against 1e-6:
+# the largest merits (1e5-1e6: plans decided D far from any orbit), millimetres on a B plan's
+# (1e3), and on P2's (10-20, a merit unit 3.7 km of altitude) under a metre. Against 1e-6:
 # 2 857 -> 2 794 iterations on the 1 000 faults of `evaluate` seed 2, every type kept.
 # early_exit: also converged after an interior step the model predicted to within that threshold
 # (what is left to gain is then below it too; saves the one confirming subproblem).

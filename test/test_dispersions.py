@@ -12,6 +12,7 @@ from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.flight.dispersions import (
     DensityPerturbation,
     Dispersion,
+    dispersion_at,
     dispersion_from_dict,
     dispersion_settings,
     draw_dispersion,
@@ -69,13 +70,25 @@ def test_the_told_config_is_the_vehicle_the_truth_model_flies(cfg):
     told, sim = told_config(cfg, d), VehicleSim.at_launch(cfg, dispersion=d)
     assert told.vehicle.liftoff_mass == pytest.approx(sim.m, abs=1e-12)
     assert told.vehicle.stage1.propellant == pytest.approx(sim.prop1, abs=1e-12)
-    assert told.vehicle.final_mass_floor == pytest.approx(sim.upper_dry, abs=1e-12)
-    for k, stage in ((1, told.vehicle.stage1), (2, told.vehicle.stage2)):
-        assert (stage.thrust, stage.isp) == (d.thrust(cfg, k), d.isp(cfg, k))
+    g0 = cfg.mars.g0
+    for phase, stage in (("ascent", told.vehicle.stage1), ("orbit", told.vehicle.stage2)):
+        sim.phase = phase  # what the simulator burns in that phase, at full thrust
+        thrust, mdot, _ = sim._burn()
+        assert (thrust, mdot) == pytest.approx((stage.thrust, mass_flow(stage.thrust, stage.isp, g0)), rel=1e-14)
     assert told.mars.rho0 == pytest.approx(1.2 * cfg.mars.rho0)
     assert told_config(cfg, d, density_factor=0.9).mars.rho0 == pytest.approx(0.9 * cfg.mars.rho0)
     same = told_config(cfg, Dispersion.none())
     assert (same.vehicle, same.mars.rho0) == (cfg.vehicle, cfg.mars.rho0)
+
+
+def test_a_dispersion_at_given_sigmas_moves_only_those_draws(cfg):
+    s = cfg.dispersions
+    assert dispersion_at(cfg, {}) == Dispersion.none()
+    d = dispersion_at(cfg, {"isp2": 1.0, "liftoff_mass": -2.0})
+    assert d.isp_scale == (1.0, 1.0 + s.stage2.isp_sigma) and d.liftoff_mass_delta_kg == -2.0 * s.liftoff_mass_sigma
+    assert dataclasses.replace(d, isp_scale=(1.0, 1.0), liftoff_mass_delta_kg=0.0) == Dispersion.none()
+    with pytest.raises(ValueError, match="unknown draws"):
+        dispersion_at(cfg, {"isp3": 1.0})
 
 
 def test_draws_have_the_configured_spread_and_are_truncated(cfg):

@@ -13,6 +13,7 @@ dispersions whatever the caller does with them. Normal draws are clipped at ``tr
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -118,14 +119,35 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
 
 
 def dispersion_from_dict(d: dict[str, Any]) -> Dispersion:
-    """The :class:`Dispersion` of a record (:meth:`Dispersion.as_dict`)."""
-    tup: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k != "density"}
-    dens: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d["density"].items()}
-    return Dispersion(density=DensityPerturbation(**dens), **tup)
+    """The :class:`Dispersion` of a record (:meth:`Dispersion.as_dict`); a key it does not have,
+    or lacks, is a TypeError."""
+    def tuples(m: dict[str, Any]) -> dict[str, Any]:
+        return {k: tuple(v) if isinstance(v, list) else v for k, v in m.items()}
+
+    return Dispersion(**tuples({k: v for k, v in d.items() if k != "density"}) | {"density": DensityPerturbation(**tuples(d["density"]))})
 
 
 def _stage(cfg: Config, stage: int) -> StageParams:
     return cfg.vehicle.stage1 if stage == 1 else cfg.vehicle.stage2
+
+
+def dispersion_at(cfg: Config, z: Mapping[str, float], settings: DispersionSettings | None = None) -> Dispersion:
+    """The dispersion with each normal draw of ``z`` (names of ``_NORMALS``, in sigmas of
+    ``settings``, default ``cfg.dispersions``) and every other one at its mean: no density
+    perturbation, a perfect IMU and navigation. Unknown names are refused."""
+    s = settings if settings is not None else cfg.dispersions
+    unknown = set(z) - set(_NORMALS)
+    if unknown:
+        raise ValueError(f"unknown draws {sorted(unknown)}: names are {', '.join(_NORMALS)}")
+    g = dict.fromkeys(_NORMALS, 0.0) | dict(z)
+    return Dispersion(
+        density_scale=math.exp(s.density_scale_sigma * g["density_scale"]),
+        thrust_scale=(1.0 + s.stage1.thrust_sigma * g["thrust1"], 1.0 + s.stage2.thrust_sigma * g["thrust2"]),
+        isp_scale=(1.0 + s.stage1.isp_sigma * g["isp1"], 1.0 + s.stage2.isp_sigma * g["isp2"]),
+        liftoff_mass_delta_kg=s.liftoff_mass_sigma * g["liftoff_mass"],
+        prop1_scale=1.0 + s.prop1_load_sigma * g["prop1_load"],
+        nav_mass_kg=s.nav_mass_sigma * g["nav_mass"],
+    )
 
 
 def draw_dispersion(cfg: Config, rng: np.random.Generator, settings: DispersionSettings | None = None) -> Dispersion:
@@ -144,18 +166,13 @@ def draw_dispersion(cfg: Config, rng: np.random.Generator, settings: DispersionS
     phases = rng.uniform(0.0, 2.0 * math.pi, n)
     density = DensityPerturbation(s.density_wavelengths, tuple(coeff.tolist()), tuple(phases.tolist()),
                                   s.density_sigma_surface, s.density_sigma_top, cfg.mars.atmosphere_top)
-    return Dispersion(
-        density_scale=math.exp(s.density_scale_sigma * z["density_scale"]),
+    return replace(
+        dispersion_at(cfg, z, s),
         density=density,
-        thrust_scale=(1.0 + s.stage1.thrust_sigma * z["thrust1"], 1.0 + s.stage2.thrust_sigma * z["thrust2"]),
-        isp_scale=(1.0 + s.stage1.isp_sigma * z["isp1"], 1.0 + s.stage2.isp_sigma * z["isp2"]),
-        liftoff_mass_delta_kg=s.liftoff_mass_sigma * z["liftoff_mass"],
-        prop1_scale=1.0 + s.prop1_load_sigma * z["prop1_load"],
         imu_noise_mps2=s.imu_noise,
         imu_bias_mps2=(float(bias[0]), float(bias[1]), float(bias[2])),
         nav_position_m=s.nav_position_sigma,
         nav_velocity_mps=s.nav_velocity_sigma,
-        nav_mass_kg=s.nav_mass_sigma * z["nav_mass"],
     )
 
 
