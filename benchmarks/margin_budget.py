@@ -44,7 +44,7 @@ from mav_replan_ros.core.flight.dispersions import (
     dispersion_from_dict,
     told_config,
 )
-from mav_replan_ros.core.model.dynamics import Model
+from mav_replan_ros.core.model.dynamics import Model, density, relative_velocity
 from mav_replan_ros.core.planning.nominal import (
     launch_state,
     load_nominal_phases,
@@ -66,21 +66,22 @@ def dispersed(cfg, name: str, z: float):
 
 def drag_weights(cfg, dt: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """Altitudes [m] along the nominal ascent inside the atmosphere, every ``dt`` s, and the share
-    of the drag's velocity loss (drag acceleration x dt) at each."""
+    of the drag's velocity loss (drag acceleration x dt) at each (the force model's own density
+    and relative velocity)."""
     mars, x0 = cfg.mars, launch_state(cfg)
     phases, model = load_nominal_phases(mars.g0), Model.from_mars(mars)
     start = np.concatenate([x0.r, x0.v, [x0.m]])
-    hs, loss = [], []
+    states = []
     for t in np.arange(dt, phases[-1].tf, dt):
         x = fly(model, start, phases, t_end=float(t))[-1]
-        h = float(np.linalg.norm(x[:3])) - mars.radius
-        if h >= mars.atmosphere_top:
+        if np.linalg.norm(x[:3]) - mars.radius >= mars.atmosphere_top:
             break
-        v_rel = x[3:6] - np.cross(mars.omega_vec, x[:3])
-        hs.append(h)
-        loss.append(mars.rho0 * math.exp(-h / mars.scale_height) * float(v_rel @ v_rel) / x[6])
-    w = np.asarray(loss)
-    return np.asarray(hs), w / w.sum()
+        states.append(x)
+    X = np.asarray(states)
+    hs = np.linalg.norm(X[:, :3], axis=1) - mars.radius
+    v_rel = relative_velocity(model, X[:, :3], X[:, 3:6])
+    loss = density(model, hs)[0] * np.einsum("ij,ij->i", v_rel, v_rel) / X[:, 6]
+    return hs, loss / loss.sum()
 
 
 def effective_density_factor(disp: Dispersion, hs: np.ndarray, w: np.ndarray) -> float:
