@@ -45,6 +45,7 @@ from mav_replan_ros.core.flight.dispersions import (
     told_config,
 )
 from mav_replan_ros.core.model.dynamics import Model, density, relative_velocity
+from mav_replan_ros.core.planning.baseline import GeneralReplanner
 from mav_replan_ros.core.planning.nominal import (
     launch_state,
     load_nominal_phases,
@@ -54,8 +55,6 @@ from mav_replan_ros.core.planning.plan import result_to_plan
 from mav_replan_ros.core.planning.previous_plan import guess_from_plan
 from mav_replan_ros.core.planning.reintegration import fly
 from mav_replan_ros.core.scp.problem import PhaseSetup
-from mav_replan_ros.core.scp.solver import SJTRSolver
-from mav_replan_ros.core.scp.terminal import p4_spec
 
 
 def dispersed(cfg, name: str, z: float):
@@ -109,7 +108,7 @@ def p4_final_mass(told, base) -> float | None:
     floor; warm from ``base``): its verified final mass [kg], below the floor when A takes more
     propellant than the vehicle has (at P4's optimum); None if it does not verify."""
     fs = launch_state(told)
-    solver = SJTRSolver(told.with_solver(max_iterations=told.baseline.max_iterations), p4_spec(told.baseline.hard_p4))
+    solver = GeneralReplanner(told).solvers["P4"]  # built as the baseline builds it
     plan = result_to_plan(told, solver.solve(fs, guess=guess_from_plan(base, PhaseSetup.build(told, fs), solver.ops)))
     return float(plan.verification.final[6]) if plan.verification is not None and plan.verification.ok else None
 
@@ -186,7 +185,7 @@ def main() -> None:
         d = cfg.dispersions
         d = replace(d, stage1=replace(d.stage1, isp_sigma=args.isp_sigma), stage2=replace(d.stage2, isp_sigma=args.isp_sigma))
         cfg = replace(cfg, dispersions=d)
-    floor = cfg.vehicle.stage2.dry_mass + cfg.vehicle.payload
+    floor = cfg.vehicle.final_mass_floor
     base = solve_nominal(cfg)
     margin = base.final[6] - floor
     print(f"nominal: {base.orbit_type}, final mass {base.final[6]:.3f} kg, margin {margin:.3f} kg over the {floor:.1f} kg floor")
