@@ -58,6 +58,12 @@ verification:                           # re-integration vs. prediction
 # lends the model a curvature along the sphere that the merit does not have; the correction takes
 # up to this fraction of it away, following the ratio). 0: none. 0.5 ended some rescues 0.8 km low.
 curvature_correction: 0.3
+# A secant curvature of the merit along the burn's shift (t2f and t3f together), from the accepted
+# steps, in solves from a close guess (scp/time_curvature.py): the subproblem is otherwise linear in
+# the times, so every time step runs to the radius and zig-zags across an interior optimum (a B
+# plan's coast, P2's), or creeps 0.5 -> 1.5 -> 4.5 s to a warm coast 10-25 s off. On the 1 000
+# faults of `evaluate --seed 2`: 2 797 -> 2 627 iterations, the 20 longest 287 -> 243.
+time_curvature: true
 # Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
 # among the many that satisfy the linearised terminal rows equally well.
 proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}

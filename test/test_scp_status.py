@@ -47,14 +47,14 @@ def _assert_collapsed_from_the_guess(cfg, res, fault):
     ],
 )
 def test_conic_answer_triage(status, x, usable):
-    ans = ConicAnswer(status, x, 7, 0.0, np.zeros(1))
+    ans = ConicAnswer(status, x, 7, 0.0, np.zeros(1), np.zeros(5))
     assert ans.usable is usable
     assert ans.name == str(status).split(".")[-1]
 
 
 def test_unusable_conic_answers_end_with_subproblem_failed(cfg, monkeypatch):
     def numerical_error(self, time_left):
-        return ConicAnswer(Status.NumericalError, np.full(self.layout.nx, np.nan), 3, 0.0, np.full(len(self.uhat), np.nan))
+        return ConicAnswer(Status.NumericalError, np.full(self.layout.nx, np.nan), 3, 0.0, np.full(len(self.uhat), np.nan), np.full(5, np.nan))
 
     monkeypatch.setattr(Subproblem, "solve", numerical_error)
     fault = case_fault(cfg, 2)

@@ -1,6 +1,8 @@
 """The SCP's step control beyond the paper's trust region: the time radius shrinks on a step that
-turns back (trust_region.TrustRegion.accepted) and the thrust-sphere curvature correction
-(scp/curvature.py). Both were made for the P2 rescues' crawl; paper case 3 is one."""
+turns back (trust_region.TrustRegion.accepted), the thrust-sphere curvature correction
+(scp/curvature.py) and the secant curvature along the burn's shift (scp/time_curvature.py). The
+first two were made for the P2 rescues' crawl (paper case 3 is one), the third for the warm
+starts' coasts too."""
 from dataclasses import replace
 
 import numpy as np
@@ -12,6 +14,7 @@ from mav_replan_ros.core.scp.curvature import CurvatureCorrection
 from mav_replan_ros.core.scp.layout import Layout
 from mav_replan_ros.core.scp.subproblem import Subproblem, SubproblemStructure
 from mav_replan_ros.core.scp.terminal import sjtr_spec
+from mav_replan_ros.core.scp.time_curvature import SHIFT, TimeCurvature
 from mav_replan_ros.core.scp.trust_region import TrustRegion
 
 
@@ -97,11 +100,11 @@ def test_the_correction_lowers_the_model_merit_along_the_sphere_only(cfg, solver
     assert merits["corrected"][1] == pytest.approx(merits["plain"][1] - c.sum() * (1.0 - np.cos(theta)))
 
 
-def _rescue(cfg, turn: bool, curvature: float):
+def _rescue(cfg, turn: bool, curvature: float, times: bool):
     # at the rows' own stopping fraction for the altitude P2 maximises (stationary.objective coarser
     # stops each variant at its own few hundred metres below the optimum: test_stopping.py)
     c = cfg.with_solver(trust=replace(cfg.solver.trust, shrink_on_turn=turn), curvature_max=curvature,
-                        objective_stationary=cfg.solver.physical_stationary)
+                        objective_stationary=cfg.solver.physical_stationary, time_curvature=times)
     p = replan(c, case_fault(c, 3))
     assert p.orbit_type == "C" and p.verified
     return p.extra["circularise"]["iterations"], p.final_orbit.altitude
@@ -109,9 +112,106 @@ def _rescue(cfg, turn: bool, curvature: float):
 
 def test_case_3_rescue_takes_fewer_iterations_to_the_same_orbit(cfg):
     """Paper case 3's P2 rescue (measured: 25 iterations, then 17 with the turn rule, 13 with the
-    curvature correction too), each ending within 0.1 km of the orbit without either."""
-    base_it, base_alt = _rescue(cfg, turn=False, curvature=0.0)
-    turn_it, turn_alt = _rescue(cfg, turn=True, curvature=0.0)
-    both_it, both_alt = _rescue(cfg, turn=True, curvature=0.3)
+    curvature correction too; 17 with the time curvature alone, 13 with all three), each ending
+    within 0.1 km of the orbit without any."""
+    base_it, base_alt = _rescue(cfg, turn=False, curvature=0.0, times=False)
+    turn_it, turn_alt = _rescue(cfg, turn=True, curvature=0.0, times=False)
+    both_it, both_alt = _rescue(cfg, turn=True, curvature=0.3, times=False)
+    times_it, times_alt = _rescue(cfg, turn=False, curvature=0.0, times=True)
+    all_it, all_alt = _rescue(cfg, turn=True, curvature=0.3, times=True)
     assert both_it < turn_it < base_it
-    assert abs(turn_alt - base_alt) < 100.0 and abs(both_alt - base_alt) < 100.0
+    assert times_it < base_it and all_it <= both_it
+    assert all(abs(alt - base_alt) < 100.0 for alt in (turn_alt, both_alt, times_alt, all_alt))
+
+
+def test_the_time_curvature_is_the_secant_along_the_burns_shift():
+    """b = (change of the time gradient along v) / (shift along v) over the last accepted step,
+    with the multipliers of the subproblem that proposed it; a shift below the time tolerance, a
+    rejection (no new iterate), a negative curvature or no coast leave or make the model linear."""
+    tc = TimeCurvature(2, min_step=1e-4)
+    lam = np.array([2.0, -1.0, 0.0])
+    D0 = np.array([[1.0, 2.0], [0.5, 0.0], [9.0, 9.0]])
+    t0 = np.array([0.40, 0.60])
+    assert tc.hessian() is None  # no curvature seen yet
+    step = np.array([0.01, 0.01])  # the burn moved whole by 0.01 sqrt(2) along v
+    dD = np.array([[0.3, 0.1], [0.2, -0.4], [5.0, 5.0]])  # the third row's multiplier is 0
+    tc.step_accepted(t0, D0, lam)
+    tc.observe(t0 + step, D0 + dD)
+    b = float(SHIFT @ (lam @ dD)) / float(SHIFT @ step)
+    assert b > 0 and tc.b == pytest.approx(b)
+    np.testing.assert_allclose(tc.hessian(), b * np.outer(SHIFT, SHIFT))
+    tc.observe(t0 + 2 * step, D0)  # no accepted step since: no pair
+    assert tc.b == pytest.approx(b)
+    tc.step_accepted(t0, D0, lam)
+    tc.observe(t0 + np.array([5e-5, 5e-5]), D0 + 100 * dD)  # a shift below min_step: skipped
+    assert tc.b == pytest.approx(b)
+    tc.step_accepted(t0, D0, lam)
+    tc.observe(t0 + step, D0 - dD)  # negative curvature: linear again
+    assert tc.b == 0.0 and tc.hessian() is None
+    late = TimeCurvature(1, min_step=1e-4)  # no coast: t3f alone, no shift to model
+    late.step_accepted(np.array([0.5]), np.ones((3, 1)), lam)
+    late.observe(np.array([0.6]), 2 * np.ones((3, 1)))
+    assert late.hessian() is None
+    off = TimeCurvature(2, min_step=1e-4, enabled=False)
+    off.step_accepted(t0, D0, lam)
+    off.observe(t0 + step, D0 + dD)
+    assert off.hessian() is None
+
+
+def test_the_subproblem_carries_the_time_curvature_centred_on_the_iterate(cfg):
+    """Clarabel's objective 1/2 x^T P x + q^T x gains exactly 1/2 (t - t^k)^T B (t - t^k) (less its
+    constant 1/2 t^kT B t^k) with the time curvature B, and the model merit gains the same term."""
+    from mav_replan_ros.core.scp.solver import SJTRSolver
+
+    solver = SJTRSolver(cfg)
+    lay = solver.layout
+    sub = Subproblem(SubproblemStructure(lay, sjtr_spec(cfg.solver.weights), cfg.solver, solver.model.smoothing_matrix(lay)))
+    rng = np.random.default_rng(3)
+    z = rng.normal(size=lay.nc)
+    D, phi = rng.normal(size=(5, lay.nc)), rng.normal(size=5) * 1e-3
+    B = 7.0 * np.outer(SHIFT, SHIFT)
+
+    def objective(x, hessian):
+        sub.refresh(D, phi, z, np.ones(lay.nc), 0.0, 1.0, 1e-3, 0.0, None, hessian)
+        P = sub.P.toarray()
+        P = P + np.triu(P, 1).T  # the upper triangle Clarabel is given, as the symmetric matrix
+        return 0.5 * x @ P @ x + sub.q_it @ x, sub.model_merit(x, phi)
+
+    for _ in range(3):
+        x = rng.normal(size=lay.nx)
+        (plain, m_plain), (curved, m_curved) = objective(x, None), objective(x, B)
+        dt, tk = x[lay.times] - z[lay.times], z[lay.times]
+        assert curved - plain == pytest.approx(0.5 * dt @ B @ dt - 0.5 * tk @ B @ tk, rel=1e-10)
+        assert m_curved - m_plain == pytest.approx(0.5 * dt @ B @ dt, rel=1e-10)
+
+
+def _dispersed_fault(cfg, index: int):
+    from mav_replan_ros.core.planning.inputs import fault_from_nominal
+    from mav_replan_ros.studies.sampling import sample_faults
+    from mav_replan_ros.studies.workers import disperse_state
+
+    t, e = sample_faults(cfg, 1000, 2)[index]
+    return disperse_state(cfg, fault_from_nominal(cfg, float(t), float(e)), index, (300.0, 3.0, 0.5))
+
+
+def test_the_time_curvature_takes_a_warm_start_to_a_far_coast_in_fewer_iterations(cfg):
+    """Fault 715 of ``evaluate --seed 2`` (300 m, 3 m/s, 0.5 kg): its state is dispersed across
+    the A/B boundary, and the B plan's coast is 23 s later than the neighbour fit's (measured:
+    9 iterations without the time curvature, 5 with it), to the same plan."""
+    from mav_replan_ros.core.planning.warmstart import make_warm_start
+
+    fault, ws = _dispersed_fault(cfg, 715), make_warm_start("neighbour")
+    plans = [replan(c, fault, warm_start=ws) for c in (cfg.with_solver(time_curvature=False), cfg)]
+    assert all(p.orbit_type == "B" and p.verified and p.converged for p in plans)
+    assert plans[1].iterations < plans[0].iterations
+    assert plans[1].final_mass == pytest.approx(plans[0].final_mass, abs=0.01)
+    assert plans[1].final_orbit.altitude == pytest.approx(plans[0].final_orbit.altitude, abs=20.0)
+
+
+def test_a_rescue_with_interior_time_steps_still_climbs_to_its_orbit(cfg):
+    """Fault 117 of ``evaluate --seed 2``, cold: with the time curvature P2's steps are interior in
+    the times too, and the early exit (an interior, well-predicted step) had stopped its rescue
+    after 5 of 17 iterations, 3.9 km low; P2 takes none (iteration.Search._early_exit)."""
+    plans = [replan(c, _dispersed_fault(c, 117)) for c in (cfg.with_solver(time_curvature=False), cfg)]
+    assert all(p.orbit_type == "C" and p.verified for p in plans)
+    assert plans[1].final_orbit.altitude == pytest.approx(plans[0].final_orbit.altitude, abs=100.0)

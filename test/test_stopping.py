@@ -43,40 +43,45 @@ def test_a_step_is_negligible_only_below_every_tolerance(search, cfg):
     s, z, traj, _ = search
     sc, frac = s.ps.scale, cfg.solver.physical_stationary
     assert frac > 0  # on by default (solver.yaml)
-    assert s._negligible(z, z, traj, traj.phi, (False, False))  # no step at all, at full thrust
+    assert s._negligible(z, z, traj, traj.phi, (False, False), 0.0)  # no step at all, at full thrust
+    # ... unless the curvature correction's term gains more than 0.1 s of burn (P5 has no objective row)
+    allowance = cfg.solver.tol.time / sc.time
+    assert s._gain_allowance(traj.phi) == pytest.approx(allowance)
+    assert s._negligible(z, z, traj, traj.phi, (False, False), 0.9 * allowance)
+    assert not s._negligible(z, z, traj, traj.phi, (False, False), 1.1 * allowance)
     later = z.copy()
     later[s.lay.t3] += 1.5 * cfg.solver.tol.time / sc.time  # the burn 0.15 s longer
-    assert not s._negligible(z, later, traj, traj.phi, (False, False))
+    assert not s._negligible(z, later, traj, traj.phi, (False, False), 0.0)
     for row in range(5):
         for factor, negligible in ((0.9, True), (1.1, False)):
             moved = traj.phi.copy()
             moved[row] += factor * frac * s.row_tol[row]
-            assert s._negligible(z, z, traj, moved, (False, False)) is negligible, (row, factor)
+            assert s._negligible(z, z, traj, moved, (False, False), 0.0) is negligible, (row, factor)
 
 
 def test_a_collapsed_region_or_a_throttled_iterate_shows_nothing(search, cfg):
     s, z, traj, solver = search
     for edge in ((True, False), (False, True), (True, True)):
-        assert s._negligible(z, z, traj, traj.phi, edge)  # cut short by a region of its warm size
+        assert s._negligible(z, z, traj, traj.phi, edge, 0.0)  # cut short by a region of its warm size
     du, dt = s.region.du, s.region.dt
     try:
         s.region.du = 0.5 * cfg.solver.tol.control  # shrunk below the paper's control tolerance
-        assert not s._negligible(z, z, traj, traj.phi, (True, False))
-        assert s._negligible(z, z, traj, traj.phi, (False, True))  # the u part was not cut
+        assert not s._negligible(z, z, traj, traj.phi, (True, False), 0.0)
+        assert s._negligible(z, z, traj, traj.phi, (False, True), 0.0)  # the u part was not cut
         s.region.du = du
         s.region.dt = 0.5 * cfg.solver.tol.time / s.ps.scale.time  # below the time tolerance
-        assert not s._negligible(z, z, traj, traj.phi, (False, True))
-        assert s._negligible(z, z, traj, traj.phi, (False, False))  # an interior step still counts
+        assert not s._negligible(z, z, traj, traj.phi, (False, True), 0.0)
+        assert s._negligible(z, z, traj, traj.phi, (False, False), 0.0)  # an interior step still counts
     finally:
         s.region.du, s.region.dt = du, dt
     longer = z.copy()
     longer[s.lay.t3] += 0.5 * cfg.solver.tol.time / s.ps.scale.time  # the burn 0.05 s longer
-    assert s._negligible(z, longer, traj, traj.phi, (False, False))
-    assert not s._negligible(z, longer, traj, traj.phi, (False, True))  # still lengthening at the time edge
+    assert s._negligible(z, longer, traj, traj.phi, (False, False), 0.0)
+    assert not s._negligible(z, longer, traj, traj.phi, (False, True), 0.0)  # still lengthening at the time edge
     throttled = z.copy()
     throttled[s.lay.u] *= 0.999  # |u| = 0.999 everywhere: ~1 m/s short of full thrust
     traj_t = solver.propagate(s.ps, *s.lay.unpack(throttled))
-    assert not s._negligible(throttled, throttled, traj_t, traj_t.phi, (False, False))
+    assert not s._negligible(throttled, throttled, traj_t, traj_t.phi, (False, False), 0.0)
 
 
 @pytest.mark.parametrize("k", [1, 2])

@@ -20,6 +20,7 @@ from .problem import PhaseSetup
 from .step import project, second_order_correction, small_step
 from .subproblem import ConicAnswer, Subproblem, SubproblemStructure
 from .terminal import TerminalSpec
+from .time_curvature import TimeCurvature
 from .trajectory import Trajectory, TrajectoryModel, throttle_loss
 from .trust_region import ProximalWeight, TrustRegion
 
@@ -79,14 +80,19 @@ class Search:
         self.burn_cap = structure.spec.burn_cap(ps)
         self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
         self.curvature = CurvatureCorrection(self.sol.curvature_max)
+        # from a close guess only: from a cold one the linear model's long time steps are what finds
+        # the better coast (README, "How it works", "Step")
+        self.time_curvature = TimeCurvature(self.lay.nc - self.lay.nb * self.lay.nu, self.sol.tol.time / ps.scale.time, self.sol.time_curvature and region.close)
         self.moved = False  # an accepted step has moved the iterate from the guess
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
         """One subproblem at iterate (z, traj); an unusable answer shrinks the region."""
         tb = time.perf_counter()
         D = self.model.terminal_jacobian(self.ps, traj)
+        self.time_curvature.observe(z[self.lay.times], D[:, self.lay.times])
         radii = self.region.radii(self.lay)
-        self.sub.refresh(D, traj.phi, z, radii, self.ps.t2_min, self.burn_cap, *self.prox.weights(traj.merit), self.curvature.weights())
+        self.sub.refresh(D, traj.phi, z, radii, self.ps.t2_min, self.burn_cap, *self.prox.weights(traj.merit), self.curvature.weights(),
+                         self.time_curvature.hessian())
         ans = self.sub.solve(self.deadline - time.perf_counter())
         if ans.usable:
             self.curvature.observe(ans.cone_multipliers)
@@ -111,7 +117,7 @@ class Search:
         pred_red = traj.merit - predicted
         edge = self.region.at_edge(z_new - z, lay)
         tr_limited = any(edge)
-        done = self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge)
+        done = self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge, self.sub.correction_gain(ans.x))
         traj_new = None if done and self.moved else self._propagate(z_new, traj)
         if done and (self.moved or traj_new is not None):
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
@@ -130,6 +136,7 @@ class Search:
             self.prox.rejected()
             return self._not_taken(record, "stalled", "trust region collapsed without an acceptable step")
         assert traj_new is not None  # an accepted step has a propagated trajectory
+        self.time_curvature.step_accepted(z[lay.times], D[:, lay.times], ans.row_multipliers)
         done = self._accept(z_new - z, traj, traj_new, ratio) or self._early_exit(traj_new.merit, ratio, pred_red, tr_limited)
         return Outcome(record, z_new, traj_new, status="converged" if done else "")
 
@@ -174,11 +181,15 @@ class Search:
         unresolvable = pred_red <= max(self.sol.conic_tol, 1e-12) * max(1.0, abs(merit))
         return pred_red <= self._threshold(merit) and (not tr_limited or unresolvable)
 
-    def _negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, edge: tuple[bool, bool]) -> bool:
+    def _negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, edge: tuple[bool, bool], correction_gain: float) -> bool:
         """The model's step changes nothing the plan's own accuracy can tell apart: the burn's
         length by less than the paper's time tolerance, every terminal row by less than
         ``physical`` (a tenth) of the verification tolerance of its kind; and the iterate flies at
-        full thrust (:func:`full_thrust`).
+        full thrust (:func:`full_thrust`). And the curvature correction's own term (:mod:`.curvature`)
+        gains no more than such changes of the objective are worth (:meth:`_gain_allowance`): it
+        gains along the thrust sphere where no terminal row shows it, and a P2 rescue whose
+        correction was capped at 0.5 stopped 2.4 km below its orbit on a step whose rows moved by
+        metres.
 
         ``edge``: whether the step's u part and its time part reached the trust region's boundary
         (:meth:`.trust_region.TrustRegion.at_edge`). A step cut short counts too, the model then
@@ -200,7 +211,17 @@ class Search:
         t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
         burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
         rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= self._row_fractions(traj.phi) * self.row_tol))
-        return burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and full_thrust(self.sol, self.model.ops, traj, sc)
+        return (burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and correction_gain <= self._gain_allowance(traj.phi)
+                and full_thrust(self.sol, self.model.ops, traj, sc))
+
+    def _gain_allowance(self, phi: np.ndarray) -> float:
+        """What the objective's negligible changes are worth (nondimensional merit): each
+        objective row's fraction of its tolerance (:meth:`_row_fractions`) at its linear cost,
+        and the time tolerance of burn at the time cost."""
+        spec = self.model.spec
+        obj = spec.objective_rows
+        worth = float(np.abs(spec.linear[obj]) @ (self._row_fractions(phi)[obj] * self.row_tol[obj]))
+        return worth + abs(spec.time_cost) * self.sol.tol.time / self.ps.scale.time
 
     def _row_fractions(self, phi: np.ndarray) -> np.ndarray:
         """Each terminal row's fraction of its tolerance in :meth:`_negligible`: ``stationary.physical``,
@@ -219,8 +240,15 @@ class Search:
     def _early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
         """An interior step to the model's own minimiser, and the model was right about it to
         within the stationary threshold: what is left to gain is below that threshold too, and
-        the next subproblem could only confirm stationarity."""
-        return self.sol.early_exit and not tr_limited and abs(1.0 - ratio) * pred_red <= self._threshold(merit_new)
+        the next subproblem could only confirm stationarity.
+
+        Not for a problem with an objective row (P2's radius, a linear cost): there an interior u
+        step is one the ball |u| <= 1 cut short (the curvature it lends the model, which the merit
+        does not have), not the merit's minimiser. With the time curvature making P2's time steps
+        interior too, a cold rescue stopped so after 5 of its 17 iterations, 3.9 km low."""
+        if not self.sol.early_exit or tr_limited or self.model.spec.objective_rows.any():
+            return False
+        return abs(1.0 - ratio) * pred_red <= self._threshold(merit_new)
 
     def _propagate(self, z: np.ndarray, around: Trajectory) -> Trajectory | None:
         """The trajectory of Lambda = z, Picard started from ``around``'s; None if it diverges."""

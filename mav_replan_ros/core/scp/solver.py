@@ -58,7 +58,7 @@ __all__ = ["IterationRecord", "SJTRResult", "SJTRSolver", "Trajectory"]
 # of the 4 restarts in the replans of 20 Monte Carlo flights (benchmarks/cycle_replans.py), the 3
 # that converged took 2-3 iterations, the fourth ran 25 without; case 1's burn replan from a
 # guess throttled to 0.8 took 3. One that does not converge keeps the throttled answer.
-RESTART_ITERATIONS = 10
+RESTART_ITERATIONS = 30
 
 
 @dataclass

@@ -50,6 +50,7 @@ class ConicAnswer:
     iterations: int
     solve_s: float
     cone_multipliers: np.ndarray  # each node's |u_j| <= 1 multiplier (the cone's first dual entry)
+    row_multipliers: np.ndarray  # each terminal row's multiplier: its linear cost, and w_i (z+ - z-) of its slack rows if penalised
 
     @property
     def name(self) -> str:
@@ -110,6 +111,14 @@ def constraint_matrix(lay: Layout) -> tuple[sp.csc_matrix, np.ndarray]:
     return A, slot[: dense_r.size]
 
 
+def _slot(M: sp.csc_matrix, i: int, j: int) -> int:
+    """The index in ``M.data`` of entry (i, j), structurally present (sorted indices)."""
+    lo, hi = M.indptr[j], M.indptr[j + 1]
+    k = lo + int(np.searchsorted(M.indices[lo:hi], i))
+    assert k < hi and M.indices[k] == i, f"P has no entry ({i}, {j})"
+    return k
+
+
 def _constant_b(lay: Layout) -> np.ndarray:
     b = np.zeros(lay.m)
     b[lay.soc_rows.start + 4 * np.arange(lay.nb * lay.n1)] = 1.0
@@ -159,12 +168,19 @@ class SubproblemStructure:
         self.q[lay.t3] = spec.time_cost
         self.q[lay.slacks] = 1.0
         self.cones = [clarabel.NonnegativeConeT(lay.n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (lay.nb * lay.n1)
-        self.P = sp.triu(smoothing + sp.eye(lay.nx), format="csc")  # the diagonal is structurally present
+        # the diagonal and the times' block (the time curvature's) are structurally present
+        times = np.arange(lay.nx)[lay.times]
+        placeholder = sp.eye(lay.nx) + sp.csc_matrix((np.ones(times.size**2), (np.repeat(times, times.size), np.tile(times, times.size))), shape=(lay.nx, lay.nx))
+        self.P = sp.triu(smoothing + placeholder, format="csc")
         self.P.sort_indices()
         P = self.P
-        self.diag_slots = np.array([P.indptr[j] + np.searchsorted(P.indices[P.indptr[j] : P.indptr[j + 1]], j) for j in range(lay.nx)])
+        self.diag_slots = np.array([_slot(P, j, j) for j in range(lay.nx)])
+        # the upper triangle of the times' block, row-major: (t2, t2), (t2, t3), (t3, t3) with a coast
+        self.time_pairs = [(i, j) for a, i in enumerate(times) for j in times[a:]]
+        self.time_slots = np.array([_slot(P, i, j) for i, j in self.time_pairs])
         self.P_base = P.data.copy()
-        self.P_base[self.diag_slots] -= 1.0  # the smoothing's own diagonal remains
+        self.P_base[self.diag_slots] -= 1.0
+        self.P_base[self.time_slots] -= 1.0  # the smoothing's own entries remain (it has none on the times)
 
 
 class Subproblem:
@@ -177,17 +193,21 @@ class Subproblem:
         self.refinement, self.radial_reward = st.refinement, st.radial_reward
         self.pen, self.w, self.lin, self.q = st.pen, st.w, st.lin, st.q
         self.dense_slots, self.diag_slots, self.P_base, self.cones = st.dense_slots, st.diag_slots, st.P_base, st.cones
+        self.time_pairs, self.time_slots = st.time_pairs, st.time_slots
         self.A, self.b, self.P = st.A.copy(), st.b.copy(), st.P.copy()  # the arrays each iteration rewrites
         self.q_it = self.q.copy()
         self.curvature: np.ndarray | None = None  # c_j of this iteration's curvature correction (merit units)
+        self.time_hessian: np.ndarray | None = None  # B of this iteration's time curvature (merit units per nd time^2)
+        self.time_centre = np.zeros(structure.layout.nc - structure.layout.nb * structure.layout.nu)  # the iterate's times
         self.uhat = np.zeros((structure.layout.nb * structure.layout.n1, 3))  # the iterate's directions
         self._solver: clarabel.DefaultSolver | None = None
 
     def refresh(self, D: np.ndarray, phi: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, prox_u: float, prox_t: float,
-                curvature: np.ndarray | None = None) -> None:
+                curvature: np.ndarray | None = None, time_hessian: np.ndarray | None = None) -> None:
         """The data at iterate z = Lambda^k: psi^k = phi, d psi / d Lambda = D, trust box radii,
-        phase-time bounds, the proximal weights on u and on the times, and the curvature
-        correction's c_j (:mod:`.curvature`; None: none)."""
+        phase-time bounds, the proximal weights on u and on the times, the curvature
+        correction's c_j (:mod:`.curvature`; None: none) and the time curvature B
+        (:mod:`.time_curvature`: 1/2 dt^T B dt; None: none)."""
         lay, pen, w = self.layout, self.pen, self.w
         wD = w[:, None] * D[pen]
         self.A.data[self.dense_slots] = np.concatenate([wD, -wD]).ravel()
@@ -200,10 +220,16 @@ class Subproblem:
         prox[lay.times] = prox_t
         self.P.data[:] = self.P_base
         self.P.data[self.diag_slots] += prox
+        self.time_hessian, self.time_centre = time_hessian, z[lay.times].copy()
+        t0 = lay.nb * lay.nu
+        if time_hessian is not None:
+            self.P.data[self.time_slots] += [time_hessian[i - t0, j - t0] for i, j in self.time_pairs]
         q_lin = np.zeros(lay.nx)
         q_lin[lay.controls] = self.lin @ D  # linear terminal costs (P2's -a_f)
         # linear term: the proximal part is centred on the iterate, the smoothing part is not
         self.q_it = self.q + q_lin - prox * np.concatenate([z, np.zeros(lay.npen)])
+        if time_hessian is not None:  # 1/2 (t - t^k)^T B (t - t^k): centred on the iterate too
+            self.q_it[lay.times] -= time_hessian @ self.time_centre
         uh = z[lay.u].reshape(-1, 3)
         self.uhat = uh / np.maximum(np.linalg.norm(uh, axis=1, keepdims=True), 1e-9)
         # -eps uhat_j . u_j: no pull along the sphere at u = uhat, only outward onto it
@@ -222,15 +248,27 @@ class Subproblem:
         ts = time.perf_counter()
         res = self._solver.solve()
         lay = self.layout
-        cones = np.asarray(res.z)[lay.soc_rows.start + 4 * np.arange(lay.nb * lay.n1)]
-        return ConicAnswer(res.status, np.asarray(res.x), res.iterations, time.perf_counter() - ts, cones)
+        dual = np.asarray(res.z)
+        cones = dual[lay.soc_rows.start + 4 * np.arange(lay.nb * lay.n1)]
+        slack = dual[lay.slack_rows]
+        rows = self.lin.copy()
+        rows[self.pen] += self.w * (slack[: lay.npen] - slack[lay.npen :])
+        return ConicAnswer(res.status, np.asarray(res.x), res.iterations, time.perf_counter() - ts, cones, rows)
+
+    def correction_gain(self, x: np.ndarray) -> float:
+        """What the curvature correction's term lowers the model's merit by at answer x
+        (-sum_j c_j (uhat_j . u_j - 1) >= 0; 0 without a correction)."""
+        if self.curvature is None:
+            return 0.0
+        u = x[self.layout.u].reshape(-1, 3)
+        return -float(self.curvature @ (np.einsum("jk,jk->j", self.uhat, u) - 1.0))
 
     def model_merit(self, x: np.ndarray, phi_model: np.ndarray) -> float:
         """The model's merit at answer x, with phi_model = phi + D (z_new - z): the linear part
-        plus the (exact, quadratic) smoothing and the curvature correction; the proximal and radial
-        terms are no part of it."""
+        plus the (exact, quadratic) smoothing, the curvature correction and the time curvature;
+        the proximal and radial terms are no part of it."""
         m = float(self.q @ x + self.lin @ phi_model + 0.5 * x @ (self.smoothing @ x))
-        if self.curvature is not None:
-            u = x[self.layout.u].reshape(-1, 3)
-            m += float(self.curvature @ (np.einsum("jk,jk->j", self.uhat, u) - 1.0))
-        return m
+        if self.time_hessian is not None:
+            dt = x[self.layout.times] - self.time_centre
+            m += 0.5 * float(dt @ self.time_hessian @ dt)
+        return m - self.correction_gain(x)

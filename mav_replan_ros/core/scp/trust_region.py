@@ -28,7 +28,7 @@ class TrustRegion:
 
     def __init__(self, params: TrustParams, time_scale: float, close: bool):
         """Start from the configured radii, the small ``initial_warm`` ones for a close guess."""
-        self.p, self.time_scale = params, time_scale
+        self.p, self.time_scale, self.close = params, time_scale, close
         u0, t0 = (params.u0_warm, params.t0_warm) if close else (params.u0, params.t0)
         self.du, self.dt = u0, t0 / time_scale
         self._last_times: np.ndarray | None = None  # the time part of the last accepted step
