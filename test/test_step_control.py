@@ -125,34 +125,36 @@ def test_case_3_rescue_takes_fewer_iterations_to_the_same_orbit(cfg):
 
 
 def test_the_time_curvature_is_the_secant_along_the_burns_shift():
-    """b = (change of the time gradient along v) / (shift along v) over the last accepted step,
-    with the multipliers of the subproblem that proposed it; a shift below the time tolerance, a
-    rejection (no new iterate), a negative curvature or no coast leave or make the model linear."""
-    tc = TimeCurvature(2, min_step=1e-4)
+    """b = (change of the time gradient along v) / (step along v) over the last accepted step,
+    with the multipliers of the subproblem that proposed it; a rejection (no new iterate), a move
+    of the burn below the time tolerance and a step that is mostly a change of the burn's length
+    leave it; a negative curvature or no coast make or leave the model linear."""
+    tc = TimeCurvature(True, min_shift=1e-4)
     lam = np.array([2.0, -1.0, 0.0])
     D0 = np.array([[1.0, 2.0], [0.5, 0.0], [9.0, 9.0]])
     t0 = np.array([0.40, 0.60])
     assert tc.hessian() is None  # no curvature seen yet
-    step = np.array([0.01, 0.01])  # the burn moved whole by 0.01 sqrt(2) along v
+    step = np.array([0.01, 0.01])  # the burn moved whole by 0.01
     dD = np.array([[0.3, 0.1], [0.2, -0.4], [5.0, 5.0]])  # the third row's multiplier is 0
     tc.step_accepted(t0, D0, lam)
     tc.observe(t0 + step, D0 + dD)
-    b = float(SHIFT @ (lam @ dD)) / float(SHIFT @ step)
-    assert b > 0 and tc.b == pytest.approx(b)
-    np.testing.assert_allclose(tc.hessian(), b * np.outer(SHIFT, SHIFT))
+    # lam @ dD = (0.4, 0.6); along v: 1.0 / sqrt(2), over the step along v, 0.01 sqrt(2): 50
+    assert tc.b == pytest.approx(50.0)
+    np.testing.assert_allclose(tc.hessian(), 50.0 * np.outer(SHIFT, SHIFT))
     tc.observe(t0 + 2 * step, D0)  # no accepted step since: no pair
-    assert tc.b == pytest.approx(b)
-    tc.step_accepted(t0, D0, lam)
-    tc.observe(t0 + np.array([5e-5, 5e-5]), D0 + 100 * dD)  # a shift below min_step: skipped
-    assert tc.b == pytest.approx(b)
+    assert tc.b == pytest.approx(50.0)
+    for small in (np.array([5e-5, 5e-5]), np.array([-0.01, 0.012])):  # below min_shift; mostly the burn's length
+        tc.step_accepted(t0, D0, lam)
+        tc.observe(t0 + small, D0 + 100 * dD)  # would give 100 * 50 (or another sign) if it counted
+        assert tc.b == pytest.approx(50.0)
     tc.step_accepted(t0, D0, lam)
     tc.observe(t0 + step, D0 - dD)  # negative curvature: linear again
     assert tc.b == 0.0 and tc.hessian() is None
-    late = TimeCurvature(1, min_step=1e-4)  # no coast: t3f alone, no shift to model
+    late = TimeCurvature(False, min_shift=1e-4)  # no coast: t3f alone, no shift to model
     late.step_accepted(np.array([0.5]), np.ones((3, 1)), lam)
     late.observe(np.array([0.6]), 2 * np.ones((3, 1)))
     assert late.hessian() is None
-    off = TimeCurvature(2, min_step=1e-4, enabled=False)
+    off = TimeCurvature(True, min_shift=1e-4, enabled=False)
     off.step_accepted(t0, D0, lam)
     off.observe(t0 + step, D0 + dD)
     assert off.hessian() is None
@@ -183,6 +185,40 @@ def test_the_subproblem_carries_the_time_curvature_centred_on_the_iterate(cfg):
         dt, tk = x[lay.times] - z[lay.times], z[lay.times]
         assert curved - plain == pytest.approx(0.5 * dt @ B @ dt - 0.5 * tk @ B @ tk, rel=1e-10)
         assert m_curved - m_plain == pytest.approx(0.5 * dt @ B @ dt, rel=1e-10)
+    # without it, the times' block of P is the proximal diagonal alone (the placeholders of the
+    # block's pattern are taken back out), with a coast and without
+    for phases in (lay.phases, ("orbit",)):
+        late = solver.layout_for(phases)
+        s = Subproblem(SubproblemStructure(late, sjtr_spec(cfg.solver.weights), cfg.solver, solver.model.smoothing_matrix(late)))
+        s.refresh(rng.normal(size=(5, late.nc)), phi, rng.normal(size=late.nc), np.ones(late.nc), 0.0, 1.0, 1e-3, 0.25, None, None)
+        P = s.P.toarray()
+        np.testing.assert_array_equal(P[late.times, late.times], 0.25 * np.eye(late.nt))
+        np.testing.assert_array_equal(P[: late.nb * late.nu, late.times], 0.0)
+
+
+def test_the_row_multipliers_are_the_merit_gradients_of_the_rows(cfg):
+    """A terminal row the step cannot meet (a trust region too small for it) costs w_i |psi_i| at
+    the optimum, so its multiplier is +w_i where psi_i > 0 and -w_i where psi_i < 0; a row met
+    inside the region has one in between (ConicAnswer.row_multipliers: the linear cost plus
+    w_i (z+ - z-) of its slack rows, what the time curvature's secant uses)."""
+    from mav_replan_ros.core.scp.solver import SJTRSolver
+
+    solver = SJTRSolver(cfg)
+    lay = solver.layout
+    spec = sjtr_spec(cfg.solver.weights)
+    sub = Subproblem(SubproblemStructure(lay, spec, cfg.solver, solver.model.smoothing_matrix(lay)))
+    z = np.zeros(lay.nc)
+    z[lay.u] = np.tile([1.0, 0.0, 0.0], lay.nb * lay.n1)
+    z[lay.t2], z[lay.t3] = 0.3, 0.5
+    D = np.zeros((5, lay.nc))
+    D[np.arange(5), lay.t3] = 1.0  # each row moves with the burn's end only
+    phi = np.array([1e-3, -1e-3, 0.0, 0.0, 0.0])  # two rows 1e-3 off; the radius 1e-6 cannot fix them
+    sub.refresh(D, phi, z, np.full(lay.nc, 1e-6), 0.0, 1.0, 0.0, 0.0)
+    ans = sub.solve(10.0)
+    assert ans.usable
+    w = spec.weights
+    np.testing.assert_allclose(ans.row_multipliers[:2], [w[0], -w[1]], rtol=1e-3)
+    assert np.all(np.abs(ans.row_multipliers[2:]) <= w[2:] * (1 + 1e-6))
 
 
 def _dispersed_fault(cfg, index: int):
@@ -214,4 +250,6 @@ def test_a_rescue_with_interior_time_steps_still_climbs_to_its_orbit(cfg):
     after 5 of 17 iterations, 3.9 km low; P2 takes none (iteration.Search._early_exit)."""
     plans = [replan(c, _dispersed_fault(c, 117)) for c in (cfg.with_solver(time_curvature=False), cfg)]
     assert all(p.orbit_type == "C" and p.verified for p in plans)
+    p2 = [p.extra["circularise"]["iterations"] for p in plans]
+    assert p2[0] != p2[1]  # the time curvature took the rescue another way
     assert plans[1].final_orbit.altitude == pytest.approx(plans[0].final_orbit.altitude, abs=100.0)

@@ -44,11 +44,8 @@ def test_a_step_is_negligible_only_below_every_tolerance(search, cfg):
     sc, frac = s.ps.scale, cfg.solver.physical_stationary
     assert frac > 0  # on by default (solver.yaml)
     assert s._negligible(z, z, traj, traj.phi, (False, False), 0.0)  # no step at all, at full thrust
-    # ... unless the curvature correction's term gains more than 0.1 s of burn (P5 has no objective row)
-    allowance = cfg.solver.tol.time / sc.time
-    assert s._gain_allowance(traj.phi) == pytest.approx(allowance)
-    assert s._negligible(z, z, traj, traj.phi, (False, False), 0.9 * allowance)
-    assert not s._negligible(z, z, traj, traj.phi, (False, False), 1.1 * allowance)
+    # P5 has no objective row: its penalised rows' negligible changes outweigh any correction gain
+    assert s._gain_allowance(traj.phi) == math.inf
     later = z.copy()
     later[s.lay.t3] += 1.5 * cfg.solver.tol.time / sc.time  # the burn 0.15 s longer
     assert not s._negligible(z, later, traj, traj.phi, (False, False), 0.0)
@@ -151,3 +148,30 @@ def test_case3_rescue_resolves_its_altitude_to_the_objective_fraction(cfg, solve
     assert 0.0 <= h["tight"] - h["default"] <= 0.3e3
     it = {k: p.extra["circularise"]["iterations"] for k, p in plans.items()}
     assert it["default"] < it["tight"], it
+
+
+def test_a_p2_step_whose_curvature_correction_gains_more_than_its_objective_is_worth_is_not_negligible(cfg):
+    """P2 (its radius a linear objective): the correction's gain may be at most the objective
+    row's fraction of its tolerance at its cost, plus 0.1 s of burn at the time cost (merit
+    units), else the step is not negligible (at a cap of 0.5 a rescue stopped so 2.4 km low); and
+    no early exit there (an interior u step in P2 is the ball's doing)."""
+    from mav_replan_ros.core.planning.rescue import p2_solver
+
+    solver = p2_solver(cfg)
+    ps = PhaseSetup.build(cfg, case_fault(cfg, 3))
+    lay = solver.layout_for(ps.phases)
+    g = cold_guess(ps, solver.ops)
+    z = lay.pack(g.u1, g.u3, g.t2, g.t3)
+    traj = solver.propagate(ps, *lay.unpack(z))
+    s = Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
+    spec, obj = solver.spec, solver.spec.objective_rows
+    assert obj.sum() == 1
+    expected = float(np.abs(spec.linear[obj]) @ (s._row_fractions(traj.phi)[obj] * s.row_tol[obj])) + spec.time_cost * cfg.solver.tol.time / ps.scale.time
+    allowance = s._gain_allowance(traj.phi)
+    assert allowance == pytest.approx(expected) and 0 < allowance < 0.1
+    assert s._negligible(z, z, traj, traj.phi, (False, False), 0.9 * allowance)  # no step, at full thrust
+    assert not s._negligible(z, z, traj, traj.phi, (False, False), 1.1 * allowance)
+    assert not s._early_exit(traj.merit, 1.0, 1e-9, False)  # P2: never
+    p5 = SJTRSolver(cfg)
+    s5 = Search(p5.model, p5.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
+    assert s5._early_exit(traj.merit, 1.0, 1e-9, False)  # P5: an interior, exactly predicted step

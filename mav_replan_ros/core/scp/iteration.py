@@ -82,7 +82,7 @@ class Search:
         self.curvature = CurvatureCorrection(self.sol.curvature_max)
         # from a close guess only: from a cold one the linear model's long time steps are what finds
         # the better coast (README, "How it works", "Step")
-        self.time_curvature = TimeCurvature(self.lay.nc - self.lay.nb * self.lay.nu, self.sol.tol.time / ps.scale.time, self.sol.time_curvature and region.close)
+        self.time_curvature = TimeCurvature(self.lay.has_coast, self.sol.tol.time / ps.scale.time, self.sol.time_curvature and region.close)
         self.moved = False  # an accepted step has moved the iterate from the guess
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
@@ -217,9 +217,13 @@ class Search:
     def _gain_allowance(self, phi: np.ndarray) -> float:
         """What the objective's negligible changes are worth (nondimensional merit): each
         objective row's fraction of its tolerance (:meth:`_row_fractions`) at its linear cost,
-        and the time tolerance of burn at the time cost."""
+        and the time tolerance of burn at the time cost. Without an objective row (P3-P5) no
+        bound: there the penalised rows' negligible changes are worth far more than the
+        correction gains (1e7 per unit of row), and P3's time cost is a tie-break of 1e-3."""
         spec = self.model.spec
         obj = spec.objective_rows
+        if not obj.any():
+            return np.inf
         worth = float(np.abs(spec.linear[obj]) @ (self._row_fractions(phi)[obj] * self.row_tol[obj]))
         return worth + abs(spec.time_cost) * self.sol.tol.time / self.ps.scale.time
 

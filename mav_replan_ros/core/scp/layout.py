@@ -44,7 +44,7 @@ class Layout:
         self.burns = tuple(p for p in self.phases if p != "coast")  # each steered by n1 directions
         self.has_coast = "coast" in self.phases
         nb, nt = len(self.burns), 2 if self.has_coast else 1
-        self.n1, self.npen, self.nu, self.nb = n1, npen, nu, nb
+        self.n1, self.npen, self.nu, self.nb, self.nt = n1, npen, nu, nb, nt
         self.nc = nb * nu + nt  # controls Lambda
         self.nx = self.nc + npen
         self.u1 = slice(0, nu) if "ascent" in self.burns else None

@@ -175,9 +175,11 @@ class SubproblemStructure:
         self.P.sort_indices()
         P = self.P
         self.diag_slots = np.array([_slot(P, j, j) for j in range(lay.nx)])
-        # the upper triangle of the times' block, row-major: (t2, t2), (t2, t3), (t3, t3) with a coast
-        self.time_pairs = [(i, j) for a, i in enumerate(times) for j in times[a:]]
-        self.time_slots = np.array([_slot(P, i, j) for i, j in self.time_pairs])
+        # the upper triangle of the times' block, row-major: (t2, t2), (t2, t3), (t3, t3) with a
+        # coast; its P slots and the entries of the times' own (nt x nt) block they take
+        pairs = [(a, b) for a in range(times.size) for b in range(a, times.size)]
+        self.time_slots = np.array([_slot(P, times[a], times[b]) for a, b in pairs])
+        self.time_entries = tuple(np.array(ix) for ix in zip(*pairs))
         self.P_base = P.data.copy()
         self.P_base[self.diag_slots] -= 1.0
         self.P_base[self.time_slots] -= 1.0  # the smoothing's own entries remain (it has none on the times)
@@ -193,12 +195,12 @@ class Subproblem:
         self.refinement, self.radial_reward = st.refinement, st.radial_reward
         self.pen, self.w, self.lin, self.q = st.pen, st.w, st.lin, st.q
         self.dense_slots, self.diag_slots, self.P_base, self.cones = st.dense_slots, st.diag_slots, st.P_base, st.cones
-        self.time_pairs, self.time_slots = st.time_pairs, st.time_slots
+        self.time_slots, self.time_entries = st.time_slots, st.time_entries
         self.A, self.b, self.P = st.A.copy(), st.b.copy(), st.P.copy()  # the arrays each iteration rewrites
         self.q_it = self.q.copy()
         self.curvature: np.ndarray | None = None  # c_j of this iteration's curvature correction (merit units)
         self.time_hessian: np.ndarray | None = None  # B of this iteration's time curvature (merit units per nd time^2)
-        self.time_centre = np.zeros(structure.layout.nc - structure.layout.nb * structure.layout.nu)  # the iterate's times
+        self.time_centre = np.zeros(structure.layout.nt)  # the iterate's times
         self.uhat = np.zeros((structure.layout.nb * structure.layout.n1, 3))  # the iterate's directions
         self._solver: clarabel.DefaultSolver | None = None
 
@@ -221,9 +223,8 @@ class Subproblem:
         self.P.data[:] = self.P_base
         self.P.data[self.diag_slots] += prox
         self.time_hessian, self.time_centre = time_hessian, z[lay.times].copy()
-        t0 = lay.nb * lay.nu
         if time_hessian is not None:
-            self.P.data[self.time_slots] += [time_hessian[i - t0, j - t0] for i, j in self.time_pairs]
+            self.P.data[self.time_slots] += time_hessian[self.time_entries]
         q_lin = np.zeros(lay.nx)
         q_lin[lay.controls] = self.lin @ D  # linear terminal costs (P2's -a_f)
         # linear term: the proximal part is centred on the iterate, the smoothing part is not

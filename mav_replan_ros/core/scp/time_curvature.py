@@ -27,17 +27,20 @@ from __future__ import annotations
 import numpy as np
 
 SHIFT = np.array([1.0, 1.0]) / np.sqrt(2.0)  # the burn moved whole: t2f and t3f together
+# A pair counts when its time step is mostly a shift: |v . s| at least this fraction of |s| (the
+# secant along v is otherwise the cross-curvature with the burn's length as much as along v)
+MOSTLY_SHIFT = 0.5
 
 
 class TimeCurvature:
     """b (nondimensional merit per nondimensional time squared) of one replan's iterations."""
 
-    def __init__(self, n_times: int, min_step: float, enabled: bool = True):
-        """``min_step``: the smallest shift of the burn (nd) whose pair counts: along a step that
-        barely moves the times, the change of their gradient is the thrust directions' doing
-        (plans decided D: curvatures of 1e16)."""
-        self.enabled = enabled and n_times == 2
-        self.min_step = min_step
+    def __init__(self, has_coast: bool, min_shift: float, enabled: bool = True):
+        """``min_shift``: the smallest move of the burn (nd, the mean of its start's and end's)
+        whose pair counts. Along a step that barely moves the times the change of their gradient
+        is the thrust directions' doing (plans decided D: curvatures of 1e16)."""
+        self.enabled = enabled and has_coast
+        self.min_shift = min_shift
         self.b = 0.0
         self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -54,12 +57,17 @@ class TimeCurvature:
 
     def observe(self, times: np.ndarray, D_times: np.ndarray) -> None:
         """The new iterate's times and Jacobian time columns: b from the pair of the last accepted
-        step (none after a rejection: the iterate did not move)."""
+        step (none after a rejection: the iterate did not move). A pair that says nothing of the
+        curvature along v (a step too small, or not mostly a shift) keeps the b there is: setting
+        it back to 0 there was measured too (2 650 instead of 2 628 iterations on `evaluate --seed
+        2`'s 1 000 warm faults, fault 187's D plan 49 instead of 28), though a b too large is then
+        corrected only by a later step long enough to count."""
         if self._pending is None:
             return
         t0, D0, lam = self._pending
         self._pending = None
-        shift = float(SHIFT @ (times - t0))
-        if abs(shift) < self.min_step:
+        step = times - t0
+        along = float(SHIFT @ step)
+        if abs(along) / np.sqrt(2.0) < self.min_shift or abs(along) < MOSTLY_SHIFT * float(np.linalg.norm(step)):
             return
-        self.b = max(float(SHIFT @ (lam @ (D_times - D0))) / shift, 0.0)
+        self.b = max(float(SHIFT @ (lam @ (D_times - D0))) / along, 0.0)
