@@ -62,7 +62,7 @@ curvature_correction: 0.3
 # steps, in solves from a close guess (scp/time_curvature.py): the subproblem is otherwise linear in
 # the times, so every time step runs to the radius and zig-zags across an interior optimum (a B
 # plan's coast, P2's), or creeps 0.5 -> 1.5 -> 4.5 s to a warm coast 10-25 s off. On the 1 000
-# faults of `evaluate --seed 2`: 2 797 -> 2 627 iterations, the 20 longest 287 -> 243.
+# faults of `evaluate --seed 2`: 2 797 -> 2 628 iterations, the 20 longest 287 -> 244.
 time_curvature: true
 # Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
 # among the many that satisfy the linearised terminal rows equally well.

@@ -233,7 +233,7 @@ def _dispersed_fault(cfg, index: int):
 def test_the_time_curvature_takes_a_warm_start_to_a_far_coast_in_fewer_iterations(cfg):
     """Fault 715 of ``evaluate --seed 2`` (300 m, 3 m/s, 0.5 kg): its state is dispersed across
     the A/B boundary, and the B plan's coast is 23 s later than the neighbour fit's (measured:
-    9 iterations without the time curvature, 5 with it), to the same plan."""
+    9 iterations without the time curvature, 6 with it), to the same plan."""
     from mav_replan_ros.core.planning.warmstart import make_warm_start
 
     fault, ws = _dispersed_fault(cfg, 715), make_warm_start("neighbour")
