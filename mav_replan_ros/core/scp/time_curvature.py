@@ -1,4 +1,4 @@
-"""A secant model of the merit's curvature along the coast's end (a step-size control, like the
+"""A secant model of the merit's curvature along the burn's shift in time (a step-size control, like the
 trust region of :mod:`.trust_region` and the thrust-sphere correction of :mod:`.curvature`).
 
 The subproblem is linear in the free phase end times (t2f, t3f): the terminal rows are linearised
