@@ -26,16 +26,21 @@ def test_row_tolerances_are_the_verification_tolerances_of_each_kind(cfg):
     np.testing.assert_allclose(p2 * [sc.speed, 1.0, sc.length], [ver.velocity_tol, ver.angle_tol, ver.position_tol])
 
 
-@pytest.fixture(scope="module")
-def search(cfg):
-    """A Search at the cold guess of case 1, with its iterate and trajectory."""
-    solver = SJTRSolver(cfg)
-    ps = PhaseSetup.build(cfg, case_fault(cfg, 1))
+def _search_at_cold_guess(cfg, solver, k: int):
+    """A Search of ``solver`` at the cold guess of case k: (search, iterate, trajectory, setup)."""
+    ps = PhaseSetup.build(cfg, case_fault(cfg, k))
     lay = solver.layout_for(ps.phases)
     g = cold_guess(ps, solver.ops)
     z = lay.pack(g.u1, g.u3, g.t2, g.t3)
     traj = solver.propagate(ps, *lay.unpack(z))
-    s = Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
+    return Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf), z, traj, ps
+
+
+@pytest.fixture(scope="module")
+def search(cfg):
+    """A Search at the cold guess of case 1, with its iterate and trajectory."""
+    solver = SJTRSolver(cfg)
+    s, z, traj, _ = _search_at_cold_guess(cfg, solver, 1)
     return s, z, traj, solver
 
 
@@ -158,12 +163,7 @@ def test_a_p2_step_whose_curvature_correction_gains_more_than_its_objective_is_w
     from mav_replan_ros.core.planning.rescue import p2_solver
 
     solver = p2_solver(cfg)
-    ps = PhaseSetup.build(cfg, case_fault(cfg, 3))
-    lay = solver.layout_for(ps.phases)
-    g = cold_guess(ps, solver.ops)
-    z = lay.pack(g.u1, g.u3, g.t2, g.t3)
-    traj = solver.propagate(ps, *lay.unpack(z))
-    s = Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
+    s, z, traj, ps = _search_at_cold_guess(cfg, solver, 3)
     spec, obj = solver.spec, solver.spec.objective_rows
     assert obj.sum() == 1
     expected = float(np.abs(spec.linear[obj]) @ (s._row_fractions(traj.phi)[obj] * s.row_tol[obj])) + spec.time_cost * cfg.solver.tol.time / ps.scale.time
