@@ -106,6 +106,7 @@ def flight_record(cfg: Config, index: int, res) -> dict:
         "latency_ms": {"p50": float(np.median(lat_ms)), "max": float(lat_ms.max())} if lat_ms.size else {"p50": None, "max": None},
         "final": {"r_m": [float(x) for x in r], "v_mps": [float(x) for x in v], "m_kg": float(m)} | {k: float(od[k]) for k in FINAL_ORBIT_KEYS},
         "reached": bool(reached(cfg, orbit_type, orbit)),
+        "truth_at_detection": res.truth_at_detection,  # the true state at the first declaration (None without one)
     }
 
 

@@ -87,6 +87,7 @@ class ScenarioResult:
     fault: FaultProfile | None
     estimates: list[FaultEstimate] = field(default_factory=list)  # every declaration
     counters: dict = field(default_factory=dict)  # held downgrades, cold starts, failures [(t, reason)]
+    truth_at_detection: dict | None = None  # the true state at the first declaration: {t_s, r_m, v_mps, m_kg, phase}
 
 
 class OpenLoop:
@@ -186,6 +187,7 @@ class _Flight:
         self.busy: tuple[float, ActivePlan | None] | None = None  # (when the replan in work lands, its plan)
         self.plans: list[Plan] = []
         self.estimates: list[FaultEstimate] = []
+        self.truth_at_detection: dict | None = None
         self.hist: dict[str, list] = {"t": [], "alt": [], "speed": [], "mass": [], "u": []}
 
     def fly(self) -> None:
@@ -217,6 +219,9 @@ class _Flight:
         f = self.imu.imu_measurement(sim.specific_force(), self.rng)
         e = self.det.update(sim.t, f, sim.r, sim.v, sim.m, sim.phase)
         if e is not None:
+            if not self.estimates:
+                self.truth_at_detection = {"t_s": float(sim.t), "r_m": [float(x) for x in sim.r], "v_mps": [float(x) for x in sim.v],
+                                           "m_kg": float(sim.m), "phase": sim.phase}
             self.estimates.append(e)
             self.guide.on_estimate(e)
 
@@ -266,4 +271,5 @@ class _Flight:
             fault=fault,
             estimates=self.estimates,
             counters=counters,
+            truth_at_detection=self.truth_at_detection,
         )
