@@ -35,7 +35,7 @@ from mav_replan_ros.core.flight.closed_loop import (
 )
 from mav_replan_ros.core.flight.dispersions import draw_dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
-from mav_replan_ros.core.flight.guidance import Replanner
+from mav_replan_ros.core.flight.replanner import Replanner
 from mav_replan_ros.core.model.orbit import orbit_state, reached
 from mav_replan_ros.runtime.threads import pin_threads
 

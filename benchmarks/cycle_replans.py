@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from mav_replan_ros.core.config.params import load_config
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.dispersions import dispersion_settings
-from mav_replan_ros.core.flight.guidance import Replanner, faulted
+from mav_replan_ros.core.flight.replanner import Replanner, faulted
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from mav_replan_ros.runtime.threads import pin_threads
 from mav_replan_ros.studies.montecarlo import STUDY_IMU_RATE_HZ, flight_draws

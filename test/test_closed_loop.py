@@ -1,5 +1,5 @@
-"""The guidance cycle (issue 11, item 2) and the ROS-free closed loop: the cut-off rule, decision
-revision and its anti-flip-flop rule, failures, a second fault, a dispersed flight into orbit."""
+"""The guidance cycle and the ROS-free closed loop: the cut-off rule, decision revision and its
+anti-flip-flop rule, failures, a second fault, a dispersed flight into orbit."""
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -11,16 +11,11 @@ from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.detection import FaultEstimate
 from mav_replan_ros.core.flight.dispersions import draw_dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
-from mav_replan_ros.core.flight.guidance import (
-    DEPLETION_RESERVE_KG,
-    UPGRADE_PLANE_SHARE,
-    CycleParams,
-    GuidanceCycle,
-    Replanner,
-    cutoff_energy,
-    predict_ahead,
-    upgrade_type,
-)
+from mav_replan_ros.core.flight.cycle import GuidanceCycle
+from mav_replan_ros.core.flight.decision_rules import cutoff_energy, upgrade_type
+from mav_replan_ros.core.flight.prediction import predict_ahead
+from mav_replan_ros.core.flight.replanner import Replanner
+from mav_replan_ros.core.scp.problem import StageKnowledge
 from mav_replan_ros.core.model.orbit import orbit_state, reached, specific_energy
 from mav_replan_ros.core.planning.nominal import fault_on_nominal, load_nominal_phases
 
@@ -39,12 +34,21 @@ def nominal(cfg):
 
 def _plan(nominal, orbit_type, verified=True, start_s=0.0):
     """A stand-in for a solved plan: what the cycle reads of one (``start_s``: its state's time)."""
-    return SimpleNamespace(orbit_type=orbit_type, verified=verified, phases=nominal, status="converged", message="",
-                           verification=None, final_orbit=None, final=np.full(7, np.nan), fault=SimpleNamespace(t=start_s, eta2=1.0))
+    fault = SimpleNamespace(t=start_s, eta2=1.0, r=np.array([3.4e6, 0.0, 0.0]), v=np.zeros(3), m=350.0)
+    return SimpleNamespace(orbit_type=orbit_type, verified=verified, phases=nominal, status="converged", message="", iterations=3, extra={},
+                           verification=None, final_orbit=None, final=np.full(7, np.nan), fault=fault)
 
 
-def _cycle(cfg, nominal, **kw):
-    return GuidanceCycle(cfg, list(nominal), CycleParams(**kw), fixed_latency_s=0.5)
+def _cycle(cfg, nominal, cadence_s=None, max_failures=None, final_hold_s=None):
+    g = cfg.guidance
+    cad = replace(g.cadence, **{k: v for k, v in (("burn_s", cadence_s), ("final_hold_s", final_hold_s)) if v is not None})
+    fails = replace(g.failures, cold_after=max_failures) if max_failures is not None else g.failures
+    return GuidanceCycle(cfg, list(nominal), replace(g, cadence=cad, failures=fails), fixed_look_ahead_s=0.5)
+
+
+def _rx(cyc, req, plan):
+    """The cycle's answer to ``req`` 0.5 s after its state: whether ``plan`` is flown."""
+    return cyc.receive(req, plan, req.t_s + 0.5, 0.5).flown
 
 
 def _state(cfg, t):
@@ -66,17 +70,17 @@ def test_a_periodic_downgrade_needs_two_replans_that_agree(cfg, nominal):
     assert [d["orbit_type"] for d in cyc.decisions] == ["A"]
     req = cyc.request(20.0, *_state(cfg, 20.0), "ascent")
     assert req is not None and not req.urgent and req.previous is None  # no plan yet: cold
-    assert cyc.receive(req, _plan(nominal, "A"), 0.5)
+    assert _rx(cyc, req, _plan(nominal, "A"))
     req = cyc.request(40.5, *_state(cfg, 40.5), "ascent")
-    assert not cyc.receive(req, _plan(nominal, "B"), 0.5)  # held: not flown, no decision yet
+    assert not _rx(cyc, req, _plan(nominal, "B"))  # held: not flown, no decision yet
     assert cyc.decided == "A" and cyc.held == 1
     req = cyc.request(41.0, *_state(cfg, 41.0), "ascent")  # the confirming replan is due at once
     assert req is not None
-    assert cyc.receive(req, _plan(nominal, "C"), 0.5)  # both worse: the better of the two
+    assert _rx(cyc, req, _plan(nominal, "C"))  # both worse: the better of the two
     assert cyc.decided == "B" and [d["orbit_type"] for d in cyc.decisions] == ["A", "B"]
     assert "two replans" in cyc.decisions[-1]["reason"]
     req = cyc.request(61.5, *_state(cfg, 55.0), "ascent")
-    assert cyc.receive(req, _plan(nominal, "A"), 0.5) and cyc.decided == "B"  # one better replan: flown, B stays
+    assert _rx(cyc, req, _plan(nominal, "A")) and cyc.decided == "B"  # one better replan: flown, B stays
 
 
 def test_a_decision_moves_up_once_on_two_better_replans_in_a_row(cfg, nominal):
@@ -85,7 +89,7 @@ def test_a_decision_moves_up_once_on_two_better_replans_in_a_row(cfg, nominal):
 
     def replan(orbit_type):
         t[0] += 1.0
-        return cyc.receive(cyc.request(t[0], *_state(cfg, t[0]), "ascent"), _plan(nominal, orbit_type), 0.5)
+        return _rx(cyc, cyc.request(t[0], *_state(cfg, t[0]), "ascent"), _plan(nominal, orbit_type))
 
     assert replan("A") and not replan("C") and replan("C")  # down to C on two in a row
     assert cyc.decided == "C"
@@ -106,8 +110,8 @@ def test_only_a_plane_well_within_the_tolerance_moves_a_decision_up_to_a(cfg, no
         p.final_orbit = SimpleNamespace(delta_i=off, delta_raan=-0.1 * off, altitude=300e3, eccentricity=1e-5)
         return p
 
-    assert upgrade_type(cfg, plan_a(0.9 * UPGRADE_PLANE_SHARE * tol)) == "A"
-    assert upgrade_type(cfg, plan_a(1.1 * UPGRADE_PLANE_SHARE * tol)) == "B"  # an A, but at the edge
+    assert upgrade_type(cfg, plan_a(0.9 * cfg.guidance.upgrade_plane_share * tol)) == "A"
+    assert upgrade_type(cfg, plan_a(1.1 * cfg.guidance.upgrade_plane_share * tol)) == "B"  # an A, but at the edge
     assert upgrade_type(cfg, _plan(nominal, "A")) == "B"  # no orbit to judge the plane on
     assert upgrade_type(cfg, _plan(nominal, "C")) == "C"
     cyc = _cycle(cfg, nominal, cadence_s=1.0)
@@ -115,7 +119,7 @@ def test_only_a_plane_well_within_the_tolerance_moves_a_decision_up_to_a(cfg, no
 
     def replan(p):
         t[0] += 1.0
-        return cyc.receive(cyc.request(t[0], *_state(cfg, t[0]), "ascent"), p, 0.5)
+        return _rx(cyc, cyc.request(t[0], *_state(cfg, t[0]), "ascent"), p)
 
     assert not replan(_plan(nominal, "B")) and replan(_plan(nominal, "B")) and cyc.decided == "B"
     assert replan(plan_a(0.8 * tol)) and replan(plan_a(0.8 * tol)) and cyc.decided == "B"  # flown, no move up
@@ -126,12 +130,12 @@ def test_a_periodic_replan_waits_for_the_plan_in_force_to_start(cfg, nominal):
     """Its state would be predicted on a plan the vehicle is not flying yet (a long look-ahead)."""
     cyc = _cycle(cfg, nominal)
     req = cyc.request(20.0, *_state(cfg, 20.0), "ascent")
-    assert cyc.receive(req, _plan(nominal, "A", start_s=45.0), 0.5)
+    assert _rx(cyc, req, _plan(nominal, "A", start_s=45.0))
     assert cyc.request(40.5, *_state(cfg, 40.5), "ascent") is None  # due, but the plan starts at 45 s
     assert cyc.request(45.5, *_state(cfg, 45.5), "ascent") is not None
-    est = SimpleNamespace(stage=1, eta=0.6, fault_time=20.0)
+    est = FaultEstimate(20.0, 20.0, 0.6, 1.0, 4)
     cyc2 = _cycle(cfg, nominal)
-    assert cyc2.receive(cyc2.request(20.0, *_state(cfg, 20.0), "ascent"), _plan(nominal, "A", start_s=45.0), 0.5)
+    assert _rx(cyc2, cyc2.request(20.0, *_state(cfg, 20.0), "ascent"), _plan(nominal, "A", start_s=45.0))
     cyc2.on_estimate(est)
     assert cyc2.request(21.0, *_state(cfg, 21.0), "ascent") is not None  # a fault estimate does not wait
 
@@ -142,7 +146,7 @@ def test_a_replan_on_a_new_fault_estimate_revises_at_once(cfg, nominal):
     cyc.on_estimate(FaultEstimate(6.0, 5.8, 0.3, 1.0, 4))
     req = cyc.request(6.0, *_state(cfg, 6.0), "ascent")
     assert req.urgent and req.fault.eta == 0.3 and req.fault.t_fail == 5.8 and req.fault.t == pytest.approx(6.5)
-    assert cyc.receive(req, _plan(nominal, "C"), 0.5)
+    assert _rx(cyc, req, _plan(nominal, "C"))
     assert cyc.decided == "C" and "new fault estimate" in cyc.decisions[-1]["reason"]
     cyc.on_estimate(FaultEstimate(500.0, 499.8, 0.6, 1.0, 4, stage=2))
     assert cyc.eta == 0.3 and cyc.eta2 == 0.6 and cyc.request(500.0, *_state(cfg, 20.0), "coast").urgent
@@ -152,15 +156,16 @@ def test_failures_keep_the_plan_in_force_and_fall_back_to_a_cold_start(cfg, nomi
     cyc = _cycle(cfg, nominal, cadence_s=1.0, max_failures=2)
     req = cyc.request(10.0, *_state(cfg, 10.0), "ascent")
     good = _plan(nominal, "A")
-    assert cyc.receive(req, good, 0.5)
-    for k, t in enumerate((11.0, 12.0)):
+    assert _rx(cyc, req, good)
+    for k, t in enumerate((11.0, 13.0)):
         req = cyc.request(t, *_state(cfg, t), "ascent")
         assert req.previous is good
-        assert not cyc.receive(req, _plan(nominal, "A", verified=False), 0.5)
+        out = cyc.receive(req, _plan(nominal, "A", verified=False), t + 0.5, 0.5)
+        assert not out.flown and "not verified" in out.failure and out.next_due_s == t + 0.5 + cfg.guidance.failures.retry_s
         assert cyc.plan is good and cyc.failed_replans == k + 1
-    req = cyc.request(13.0, *_state(cfg, 13.0), "ascent")
+    req = cyc.request(15.0, *_state(cfg, 15.0), "ascent")
     assert req.previous is None and cyc.cold_starts == 1  # K = 2 failures in a row: cold
-    assert cyc.receive(req, _plan(nominal, "A"), 0.5) and cyc.failures_in_row == 0
+    assert _rx(cyc, req, _plan(nominal, "A")) and cyc.failures_in_row == 0
 
 
 def test_no_replan_in_the_final_hold_nor_in_the_last_of_stage_1(cfg, nominal):
@@ -170,7 +175,7 @@ def test_no_replan_in_the_final_hold_nor_in_the_last_of_stage_1(cfg, nominal):
     # a stage-2 drop in the hold lifts it: at eta2 0.2 the last 10 s of burn are 50 s
     cyc.on_estimate(FaultEstimate(end - 9.0, end - 9.2, 0.2, 1.0, 4, stage=2))
     assert not cyc.holding and cyc._burn_end(end - 9.0) == pytest.approx(end - 9.0 + 9.0 / 0.2)
-    from mav_replan_ros.core.flight.guidance import predict_ahead
+    from mav_replan_ros.core.flight.prediction import predict_ahead
 
     t = end - 8.5
     x = np.concatenate(_state(cfg, 10.0)[:2] + (np.array([_state(cfg, 10.0)[2]]),))
@@ -224,7 +229,7 @@ def test_open_loop_is_the_product_before_the_cycle(cfg, replanner):
     assert len(res.plans) == 1 and res.replans == 1 and res.fault == FaultProfile(kind="step", stage=1, t_fail_s=30.06, eta=0.4684)
     assert res.plans[0].fault.t == pytest.approx(res.detection.detection_time + 5.0)
     assert [d["orbit_type"] for d in res.decisions] == ["A"]
-    assert replace(sc, guidance="closed").cycle_params() == CycleParams()
+    assert replace(sc, guidance="closed").guidance_params(cfg) == cfg.guidance
 
 
 @pytest.mark.parametrize("corruption", ["nan", "backwards"])
@@ -286,7 +291,7 @@ def test_the_plan_in_force_is_flown_at_the_estimated_stage2_thrust_once(cfg, nom
     it at the cycle's eta2 T2, not eta2 times that (it was 0.09 T2 for two estimates of 0.3)."""
     from dataclasses import replace
 
-    from mav_replan_ros.core.flight.guidance import remaining_phases
+    from mav_replan_ros.core.flight.prediction import remaining_phases
 
     t2 = cfg.vehicle.stage2.thrust
     orb = nominal[2]
@@ -297,12 +302,12 @@ def test_the_plan_in_force_is_flown_at_the_estimated_stage2_thrust_once(cfg, nom
         assert out[-1].thrust == pytest.approx(0.3 * t2) and out[-1].mdot == pytest.approx(0.3 * orb.mdot)
 
 
-def test_replans_after_a_fault_keep_the_reserve_whatever_the_type(cfg, replanner):
-    """Case 1 (A with 0.21 kg over the floor): the first plan after the fault is the paper's A,
-    without the reserve; a replan warm from that A plan keeps DEPLETION_RESERVE_KG unburnt, and A
-    is then out of reach (B)."""
+def test_a_replan_keeps_the_reserve_its_state_carries(cfg, replanner):
+    """Case 1 (A with 0.21 kg over the floor): without a reserve the paper's A; from the same state
+    carrying a 0.5 kg reserve (the vehicle estimate's), the plan keeps it unburnt and A is out of
+    reach (B)."""
     floor = cfg.vehicle.final_mass_floor + cfg.solver.propellant_reserve
     first = replanner.plan(case_fault(cfg, 1))
-    assert first.orbit_type == "A" and first.verified and first.final[6] < floor + DEPLETION_RESERVE_KG
-    again = replanner.plan(case_fault(cfg, 1), previous=first)
-    assert again.verified and again.orbit_type == "B" and again.final[6] >= floor + DEPLETION_RESERVE_KG - 1e-6
+    assert first.orbit_type == "A" and first.verified and first.final[6] < floor + 0.5
+    again = replanner.plan(replace(case_fault(cfg, 1), stage2=StageKnowledge(reserve_kg=0.5)), previous=first)
+    assert again.verified and again.orbit_type == "B" and again.final[6] >= floor + 0.5 - 1e-6

@@ -5,7 +5,7 @@ import math
 import pytest
 from conftest import case_fault
 
-from mav_replan_ros.core.flight.guidance import ascent_time_left, predict_state
+from mav_replan_ros.core.flight.prediction import ascent_time_left, predict_state
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
 from mav_replan_ros.core.planning.plan import replan
 

@@ -225,7 +225,7 @@ def test_neighbour_rejects_bad_k_and_out_of_range_faults(cfg, solver, trained, c
 def test_neighbour_guess_for_a_later_state_takes_the_tail_of_the_ascent(cfg, solver, tmp_path, rng):
     """A replan from a state flown on after the fault: the ascent guess is the table profile on
     the remaining part of the ascent, not the whole profile squeezed into it."""
-    from mav_replan_ros.core.flight.guidance import predict_state
+    from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
     from mav_replan_ros.core.planning.nominal import load_nominal_phases
     from mav_replan_ros.core.planning.warmstart import chebyshev_expand
@@ -300,7 +300,7 @@ def test_a_table_dispersed_in_some_components_fits_those(tmp_path, rng):
 def test_nominal_track_measures_a_state_against_the_nominal_flown_with_the_fault(cfg):
     from dataclasses import replace
 
-    from mav_replan_ros.core.flight.guidance import predict_state
+    from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
     from mav_replan_ros.core.planning.nominal import load_nominal_phases
     from mav_replan_ros.core.planning.nominal_track import nominal_track

@@ -42,7 +42,7 @@ def test_cold_guess_that_cannot_be_propagated_ends_with_a_status(cfg, solver):
     guess's own ascent propagation diverges. The solve reports it; nothing raises."""
     import json
 
-    from mav_replan_ros.core.flight.guidance import predict_state
+    from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
     from mav_replan_ros.core.planning.nominal import load_nominal_phases
     from mav_replan_ros.core.planning.plan import replan

@@ -8,7 +8,7 @@ mav_replanner:
     stale_after_s: 2.0
     lead_s: 2.0
     expected_solve_s: 0.6
-    cadence_s: 20.0
+    cadence_s: 0.0
     warm_start: neighbour
     config_dir: ''
     max_iterations: 0

@@ -1,4 +1,4 @@
-"""Every node's ROS parameters, declared once with their descriptors (issue 13, item 3).
+"""Every node's ROS parameters, declared once with their descriptors.
 
 The values live in the ROS 2 params files ``config/nodes/<node>.yaml`` (the format
 ``--ros-args --params-file`` reads); this module declares what each parameter is: its
@@ -11,10 +11,10 @@ declare, or a declared parameter the file lacks, is an error (:func:`defaults`).
 The detector's thresholds are the exception: their values and bounds are ``config/detector.yaml``
 and its schema (shared with the ROS-free closed loop), declared here from that schema.
 
-Read-only: whatever the node reads once, at construction, is read-only (a change would be
+Read-only: whatever the node reads once, at configure, is read-only (a change would be
 accepted and silently not take effect). The replanner's timing parameters (``lead_s``,
-``expected_solve_s``, ``stale_after_s``, ``cadence_s``) are read on every use, so they may be set
-in flight.
+``expected_solve_s``, ``stale_after_s``, ``cadence_s``) are among them: an outside process must not
+retune the guidance in flight.
 """
 from __future__ import annotations
 
@@ -84,10 +84,10 @@ DETECTOR = SHARED | MANAGED  # plus DetectorSettings' fields (detector_params)
 
 REPLANNER = SHARED | MANAGED | {
     "warm_up": Param("run one solve (paper case 2's fault) at configure: its time sizes the first fault replan's look-ahead"),
-    "stale_after_s": Param("no replan from a state older than this x the sim rate [s of wall time]", (0.01, 60.0), read_only=False),
-    "lead_s": Param("the shortest look-ahead [s of sim time]", (0.0, 60.0), read_only=False),
-    "expected_solve_s": Param("the solve time expected before any was measured [s of wall time]", (0.0, 60.0), read_only=False),
-    "cadence_s": Param("periodic replans in the burns every this [s of sim time]", (1.0, 600.0), read_only=False),
+    "stale_after_s": Param("no replan from a state older than this x the sim rate [s of wall time]", (0.01, 60.0)),
+    "lead_s": Param("the shortest look-ahead [s of sim time]", (0.0, 60.0)),
+    "expected_solve_s": Param("the solve time expected before any was measured [s of wall time]", (0.0, 60.0)),
+    "cadence_s": Param("periodic replans in the burns every this [s of sim time] (0: guidance.yaml's)", (0.0, 600.0)),
     "warm_start": Param("warm start of the solver child: neighbour | network | none"),
     "max_iterations": Param("SCP iteration limit (0: solver.yaml's)", (0, 10000)),
     "time_budget_s": Param("solve time budget [s] (0: solver.yaml's)", (0.0, 600.0)),

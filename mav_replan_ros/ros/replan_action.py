@@ -34,9 +34,9 @@ from mav_replan_msgs.action import Replan
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 
 from ..core.errors import InputError
-from ..core.flight.guidance import cutoff_energy, orbit_text
+from ..core.flight.decision_rules import cutoff_energy, orbit_text
+from ..core.flight.plan_acceptance import plan_refusal
 from ..core.planning.warmstart import WARM_STARTS
-from ..runtime.replan_loop import vehicle_refusal
 from ..runtime.solver_process import SolverUnavailable
 from . import conversions as cv
 from .provenance import sign
@@ -130,7 +130,7 @@ class ReplanAction:
         g.submitted = True
 
     def _answer(self, g: _Goal, plan) -> None:
-        why = vehicle_refusal(self.node.cfg, plan) if plan.verified else ""
+        why = plan_refusal(self.node.cfg, plan) if plan.verified else ""
         cut = cutoff_energy(self.node.cfg, plan)
         msg = sign(cv.plan_msg(plan, g.seq, plan.fault.t, cut), self.node.plan_key, self.node.get_fully_qualified_name())
         reason = f"reaches {plan.orbit_type}: {orbit_text(plan)}"

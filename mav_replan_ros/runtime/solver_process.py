@@ -97,7 +97,7 @@ def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]
 
 def _build(config_dir: str | None, changes: dict, warm_start: str):
     from ..core.config.params import load_config
-    from ..core.flight.guidance import Replanner
+    from ..core.flight.replanner import Replanner
 
     cfg = load_config(config_dir or None)
     if changes:
@@ -179,7 +179,7 @@ class _Child:
 
 
 class SolverProcess:
-    """``plan(fault, previous)`` of :class:`~..core.flight.guidance.Replanner`, run in a child
+    """``plan(fault, previous)`` of :class:`~..core.flight.replanner.Replanner`, run in a child
     process, with a warm spare (``spare=True``) that replaces a lost, hung or abandoned child."""
 
     def __init__(self, config_dir: str | None, changes: dict, warm_start: str, wall_timeout: float, in_process: bool = False,

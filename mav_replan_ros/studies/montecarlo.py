@@ -30,7 +30,7 @@ from ..core.errors import InputError
 from ..core.flight.closed_loop import Scenario, run_scenario
 from ..core.flight.dispersions import Dispersion, dispersion_settings, draw_dispersion
 from ..core.flight.faults import random_fault
-from ..core.flight.guidance import Replanner
+from ..core.flight.replanner import Replanner
 from ..core.model.orbit import ORBIT_TYPES, orbit_state, reached
 from ..core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from ..runtime.threads import pin_threads
@@ -107,6 +107,8 @@ def flight_record(cfg: Config, index: int, res) -> dict:
         "final": {"r_m": [float(x) for x in r], "v_mps": [float(x) for x in v], "m_kg": float(m)} | {k: float(od[k]) for k in FINAL_ORBIT_KEYS},
         "reached": bool(reached(cfg, orbit_type, orbit)),
         "truth_at_detection": res.truth_at_detection,  # the true state at the first declaration (None without one)
+        "switch_deg": [float(x) for x in res.counters.get("switch_deg", [])],  # the thrust direction's step at each flown plan's start
+        "compute_s": float(np.sum(res.latencies_s)),  # the replans' compute time in the flight
     }
 
 
@@ -180,4 +182,14 @@ def summarise(flights: list[dict]) -> dict:
         "replans": {"mean": float(np.mean([f["replans"] for f in flights])) if flights else 0.0, "max": max((f["replans"] for f in flights), default=0)},
         "failed_replans": {"total": sum(f["failed_replans"] for f in flights), "flights": sum(f["failed_replans"] > 0 for f in flights)},
         "latency_ms": {"p50": float(np.median(p50)) if p50 else None, "max": max(mx, default=None)},
+        "switch_deg": _percentiles([x for f in flights for x in f.get("switch_deg", [])]),
+        "compute_s_per_flight": _percentiles([f["compute_s"] for f in flights if "compute_s" in f]),
     }
+
+
+def _percentiles(xs: list[float]) -> dict:
+    """p50, p99 and max of ``xs`` (None each when empty)."""
+    if not xs:
+        return {"p50": None, "p99": None, "max": None}
+    p50, p99 = np.percentile(xs, [50, 99])
+    return {"p50": float(p50), "p99": float(p99), "max": float(np.max(xs))}

@@ -246,6 +246,50 @@ class DispersionSettings:
 
 
 @schema
+class CadenceParams:
+    burn_s: float = key("burn_s", "s", gt=0)  # periodic replans in the burns
+    coast_s: float = key("coast_s", "s", gt=0)  # periodic replans in the coast
+    final_hold_s: float = key("final_hold_s", "s", ge=0)  # no replan this close to the planned burn end
+    ascent_margin_kg: float = key("ascent_margin_kg", "kg", ge=0)  # no replan in the last of stage-1 propellant
+
+
+@schema
+class FailureParams:
+    retry_s: float = key("retry_s", "s", gt=0)  # a failed replan is retried this soon
+    cold_after: int = key("cold_after", ge=1, le=100)  # failures in a row before the retries start cold
+    d_after_s: float = key("d_after_s", "s", gt=0)  # no verified replan this long after a fault estimate: D
+
+
+@schema
+class LookAheadParams:
+    margin_periodic: float = key("margin_periodic", gt=0)
+    margin_fault: float = key("margin_fault", gt=0)
+    prior_s: float = key("prior_s", "s", gt=0)  # compute seconds
+    window: int = key("window", ge=1, le=100)
+    fault_replan_iterations: int = key("fault_replan_iterations", ge=1, le=1000)
+    min_s: float = key("min_s", "s", ge=0)  # sim seconds
+    max_s: float = key("max_s", "s", gt=0)  # sim seconds
+
+
+@schema
+class EstimateParams:
+    settle_s: float = key("settle_s", "s", ge=0)
+    min_span_s: float = key("min_span_s", "s", gt=0)
+    reserve_sigma: float = key("reserve_sigma", ge=0, le=10)
+
+
+@schema
+class GuidanceParams:
+    """The guidance cycle (core.flight.cycle), the same in the ROS graph and the closed loop."""
+
+    cadence: CadenceParams = section("cadence")
+    failures: FailureParams = section("failures")
+    look_ahead: LookAheadParams = section("look_ahead")
+    upgrade_plane_share: float = key("decisions.upgrade_plane_share", gt=0, le=1)
+    estimate: EstimateParams = section("vehicle_estimate")
+
+
+@schema
 class Config:
     """Everything the core needs, one field per file of ``config/``; build with :func:`load_config`."""
 
@@ -257,6 +301,7 @@ class Config:
     cases: Mapping[int, FaultCase] = yaml_file("cases.yaml", compare=False)
     detector: DetectorSettings = yaml_file("detector.yaml")
     dispersions: DispersionSettings = yaml_file("dispersions.yaml")
+    guidance: GuidanceParams = yaml_file("guidance.yaml")
 
     def with_solver(self, **changes: Any) -> Config:
         """A copy with some solver fields replaced (e.g. ``max_iterations=1``)."""

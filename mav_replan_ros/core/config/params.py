@@ -9,6 +9,8 @@ from .declarations import (
     DetectorSettings,
     DispersionSettings,
     FaultCase,
+    GuidanceParams,
+    LookAheadParams,
     MarsParams,
     MissionParams,
     ReachedTolerances,
@@ -31,7 +33,7 @@ from .schema import DEG, KM, validate_mapping
 
 __all__ = [
     "DEG", "KM", "BaselineParams", "Classification", "Config", "DetectorSettings", "DispersionSettings", "FaultCase",
-    "MarsParams", "MissionParams", "ReachedTolerances", "SolverParams", "StageDispersion", "StageParams", "TargetOrbit",
+    "GuidanceParams", "LookAheadParams", "MarsParams", "MissionParams", "ReachedTolerances", "SolverParams", "StageDispersion", "StageParams", "TargetOrbit",
     "Tolerances", "TrustRegion", "VehicleParams", "VerificationParams", "default_config_dir", "load_config",
     "load_dispersion_settings", "read_yaml_mapping", "validate_mapping",
 ]

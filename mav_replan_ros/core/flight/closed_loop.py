@@ -1,12 +1,13 @@
-"""A whole flight without ROS: truth simulator, detector and guidance in one loop (issue 11).
+"""A whole flight without ROS: truth simulator, detector and guidance in one loop.
 
-The same pieces the ROS nodes wrap, stepped synchronously. A replan takes effect after its
-*measured* wall time, in sim seconds at real-time factor 1 (the plan is handed to the vehicle
-that much sim time after its navigation state was taken), unless ``Scenario.lead_s`` fixes the
-latency (deterministic runs). Guidance is either the cycle (``"closed"``,
-:class:`~.guidance.GuidanceCycle`) or the product before issue 11 (``"open"``: one replan on the
-first fault declaration, one refinement while stage 1 still burns, the stage-2 burn ended on the
-plan's clock). Used by the tests, the cadence study and the Monte Carlo.
+The same pieces the ROS nodes wrap, stepped synchronously. The guidance is the cycle
+(:class:`~.cycle.GuidanceCycle`, ``"closed"``), whose rules the ROS graph flies too; this loop only
+carries its requests to the in-process :class:`~.replanner.Replanner` and the answers back. A
+replan takes effect ``compute_scale`` x its *measured* compute time later, in sim seconds (the
+compute scale stands for a flight computer that many times slower than this one), unless
+``Scenario.lead_s`` fixes the latency (deterministic runs). ``"open"`` is the comparison guidance
+of :class:`OpenLoop`: one replan on the first fault declaration and one refinement, the stage-2
+burn ended on the plan's clock. Used by the tests, the cadence study and the Monte Carlo.
 """
 from __future__ import annotations
 
@@ -20,17 +21,13 @@ from ..errors import InputError
 from ..model.orbit import OrbitState
 from ..planning.nominal import load_nominal_phases
 from ..planning.plan import Plan
+from .cycle import GuidanceCycle, Outcome, Request
 from .detection import DetectorParams, FaultDetector, FaultEstimate
 from .dispersions import Dispersion, nav_error
 from .faults import FaultProfile
-from .guidance import (
-    CycleParams,
-    GuidanceCycle,
-    Replanner,
-    Request,
-    cutoff_energy,
-    predict_state,
-)
+from .latency import Solved, look_ahead
+from .prediction import predict_state
+from .replanner import Replanner
 from .simulation import ActivePlan, VehicleSim
 
 MAX_FLIGHT_S = 2000.0  # a flight that has not ended by then is stopped
@@ -46,8 +43,8 @@ class Scenario:
     fault: FaultProfile | None = None
     dispersion: Dispersion = field(default_factory=Dispersion.none)
     guidance: str = "closed"  # closed: the guidance cycle | open: one replan and one refinement
-    cadence_s: float | None = None  # the cycle's cadence in the burns (None: CycleParams' default)
-    cycle: CycleParams = field(default_factory=CycleParams)
+    cadence_s: float | None = None  # the cycle's cadence in the burns (None: guidance.yaml's)
+    compute_scale: float = 1.0  # a replan takes effect this many times its measured compute time later
     dt: float = 0.1  # simulator step in the burns [s] (at most the IMU period)
     coast_dt: float = 1.0  # simulator step in the coast [s] (no thrust, nothing to detect)
     imu_rate_hz: float = 50.0
@@ -66,8 +63,10 @@ class Scenario:
             return self.fault
         return FaultProfile(kind="step", stage=1, t_fail_s=float(self.t_fail), eta=float(self.eta))
 
-    def cycle_params(self) -> CycleParams:
-        return self.cycle if self.cadence_s is None else replace(self.cycle, cadence_s=self.cadence_s)
+    def guidance_params(self, cfg: Config):
+        """guidance.yaml's settings, with this scenario's cadence in the burns if it sets one."""
+        g = cfg.guidance
+        return g if self.cadence_s is None else replace(g, cadence=replace(g.cadence, burn_s=float(self.cadence_s)))
 
 
 @dataclass
@@ -86,14 +85,15 @@ class ScenarioResult:
     dispersion: Dispersion
     fault: FaultProfile | None
     estimates: list[FaultEstimate] = field(default_factory=list)  # every declaration
-    counters: dict = field(default_factory=dict)  # held downgrades, cold starts, failures [(t, reason)]
+    counters: dict = field(default_factory=dict)  # held downgrades, cold starts, failures [(t, reason)], switch steps [deg]
     truth_at_detection: dict | None = None  # the true state at the first declaration: {t_s, r_m, v_mps, m_kg, phase}
 
 
 class OpenLoop:
-    """Guidance before issue 11: a replan on the first fault declaration from the state predicted
-    ``lead`` ahead, one refinement ``refine_after_s`` later while stage 1 burns (warm-started from
-    the first), no periodic replans, the stage-2 burn ended on the plan's clock."""
+    """The comparison guidance: a replan on the first stage-1 fault declaration from the state
+    predicted ``lead`` ahead, one refinement ``refine_after_s`` later while stage 1 burns (warm from
+    the first), no periodic replans, the stage-2 burn ended on the plan's clock. Its look-ahead is
+    the cycle's rule for a fault replan (:func:`.latency.look_ahead`)."""
 
     def __init__(self, cfg: Config, phases, refine_after_s: float | None, fixed_latency_s: float | None):
         self.cfg, self.phases = cfg, phases
@@ -103,7 +103,9 @@ class OpenLoop:
         self.refine_at: float | None = None
         self.first = False
         self.decisions: list[dict] = []
+        self.solved: list[Solved] = []
         self.latencies_s: list[float] = []
+        self.switch_deg: list[float] = []
         self.replans = self.failed_replans = self.held = self.cold_starts = 0
         self.failures: list[tuple[float, str]] = []
 
@@ -112,12 +114,15 @@ class OpenLoop:
         if est.stage == 1:
             self.first, self.est = self.est is None, est
 
-    def request(self, t: float, r, v, m: float, phase: str) -> Request | None:
+    def on_imu(self, *sample) -> None:
+        """The open loop learns nothing of the vehicle."""
+
+    def request(self, t: float, r, v, m: float, phase: str, rate: float = 1.0) -> Request | None:
         refine = self.refine_at is not None and t >= self.refine_at and phase == "ascent"
         if self.est is None or not (self.first or refine):
             return None
         self.first, self.refine_at = False, None
-        lead = self.fixed if self.fixed is not None else (CycleParams.latency_margin * self.latencies_s[-1] if self.latencies_s else CycleParams.look_ahead_s)
+        lead = self.fixed if self.fixed is not None else look_ahead(self.cfg.guidance.look_ahead, self.solved, True, rate)
         ascent = next(p for p in self.phases if p.name == "ascent")
         try:
             fs = predict_state(self.cfg, t, r, v, m, self.est.eta, self.est.fault_time, ascent, lead)
@@ -128,40 +133,38 @@ class OpenLoop:
             return None
         return Request(t, fs, self.plan if refine else None, not refine, lead)
 
-    def receive(self, req: Request, plan: Plan | None, latency_s: float, reason: str = "") -> bool:
-        self.latencies_s.append(latency_s)
+    def receive(self, req: Request, plan: Plan | None, t_s: float, compute_s: float, reason: str = "") -> Outcome:
+        self.latencies_s.append(compute_s)
+        if plan is not None:
+            self.solved.append(Solved.of(plan, compute_s, True))
         if req.previous is None and self.refine_after_s:
             self.refine_at = req.t_s + self.refine_after_s
         if plan is None or not plan.verified:
             self.failed_replans += 1
-            self.failures.append((req.t_s + latency_s, reason or "plan not verified"))
-            return False
+            self.failures.append((t_s, reason or "plan not verified"))
+            return Outcome(req, plan, failure=reason or "plan not verified")
         self.replans += 1
         self.plan, self.phases = plan, list(plan.phases)
-        self.decisions.append({"t_s": req.t_s + latency_s, "orbit_type": plan.orbit_type, "reason": "open-loop replan" if req.previous is None else "open-loop refinement"})
-        return True
+        d = {"t_s": t_s, "orbit_type": plan.orbit_type, "reason": "open-loop replan" if req.previous is None else "open-loop refinement"}
+        self.decisions.append(d)
+        return Outcome(req, plan, flown=True, decisions=(d,))
 
     def cutoff(self, plan: Plan | None) -> float | None:
         return None
-
-
-class ClosedLoop(GuidanceCycle):
-    """The guidance cycle with the energy cut-off on every plan it flies."""
-
-    def cutoff(self, plan: Plan | None) -> float | None:
-        return cutoff_energy(self.cfg, plan)
 
 
 def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) -> ScenarioResult:
     """Fly ``sc`` from the pad to cut-off (or impact, or ``MAX_FLIGHT_S``)."""
     if sc.guidance not in ("closed", "open"):
         raise InputError(f"guidance is 'closed' or 'open', got {sc.guidance!r}")
+    if not (np.isfinite(sc.compute_scale) and sc.compute_scale > 0.0):
+        raise InputError(f"the compute scale must be a number > 0, got {sc.compute_scale!r}")
     rng = np.random.default_rng(sc.seed)
     fault = sc.fault_profile()
     nominal = load_nominal_phases(cfg.mars.g0)
-    guide: ClosedLoop | OpenLoop
+    guide: GuidanceCycle | OpenLoop
     if sc.guidance == "closed":
-        guide = ClosedLoop(cfg, list(nominal), sc.cycle_params(), sc.lead_s)
+        guide = GuidanceCycle(cfg, list(nominal), sc.guidance_params(cfg), sc.lead_s)
     else:
         guide = OpenLoop(cfg, list(nominal), sc.refine_after_s, sc.lead_s)
     sim = VehicleSim.at_launch(cfg, ActivePlan(0, nominal, cutoff_energy=guide.cutoff(None)), dispersion=sc.dispersion, fault=fault,
@@ -176,13 +179,14 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
 class _Flight:
     """The loop of one flight: step the truth, sample the IMU, run the guidance, hand plans over."""
 
-    def __init__(self, cfg: Config, sc: Scenario, sim: VehicleSim, det: FaultDetector, guide: ClosedLoop | OpenLoop, rp: Replanner, rng):
+    def __init__(self, cfg: Config, sc: Scenario, sim: VehicleSim, det: FaultDetector, guide: GuidanceCycle | OpenLoop, rp: Replanner, rng):
         self.cfg, self.sc, self.sim, self.det, self.guide, self.rp, self.rng = cfg, sc, sim, det, guide, rp, rng
         disp = sc.dispersion
         self.period = 1.0 / sc.imu_rate_hz
         noise = disp.imu_noise_mps2 if disp.imu_noise_mps2 > 0.0 else sc.imu_noise
         self.imu = replace(disp, imu_noise_mps2=noise, imu_bias_mps2=tuple(np.asarray(disp.imu_bias_mps2, float) + sc.imu_bias))
         self.nav_rng = np.random.default_rng([sc.seed, 1])  # its own stream: the IMU's is the seed's alone
+        self.imu_nav_rng = np.random.default_rng([sc.seed, 2])  # the navigation states that go with the IMU samples
         self.next_imu = 0.0
         self.busy: tuple[float, ActivePlan | None] | None = None  # (when the replan in work lands, its plan)
         self.plans: list[Plan] = []
@@ -224,25 +228,33 @@ class _Flight:
                                            "m_kg": float(sim.m), "phase": sim.phase}
             self.estimates.append(e)
             self.guide.on_estimate(e)
+        r, v, m = self._navigation(self.imu_nav_rng)
+        self.guide.on_imu(sim.t, f, r, v, m, sim.phase)
+
+    def _navigation(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
+        """The navigation state now: the truth with this flight's navigation error."""
+        dr, dv, dm = nav_error(self.sc.dispersion, rng)
+        return self.sim.r + dr, self.sim.v + dv, self.sim.m + dm
 
     def _guide(self) -> None:
-        sim = self.sim
-        dr, dv, dm = nav_error(self.sc.dispersion, self.nav_rng)
-        req = self.guide.request(sim.t, sim.r + dr, sim.v + dv, sim.m + dm, sim.phase)
-        if req is None:
-            return
+        sim, sc = self.sim, self.sc
+        r, v, m = self._navigation(self.nav_rng)
+        req = self.guide.request(sim.t, r, v, m, sim.phase, sc.compute_scale)
+        if not isinstance(req, Request):
+            return  # nothing due, or the call itself failed a replan or decided (the cycle keeps it)
         t0 = time.perf_counter()
         try:
             plan, reason = self.rp.plan(req.fault, req.previous), ""
         except (InputError, RuntimeError, ValueError) as exc:
             plan, reason = None, f"cannot plan: {exc}"
-        latency = self.sc.lead_s if self.sc.lead_s is not None else time.perf_counter() - t0
-        flown = self.guide.receive(req, plan, latency, reason)
+        compute = time.perf_counter() - t0
+        t_answer = req.t_s + (sc.lead_s if sc.lead_s is not None else sc.compute_scale * compute)
+        out = self.guide.receive(req, plan, t_answer, compute, reason)
         active = None
-        if flown and plan is not None:
+        if out.flown and plan is not None:
             self.plans.append(plan)
             active = ActivePlan(len(self.plans), plan.phases, cutoff_energy=self.guide.cutoff(plan))
-        self.busy = (req.t_s + latency, active)
+        self.busy = (t_answer, active)
 
     def _record(self) -> None:
         sim, h = self.sim, self.hist
@@ -254,7 +266,7 @@ class _Flight:
 
     def result(self, fault: FaultProfile | None) -> ScenarioResult:
         sim, g = self.sim, self.guide
-        counters = {"held": g.held, "cold_starts": g.cold_starts, "failures": list(g.failures)}
+        counters = {"held": g.held, "cold_starts": g.cold_starts, "failures": list(g.failures), "switch_deg": list(g.switch_deg)}
         return ScenarioResult(
             detection=self.estimates[0] if self.estimates else None,
             plans=self.plans,

@@ -7,7 +7,9 @@ cannot be a plan for this vehicle now:
   or their times are not finite, increasing and contiguous;
 - a thrust direction is not a unit vector (| |u| - 1 | <= ``UNIT_TOL`` at every node);
 - a burn's thrust or specific impulse is not the stage's (stage 1 at eta T1 with 0 < eta <= 1,
-  stage 2 at its rated thrust or a drop of it), or a burn lasts longer than the stage's propellant;
+  stage 2 at its rated thrust or a drop of it; stage 2 within ``STAGE2_KNOWN_TOL`` of vehicle.yaml's,
+  since its plans fly the engine as the vehicle estimate knows it), or a burn lasts longer than
+  the stage's propellant;
 - it does not start near the vehicle: its initial state differs from the current state carried
   to the plan's start by more than the tolerances below (they grow with the time gap, since the
   replanner predicts ahead; the look-ahead is seconds).
@@ -23,11 +25,12 @@ import numpy as np
 
 from ..config.params import Config
 from ..model.phases import FLIGHT_PHASES
-from ..model.propulsion import mass_flow, stage1_mass_flow
+from ..model.propulsion import mass_flow, specific_impulse, stage1_mass_flow
 from ..planning.reintegration import BurnPhase
 
 UNIT_TOL = 1e-3  # |u| - 1 at any node (the solver's own is 4.5e-5)
-REL_TOL = 1e-6  # thrust and Isp against the vehicle's
+REL_TOL = 1e-6  # stage 1's thrust and Isp against the vehicle's
+STAGE2_KNOWN_TOL = 0.2  # stage 2's: the vehicle estimate's bounds (vehicle_estimate.VehicleEstimator.knowledge)
 MAX_GAP_S = 120.0  # a plan may start at most this far from now
 POSITION_TOL_M = 2000.0  # + POSITION_TOL_PER_S2 dt^2: the state carried ahead on a straight line
 POSITION_TOL_PER_S2 = 30.0  # ~ half of the largest thrust acceleration
@@ -45,6 +48,14 @@ def refusal(cfg: Config, phases: Sequence[BurnPhase], initial: tuple[float, np.n
         if check is not None:
             return check
     return None
+
+
+def plan_refusal(cfg: Config, plan) -> str:
+    """Why the vehicle would refuse ``plan`` (a :class:`~..planning.plan.Plan`) judged at the plan's
+    own start, or '': what the replanner checks before it sends a plan."""
+    f = plan.fault
+    start = (f.t, f.r, f.v, f.m)
+    return refusal(cfg, plan.phases, start, start) or ""
 
 
 def _structure(phases: Sequence[BurnPhase]) -> str | None:
@@ -77,10 +88,11 @@ def _engines(cfg: Config, phases: Sequence[BurnPhase]) -> str | None:
                 return "the coast has thrust"
             continue
         stage = veh.stage1 if p.name == "ascent" else veh.stage2
-        if not (0.0 < p.thrust <= stage.thrust * (1.0 + REL_TOL)):
-            return f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust:g} N)"
-        if not math.isclose(p.mdot, mass_flow(p.thrust, stage.isp, g0), rel_tol=REL_TOL):
-            return f"phase {p.name}: specific impulse is not the stage's {stage.isp:g} s"
+        tol = REL_TOL if p.name == "ascent" else STAGE2_KNOWN_TOL
+        if not (0.0 < p.thrust <= stage.thrust * (1.0 + tol)):
+            return f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust * (1.0 + tol):g} N)"
+        if not math.isclose(p.mdot, mass_flow(p.thrust, stage.isp, g0), rel_tol=tol):
+            return f"phase {p.name}: specific impulse {specific_impulse(p.thrust, p.mdot, g0):g} s is not the stage's {stage.isp:g} s"
         if p.mdot > 0.0 and p.tf - p.t0 > stage.propellant / p.mdot + BURN_MARGIN_S:
             return f"phase {p.name}: a {p.tf - p.t0:.1f} s burn exceeds the stage's propellant"
     return None

@@ -9,7 +9,8 @@ Section II-A, and flies the phases still ahead of it:
 - in the coast: the coast until t2f (free, from now on), the drop, then the stage-2 burn;
 - in the stage-2 burn ("orbit"): the rest of that burn, from the current mass, until t3f (free).
 
-Stage 2 burns at eta2 T2 (eta2 = 1 unless a stage-2 fault is in force). A thrust fraction below
+Stage 2 burns at eta2 T2 (eta2 = 1 unless a stage-2 fault is in force), with T2 and its Isp as the
+guidance knows them (:class:`StageKnowledge`). A thrust fraction below
 ``eta_floor`` (solver.yaml) on a stage still to burn is no thrust: there is nothing to plan with.
 """
 from __future__ import annotations
@@ -30,13 +31,25 @@ PHASE_STRUCTURES: dict[str, tuple[str, ...]] = {p: remaining_from(p) for p in FL
 
 
 @dataclass(frozen=True)
+class StageKnowledge:
+    """What the guidance knows of stage 2 beyond vehicle.yaml (:mod:`..flight.vehicle_estimate`):
+    its rated thrust and specific impulse as factors on the configured ones, and the propellant
+    the plan leaves unburnt [kg] (it raises the final-mass floor of eq. 13). The default is
+    vehicle.yaml's stage 2 with no reserve."""
+
+    thrust_scale: float = 1.0
+    isp_scale: float = 1.0
+    reserve_kg: float = 0.0
+
+
+@dataclass(frozen=True)
 class FaultState:
     """Vehicle state at the start of a replan (SI, MCI) and the fault it suffers.
 
     t: time since launch [s]; r [m], v [m/s] (3,); m [kg]; eta: remaining stage-1 thrust
     fraction in force from t on; t_fail: when the fault happened (<= t); phase: the flight phase
     the state is in ("ascent": stage 1 burning, "coast", "orbit": stage 2 burning); eta2: the
-    stage-2 thrust fraction in force.
+    stage-2 thrust fraction in force; stage2: what is known of stage 2 (:class:`StageKnowledge`).
     """
 
     t: float
@@ -47,6 +60,7 @@ class FaultState:
     t_fail: float
     phase: str = "ascent"
     eta2: float = 1.0
+    stage2: StageKnowledge = StageKnowledge()
 
     def as_dict(self) -> dict:
         return {"t_s": self.t, "r_m": list(map(float, self.r)), "v_mps": list(map(float, self.v)), "m_kg": self.m, "phase": self.phase}
@@ -77,6 +91,11 @@ def _validate_numbers(cfg: Config, fs: FaultState) -> None:
             raise InputError(f"{name} must have 3 components, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise InputError(f"{name} has non-finite components: {arr.tolist()}")
+    k = fs.stage2
+    for name, val, lo, hi in (("stage-2 thrust scale", k.thrust_scale, 0.5, 1.5), ("stage-2 Isp scale", k.isp_scale, 0.8, 1.2),
+                              ("propellant reserve", k.reserve_kg, 0.0, 10.0)):
+        if not (math.isfinite(val) and lo <= val <= hi):
+            raise InputError(f"{name} must be in [{lo:g}, {hi:g}], got {val!r}")
     for name, val in (("time", fs.t), ("fault time", fs.t_fail), ("mass", fs.m)):
         if not math.isfinite(val):
             raise InputError(f"{name} must be finite, got {val!r}")
@@ -165,8 +184,9 @@ class PhaseSetup:
         phases = PHASE_STRUCTURES[fault.phase]
         thrust1_si = fault.eta * s1.thrust if "ascent" in phases else 0.0
         mdot1_si = mass_flow(thrust1_si, s1.isp, g0)
-        thrust3_si = fault.eta2 * s2.thrust
-        mdot3_si = mass_flow(thrust3_si, s2.isp, g0)
+        known = fault.stage2
+        thrust3_si = fault.eta2 * s2.thrust * known.thrust_scale
+        mdot3_si = mass_flow(thrust3_si, s2.isp * known.isp_scale, g0)
         t1_si = stage1_burn_time(cfg, fault.m - veh.stage1_burnout_mass, fault.eta) if mdot1_si > 0.0 else 0.0
         m30 = stage2_ignition_mass(cfg, fault)
         return cls(
@@ -186,7 +206,7 @@ class PhaseSetup:
             thrust3_n=thrust3_si,
             mdot3_kg_s=mdot3_si,
             m30=m30 / sc.mass,
-            burn_max=(max(m30 - veh.final_mass_floor - cfg.solver.propellant_reserve, 0.0) / mdot3_si) / sc.time,
+            burn_max=(max(m30 - veh.final_mass_floor - cfg.solver.propellant_reserve - known.reserve_kg, 0.0) / mdot3_si) / sc.time,
             a_star=cfg.mission.target.radius / sc.length,
             v_star=math.sqrt(cfg.mars.mu / cfg.mission.target.radius) / sc.speed,
             normal=cfg.mission.target.normal,

@@ -19,7 +19,7 @@ def replan_check(path, config_dir=None, warm_start: str = "neighbour") -> list[d
     ``warm_start``); compare the orbit type with the recorded plan's. The decision in force is not
     the measure: the guidance cycle may keep a decision that a single plan does not show."""
     from ...core.config.params import load_config
-    from ...core.flight.guidance import Replanner
+    from ...core.flight.replanner import Replanner
     from ...core.planning.warmstart import make_warm_start
     from ...core.scp.problem import PHASE_STRUCTURES
     from ..conversions import fault_state_from_msg, plan_from_msg

@@ -24,7 +24,6 @@ from ...core.config.params import (
 from ...core.config.schema import key, schema, validate_mapping
 from ...core.errors import InputError
 from ...core.flight.faults import KINDS, FaultProfile
-from ...core.flight.guidance import CycleParams
 from ...core.planning.warmstart import WARM_STARTS
 
 SCENARIO_DIR = default_config_dir() / "scenarios"
@@ -66,7 +65,7 @@ class GraphScenario:
     drag_scale: float = key("drag_scale", ge=0.0, le=10.0, default=1.0)
     dispersions: str = key("dispersions", default="none")  # none | default | a dispersions YAML file
     lead_s: float = key("lead_s", "s", ge=0.0, le=60.0, default=2.0)
-    cadence_s: float = key("cadence_s", "s", gt=0.0, le=1000.0, default=CycleParams.cadence_s)  # the guidance cycle's replans in the burns
+    cadence_s: float = key("cadence_s", "s", ge=0.0, le=1000.0, default=0.0)  # the guidance cycle's replans in the burns (0: guidance.yaml's)
     warm_start: str = key("warm_start", choices=WARM_STARTS, default="neighbour")
     max_wall_s: float = key("max_wall_s", "s", gt=0.0, le=86400.0, default=180.0)
     # a short scenario: end once the decision is out and flown ~2 s

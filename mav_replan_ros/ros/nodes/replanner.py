@@ -1,12 +1,14 @@
-"""Replanner node: the guidance cycle (core/flight/guidance.py) on the graph.
+"""Replanner node: the guidance cycle (core/flight/cycle.py) on the graph.
 
 It plans from /mav/nav_state (the navigation state), takes fault estimates from /mav/fault, and
 publishes every plan it flies on /mav/plan (signed, with its stage-2 cut-off energy), every
 decision change on /mav/decision (latched; the first is the nominal ascent's A) with its reason,
-and counters on /diagnostics. The cycle's rules (cadence in every phase, final hold, decision
-revision, failures) are the cycle's; the retry policy (a failed, lost or hung solve retried from
-the newest state, cold after ``max_failures``, a fault estimate superseding the solve in progress,
-a warm spare child) is :mod:`...runtime.replan_loop`'s, whose docstring states it and its limits.
+and counters on /diagnostics. Every rule of the cycle (cadence in every phase, look-ahead, final
+hold, decisions, retries, the cold-start fallback, D after no verified plan) is the cycle's, the
+same the ROS-free closed loop flies; :mod:`...runtime.replan_loop` carries its requests to the
+solver process (a lost or hung solve is an answer without a plan; a fault estimate supersedes the
+solve in progress; a warm spare child). /mav/imu feeds the cycle's vehicle estimate
+(core/flight/vehicle_estimate.py) with the latest navigation state.
 
 The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz timer collects the
 answer and submits the next replan, and no callback ever waits for a solve.
@@ -29,12 +31,10 @@ at the measured sim rate (at least ``stale_after_s`` of sim time): what it must 
 jitter of two streams' delivery through the executors, which is wall time (measured at rtf 20 on
 2 cores: up to 0.4 s, 8 s of sim).
 
-Look-ahead: each replan starts at the state predicted ``look_ahead()`` sim seconds after its
-navigation state, a margin x the measured sim rate x the expected solve time (at least ``lead_s``, at
-most half the simulator's plan-start window), so that it is ready before it starts whatever the
-real-time factor; a plan that still arrives late is joined at the current time by the simulator.
-The expected solve time is :func:`~...core.flight.guidance.expected_latency`'s, per kind: periodic
-replans and replans on a new fault estimate are measured apart.
+Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate (sim seconds per wall
+second), at least ``lead_s``, with ``expected_solve_s`` as the prior solve time; a plan that still
+arrives late is joined at the current time by the simulator. ``lead_s``, ``expected_solve_s``,
+``cadence_s`` (0: guidance.yaml's) and ``stale_after_s`` are read at configure.
 """
 from __future__ import annotations
 
@@ -48,18 +48,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 
 from ...core.config.params import load_config
+from ...core.flight.cycle import GuidanceCycle, Outcome
 from ...core.flight.detection import FaultEstimate, sample_problem
-from ...core.flight.guidance import (
-    LOOK_AHEAD_MARGIN,
-    CycleParams,
-    Solved,
-    expected_latency,
-)
+from ...core.flight.latency import expected_compute
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
 from ...core.planning.plan import TIMING_SPLIT, Plan
 from ...core.scp.problem import FaultState
-from ...runtime.replan_loop import GraphCycle, NavState, Outcome, ReplanLoop
+from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
@@ -101,27 +97,21 @@ class ReplannerNode(ManagedNode):
         start = float(g("solver_start_s"))
         solver = SolverProcess(g("config_dir") or None, changes, str(g("warm_start")), solve_deadline(self.cfg.solver.time_budget),
                                in_process=not bool(g("solver_process")), wait_ready_s=start, start_timeout_s=start)  # ready before this node subscribes
-        cycle = GraphCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), CycleParams(cadence_s=float(g("cadence_s"))))
+        self.stale_after = float(g("stale_after_s"))
+        cycle = GuidanceCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), self._guidance(float(g("lead_s")), float(g("expected_solve_s")), float(g("cadence_s"))))
         self.solver = solver
         self.loop = ReplanLoop(cycle, solver)
-        self._take_timing()
-        if not getattr(self, "_timing_watched", False):
-            self.add_post_set_parameters_callback(lambda params: self._take_timing())  # they may change in flight
-            self._timing_watched = True
         self.sim_rate: float | None = None
         self._ref: tuple[float, float] | None = None  # (wall, sim) of the sim-rate window's start
         self.clock_s: float | None = None  # the node's sim clock: the newest /clock [s]
         self.latest: NavState | None = None
         self._refused: float | None = None  # stamp of the last state refused as stale
-        self._failures_reported = 0
         self._last_fault_t = -np.inf
         self.plan: Plan | None = None
         self.plan_from_t = float("nan")
         self.plan_id = 0
         self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
-        self.latencies: list[float] = []  # wall seconds of the solves that answered
-        self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # their plans' latency split (plan contract ``timing``), the warm-up's too
-        self.solved: list[Solved] = []  # the same, with their iterations and kind (the look-ahead's rule)
+        self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
         self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
@@ -133,6 +123,7 @@ class ReplannerNode(ManagedNode):
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=self.group)
+        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.TOPICS[T.IMU][2], callback_group=self.group)
         self.action = ReplanAction(self)  # /mav/replan, on the cycle's group and solver
         if bool(g("warm_up")):
             self._warm_up()
@@ -149,10 +140,10 @@ class ReplannerNode(ManagedNode):
             self.get_logger().warning(f"warm-up solve failed ({type(exc).__name__}: {exc}); the look-ahead keeps its prior")
             return
         latency = time.perf_counter() - t0
-        self.solved.append(Solved.of(plan, latency, urgent=True))
+        self.loop.cycle.prime(plan, latency)
         self.splits.append(plan.extra.get("timing", {}))
         self.get_logger().info(f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
-                               f"a fault replan is now expected to take {expected_latency(self.solved, True, self.expected_solve_s):.3f} s")
+                               f"a fault replan is now expected to take {expected_compute(self.loop.cycle.params.look_ahead, self.loop.cycle.solved, True):.3f} s")
 
     def start(self) -> None:
         """Activate: the nominal decision (once), the cycle's timer, the liveliness heartbeat."""
@@ -168,12 +159,13 @@ class ReplannerNode(ManagedNode):
     def release(self) -> None:
         self.solver.close()
 
-    def _take_timing(self) -> None:
-        """The parameters read on every use (node_parameters.REPLANNER: not read-only)."""
-        g = lambda k: float(self.get_parameter(k).value)
-        self.lead, self.expected_solve_s, self.stale_after = g("lead_s"), g("expected_solve_s"), g("stale_after_s")
-        if hasattr(self, "loop"):
-            self.loop.cycle.params = replace(self.loop.cycle.params, cadence_s=g("cadence_s"))
+    def _guidance(self, lead_s: float, expected_solve_s: float, cadence_s: float):
+        """guidance.yaml's settings with this node's: the shortest look-ahead, the prior solve time,
+        the cadence in the burns (0: the file's), and the longest look-ahead at most half the
+        simulator's plan-start window (it refuses a plan that starts further ahead)."""
+        g = self.cfg.guidance
+        la = replace(g.look_ahead, min_s=lead_s, prior_s=expected_solve_s, max_s=min(g.look_ahead.max_s, 0.5 * MAX_GAP_S))
+        return replace(g, look_ahead=la, cadence=replace(g.cadence, burn_s=cadence_s) if cadence_s > 0.0 else g.cadence)
 
     # -- inputs
     def on_clock(self, msg) -> None:
@@ -196,6 +188,16 @@ class ReplannerNode(ManagedNode):
             return
         self._measure_rate(t)
         self.latest = NavState(t, r, v, float(msg.mass_kg), msg.phase)
+
+    def on_imu(self, msg) -> None:
+        """An IMU sample, with the latest navigation state, for the cycle's vehicle estimate."""
+        nav = self.latest
+        t = cv.time_s(msg.header.stamp)
+        a = msg.linear_acceleration
+        f = np.array([a.x, a.y, a.z], float)
+        if nav is None or not np.all(np.isfinite(f)) or abs(t - nav.t) > 1.0:
+            return
+        self.loop.cycle.on_imu(t, f, nav.r, nav.v, nav.m, nav.phase)
 
     def _measure_rate(self, t: float) -> None:
         # sim seconds per wall second over windows of >= 0.5 s wall (samples come in bursts): the
@@ -243,13 +245,6 @@ class ReplannerNode(ManagedNode):
         self._diag(1, why)
 
     # -- the cycle
-    def look_ahead(self, urgent: bool) -> float:
-        """lead_s, or ``LOOK_AHEAD_MARGIN`` x (sim rate) x (expected solve wall time of a replan of
-        this kind) when that is longer; at most half the simulator's ``MAX_GAP_S`` (it refuses a
-        plan that starts further ahead)."""
-        expected = expected_latency(self.solved, urgent, self.expected_solve_s)
-        return min(max(self.lead, LOOK_AHEAD_MARGIN[urgent] * (self.sim_rate or 1.0) * expected), 0.5 * MAX_GAP_S)
-
     def stale_limit(self) -> float:
         """The staleness limit [s of sim time]: ``stale_after_s`` x the sim rate (at least 1)."""
         return self.stale_after * max(self.sim_rate or 1.0, 1.0)
@@ -276,10 +271,9 @@ class ReplannerNode(ManagedNode):
         if self.action.goal_pending:
             return  # the Replan action holds (or waits for) the solver
         if not self.loop.busy and self.latest is not None and self._fresh(self.latest):
-            self.loop.submit(self.latest, self.look_ahead(self.loop.cycle.urgent))
-        if self.loop.counters["failed"] > self._failures_reported:
-            self._failures_reported = self.loop.counters["failed"]
-            self._diag(2, f"replan failed: {self.loop.cycle.failures[-1][1]}; plan {self.plan_id} stays in force, retried from the newest state")
+            step = self.loop.submit(self.latest, max(self.sim_rate or 1.0, 1e-3))
+            if isinstance(step, Outcome):
+                self._publish(step)
 
     def _fresh(self, nav: NavState) -> bool:
         """Whether a replan may start from ``nav``; a refusal is reported once per state."""
@@ -296,16 +290,17 @@ class ReplannerNode(ManagedNode):
         return False
 
     def _publish(self, out: Outcome) -> None:
+        """What a call of the cycle did, as messages: a failure, a held replan, a flown plan, decisions."""
         if out.plan is not None:
-            self.latencies.append(out.latency_s)
-            self.solved.append(Solved.of(out.plan, out.latency_s, out.request.urgent))
             self.splits.append(out.plan.extra.get("timing", {}))
         cyc = self.loop.cycle
         plan = out.plan
-        if out.failure or plan is None:
-            return  # reported by tick
+        if out.failure:
+            self._diag(2, f"replan failed: {out.failure}; plan {self.plan_id} stays in force, retried from the newest state")
         if not out.flown:
-            self._diag(1, f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: held until the next replan confirms it")
+            self._publish_decisions(out.decisions, None)
+            if out.held and plan is not None:
+                self._diag(1, f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: held until the next replan confirms it")
             return
         self.plan_id += 1
         self.plan = plan
@@ -313,19 +308,22 @@ class ReplannerNode(ManagedNode):
         now = self.clock_s if self.clock_s is not None else out.request.t_s
         self.pub_plan.publish(sign(cv.plan_msg(plan, self.plan_id, now, out.cutoff_energy), self.plan_key, self.get_fully_qualified_name()))
         self.counters["published"] += 1
-        for d in out.decisions:
-            self.pub_dec.publish(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan))
-            self.counters["decisions"] += 1
-            self.get_logger().info(f"decision {d['orbit_type']} at {d['t_s']:.2f} s: {d['reason']}")
+        self._publish_decisions(out.decisions, plan)
         fs = plan.fault
         self.get_logger().info(f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, {plan.solve_time:.3f} s, starts at {fs.t:.2f} s "
                                f"(planned at {out.request.t_s:.2f} s, look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})")
         self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type}; decided {cyc.decided})")
 
+    def _publish_decisions(self, decisions: tuple[dict, ...], plan: Plan | None) -> None:
+        for d in decisions:
+            self.pub_dec.publish(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan))
+            self.counters["decisions"] += 1
+            self.get_logger().info(f"decision {d['orbit_type']} at {d['t_s']:.2f} s: {d['reason']}")
+
     def diagnostic_values(self) -> dict:
         """Every counter, the latency percentiles and the decision, as published on /diagnostics."""
         cyc, solver = self.loop.cycle, self.solver
-        p50, p99 = np.percentile(self.latencies, [50, 99]) if self.latencies else (np.nan, np.nan)
+        p50, p99 = np.percentile(cyc.latencies_s, [50, 99]) if cyc.latencies_s else (np.nan, np.nan)
         vals: dict[str, object] = {**self.counters, **{f"solves_{k}": v for k, v in self.loop.counters.items()}}
         vals |= {"replans": cyc.replans, "failed_replans": cyc.failed_replans, "cold_starts": cyc.cold_starts, "held": cyc.held,
                  "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,

@@ -33,7 +33,7 @@ from ...core.flight.dispersions import (
     nav_error,
 )
 from ...core.flight.faults import FaultProfile
-from ...core.flight.guidance import cutoff_energy
+from ...core.flight.decision_rules import cutoff_energy
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.planning.nominal import load_nominal_phases

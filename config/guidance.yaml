@@ -1,0 +1,29 @@
+# The guidance cycle (core/flight/cycle.py): when the replanner replans, from which state, what it
+# flies and what it decides; the same rules in the ROS graph and the ROS-free closed loop.
+# Schema: GuidanceParams in mav_replan_ros/core/config/declarations.py (types, units, bounds; unknown keys are refused).
+cadence:
+  burn_s: 20.0              # periodic replans in the stage-1 and stage-2 burns (benchmarks/cadence_study.py)
+  coast_s: 150.0            # periodic replans in the coast: nothing but drag and navigation error acts there
+  final_hold_s: 15.0        # no replan starts this close to the planned orbit-burn end; the energy cut-off ends the burn
+  ascent_margin_kg: 0.5     # no replan starts in the last this much of stage-1 propellant (it waits for the coast)
+failures:
+  retry_s: 1.0              # a failed replan (no plan, not verified, refused by the vehicle, lost) is retried this soon
+  cold_after: 3             # failed replans in a row after which the retries start cold
+  d_after_s: 30.0           # after a fault estimate, this long without a verified replan decides D
+look_ahead:
+  # a replan starts from the state predicted margin x (sim seconds per compute second) x (expected
+  # compute time) ahead; periodic replans and replans on a new fault estimate are measured apart
+  margin_periodic: 2.5
+  margin_fault: 1.2
+  prior_s: 0.6              # the expected compute time of a replan before one was measured [s of compute]
+  window: 5                 # the recent replans of each kind the expectation takes the largest of
+  fault_replan_iterations: 30  # a fault replan is expected to take this many SCP iterations (warm from a plan made for the thrust no longer there: 15-33 measured, 60 for case 3's rescue)
+  min_s: 0.0                # the shortest look-ahead [s of sim time]
+  max_s: 60.0               # the longest: half the vehicle's plan-start window (plan_acceptance.MAX_GAP_S)
+decisions:
+  upgrade_plane_share: 0.5  # an A plan counts as A for moving a decision up only with its plane within this share of mission.yaml's plane tolerance
+vehicle_estimate:
+  # the stage-2 estimate from the IMU's specific force (core/flight/vehicle_estimate.py)
+  settle_s: 2.0             # samples this soon after ignition or a stage-2 fault declaration are not fitted
+  min_span_s: 5.0           # the fit is used once it spans this much burn
+  reserve_sigma: 1.0        # the propellant reserve is this many sigma of the remaining burn's propellant uncertainty
