@@ -176,6 +176,21 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
     return flight.result(fault)
 
 
+def solve_in_process(guide, rp, req: Request, compute_scale: float = 1.0, lead_s: float | None = None,
+                     clock=time.perf_counter) -> tuple[Outcome, float]:
+    """Solve ``req`` with ``rp`` here and hand the answer to ``guide``: (its outcome, the sim time
+    the answer takes effect: the request's state time plus ``lead_s``, or ``compute_scale`` x the
+    measured compute time)."""
+    t0 = clock()
+    try:
+        plan, reason = rp.plan(req.fault, req.previous), ""
+    except (InputError, RuntimeError, ValueError) as exc:
+        plan, reason = None, f"cannot plan: {type(exc).__name__}: {exc}"
+    compute = clock() - t0
+    t_answer = req.t_s + (lead_s if lead_s is not None else compute_scale * compute)
+    return guide.receive(req, plan, t_answer, compute, reason), t_answer
+
+
 class _Flight:
     """The loop of one flight: step the truth, sample the IMU, run the guidance, hand plans over."""
 
@@ -242,14 +257,8 @@ class _Flight:
         req = self.guide.request(sim.t, r, v, m, sim.phase, sc.compute_scale)
         if not isinstance(req, Request):
             return  # nothing due, or the call itself failed a replan or decided (the cycle keeps it)
-        t0 = time.perf_counter()
-        try:
-            plan, reason = self.rp.plan(req.fault, req.previous), ""
-        except (InputError, RuntimeError, ValueError) as exc:
-            plan, reason = None, f"cannot plan: {exc}"
-        compute = time.perf_counter() - t0
-        t_answer = req.t_s + (sc.lead_s if sc.lead_s is not None else sc.compute_scale * compute)
-        out = self.guide.receive(req, plan, t_answer, compute, reason)
+        out, t_answer = solve_in_process(self.guide, self.rp, req, sc.compute_scale, sc.lead_s)
+        plan = out.plan
         active = None
         if out.flown and plan is not None:
             self.plans.append(plan)
