@@ -26,7 +26,8 @@ from mav_replan_ros.studies.montecarlo_figures import (
     reached_limits,
 )
 
-FLIGHT_KEYS = {"index", "fault", "dispersion", "decisions", "orbit_type", "replans", "failed_replans", "failures", "latency_ms", "final", "reached"}
+FLIGHT_KEYS = {"index", "fault", "dispersion", "decisions", "orbit_type", "replans", "failed_replans", "failures", "latency_ms", "final", "reached",
+               "truth_at_detection"}
 FINAL_KEYS = {"r_m", "v_mps", "m_kg", "altitude_km", "perigee_altitude_km", "eccentricity", "inclination_deg", "raan_deg",
               "delta_h_km", "delta_i_deg", "delta_raan_deg"}
 
@@ -47,7 +48,7 @@ def _result(cfg, dh_m, decisions, fault=True):
     return SimpleNamespace(
         final_state=(r, v, 75.4), decisions=decisions, replans=12, failed_replans=1, latencies_s=[0.2, 0.4, 0.3],
         fault=FaultProfile.step(20.0, 0.3) if fault else None, dispersion=Dispersion.none(),
-        counters={"failures": [(31.5, "plan not verified (max_iterations: )")]},
+        counters={"failures": [(31.5, "plan not verified (max_iterations: )")]}, truth_at_detection=None,
     )
 
 
