@@ -39,22 +39,16 @@ import numpy as np
 
 from mav_replan_ros.core.config.params import default_config_dir, load_config
 from mav_replan_ros.core.flight.dispersions import (
-    Dispersion,
     dispersion_at,
     dispersion_from_dict,
     told_config,
 )
-from mav_replan_ros.core.model.dynamics import Model, density, relative_velocity
 from mav_replan_ros.core.planning.baseline import GeneralReplanner
-from mav_replan_ros.core.planning.nominal import (
-    launch_state,
-    load_nominal_phases,
-    solve_nominal,
-)
+from mav_replan_ros.core.planning.nominal import launch_state, solve_nominal
 from mav_replan_ros.core.planning.plan import result_to_plan
 from mav_replan_ros.core.planning.previous_plan import guess_from_plan
-from mav_replan_ros.core.planning.reintegration import fly
 from mav_replan_ros.core.scp.problem import PhaseSetup
+from mav_replan_ros.studies.ceiling import drag_weights, told_for, told_solve
 
 
 def dispersed(cfg, name: str, z: float):
@@ -63,44 +57,9 @@ def dispersed(cfg, name: str, z: float):
     return told_config(cfg, dispersion_at(cfg, {name: z}))
 
 
-def drag_weights(cfg, dt: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-    """Altitudes [m] along the nominal ascent inside the atmosphere, every ``dt`` s, and the share
-    of the drag's velocity loss (drag acceleration x dt) at each (the force model's own density
-    and relative velocity)."""
-    mars, x0 = cfg.mars, launch_state(cfg)
-    phases, model = load_nominal_phases(mars.g0), Model.from_mars(mars)
-    start = np.concatenate([x0.r, x0.v, [x0.m]])
-    states = []
-    for t in np.arange(dt, phases[-1].tf, dt):
-        x = fly(model, start, phases, t_end=float(t))[-1]
-        if np.linalg.norm(x[:3]) - mars.radius >= mars.atmosphere_top:
-            break
-        states.append(x)
-    X = np.asarray(states)
-    hs = np.linalg.norm(X[:, :3], axis=1) - mars.radius
-    v_rel = relative_velocity(model, X[:, :3], X[:, 3:6])
-    loss = density(model, hs)[0] * np.einsum("ij,ij->i", v_rel, v_rel) / X[:, 6]
-    return hs, loss / loss.sum()
-
-
-def effective_density_factor(disp: Dispersion, hs: np.ndarray, w: np.ndarray) -> float:
-    """The density scale the planner's exponential model would need for the same drag loss."""
-    return disp.density_scale * float(w @ np.exp([disp.density(h) for h in hs]))
-
-
 # A told re-solve's margin above this [kg] can reach A; at or below it (margins of ~1e-11 kg:
 # the plan burns to the floor) it cannot, with nothing to spare.
 MARGIN_EPS_KG = 1e-6
-
-
-def told_solve(told, base):
-    """The told vehicle's nominal: warm from ``base``, and if that is not a verified A, from the
-    six cold starts (``solve_nominal``); (plan, the start that gave a verified A or None)."""
-    warm = solve_nominal(told, start=base)
-    if warm.verified and warm.orbit_type == "A":
-        return warm, "warm"
-    cold = solve_nominal(told)
-    return (cold, "cold") if cold.verified and cold.orbit_type == "A" else (warm, None)
 
 
 def p4_final_mass(told, base) -> float | None:
@@ -117,7 +76,7 @@ def flight_row(cfg, base, f: dict, hs: np.ndarray, w: np.ndarray) -> dict:
     """One no-fault flight record's told re-solve against what the closed loop flew."""
     floor = cfg.vehicle.final_mass_floor
     disp = dispersion_from_dict(f["dispersion"])
-    told = told_config(cfg, disp, effective_density_factor(disp, hs, w))
+    told = told_for(cfg, disp, hs, w)
     p, start = told_solve(told, base)
     return {"index": f["index"], "margin_kg": p.final[6] - floor if start else None, "start": start,
             "told_type": p.orbit_type, "p4_final_kg": None if start else p4_final_mass(told, base),

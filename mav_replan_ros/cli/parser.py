@@ -129,6 +129,9 @@ def _add_montecarlo(sub) -> None:
     mc.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler instead of a local cluster")
     mc.add_argument("--shard-size", type=int, default=10, help="flights per shard, the unit of resumption (default 10)")
     mc.add_argument("--json", action="store_true", help="print {summary, flights} as one JSON object")
+    mc.add_argument("--ceiling", action="store_true",
+                    help="also each flight's ceiling: the best orbit type reachable with its draws and fault known (a run of its own: "
+                         "its folder refuses records without it)")
     mc.set_defaults(func=cmd_montecarlo)
 
 

@@ -114,6 +114,21 @@ def montecarlo_table(s: dict) -> str:
         (f"wall time: {w['wall_s']:.1f} s for {w['flights_flown']} new flights on {w['workers']} worker(s); "
          f"{w['flight_s_total']:.1f} s of flight time over all {s['flights']} flights"),
     ]
+    if "ceiling" in s:
+        lines += ceiling_lines(s["ceiling"])
     if s.get("figures"):
         lines.append("figures: " + ", ".join(s["figures"]))
     return "\n".join(lines)
+
+
+def ceiling_lines(c: dict) -> list[str]:
+    """The ceiling of a Monte Carlo run: how many flights achieved it, the no-fault flights' A, and
+    the confusion table (rows: the ceiling type, columns: the type achieved)."""
+    nf = c["no_fault_ceiling_a"]
+    types = list(c["confusion"])
+    lines = [f"ceiling attained: {c['attained']} of {c['flights']} flights ({_num(c['attained_pct'], '.1f')} %)"
+             + (f"; {c['without']} without a ceiling" if c["without"] else ""),
+             f"no-fault flights whose ceiling is A: {nf['flights']}, reached A: {nf['reached_a']} ({_num(nf['reached_a_pct'], '.1f')} %)",
+             f"{'ceiling':>8} " + " ".join(f"{t:>6}" for t in types) + "   (achieved)"]
+    lines += [f"{ct:>8} " + " ".join(f"{row[t]:>6}" for t in types) for ct, row in c["confusion"].items()]
+    return lines

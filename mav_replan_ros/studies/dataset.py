@@ -41,7 +41,7 @@ def config_hash(config_dir: Path) -> str:
 
 
 # What a manifest written before a setting existed meant by its absence.
-MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0], "records": 1}
+MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0], "records": 1, "ceiling": False}
 
 
 def _manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: Path, extra: dict | None = None) -> dict:

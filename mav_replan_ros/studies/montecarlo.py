@@ -9,7 +9,10 @@ A run lives in OUT/<guidance>-<faults>-<dispersions>/ as resumable Parquet shard
 :func:`.dataset.run_sharded`); a row holds the flight's index, its wall time and its record as JSON
 (the issue's keys: fault, dispersion, decisions, orbit_type, replans, failed_replans, latency_ms,
 final, reached; and index, and failures: each failed replan's time and reason). Runs of the other guidance with the same faults and dispersions in
-the same OUT are the comparison of the insertion-error figure.
+the same OUT are the comparison of the insertion-error figure. With ``--ceiling`` each record
+also holds its ceiling (:mod:`.ceiling`: ceiling_type, ceiling_margin_kg, ceiling_start,
+ceiling_s), computed in the worker; the manifest records the flag, so a run folder holds records
+of one kind.
 """
 from __future__ import annotations
 
@@ -34,6 +37,7 @@ from ..core.flight.guidance import Replanner
 from ..core.model.orbit import ORBIT_TYPES, orbit_state, reached
 from ..core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from ..runtime.threads import pin_threads
+from .ceiling import ceiling_summary, context_for, with_ceiling
 from .dataset import MANIFEST, read_dataset, run_sharded
 
 FAULTS = ("random", "none")
@@ -66,14 +70,16 @@ def flight_draws(cfg: Config, seeds, faults: str, settings: DispersionSettings |
     return disp, fault, int(s.generate_state(1)[0])
 
 
-def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersions: str) -> list[dict]:
+def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersions: str, ceiling: bool = False) -> list[dict]:
     """Worker task: fly each flight of a shard (truth simulator, detector, guidance) and keep its
     record. One replanner per shard, with the onboard warm start (the node's); IMU and simulator
-    at STUDY_IMU_RATE_HZ."""
+    at STUDY_IMU_RATE_HZ. ``ceiling``: each record also gets its ceiling (:mod:`.ceiling`; its
+    time is not in the row's ``wall_s``)."""
     pin_threads()
     cfg = load_config(config_dir)
     settings = dispersion_settings(cfg, dispersions)
     replanner = Replanner(cfg, warm_start=make_warm_start(ONBOARD_WARM_START))
+    ctx = context_for(config_dir, replanner.warm_start) if ceiling else None
     rows = []
     for i, s in zip(indices, seeds):
         t0 = time.perf_counter()
@@ -81,7 +87,10 @@ def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersion
         sc = Scenario(fault=fault, dispersion=disp, guidance=guidance, seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ)
         res = run_scenario(cfg, sc, replanner)
         rec = flight_record(cfg, int(i), res)
-        rows.append({"index": int(i), "wall_s": time.perf_counter() - t0, "flight": json.dumps(rec, allow_nan=False)})
+        wall_s = time.perf_counter() - t0
+        if ctx is not None:
+            rec = with_ceiling(ctx, rec)
+        rows.append({"index": int(i), "wall_s": wall_s, "flight": json.dumps(rec, allow_nan=False)})
     return rows
 
 
@@ -116,9 +125,18 @@ def _file_hash(dispersions: str) -> str | None:
     return hashlib.sha256(Path(dispersions).read_bytes()).hexdigest()[:16]
 
 
+def manifest_extra(faults: str, guidance: str, dispersions: str, ceiling: bool) -> dict:
+    """What a run's manifest holds besides n, seed and the configuration: a rerun with other values
+    is refused, so a run folder never mixes records with and without the ceiling."""
+    return {"faults": faults, "guidance": guidance, "run": run_name(guidance, faults, dispersions), "dispersions_hash": _file_hash(dispersions),
+            "ceiling": bool(ceiling)}
+
+
 def montecarlo(n: int, seed: int, out, faults: str = "random", guidance: str = "closed", dispersions: str = "default", workers: int = 2,
-               scheduler: str | None = None, shard_size: int = 10, config_dir=None, progress: bool = True) -> tuple[dict, list[dict]]:
-    """Fly (or complete) a run; returns its summary and the flight records, in index order."""
+               scheduler: str | None = None, shard_size: int = 10, config_dir=None, progress: bool = True,
+               ceiling: bool = False) -> tuple[dict, list[dict]]:
+    """Fly (or complete) a run; returns its summary and the flight records, in index order.
+    ``ceiling``: each flight's ceiling too (:mod:`.ceiling`), and the summary's ``ceiling``."""
     if faults not in FAULTS or guidance not in GUIDANCE:
         raise InputError(f"--faults is one of {', '.join(FAULTS)}, --guidance one of {', '.join(GUIDANCE)}")
     config_dir = Path(config_dir) if config_dir else default_config_dir()
@@ -126,14 +144,14 @@ def montecarlo(n: int, seed: int, out, faults: str = "random", guidance: str = "
         dispersions = str(Path(dispersions).resolve())
         dispersion_settings(load_config(config_dir), dispersions)  # a bad file is a usage error here, not in a worker
     run_dir = Path(out) / run_name(guidance, faults, dispersions)
-    kwargs = {"faults": faults, "guidance": guidance, "dispersions": dispersions}
-    extra = {"faults": faults, "guidance": guidance, "run": run_name(guidance, faults, dispersions), "dispersions_hash": _file_hash(dispersions)}
+    kwargs = {"faults": faults, "guidance": guidance, "dispersions": dispersions} | ({"ceiling": True} if ceiling else {})
     stats = run_sharded(fly_shard, kwargs, n, seed, run_dir, workers, scheduler, shard_size, config_dir, progress, "montecarlo",
-                        manifest_extra=extra, inputs=[[seed, i] for i in range(n)], unit="flight")
+                        manifest_extra=manifest_extra(faults, guidance, dispersions, ceiling), inputs=[[seed, i] for i in range(n)], unit="flight")
     rows = read_rows(run_dir)
     flights = [json.loads(r["flight"]) for r in rows]
-    summary = summarise(flights) | {
-        "run": {"n": n, "seed": seed, "faults": faults, "guidance": guidance, "dispersions": dispersions, "dir": str(run_dir)},
+    run = {"n": n, "seed": seed, "faults": faults, "guidance": guidance, "dispersions": dispersions, "dir": str(run_dir)}
+    summary = summarise(flights, load_config(config_dir) if ceiling else None) | {
+        "run": run | ({"ceiling": True} if ceiling else {}),
         "wall": {"wall_s": stats["wall_s"], "flights_flown": stats["solved"], "workers": workers, "flight_s_total": float(sum(r["wall_s"] for r in rows))},
     }
     return summary, flights
@@ -156,9 +174,10 @@ def comparison_runs(out, run: dict, flights: list[dict]) -> dict[str, list[dict]
     return {g: [f for f in runs[g] if f["index"] in common] for g in GUIDANCE if g in runs}
 
 
-def summarise(flights: list[dict]) -> dict:
+def summarise(flights: list[dict], cfg: Config | None = None) -> dict:
     """Per final decision: flights and how many reached it; A-C together; the no-fault flights'
-    reached-A share; replans, failures and latency."""
+    reached-A share; replans, failures and latency; with ``cfg``, and flights that carry their
+    ceiling, the ``ceiling`` (:func:`.ceiling.ceiling_summary`)."""
     def share(k: int, m: int) -> float | None:
         return 100.0 * k / m if m else None
 
@@ -180,4 +199,4 @@ def summarise(flights: list[dict]) -> dict:
         "replans": {"mean": float(np.mean([f["replans"] for f in flights])) if flights else 0.0, "max": max((f["replans"] for f in flights), default=0)},
         "failed_replans": {"total": sum(f["failed_replans"] for f in flights), "flights": sum(f["failed_replans"] > 0 for f in flights)},
         "latency_ms": {"p50": float(np.median(p50)) if p50 else None, "max": max(mx, default=None)},
-    }
+    } | ({"ceiling": ceiling_summary(cfg, flights)} if cfg is not None and any("ceiling_type" in f for f in flights) else {})
