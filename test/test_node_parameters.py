@@ -1,4 +1,4 @@
-"""Node parameters (issue 13 item 3): config/nodes/<node>.yaml in the ROS 2 params-file format,
+"""Node parameters: config/nodes/<node>.yaml in the ROS 2 params-file format,
 every parameter declared with a descriptor, and rclpy itself refusing an out-of-range, wrongly
 typed or read-only update through the set_parameters service; a bad value at start-up is one line
 naming the parameter, exit status 2."""
@@ -19,7 +19,7 @@ from test_reliability import fresh_domain
 
 from mav_replan_ros.core.config.loader import default_config_dir
 from mav_replan_ros.core.errors import InputError
-from mav_replan_ros.core.flight.guidance import CycleParams
+from mav_replan_ros.core.config.loader import load_config
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START
 from mav_replan_ros.ros import node_parameters as NP
 
@@ -35,9 +35,9 @@ def test_each_params_file_declares_exactly_its_nodes_parameters(node):
             assert isinstance(v, (int, float)) and not isinstance(v, bool) and p.range[0] <= v <= p.range[1], name
 
 
-def test_the_replanners_file_holds_the_cores_defaults():
+def test_the_replanners_file_defers_the_cycle_to_guidance_yaml():
     values = NP.defaults("replanner")
-    assert values["cadence_s"] == CycleParams.cadence_s and values["warm_start"] == ONBOARD_WARM_START
+    assert values["cadence_s"] == 0.0 and values["warm_start"] == ONBOARD_WARM_START
 
 
 def test_a_params_file_with_an_undeclared_or_missing_key_is_refused(tmp_path):
@@ -75,20 +75,20 @@ def replanner():
     rclpy.shutdown(context=ctx)
 
 
-def test_set_parameters_refuses_what_the_descriptor_forbids(replanner):
+def test_set_parameters_refuses_every_change_in_flight(replanner):
+    """The cycle is read once at configure: an outside process cannot retune it (every replanner
+    parameter is read-only), and a refused change leaves the cycle as guidance.yaml made it."""
     node, set_ = replanner
-    out = set_("cadence_s", 0.1)  # below the range [1, 600]
-    assert not out.successful and node.loop.cycle.params.cadence_s == CycleParams.cadence_s
+    burn_s = load_config().guidance.cadence.burn_s
+    assert node.loop.cycle.params.cadence.burn_s == burn_s
+    for name, value in [("cadence_s", 10.0), ("lead_s", 5.0), ("expected_solve_s", 0.1), ("stale_after_s", 30.0), ("warm_start", "none")]:
+        out = set_(name, value)
+        assert not out.successful and "read-only" in out.reason, name
     out = set_("cadence_s", "fast")  # a string for a double
     assert not out.successful
-    out = set_("warm_start", "none")  # read-only: the solver child was built with it
-    assert not out.successful and "read-only" in out.reason
-    # in range, writable: taken, and in force at once
-    out = set_("cadence_s", 10.0)
-    assert out.successful and node.loop.cycle.params.cadence_s == 10.0
-    assert set_("lead_s", 5.0).successful and node.lead == 5.0
+    assert node.loop.cycle.params.cadence.burn_s == burn_s and node.loop.cycle.params.look_ahead.min_s == 2.0
     d = node.describe_parameter("cadence_s")
-    assert d.floating_point_range[0].from_value == 1.0 and d.description and not d.read_only
+    assert d.floating_point_range[0].from_value == 0.0 and d.description and d.read_only
 
 
 @pytest.mark.parametrize("arg, says", [("real_time_factor:=0.0", "out of range"), ("real_time_factr:=1.0", "unknown parameter(s) real_time_factr")])
