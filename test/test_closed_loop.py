@@ -8,16 +8,16 @@ import pytest
 from conftest import case_fault
 
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
+from mav_replan_ros.core.flight.cycle import GuidanceCycle
+from mav_replan_ros.core.flight.decision_rules import cutoff_energy, upgrade_type
 from mav_replan_ros.core.flight.detection import FaultEstimate
 from mav_replan_ros.core.flight.dispersions import draw_dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
-from mav_replan_ros.core.flight.cycle import GuidanceCycle
-from mav_replan_ros.core.flight.decision_rules import cutoff_energy, upgrade_type
 from mav_replan_ros.core.flight.prediction import predict_ahead
 from mav_replan_ros.core.flight.replanner import Replanner
-from mav_replan_ros.core.scp.problem import StageKnowledge
 from mav_replan_ros.core.model.orbit import orbit_state, reached, specific_energy
 from mav_replan_ros.core.planning.nominal import fault_on_nominal, load_nominal_phases
+from mav_replan_ros.core.scp.problem import StageKnowledge
 
 STUDY = {"imu_rate_hz": 10.0, "dt": 0.1, "coast_dt": 1.0}
 

@@ -4,6 +4,8 @@ which sizes the first fault replan's look-ahead; a refused configure says why in
 exception in a transition is reported on /diagnostics."""
 import pytest
 
+from mav_replan_ros.core.flight.latency import look_ahead
+
 pytest.importorskip("rclpy")
 
 import rclpy
@@ -32,13 +34,13 @@ def test_the_replanner_through_its_lifecycle(ctx):
     try:
         assert not node.configured and not node.active and not hasattr(node, "solver")  # nothing built yet
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS and node.configured
-        (warm,) = node.solved  # the warm-up solve, counted as a fault replan
-        assert warm.urgent and warm.iterations > 0 and warm.latency_s > 0
+        (warm,) = node.loop.cycle.solved  # the warm-up solve, counted as a fault replan
+        assert warm.urgent and warm.iterations > 0 and warm.compute_s > 0
         diag = node.diagnostic_values()  # the latency's split, the warm-up's so far (issue 12 item 1)
         parts = {k: float(diag[f"latency_{k}_p50_ms"]) for k in ("guess", "build", "conic", "verification", "other")}
-        assert parts["build"] > 0 and parts["conic"] > 0 and parts["verification"] > 0 and sum(parts.values()) <= 1e3 * warm.latency_s * 1.01
-        node.sim_rate = 10.0
-        assert node.look_ahead(True) >= 1.2 * 10.0 * warm.latency_s * 0.99  # sized on it
+        assert parts["build"] > 0 and parts["conic"] > 0 and parts["verification"] > 0 and sum(parts.values()) <= 1e3 * warm.compute_s * 1.01
+        la = node.loop.cycle.params.look_ahead
+        assert look_ahead(la, node.loop.cycle.solved, True, 10.0) >= min(la.margin_fault * 10.0 * warm.compute_s, la.max_s)  # sized on it
         assert not node._timers
         assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active and node._timers
         assert node.counters["decisions"] == 1  # the nominal decision, published on activation

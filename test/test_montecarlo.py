@@ -27,7 +27,7 @@ from mav_replan_ros.studies.montecarlo_figures import (
 )
 
 FLIGHT_KEYS = {"index", "fault", "dispersion", "decisions", "orbit_type", "replans", "failed_replans", "failures", "latency_ms", "final", "reached",
-               "truth_at_detection"}
+               "truth_at_detection", "switch_deg", "compute_s"}
 FINAL_KEYS = {"r_m", "v_mps", "m_kg", "altitude_km", "perigee_altitude_km", "eccentricity", "inclination_deg", "raan_deg",
               "delta_h_km", "delta_i_deg", "delta_raan_deg"}
 
@@ -48,7 +48,7 @@ def _result(cfg, dh_m, decisions, fault=True):
     return SimpleNamespace(
         final_state=(r, v, 75.4), decisions=decisions, replans=12, failed_replans=1, latencies_s=[0.2, 0.4, 0.3],
         fault=FaultProfile.step(20.0, 0.3) if fault else None, dispersion=Dispersion.none(),
-        counters={"failures": [(31.5, "plan not verified (max_iterations: )")]}, truth_at_detection=None,
+        counters={"failures": [(31.5, "plan not verified (max_iterations: )")], "switch_deg": [0.4, 1.2]}, truth_at_detection=None,
     )
 
 
@@ -60,6 +60,7 @@ def test_flight_record_holds_the_issue_keys_and_reached(cfg):
     assert rec["dispersion"] == Dispersion.none().as_dict()
     assert rec["latency_ms"] == pytest.approx({"p50": 300.0, "max": 400.0})
     assert rec["failures"] == [[31.5, "plan not verified (max_iterations: )"]]
+    assert rec["switch_deg"] == [0.4, 1.2] and rec["compute_s"] == pytest.approx(0.9)
     assert abs(rec["final"]["delta_h_km"]) < 1e-6 and rec["final"]["eccentricity"] < 1e-9
     json.dumps(rec, allow_nan=False)
     # no decision published: the nominal plan's type A is in force; 5 km high does not reach it

@@ -17,9 +17,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from test_reliability import fresh_domain
 
-from mav_replan_ros.core.config.loader import default_config_dir
+from mav_replan_ros.core.config.loader import default_config_dir, load_config
 from mav_replan_ros.core.errors import InputError
-from mav_replan_ros.core.config.loader import load_config
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START
 from mav_replan_ros.ros import node_parameters as NP
 

@@ -135,7 +135,7 @@ def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
     reason = "max_iterations" if "max_iterations" in params else "time_budget"
     declared = lambda: any(s.level[0] == 2 and "replan failed" in s.message and reason in s.message for d in drv.diags for s in d.status)
     # the latched nominal decision may reach the driver after the failure on a loaded machine
-    assert spin_until(ex, lambda: rp.loop.counters["failed"] >= 1 and declared() and drv.decisions, timeout=60), [s.message for d in drv.diags for s in d.status]
+    assert spin_until(ex, lambda: len(rp.loop.cycle.failures) >= 1 and declared() and drv.decisions, timeout=60), [s.message for d in drv.diags for s in d.status]
     assert drv.plans == [] and [d.plan_id for d in drv.decisions] == [0]  # only the nominal ascent's decision
     keys = {kv.key: kv.value for d in drv.diags for s in d.status for kv in s.values}
     assert "latency_p50_s" in keys and "latency_p99_s" in keys

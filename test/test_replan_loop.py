@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import case_fault
 
-from mav_replan_ros.core.flight.detection import FaultEstimate
 from mav_replan_ros.core.flight.cycle import GuidanceCycle, Outcome, Request
 from mav_replan_ros.core.flight.decision_rules import cutoff_energy
+from mav_replan_ros.core.flight.detection import FaultEstimate
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
 from mav_replan_ros.runtime.replan_loop import NavState, ReplanLoop
 from mav_replan_ros.runtime.solver_process import SolverUnavailable

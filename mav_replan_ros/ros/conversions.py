@@ -22,7 +22,7 @@ from ..core.model.orbit import OrbitState as CoreOrbit
 from ..core.model.propulsion import specific_impulse
 from ..core.planning.plan import Plan as CorePlan
 from ..core.planning.reintegration import BurnPhase
-from ..core.scp.problem import FaultState
+from ..core.scp.problem import FaultState, StageKnowledge
 
 
 def sim_time(t_s: float) -> Time:
@@ -78,6 +78,8 @@ def plan_msg(plan: CorePlan, plan_id: int, stamp_s: float, cutoff_energy: float 
     m.solve_time_s = float(plan.solve_time)
     f = plan.fault
     m.fault_time_s, m.eta, m.eta2, m.initial_phase = float(f.t_fail), float(f.eta), float(f.eta2), f.phase
+    k = f.stage2
+    m.stage2_thrust_scale, m.stage2_isp_scale, m.stage2_reserve_kg = float(k.thrust_scale), float(k.isp_scale), float(k.reserve_kg)
     m.initial_time_s = float(f.t)
     m.initial_position_m = [float(v) for v in f.r]
     m.initial_velocity_mps = [float(v) for v in f.v]
@@ -121,9 +123,11 @@ def phases_from_msg(m: Plan, g0: float, max_nodes: int = 1000) -> list[BurnPhase
 
 
 def fault_state_from_msg(m: Plan) -> FaultState:
-    """The state a plan message was planned from, in its flight phase, with its thrust fractions."""
+    """The state a plan message was planned from, in its flight phase, with its thrust fractions and
+    what it knew of stage 2."""
+    known = StageKnowledge(m.stage2_thrust_scale or 1.0, m.stage2_isp_scale or 1.0, m.stage2_reserve_kg)
     return FaultState(m.initial_time_s, np.array(m.initial_position_m, float), np.array(m.initial_velocity_mps, float), m.initial_mass_kg,
-                      m.eta, m.fault_time_s, phase=m.initial_phase or "ascent", eta2=m.eta2)
+                      m.eta, m.fault_time_s, phase=m.initial_phase or "ascent", eta2=m.eta2, stage2=known)
 
 
 def plan_from_msg(m: Plan, g0: float) -> CorePlan:

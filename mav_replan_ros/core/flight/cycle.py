@@ -79,7 +79,7 @@ class Outcome:
 class GuidanceCycle:
     cfg: Config
     phases: list[BurnPhase]  # the plan in force (at launch: the nominal ascent)
-    params: GuidanceParams | None = None  # None: cfg.guidance
+    params: GuidanceParams = None  # type: ignore[assignment]  # None: cfg.guidance (set in __post_init__)
     fixed_look_ahead_s: float | None = None  # a fixed look-ahead (deterministic runs)
     plan: Plan | None = None
     eta: float = 1.0

@@ -20,6 +20,8 @@ from ..model.propulsion import mass_flow, stage1_burn_time
 from ..planning.reintegration import BurnPhase, fly, node_times
 from ..scp.problem import FaultState, StageKnowledge
 
+AS_CONFIGURED = StageKnowledge()  # vehicle.yaml's stage 2, no reserve
+
 
 def stage1_burnout(cfg: Config, t: float, m: float, eta: float) -> float:
     """When stage 1 burns out [s], burning from mass m at t at eta T1 (the planner's propellant)."""
@@ -55,7 +57,7 @@ def stage2_burn(cfg: Config, eta2: float, known: StageKnowledge) -> tuple[float,
 
 
 def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, phase: str, eta: float, eta2: float,
-                     known: StageKnowledge = StageKnowledge()) -> list[BurnPhase]:
+                     known: StageKnowledge = AS_CONFIGURED) -> list[BurnPhase]:
     """The plan in force from time t on, as the vehicle flies it from mass m in ``phase``.
 
     Stage 1 burns its propellant left at eta T1 (its burn-out follows from m), the coast ends at
@@ -86,7 +88,7 @@ def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, p
 
 
 def predict_ahead(cfg: Config, t: float, x: np.ndarray, phase: str, phases: list[BurnPhase], eta: float, eta2: float, t_fail: float,
-                  lead_s: float, known: StageKnowledge = StageKnowledge()) -> FaultState:
+                  lead_s: float, known: StageKnowledge = AS_CONFIGURED) -> FaultState:
     """The replan's initial state: ``x`` = [r, v, m] at t in ``phase``, flown on the plan in force
     (:func:`remaining_phases`) to t + lead, in the phase it is then in, carrying ``known``."""
     x = np.asarray(x, float)

@@ -302,6 +302,8 @@ class ReplannerNode(ManagedNode):
             if out.held and plan is not None:
                 self._diag(1, f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: held until the next replan confirms it")
             return
+        if plan is None or out.request is None:
+            return  # a flown outcome carries both
         self.plan_id += 1
         self.plan = plan
         self.plan_from_t = out.request.t_s

@@ -26,6 +26,7 @@ from sensor_msgs.msg import Imu
 
 from ...core.config.params import load_config
 from ...core.errors import InputError
+from ...core.flight.decision_rules import cutoff_energy
 from ...core.flight.dispersions import (
     Dispersion,
     dispersion_settings,
@@ -33,7 +34,6 @@ from ...core.flight.dispersions import (
     nav_error,
 )
 from ...core.flight.faults import FaultProfile
-from ...core.flight.decision_rules import cutoff_energy
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.planning.nominal import load_nominal_phases

@@ -13,6 +13,9 @@ float64 solve_time_s            # wall time of the solve [s]
 float64 fault_time_s            # t_fail [s since launch]
 float64 eta                     # remaining stage-1 thrust fraction [-]
 float64 eta2                    # remaining stage-2 thrust fraction [-] (1: no stage-2 fault)
+float64 stage2_thrust_scale     # the stage-2 rated thrust planned with / vehicle.yaml's [-] (the in-flight estimate; 0 reads as 1)
+float64 stage2_isp_scale        # the stage-2 Isp planned with / vehicle.yaml's [-] (0 reads as 1)
+float64 stage2_reserve_kg       # stage-2 propellant the plan leaves unburnt [kg]
 string initial_phase            # flight phase of the initial state: "ascent" | "coast" | "orbit"
 float64 initial_time_s          # time of the initial state [s since launch]
 float64[3] initial_position_m   # MCI [m]
