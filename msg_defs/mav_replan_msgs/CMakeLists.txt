@@ -2,6 +2,17 @@ cmake_minimum_required(VERSION 3.16)
 project(mav_replan_msgs)
 
 find_package(ament_cmake REQUIRED)
+# The ament index is read from $AMENT_PREFIX_PATH, which the Python venv holding ROS 2 (the PyPI
+# ros-jazzy-* wheels) does not set: index the prefix ament_cmake was found in as well.
+get_filename_component(_ament_prefix "${ament_cmake_DIR}/../../.." ABSOLUTE)
+string(REPLACE ":" ";" _ament_paths "$ENV{AMENT_PREFIX_PATH}")
+if(NOT _ament_prefix IN_LIST _ament_paths)
+  if("$ENV{AMENT_PREFIX_PATH}" STREQUAL "")
+    set(ENV{AMENT_PREFIX_PATH} "${_ament_prefix}")
+  else()
+    set(ENV{AMENT_PREFIX_PATH} "$ENV{AMENT_PREFIX_PATH}:${_ament_prefix}")
+  endif()
+endif()
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import sys
 import typing
 from pathlib import Path
 from typing import Any
@@ -13,17 +12,16 @@ import yaml
 from ..errors import InputError
 from .declarations import Config, DispersionSettings
 from .schema import validate_mapping
+from .share import shipped_dir
 
 
 def default_config_dir() -> Path:
-    """Where the YAML lives: $MAV_REPLAN_CONFIG, the source tree, or the installed share dir."""
+    """Where the YAML lives: $MAV_REPLAN_CONFIG, else the checkout's ``config/`` when run from
+    one, else the installed share directory's (:func:`.share.shipped_dir`), from any working directory."""
     env = os.environ.get("MAV_REPLAN_CONFIG")
     if env:
         return Path(env)
-    src = Path(__file__).resolve().parents[3] / "config"
-    if (src / "solver.yaml").exists():
-        return src
-    return Path(sys.prefix) / "share" / "mav_replan_ros" / "config"
+    return shipped_dir("config", Path(__file__).resolve().parents[3] / "config")
 
 
 def read_yaml_mapping(path: Path, label: str, not_found: str, empty_ok: bool = False) -> dict:
