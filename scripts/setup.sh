@@ -17,10 +17,12 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 stamp=.venv/.requirements.sha
-want=$(cat requirements.txt setup.py | sha256sum | cut -d' ' -f1)
+want=$(cat requirements.txt setup.py setup.cfg | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   pip_quiet install --quiet -r requirements.txt
-  pip_quiet install --quiet --no-deps --no-build-isolation -e .
+  # --use-pep517: an editable wheel, whose console scripts go to .venv/bin (a legacy `setup.py develop`
+  # would follow setup.cfg's [develop] script_dir, meant for colcon, to .venv/lib/mav_replan_ros)
+  pip_quiet install --quiet --no-deps --no-build-isolation --use-pep517 -e .
   echo "$want" > "$stamp"
 fi
 
