@@ -1,10 +1,13 @@
-"""Recordings that are not what they claim: one-line errors, and every truncation offset read
-without a traceback (issue 14, item 5)."""
+"""Recordings that are not what they claim: one-line errors, every truncation offset read
+without a traceback (issue 14, item 5), a corrupt chunk a one-line error."""
+import struct
+
 import pytest
 from mcap.writer import CompressionType, Writer
 from rclpy.serialization import serialize_message
 
 from mav_replan_ros.cli.main import main
+from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.ros import topics as T
 from mav_replan_ros.ros.bag.bagio import MCAP_MAGIC, iter_raw
 from mav_replan_ros.ros.bag.msgdefs import full_text
@@ -76,3 +79,40 @@ def test_bad_recordings_and_rates_are_one_line_errors(recording, tmp_path, capsy
     rc = main(["replay", str(path), *argv_extra])
     err = capsys.readouterr().err
     assert rc == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def _chunk_data(data: bytes, k: int) -> tuple[int, int]:
+    """(offset, length) of the compressed records of the ``k``-th chunk record of an MCAP file."""
+    off, seen = len(MCAP_MAGIC), 0
+    while off < len(data):
+        opcode, length = data[off], struct.unpack_from("<Q", data, off + 1)[0]
+        if opcode == 0x06:  # Chunk: start, end, uncompressed size, CRC, compression, records
+            if seen == k:
+                p = off + 9 + 8 + 8 + 8 + 4
+                p += 4 + struct.unpack_from("<I", data, p)[0]
+                return p + 8, struct.unpack_from("<Q", data, p)[0]
+            seen += 1
+        off += 9 + length
+    raise AssertionError(f"no chunk {k}")
+
+
+@pytest.mark.parametrize("where", [0.0, 0.5, 0.999])
+@pytest.mark.parametrize("argv", [["--replan"], ["--rate", "1000"]], ids=["replan", "republish"])
+def test_a_corrupt_chunk_is_a_one_line_error(recording, tmp_path, capsys, monkeypatch, where, argv):
+    """One byte flipped inside a zstd chunk's compressed records, before the file's end: not a
+    truncation (read quietly) but corruption, one line and status 2, whatever the reader."""
+    from test_reliability import fresh_domain
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain()))  # the republish: a node of its own domain
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    data = bytearray(recording.read_bytes())
+    start, length = _chunk_data(bytes(data), 1)
+    data[start + int(where * (length - 1))] ^= 0xFF
+    bad = tmp_path / "corrupt.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="is corrupt"):
+        list(iter_raw(bad))
+    rc = main(["replay", *argv, str(bad)])
+    out, err = capsys.readouterr()
+    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "corrupt" in err and str(bad) in err, err

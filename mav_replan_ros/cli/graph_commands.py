@@ -11,7 +11,7 @@ from .report import replay_line
 
 def cmd_launch(args) -> int:
     from ..ros.launch.graph import run
-    from ..ros.launch.result import summary
+    from ..ros.launch.result import summary, verdict
     from ..ros.launch.scenario import GraphScenario
 
     sc = GraphScenario.load(args.scenario)
@@ -23,8 +23,12 @@ def cmd_launch(args) -> int:
         from ..ros.bag.figures import flight_figure
 
         png = res.mcap.with_suffix(".png")
-        flight_figure(res.mcap, png, sc.t_fail_s)
-        print(f"figure:    {png}")
+        try:
+            flight_figure(res.mcap, png, sc.t_fail_s)
+            print(f"figure:    {png}")
+        except InputError as exc:  # a recording its recorder did not complete: the verdict still comes last
+            print(f"figure:    none: {exc}")
+    print(verdict(res))  # the last line: ok, or what failed (exit status 1)
     return 0 if res.ok else 1
 
 

@@ -112,6 +112,19 @@ def _early_exit(procs: dict, result: RunResult) -> bool:
     return False
 
 
+def _shutdown_failures(procs: dict, result: RunResult) -> None:
+    """In a run no node failed before its end, a node process that ended with a non-zero status
+    (a crash in its last callbacks or its shutdown, or one that had to be killed) is a failure,
+    named. (After an earlier failure, nodes still starting up may die of the SIGINT: not news.)"""
+    if result.node_failures:
+        return
+    for name, p in procs.items():
+        rc = p.returncode
+        if rc not in (0, None):
+            how = "was killed: it did not stop on SIGINT or SIGTERM" if rc == -signal.SIGKILL else f"exited with status {rc} at shutdown"
+            result.node_failures.append(f"node {name} {how}")
+
+
 def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict) -> None:
     """Each node its own process (``python -m mav_replan_ros.ros.nodes.<name>``), the monitor here.
 
@@ -152,3 +165,4 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
         _reap(procs)
         rclpy.try_shutdown(context=ctx)
     result.exit_codes = {k: p.returncode for k, p in procs.items()}
+    _shutdown_failures(procs, result)

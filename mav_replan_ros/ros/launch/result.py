@@ -26,7 +26,7 @@ class RunResult:
     plan_phases: dict = field(default_factory=dict)  # plan_id -> the plan's phases (core BurnPhase)
     plan_received_sim_s: list = field(default_factory=list)  # sim time of the latest state when each plan came
     exit_codes: dict = field(default_factory=dict)  # node name -> exit status (multi-process runs)
-    node_failures: list = field(default_factory=list)  # "node X exited early with status N"
+    node_failures: list = field(default_factory=list)  # "node X exited early with status N", a node that missed its state
 
     @property
     def fault_event(self) -> dict | None:
@@ -44,8 +44,8 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
-        """The flight ended (an achieved orbit or impact was reported) and no node failed."""
-        return self.achieved is not None and not self.node_failures
+        """No node failed, the flight ended and the vehicle reached the decided orbit."""
+        return not self.node_failures and self.achieved is not None and bool(self.reached)
 
 
 def _fault_text(sc: GraphScenario) -> str:
@@ -87,8 +87,30 @@ def summary(r: RunResult) -> str:
         if r.decision is not None:
             lines.append(f"reached:   {'yes' if r.reached else 'NO'}: the decided orbit {r.decision['orbit_type']}")
     else:
-        lines.append("achieved:  the flight did not end within the wall-time limit")
+        lines.append(f"achieved:  no orbit: {_no_orbit(r)}")
     lines += [f"FAILED:    {f}" for f in r.node_failures]
     if r.mcap:
         lines.append(f"recording: {r.mcap}")
     return "\n".join(lines)
+
+
+def _no_orbit(r: RunResult) -> str:
+    """Why the run has no achieved orbit."""
+    if r.node_failures:
+        return "the flight was cut short: " + "; ".join(r.node_failures)
+    if r.scenario.stop_after_decision:
+        return "a short scenario (it ends once the fault's plan has been flown 3 s)"
+    return f"the flight did not end within the wall-time limit ({r.scenario.max_wall_s:g} s)"
+
+
+def verdict(r: RunResult) -> str:
+    """The run's outcome in one line (``mav-replan launch`` prints it last): ok, or what failed."""
+    if r.node_failures:
+        return f"result:    FAILED: {'; '.join(r.node_failures)}"
+    if r.achieved is None:
+        return f"result:    FAILED: no orbit: {_no_orbit(r)}"
+    if r.decision is None:
+        return "result:    FAILED: no decision was received, so the orbit reached is unknown"
+    if not r.reached:
+        return f"result:    FAILED: the decided orbit {r.decision['orbit_type']} was not reached ({r.final_phase or 'no final phase'})"
+    return f"result:    ok: the decided orbit {r.decision['orbit_type']} was reached"

@@ -220,16 +220,16 @@ class ReplannerNode(ManagedNode):
         return None
 
     def on_fault(self, msg) -> None:
-        if (why := self.fault_refusal(msg)) is not None:
-            self.counters["fault_events_refused"] += 1
-            self._reject(f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {float(msg.estimated_eta)!r}): {why}")
-            return
+        why = self.fault_refusal(msg)
         eta, t_fail, t_det = float(msg.estimated_eta), float(msg.estimated_fault_time_s), float(msg.detection_time_s)
+        if why is None and np.isfinite(t_det) and not t_det > self._last_fault_t:  # the detector's own, replayed
+            why = f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event"
+        if why is not None:
+            self.counters["fault_events_refused"] += 1
+            self._reject(f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}")
+            return
         if not (np.isfinite(eta) and 0.0 < eta <= 1.0 and np.isfinite(t_fail) and t_fail >= 0.0 and np.isfinite(t_det) and msg.stage in (1, 2)):
             self._reject(f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}")
-            return
-        if not t_det > self._last_fault_t:
-            self._reject(f"fault event rejected: declared at {t_det:g} s, not after the last one ({self._last_fault_t:g} s)")
             return
         self._last_fault_t = t_det
         self.counters["fault_events"] += 1
