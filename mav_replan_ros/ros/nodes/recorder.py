@@ -1,7 +1,11 @@
 """Recorder node: every topic of the graph to bags/<run>.mcap (ros2msg schemas, CDR messages).
 
 Messages are taken serialized (raw subscriptions) and written as they are. log_time is the sim
-time of the latest /clock (ns), publish_time the wall time of receipt. Every ``flush_period_s``
+time of the latest /clock (ns, :func:`clock_ns`), publish_time the wall time of receipt. A /clock
+stamped before zero (MCAP's log_time is unsigned) leaves the log time where it was, and one that
+goes back is taken (after an outsider's jump ahead, the true clock is again the log time): both
+are recorded as they came and counted (``clock_negative``, ``clock_backwards``), and the counters
+go on /diagnostics, at most once per ``DIAGNOSTICS_PERIOD_S`` while they grow. Every ``flush_period_s``
 of sim time (0.5 s) the chunk in progress is closed and flushed to the OS, so a SIGKILL loses at
 most that much of the recording (plus what was in flight); the cost is a lower compression ratio
 (see the closing notes for the measured size). The run's parameters go into the file as metadata.
@@ -18,14 +22,23 @@ import sys
 import time
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
 from mcap.writer import CompressionType, Writer
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message
 
+from .. import conversions as cv
 from .. import topics as T
 from ..bag.msgdefs import full_text
 from ..managed import ManagedNode
 from ..runner import spin_node
+
+DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between reports of clock anomalies (only when they grew)
+
+
+def clock_ns(stamp) -> int:
+    """A /clock stamp in ns (int32 seconds: negative for a stamp before zero)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class RecorderNode(ManagedNode):
@@ -51,6 +64,9 @@ class RecorderNode(ManagedNode):
         self.writer.add_metadata("run", {str(k): str(v) for k, v in meta.items()})
         self.sim_ns = 0
         self.count = 0
+        self.counters = {"clock_negative": 0, "clock_backwards": 0}
+        self._reported = 0
+        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.flush_ns = int(float(g("flush_period_s")) * 1e9)
         self.flushed_ns = 0
         self.channels = {}
@@ -72,16 +88,39 @@ class RecorderNode(ManagedNode):
         if self.finished:
             return
         if topic == T.CLOCK:
-            c = deserialize_message(data, T.TOPICS[T.CLOCK][1])
-            self.sim_ns = c.clock.sec * 1_000_000_000 + c.clock.nanosec
+            self._take_clock(clock_ns(deserialize_message(data, T.TOPICS[T.CLOCK][1]).clock))
         self.writer.add_message(channel_id=self.channels[topic], log_time=self.sim_ns, data=data, publish_time=time.time_ns(), sequence=self.count)
         if self.live is not None:
             self.live.log(topic, data, self.sim_ns)
         self.count += 1
-        if self.sim_ns - self.flushed_ns >= self.flush_ns:
+        if abs(self.sim_ns - self.flushed_ns) >= self.flush_ns:  # (abs: a clock that went back)
             # close the chunk in progress and push it to the OS: a SIGKILL loses at most this much
             self.writer.flush()
             self.flushed_ns = self.sim_ns
+
+    def _take_clock(self, ns: int) -> None:
+        """The log time from a /clock of ``ns``: kept where it was for a negative one, else taken."""
+        if ns < 0:
+            self.counters["clock_negative"] += 1
+            return
+        if ns < self.sim_ns:
+            self.counters["clock_backwards"] += 1
+        self.sim_ns = ns
+
+    def start(self) -> None:
+        self.timer(DIAGNOSTICS_PERIOD_S, self.report)
+
+    def report(self) -> None:
+        """The counters on /diagnostics (WARN) when a clock anomaly came since the last report."""
+        anomalies = sum(self.counters.values())
+        if anomalies == self._reported:
+            return
+        self._reported = anomalies
+        arr = DiagnosticArray()
+        message = f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
+        arr.status = [cv.diag(self.get_name(), 1, message, {**self.counters, "recorded": self.count})]
+        self.pub_diag.publish(arr)
+        self.get_logger().warning(message)
 
     def finish(self) -> None:
         """Write the summary and footer and close the file (safe to call twice)."""
