@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import secrets
 import subprocess
 import sys
 
@@ -36,6 +35,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
 from mav_replan_ros.core.config.params import load_config
+from mav_replan_ros.ros.provenance import key_file, new_key
 
 DT_S = 0.1  # the simulator's step in the burns [s]
 FINAL_HOLD_S = 20.0  # no replan this close to the planned burn end [s]
@@ -127,8 +127,15 @@ def main() -> int:
     cfg = load_config(None)
     case = cfg.cases[args.case]
     domain = int(os.environ.get("ROS_DOMAIN_ID") or 150 + os.getpid() % 50)  # the caller's, else one of its own
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MAV_PLAN_KEY=secrets.token_hex(16))
-    server = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    with key_file(new_key()) as path:  # the replanner signs its plans with a key only it reads
+        server = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true", "-p", f"key_file:={path}"],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return _serve(cfg, case, args, server, domain)
+
+
+def _serve(cfg, case, args, server, domain: int) -> int:
+    """Fly the case against the replanner process ``server`` on ``domain``, then end it."""
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("external_sim_client", context=ctx)

@@ -47,7 +47,7 @@ def test_a_node_that_died_is_named_not_the_wall_time_limit():
 def test_a_replayed_fault_event_of_the_detector_is_a_refused_fault_event():
     import rclpy
     from rclpy.context import Context
-    from test_reliability import fault_msg, fresh_domain
+    from test_reliability import fault_msg, fresh_domain, key_file
 
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
     from mav_replan_ros.ros.provenance import new_key
@@ -55,7 +55,7 @@ def test_a_replayed_fault_event_of_the_detector_is_a_refused_fault_event():
     ctx = Context()
     rclpy.init(context=ctx, domain_id=fresh_domain())
     key = new_key()
-    rp = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", solver_process=False, plan_key=key)
+    rp = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", solver_process=False, key_file=key_file(key))
     try:
         genuine = fault_msg(36.78, 0.25, key.encode())
         rp.on_fault(genuine)

@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
-from test_reliability import fresh_domain
+from test_reliability import fresh_domain, key_file
 
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.ros import topics as T
@@ -28,7 +28,7 @@ def ctx():
 def test_the_replanner_through_its_lifecycle(ctx):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
 
-    node = ReplannerNode(context=ctx, solver_process=False, plan_key="k", lead_s=0.0)
+    node = ReplannerNode(context=ctx, solver_process=False, key_file=key_file("k"), lead_s=0.0)
     try:
         assert not node.configured and not node.active and not hasattr(node, "solver")  # nothing built yet
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS and node.configured

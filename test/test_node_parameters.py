@@ -15,7 +15,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from test_reliability import fresh_domain
+from test_reliability import fresh_domain, key_file
 
 from mav_replan_ros.core.config.loader import default_config_dir
 from mav_replan_ros.core.errors import InputError
@@ -55,7 +55,7 @@ def replanner():
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=fresh_domain())
-    node = ReplannerNode(context=ctx, solver_process=False, plan_key="k", autostart=True)
+    node = ReplannerNode(context=ctx, solver_process=False, key_file=key_file("k"), autostart=True)
     client = rclpy.create_node("param_client", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)

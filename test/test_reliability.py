@@ -2,6 +2,8 @@
 
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""
+import atexit
+import contextlib
 import itertools
 import os
 import subprocess
@@ -23,6 +25,16 @@ from rclpy.executors import SingleThreadedExecutor
 from mav_replan_ros.ros import topics as T
 
 _DOMAINS = itertools.count()
+_KEY_FILES = contextlib.ExitStack()
+atexit.register(_KEY_FILES.close)
+
+
+def key_file(key: str) -> str:
+    """The path of a file holding ``key`` as the launcher writes one (0600, in a private directory;
+    removed when the tests end): what a node's ``key_file`` parameter takes."""
+    from mav_replan_ros.ros.provenance import key_file as write
+
+    return str(_KEY_FILES.enter_context(write(key)))
 
 
 def xdist_worker() -> int:
@@ -113,7 +125,7 @@ def _graph(ctx, **replanner_params):
     from mav_replan_ros.ros.provenance import new_key
 
     key = new_key()
-    rp = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", lead_s=0.0, expected_solve_s=0.0, plan_key=key, **replanner_params)
+    rp = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", lead_s=0.0, expected_solve_s=0.0, key_file=key_file(key), **replanner_params)
     drv = Driver(ctx, key)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(rp)
@@ -182,10 +194,9 @@ def test_r3_bad_fault_events_rejected(ctx, cfg, eta):
 
 # R19 (issue 14): only the run's detector's fault events are acted on; others are refused, counted
 # and said why, before their content is looked at; a replanner without a key acts on none
-def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg, monkeypatch):
+def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
-    from mav_replan_ros.ros.provenance import KEY_ENV, new_key
-
+    from mav_replan_ros.ros.provenance import new_key
     rp, drv, ex = _graph(ctx)
     fs = case_fault(cfg, 2)
     drv.clock(fs.t)
@@ -212,7 +223,6 @@ def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg, monke
     drv.fault(fs.t_fail, fs.eta)  # the detector's own: acted on
     assert spin_until(ex, lambda: rp.counters["fault_events"] == 1)
     assert rp.loop.cycle.eta == fs.eta and rp.loop.cycle.t_fail == fs.t_fail
-    monkeypatch.delenv(KEY_ENV, raising=False)
     keyless = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", solver_process=False)
     keyless.on_fault(fault_msg(fs.t_fail, fs.eta, drv.key))  # a genuine event, but no key to check it
     assert keyless.counters["fault_events_refused"] == 1 and keyless.counters["fault_events"] == 0 and keyless.loop.cycle.eta == 1.0
@@ -449,7 +459,7 @@ def test_r15_outsider_plans_are_refused_and_the_flight_reaches_its_orbit(ctx, cf
     from mav_replan_ros.ros.provenance import new_key, sign
 
     key = new_key()
-    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, plan_key=key)
+    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, key_file=key_file(key))
     outsider = rclpy.create_node("outsider", context=ctx)
     pub = outsider.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, T.TOPICS[T.PLAN][2])
     ex = SingleThreadedExecutor(context=ctx)
@@ -477,12 +487,12 @@ def test_r15_outsider_plans_are_refused_and_the_flight_reaches_its_orbit(ctx, cf
     sim_node.destroy_node()
 
 
-def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg, monkeypatch):
+def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg):
     from mav_replan_ros.ros.nodes.simulator import SimulatorNode
-    from mav_replan_ros.ros.provenance import KEY_ENV, new_key, sign
+    from mav_replan_ros.ros.provenance import new_key, sign
 
     key = new_key()
-    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, plan_key=key)
+    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, key_file=key_file(key))
     sim = sim_node.sim
     while sim.t < 10.0:
         sim.step(0.1)
@@ -491,7 +501,6 @@ def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg, monkeypatch):
     assert sim_node.rejected["plan"] == 0 and sim.plan.plan_id == 1
     sim_node.on_plan(msg)  # the same signed plan again: a replay
     assert sim_node.rejected["plan"] == 1 and sim.plan.plan_id == 1
-    monkeypatch.delenv(KEY_ENV, raising=False)  # a launch earlier in this process leaves the run's key there
     keyless = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0)
     keyless.sim.t, keyless.sim.r, keyless.sim.v, keyless.sim.m = sim.t, sim.r, sim.v, sim.m
     keyless.on_plan(sign(_plan_from_here(cfg, sim, 2), key.encode(), "/mav_replanner"))

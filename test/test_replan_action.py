@@ -20,7 +20,7 @@ from mav_replan_msgs.action import Replan
 from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from test_reliability import fresh_domain
+from test_reliability import fresh_domain, key_file
 
 from mav_replan_ros.ros import conversions as cv
 from mav_replan_ros.ros.provenance import authentic
@@ -34,10 +34,11 @@ pytestmark = pytest.mark.slow  # a replanner process and its solver children (~1
 def server(tmp_path_factory):
     """The replanner node in its own process, on a domain of its own (its log: replanner.log)."""
     domain = fresh_domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MAV_PLAN_KEY=KEY)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     log = tmp_path_factory.mktemp("replan_action") / "replanner.log"
+    args = ["--ros-args", "-p", "autostart:=true", "-p", f"key_file:={key_file(KEY)}"]
     with open(log, "wb") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true"], env=env, stdout=fh, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", *args], env=env, stdout=fh, stderr=subprocess.STDOUT)
     yield domain
     print(log.read_text()[-4000:])
     proc.terminate()

@@ -196,11 +196,11 @@ def test_the_node_sizes_its_look_ahead_by_the_kind_of_replan():
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
 
     ctx = Context()
-    from test_reliability import fresh_domain
+    from test_reliability import fresh_domain, key_file
 
     rclpy.init(context=ctx, domain_id=fresh_domain())
     try:
-        node = ReplannerNode(context=ctx, solver_process=False, lead_s=0.0, expected_solve_s=0.1, plan_key="k", autostart=True, warm_up=False)
+        node = ReplannerNode(context=ctx, solver_process=False, lead_s=0.0, expected_solve_s=0.1, key_file=key_file("k"), autostart=True, warm_up=False)
         node.sim_rate = 10.0
         node.solved = [Solved(0.3, 5, 0.25, urgent=False), Solved(3.0, 25, 2.9, urgent=True)]
         assert node.look_ahead(False) == pytest.approx(LOOK_AHEAD_MARGIN[False] * 10.0 * 0.3)

@@ -7,4 +7,4 @@ mav_fault_detector:
   ros__parameters:
     autostart: false
     config_dir: ''
-    plan_key: ''
+    key_file: ''

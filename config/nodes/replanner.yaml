@@ -16,5 +16,5 @@ mav_replanner:
     solver_process: true
     solver_start_s: 20.0
     liveliness_heartbeat: false
-    plan_key: ''
+    key_file: ''
     detector_name: /mav_fault_detector

@@ -9,4 +9,4 @@ mav_scene:
     publish_period_s: 5.0
     max_track_points: 1000
     ring_points: 181
-    plan_key: ''
+    key_file: ''

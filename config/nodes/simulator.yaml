@@ -19,4 +19,4 @@ mav_simulator:
     wait_for_injection: false
     start_timeout_s: 20.0
     dispersions: none
-    plan_key: ''
+    key_file: ''

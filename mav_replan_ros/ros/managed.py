@@ -27,6 +27,7 @@ from ..core.errors import InputError
 from . import conversions as cv
 from . import topics as T
 from .node_parameters import declare
+from .provenance import run_key
 
 OK, FAIL, ERROR = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE, TransitionCallbackReturn.ERROR
 
@@ -39,6 +40,8 @@ class ManagedNode(LifecycleNode):
     def __init__(self, name: str, context=None, overrides: dict | None = None, extra_params: dict | None = None):
         super().__init__(name, context=context)
         declare(self, self.which, dict(overrides or {}), extra=extra_params)
+        # the run's key, read once from the file its key_file parameter names (b"": none)
+        self.key = run_key(self.get_parameter("key_file").value) if self.has_parameter("key_file") else b""
         self.active = False
         self.configured = False
         self._timers: list = []

@@ -58,7 +58,7 @@ class Param:
 
 SHARED = {
     "config_dir": Param("configuration directory (empty: the package's config/)"),
-    "plan_key": Param("HMAC key of the run's plans and fault events (empty: the launch's MAV_PLAN_KEY)"),
+    "key_file": Param("the file holding the HMAC key of the run's plans and fault events (mode 0600, this user's; empty: no key)"),
 }
 
 MANAGED = {"autostart": Param("configure and activate at construction (a node used on its own); a launch drives the lifecycle instead")}

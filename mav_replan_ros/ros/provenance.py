@@ -1,16 +1,20 @@
 """Provenance of plans and fault events: only this run's replanner's plans are flown, and only
 this run's detector's fault events are acted on (issue 14, item 3).
 
-The launcher draws a fresh key per run (:func:`new_key`) and hands it to its nodes (the detector,
-the replanner, the simulator) in the environment variable ``MAV_PLAN_KEY`` (readable by this user's
-processes only, unlike a command line). The replanner signs every plan and the detector every fault
-event: ``publisher`` is the node's fully qualified name and ``auth`` the HMAC-SHA256 of the message
-type's name and a canonical encoding of every field of the message but ``auth`` (:func:`canonical`;
-not the CDR bytes, whose alignment padding was measured to differ between serialisations of the
-same message; the type's name keeps a tag of one type from verifying as another's). The simulator
-flies a plan, and the replanner acts on a fault event, only if its tag verifies under its own key
-(the replanner also wants the detector's name in ``publisher``); a node without a key flies no
-replanned plan and acts on no fault event (fails closed).
+The launcher draws a fresh key per run (:func:`new_key`) and writes it to a file of its own
+(:func:`key_file`: mode 0600 in a private 0700 directory, removed when the launch ends). The nodes
+that need it (the detector, the replanner, the simulator, the scene) get only the file's path, in
+their ``key_file`` parameter, and read it once (:func:`run_key`: a file that is not a regular
+file of this user's, readable by this user only, is refused with one line). No parameter and no
+environment variable of any node holds the key itself. The replanner signs every plan and the
+detector every fault event: ``publisher`` is the node's fully qualified name and ``auth`` the
+HMAC-SHA256 of the message type's name and a canonical encoding of every field of the message but
+``auth`` (:func:`canonical`; not the CDR bytes, whose alignment padding was measured to differ
+between serialisations of the same message; the type's name keeps a tag of one type from
+verifying as another's). The simulator flies a plan, and the replanner acts on a fault event,
+only if its tag verifies under its own key (the replanner also wants the detector's name in
+``publisher``); a node without a key flies no replanned plan and acts on no fault event (fails
+closed).
 
 What this protects against, and what not, is in the README's threat model: a node on the same
 domain cannot forge or alter a plan or a fault event without the key; it can still replay an old
@@ -19,15 +23,23 @@ detection time does not) and it can read every message.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import hmac
 import os
 import secrets
+import shutil
+import stat
 import struct
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 
-KEY_ENV = "MAV_PLAN_KEY"
+from ..core.errors import InputError
+
+KEY_FILE_MAX = 4096  # bytes read from a key file (a key is 64 hex digits)
 
 
 def new_key() -> str:
@@ -35,10 +47,42 @@ def new_key() -> str:
     return secrets.token_hex(32)
 
 
-def run_key(parameter_value: str = "") -> bytes:
-    """The key a node uses: its ``plan_key`` parameter if set, else ``MAV_PLAN_KEY``; b"" if neither."""
-    text = parameter_value or os.environ.get(KEY_ENV, "")
-    return text.encode()
+@contextlib.contextmanager
+def key_file(key: str) -> Iterator[Path]:
+    """``key`` in a file of mode 0600 in a fresh private directory (0700); both removed on exit."""
+    folder = Path(tempfile.mkdtemp(prefix="mav-replan-key-"))
+    try:
+        path = folder / "run.key"
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(key)
+        yield path
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def run_key(path: str | os.PathLike = "") -> bytes:
+    """The key in the file at ``path`` (a node's ``key_file`` parameter); b"" for no path.
+    InputError, one line, for a file that is not a regular file owned by this user and readable
+    by this user only (mode 0600 or 0400), or that holds no key."""
+    if not str(path):
+        return b""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)  # (a FIFO would block)
+    except OSError as exc:
+        raise InputError(f"key file {path}: {exc.strerror}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError(f"key file {path}: not a regular file")
+        if st.st_uid != os.geteuid() or st.st_mode & 0o077:
+            raise InputError(f"key file {path}: must be owned by this user and readable by it only (mode {stat.S_IMODE(st.st_mode):04o}, owner uid {st.st_uid})")
+        key = os.read(fd, KEY_FILE_MAX + 1).strip()
+    finally:
+        os.close(fd)
+    if not key or len(key) > KEY_FILE_MAX:
+        raise InputError(f"key file {path}: {'empty' if not key else f'longer than {KEY_FILE_MAX} bytes'}")
+    return key
 
 
 def canonical(msg, skip: str = "auth") -> bytes:

@@ -1,9 +1,8 @@
-"""The ROS environment of a launch: its own domain id, discovery on localhost only."""
+"""The ROS environment of a launch: its own domain id, discovery on localhost only (and no key:
+the nodes get the path of the run's key file, ``ros/provenance.py``)."""
 from __future__ import annotations
 
 import os
-
-from ..provenance import KEY_ENV
 
 
 def isolated_env() -> dict:
@@ -17,5 +16,5 @@ def isolated_env() -> dict:
 
 
 def adopt(env: dict) -> None:
-    """Put the domain id, discovery range and plan key of ``env`` into this process (its in-process nodes)."""
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", KEY_ENV) if k in env})
+    """Put the domain id and discovery range of ``env`` into this process (its in-process nodes)."""
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})

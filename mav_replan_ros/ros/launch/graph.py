@@ -2,7 +2,8 @@
 
 Separate processes by default (each node its own console entry), or all nodes in one process on one
 executor (``--single-process``). Each run gets its own ROS domain id (unless
-ROS_DOMAIN_ID is set) and discovers on localhost only.
+ROS_DOMAIN_ID is set) and discovers on localhost only. The run's key is in a file of its own for
+the launch's duration (``provenance.key_file``); the nodes get its path, never the key.
 
 The parts: :mod:`.scenario` (what to fly), :mod:`.result` (what was seen), :mod:`.monitor` (the
 launcher's node), :mod:`.environment`, :mod:`.parameters` and :mod:`.launchers`.
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from ...core.errors import InputError
 from ..foxglove_live import check_port
-from ..provenance import KEY_ENV, new_key
+from ..provenance import key_file, new_key
 from .environment import adopt, isolated_env
 from .launchers import run_multi, run_single
 from .parameters import node_parameters
@@ -45,16 +46,17 @@ def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: 
     stamp = time.strftime("%Y%m%d-%H%M%S")
     mcap = out / f"{sc.name}-{stamp}-{os.getpid()}.mcap" if record else None
     env = isolated_env()
-    env[KEY_ENV] = new_key()  # this run's plan key: only its replanner's plans are flown
     adopt(env)
     result = RunResult(sc, mcap)
-    params = node_parameters(sc, mcap or out / "unused.mcap")
-    if foxglove_port is not None:
-        params["recorder"]["foxglove_port"] = int(foxglove_port)
-    t0 = time.perf_counter()
-    if single_process:
-        run_single(sc, params, result, record, executor)
-    else:
-        run_multi(sc, params, result, record, env)
-    result.wall_s = time.perf_counter() - t0
+    key = new_key()  # this run's key: only its replanner's plans are flown, its detector's fault events acted on
+    with key_file(key) as path:
+        params = node_parameters(sc, mcap or out / "unused.mcap", path)
+        if foxglove_port is not None:
+            params["recorder"]["foxglove_port"] = int(foxglove_port)
+        t0 = time.perf_counter()
+        if single_process:
+            run_single(sc, params, result, record, executor, key.encode())
+        else:
+            run_multi(sc, params, result, record, env, key.encode())
+        result.wall_s = time.perf_counter() - t0
     return result

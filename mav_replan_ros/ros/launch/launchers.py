@@ -47,8 +47,8 @@ def _executor(kind: str, ctx):
     return MultiThreadedExecutor(num_threads=4, context=ctx)
 
 
-def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool, executor: str = "events") -> None:
-    """Every node in this process, on one isolated context and one ``executor``."""
+def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool, executor: str = "events", key: bytes = b"") -> None:
+    """Every node in this process, on one isolated context and one ``executor`` (``key``: the run's, the monitor's)."""
     import rclpy
     from rclpy.context import Context
 
@@ -63,11 +63,11 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
     nodes = []
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
-        mon = Monitor(mon_node, sc, result)
+        mon = Monitor(mon_node, sc, result, key)
         rec = RecorderNode(context=ctx, **params["recorder"]) if record else None
         sim_params = dict(params["simulator"], **_listeners(record))
         rp_params = dict(params["replanner"], liveliness_heartbeat=True)  # see qos.py
-        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx), SceneNode(context=ctx, **params["scene"]), ReplannerNode(context=ctx, **rp_params),
+        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx, **params["detector"]), SceneNode(context=ctx, **params["scene"]), ReplannerNode(context=ctx, **rp_params),
                                                     SimulatorNode(context=ctx, **sim_params)]
         ex = _executor(executor, ctx)
         for n in nodes:
@@ -125,7 +125,7 @@ def _shutdown_failures(procs: dict, result: RunResult) -> None:
             result.node_failures.append(f"node {name} {how}")
 
 
-def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict) -> None:
+def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict, key: bytes = b"") -> None:
     """Each node its own process (``python -m mav_replan_ros.ros.nodes.<name>``), the monitor here.
 
     Fails fast: a node process that ends on its own (a crash, a kill, a bad parameter) ends the
@@ -139,7 +139,7 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
-        mon = Monitor(mon_node, sc, result)
+        mon = Monitor(mon_node, sc, result, key)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:

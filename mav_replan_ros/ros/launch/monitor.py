@@ -14,7 +14,7 @@ from .scenario import GraphScenario
 class Monitor:
     """An in-process node that injects the scenario's fault and collects what the graph says."""
 
-    def __init__(self, node, sc: GraphScenario, result: RunResult):
+    def __init__(self, node, sc: GraphScenario, result: RunResult, key: bytes = b""):
         from .. import topics as T
 
         self.node, self.sc, self.r = node, sc, result
@@ -25,9 +25,7 @@ class Monitor:
 
         self.cfg = load_config()
         self.g0 = self.cfg.mars.g0
-        from ..provenance import run_key
-
-        self.key = run_key()  # the run's key: the launcher put it in this process's environment
+        self.key = key  # the run's key (the launcher's: it drew it)
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
         from ..qos import LATEST
 

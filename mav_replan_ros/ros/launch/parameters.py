@@ -8,17 +8,19 @@ from pathlib import Path
 from .scenario import GraphScenario
 
 
-def node_parameters(sc: GraphScenario, mcap: Path) -> dict:
-    """Node name -> its parameters for the scenario (the recorder writes ``mcap``)."""
+def node_parameters(sc: GraphScenario, mcap: Path, key_path: Path | None = None) -> dict:
+    """Node name -> its parameters for the scenario (the recorder writes ``mcap``; the nodes that
+    sign or check read the run's key from the file ``key_path``)."""
+    keyed = {"key_file": str(key_path)} if key_path is not None else {}
     meta = json.dumps(asdict(sc))
     dispersions = sc.dispersions if sc.dispersions in ("none", "default") else str(Path(sc.dispersions).resolve())
     return {
         "simulator": {"wait_for_injection": sc.t_fail_s is not None, "real_time_factor": float(sc.real_time_factor), "imu_rate_hz": float(sc.sample_rate_hz), "seed": int(sc.seed), "imu_noise_mps2": float(sc.imu_noise_mps2),
                       "imu_bias_mps2": float(sc.imu_bias_mps2), "drag_scale": float(sc.drag_scale), "enable_fault_injection": sc.t_fail_s is not None,
-                      "dispersions": dispersions},
-        "detector": {},
-        "scene": {},
-        "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "warm_start": sc.warm_start},
+                      "dispersions": dispersions} | keyed,
+        "detector": dict(keyed),
+        "scene": dict(keyed),
+        "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "warm_start": sc.warm_start} | keyed,
         "recorder": {"output": str(mcap), "metadata_json": meta},
     }
 

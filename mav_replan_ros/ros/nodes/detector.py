@@ -11,9 +11,9 @@ forward is rejected. Counters of everything kept, dropped and rejected (the core
 published on /diagnostics every DIAGNOSTICS_PERIOD_S and with each declaration.
 
 Every declaration is signed (:mod:`..provenance`): ``publisher`` is this node's fully qualified
-name and ``auth`` the HMAC under the run's key (parameter ``plan_key``, else ``MAV_PLAN_KEY``, which
-the launcher sets), so that the replanner acts on this detector's declarations only. Without a key
-the declarations go out unsigned, and no replanner of a launch acts on them.
+name and ``auth`` the HMAC under the run's key (read from the file its ``key_file`` parameter
+names, which the launcher sets), so that the replanner acts on this detector's declarations only.
+Without a key the declarations go out unsigned, and no replanner of a launch acts on them.
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ from .. import conversions as cv
 from .. import topics as T
 from ..managed import ManagedNode
 from ..node_parameters import detector_params
-from ..provenance import run_key, sign
+from ..provenance import sign
 from ..runner import spin_node
 
 DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between counter reports
@@ -53,9 +53,8 @@ class DetectorNode(ManagedNode):
     def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
         self.cfg = load_config(g("config_dir") or None)
-        self.key = run_key(str(g("plan_key")))
         if not self.key:
-            self.get_logger().warning("no run key (parameter plan_key or MAV_PLAN_KEY): fault events go out unsigned and no replanner of a launch will act on them")
+            self.get_logger().warning("no run key (parameter key_file): fault events go out unsigned and no replanner of a launch will act on them")
         self.det = FaultDetector(self.cfg, DetectorParams(**{k: g(k) for k in dataclasses.asdict(self.cfg.detector)}))
         self.states: deque = deque()  # (stamp ns, VehicleState) not yet paired, in stamp order
         self.imus: deque = deque()  # (stamp ns, Imu)

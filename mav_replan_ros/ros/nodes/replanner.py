@@ -12,7 +12,7 @@ The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz ti
 answer and submits the next replan, and no callback ever waits for a solve.
 
 Fault events are acted on only when they are this run's detector's (:mod:`..provenance`): the tag
-verifies under the run's key (parameter ``plan_key``, else ``MAV_PLAN_KEY``) and ``publisher`` is
+verifies under the run's key (the file parameter ``key_file`` names) and ``publisher`` is
 the detector's name (parameter ``detector_name``). Any other event is refused before its content is
 looked at, logged with the reason and counted (``fault_events_refused``, and in
 ``rejected_inputs``); a replanner without a key acts on no fault event (fails closed, like the
@@ -64,7 +64,7 @@ from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
 from ..managed import ManagedNode
-from ..provenance import authentic, run_key, sign
+from ..provenance import authentic, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
 from ..runner import spin_node
@@ -87,9 +87,9 @@ class ReplannerNode(ManagedNode):
     def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
         cfg = load_config(g("config_dir") or None)
-        self.plan_key = run_key(str(g("plan_key")))
+        self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:
-            self.get_logger().error("no run key (parameter plan_key or MAV_PLAN_KEY): plans go out unsigned (no simulator of a launch flies them) "
+            self.get_logger().error("no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
                                     "and no fault event is acted on")
         self.detector_name = str(g("detector_name"))
         changes: dict[str, float] = {}

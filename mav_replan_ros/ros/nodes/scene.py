@@ -49,7 +49,7 @@ class SceneNode(Node):
         self.samples = int(g("plan_samples"))
         self.publish_ns = int(float(g("publish_period_s")) * 1e9)
         self.ring_n = int(g("ring_points"))
-        self.key = run_key(g("plan_key"))
+        self.key = run_key(g("key_file"))
         self.track = Track(period_s=float(g("track_period_s")), max_points=int(g("max_track_points")))
         tgt = self.cfg.mission.target
         self.target_ring = circular_ring(tgt.radius, tgt.inclination, tgt.raan, self.ring_n)

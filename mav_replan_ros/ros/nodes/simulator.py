@@ -40,7 +40,7 @@ from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
 from .. import topics as T
 from ..managed import ManagedNode
-from ..provenance import authentic, run_key
+from ..provenance import authentic
 from ..runner import spin_node
 
 
@@ -72,9 +72,9 @@ class SimulatorNode(ManagedNode):
         nominal = ActivePlan(0, load_nominal_phases(self.cfg.mars.g0), cutoff_energy=cutoff_energy(self.cfg, None))
         self.sim = VehicleSim.at_launch(self.cfg, nominal, dispersion=d, drag_scale=float(g("drag_scale")))
         self.rejected = {"injection": 0, "plan": 0}
-        self.plan_key = run_key(str(g("plan_key")))
+        self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:
-            self.get_logger().error("no plan key (parameter plan_key or MAV_PLAN_KEY): no replanned plan will be flown")
+            self.get_logger().error("no plan key (parameter key_file): no replanned plan will be flown")
         self.last_plan_id = 0
         self.pub_clock = self.create_publisher(Clock, T.CLOCK, T.TOPICS[T.CLOCK][2])
         self.pub_state = self.create_publisher(T.TOPICS[T.STATE][1], T.STATE, T.TOPICS[T.STATE][2])
