@@ -14,7 +14,7 @@ The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz ti
 answer and submits the next replan, and no callback ever waits for a solve.
 
 Fault events are acted on only when they are this run's detector's (:mod:`..provenance`): the tag
-verifies under the run's key (parameter ``plan_key``, else ``MAV_PLAN_KEY``) and ``publisher`` is
+verifies under the run's key (the file parameter ``key_file`` names) and ``publisher`` is
 the detector's name (parameter ``detector_name``). Any other event is refused before its content is
 looked at, logged with the reason and counted (``fault_events_refused``, and in
 ``rejected_inputs``); a replanner without a key acts on no fault event (fails closed, like the
@@ -60,7 +60,7 @@ from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
 from ..managed import ManagedNode
-from ..provenance import authentic, run_key, sign
+from ..provenance import authentic, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
 from ..runner import spin_node
@@ -83,9 +83,9 @@ class ReplannerNode(ManagedNode):
     def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
         cfg = load_config(g("config_dir") or None)
-        self.plan_key = run_key(str(g("plan_key")))
+        self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:
-            self.get_logger().error("no run key (parameter plan_key or MAV_PLAN_KEY): plans go out unsigned (no simulator of a launch flies them) "
+            self.get_logger().error("no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
                                     "and no fault event is acted on")
         self.detector_name = str(g("detector_name"))
         changes: dict[str, float] = {}
@@ -222,16 +222,16 @@ class ReplannerNode(ManagedNode):
         return None
 
     def on_fault(self, msg) -> None:
-        if (why := self.fault_refusal(msg)) is not None:
-            self.counters["fault_events_refused"] += 1
-            self._reject(f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {float(msg.estimated_eta)!r}): {why}")
-            return
+        why = self.fault_refusal(msg)
         eta, t_fail, t_det = float(msg.estimated_eta), float(msg.estimated_fault_time_s), float(msg.detection_time_s)
+        if why is None and np.isfinite(t_det) and not t_det > self._last_fault_t:  # the detector's own, replayed
+            why = f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event"
+        if why is not None:
+            self.counters["fault_events_refused"] += 1
+            self._reject(f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}")
+            return
         if not (np.isfinite(eta) and 0.0 < eta <= 1.0 and np.isfinite(t_fail) and t_fail >= 0.0 and np.isfinite(t_det) and msg.stage in (1, 2)):
             self._reject(f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}")
-            return
-        if not t_det > self._last_fault_t:
-            self._reject(f"fault event rejected: declared at {t_det:g} s, not after the last one ({self._last_fault_t:g} s)")
             return
         self._last_fault_t = t_det
         self.counters["fault_events"] += 1
