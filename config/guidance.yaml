@@ -26,12 +26,4 @@ vehicle_estimate:
   # the stage-2 estimate from the IMU's specific force (core/flight/vehicle_estimate.py)
   settle_s: 2.0             # samples this soon after ignition or a stage-2 fault declaration are not fitted
   min_span_s: 5.0           # the fit is used once it spans this much burn
-  # the propellant reserve is reserve_sigma x sigma of the remaining burn's propellant uncertainty
-  # (a larger one gives marginal A flights B); in the orbit burn once B or C is decided, the
-  # navigation mass's share is rescue_reserve_sigma x its sigma: those plans burn to the floor, so
-  # any propellant the vehicle lacks against its navigation mass runs them dry before the cut-off.
-  # At 1 sigma, 9 of the first 280 faulted flights of seed 1 missed their decided B or C, 8 of them
-  # run dry with the navigation mass 0.25-0.51 kg high; every A was reached. At 2.5 sigma on the
-  # whole reserve from the decision on, no-fault flights 14 and 57 (B decided in stage 1) went D.
-  reserve_sigma: 1.0
-  rescue_reserve_sigma: 2.5
+  reserve_sigma: 1.0        # the propellant reserve is this many sigma of the remaining burn's propellant uncertainty

@@ -276,16 +276,14 @@ def test_no_c_decision_where_b_is_reachable(cfg, replanner):
     assert types[-1] == "B" and "C" not in types, res.decisions
 
 
-def test_a_no_fault_flight_near_the_floor_decides_nothing_it_misses(cfg, replanner):
-    """No-fault flight 57 of seed 1 (stage-1 Isp 1.6 sigma low, density 1.19) decides B in the
-    stage-1 burn, through P5's C and the B check. In the orbit burn the rescue orbit's reserve
-    (guidance.yaml ``rescue_reserve_sigma``) leaves its plans at e 0.0015-0.0017: D is decided,
-    and no orbit is claimed that the flight does not reach."""
+def test_a_no_fault_flight_near_the_floor_is_not_lost(cfg, replanner):
+    """No-fault flight 57 of seed 1 (stage-1 Isp 1.6 sigma low, density 1.19): decided D in the
+    session-4 Monte Carlo, through P5's C at the orbit burn's start and P2 plans at the floor that
+    turned eccentric in the last 40 s. With the B check it decides B and reaches it."""
     res = run_scenario(cfg, _monte_carlo_flight(cfg, 57), replanner)
     types = [d["orbit_type"] for d in res.decisions]
     r, v, _ = res.final_state
-    assert "B" in types and "C" not in types, res.decisions
-    assert types[-1] == "D" or reached(cfg, types[-1], orbit_state(cfg, r, v)), res.decisions
+    assert types[-1] == "B" and reached(cfg, "B", orbit_state(cfg, r, v)), res.decisions
 
 
 def test_the_plan_in_force_is_flown_at_the_estimated_stage2_thrust_once(cfg, nominal):

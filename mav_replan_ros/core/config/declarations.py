@@ -276,7 +276,6 @@ class EstimateParams:
     settle_s: float = key("settle_s", "s", ge=0)
     min_span_s: float = key("min_span_s", "s", gt=0)
     reserve_sigma: float = key("reserve_sigma", ge=0, le=10)
-    rescue_reserve_sigma: float = key("rescue_reserve_sigma", ge=0, le=10)
 
 
 @schema

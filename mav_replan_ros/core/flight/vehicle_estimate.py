@@ -16,8 +16,7 @@ stage-2 Isp sigma of dispersions.yaml), and hands each replan a
   acceleration now (T = m_nav / y(t)): the plan then flies the vehicle's own acceleration profile
   even when the navigation mass is off;
 - ``reserve_kg``: ``reserve_sigma`` x the 1-sigma uncertainty of the propellant the rest of the
-  burn needs (the navigation mass's share at ``rescue_reserve_sigma`` in the orbit burn once a
-  rescue orbit is decided: its plans burn to the floor), from the navigation mass's (which no IMU fit removes: it scales by m_floor / m) and
+  burn needs, from the navigation mass's (which no IMU fit removes: it scales by m_floor / m) and
   the Isp's (it scales by m_floor ln(m / m_floor), the propellant the remaining burn's delta-v takes).
   It shrinks as the fit learns the Isp and as the burn proceeds.
 
@@ -148,9 +147,8 @@ class VehicleEstimator:
         w0, w1 = sd0**-2, sd**-2
         return (w0 * mean0 + w1 * scale) / (w0 + w1), (w0 + w1) ** -0.5
 
-    def knowledge(self, t: float, m: float, phase: str, eta2: float, rescue: bool = False) -> StageKnowledge:
-        """What a replan from the navigation state (t, m) in ``phase`` plans stage 2 with;
-        ``rescue``: a rescue orbit is decided (the reserve at ``rescue_reserve_sigma``)."""
+    def knowledge(self, t: float, m: float, phase: str, eta2: float) -> StageKnowledge:
+        """What a replan from the navigation state (t, m) in ``phase`` plans stage 2 with."""
         isp_scale, isp_sd = self.isp()
         thrust_scale = 1.0
         line = self._line()
@@ -158,17 +156,14 @@ class VehicleEstimator:
             y = line[0] + line[1] * (t - self.fit.t_ref)  # type: ignore[union-attr]
             ts = m / y / (eta2 * self.cfg.vehicle.stage2.thrust) if y > 0.0 else math.nan
             thrust_scale = ts if 0.8 <= ts <= 1.2 else 1.0  # outside: not the engine's dispersion, not trusted
-        return StageKnowledge(thrust_scale, min(max(isp_scale, 0.9), 1.1), self.reserve(m, phase, isp_sd, rescue))
+        return StageKnowledge(thrust_scale, min(max(isp_scale, 0.9), 1.1), self.reserve(m, phase, isp_sd))
 
-    def reserve(self, m: float, phase: str, isp_sd: float, rescue: bool = False) -> float:
-        """The propellant the plan leaves unburnt [kg]: ``reserve_sigma`` x the 1-sigma uncertainty of
-        what the rest of the stage-2 burn needs, the navigation mass's share at
-        ``rescue_reserve_sigma`` in the orbit burn of a rescue orbit (``rescue``)."""
+    def reserve(self, m: float, phase: str, isp_sd: float) -> float:
+        """``reserve_sigma`` x sigma of the propellant the rest of the stage-2 burn needs [kg]."""
         veh = self.cfg.vehicle
         floor = veh.final_mass_floor
         m2 = m if phase == "orbit" else veh.upper_mass
         if not m2 > floor:
             return 0.0
-        k = self.settings.reserve_sigma
-        k_mass = self.settings.rescue_reserve_sigma if rescue and phase == "orbit" else k
-        return math.hypot(k_mass * floor / m2 * self.mass_sigma, k * floor * math.log(m2 / floor) * isp_sd)
+        sd = math.hypot(floor / m2 * self.mass_sigma, floor * math.log(m2 / floor) * isp_sd)
+        return self.settings.reserve_sigma * sd
