@@ -26,4 +26,11 @@ vehicle_estimate:
   # the stage-2 estimate from the IMU's specific force (core/flight/vehicle_estimate.py)
   settle_s: 2.0             # samples this soon after ignition or a stage-2 fault declaration are not fitted
   min_span_s: 5.0           # the fit is used once it spans this much burn
-  reserve_sigma: 1.0        # the propellant reserve is this many sigma of the remaining burn's propellant uncertainty
+  # the propellant reserve is reserve_sigma x sigma of the propellant the rest of the burn needs
+  # (core/flight/vehicle_estimate.py), on every flight. Measured on the faulted flights of seed 1:
+  # at 1 sigma, 9 of the first 280 missed their decided B or C, 8 of them run dry with the
+  # navigation mass 0.25-0.51 kg high, and 192 reached an orbit. The navigation mass's share at
+  # 2.5 sigma in the orbit burn once B or C is decided reached every decided orbit of the first
+  # 400, but 154 of them were D (79 of 280 at 1 sigma): decided on the smaller reserve, the
+  # rescue orbit's later replans found it out of reach. Not kept: it trades orbits for decisions.
+  reserve_sigma: 1.0

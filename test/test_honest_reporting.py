@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 from mav_replan_ros.cli.main import main
-from mav_replan_ros.ros.launch.result import RunResult, summary, verdict
+from mav_replan_ros.ros.launch.result import RunResult, summary
 from mav_replan_ros.ros.launch.scenario import GraphScenario
 
 
