@@ -9,7 +9,9 @@ cannot be a plan for this vehicle now:
 - a burn's thrust or specific impulse is not the stage's (stage 1 at eta T1 with 0 < eta <= 1,
   stage 2 at its rated thrust or a drop of it; stage 2 within ``STAGE2_KNOWN_TOL`` of vehicle.yaml's,
   since its plans fly the engine as the vehicle estimate knows it), or a burn lasts longer than
-  the stage's propellant;
+  the stage's propellant and ``MASS_TOL_KG`` burn (a plan from a navigation mass ``MASS_TOL_KG``
+  high, or a stage-1 structure lighter than vehicle.yaml's, plans a longer stage-2 burn; checked
+  at the stage's bare propellant, 31 585 replans of 111 in 1 000 faulted flights were refused);
 - it does not start near the vehicle: its initial state differs from the current state carried
   to the plan's start by more than the tolerances below (they grow with the time gap, since the
   replanner predicts ahead; the look-ahead is seconds).
@@ -93,7 +95,7 @@ def _engines(cfg: Config, phases: Sequence[BurnPhase]) -> str | None:
             return f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust * (1.0 + tol):g} N)"
         if not math.isclose(p.mdot, mass_flow(p.thrust, stage.isp, g0), rel_tol=tol):
             return f"phase {p.name}: specific impulse {specific_impulse(p.thrust, p.mdot, g0):g} s is not the stage's {stage.isp:g} s"
-        if p.mdot > 0.0 and p.tf - p.t0 > stage.propellant / p.mdot + BURN_MARGIN_S:
+        if p.mdot > 0.0 and p.tf - p.t0 > (stage.propellant + MASS_TOL_KG) / p.mdot + BURN_MARGIN_S:
             return f"phase {p.name}: a {p.tf - p.t0:.1f} s burn exceeds the stage's propellant"
     return None
 
