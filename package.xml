@@ -31,6 +31,7 @@
   <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- recording, figures, the live Foxglove view (optional at run time) -->
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <!-- studies: datasets, training, Monte Carlo -->

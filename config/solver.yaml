@@ -38,7 +38,7 @@ min_coast_s: 0.0
 # no solve (a burn time of propellant / (eta mdot) grows without bound as eta goes to 0).
 eta_floor: 0.02
 # Stage-2 propellant the plans leave unburnt: the final-mass floor of eq. 13 raised by this. 0 for
-# the paper's problem; the guidance cycle sets its own reserve after a thrust fault (guidance.py).
+# the paper's problem; a replan in flight adds the vehicle estimate's reserve (core/flight/vehicle_estimate.py).
 propellant_reserve_kg: 0.0
 initial_guess:
   pitch_deg: 20.0                       # final pitch of the ascent-direction blend

@@ -20,6 +20,7 @@ KEYS = {
     "clarabel": "python3-clarabel-pip",
     "threadpoolctl": "python3-threadpoolctl",
     "mcap": "python3-mcap-pip",
+    "zstandard": "python3-zstandard",
     "mcap_ros2": "python3-mcap-ros2-support-pip",
     "matplotlib": "python3-matplotlib",
     "foxglove": "python3-foxglove-sdk-pip",

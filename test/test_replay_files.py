@@ -113,6 +113,6 @@ def test_a_corrupt_chunk_is_a_one_line_error(recording, tmp_path, capsys, monkey
     with pytest.raises(InputError, match="is corrupt"):
         list(iter_raw(bad))
     rc = main(["replay", *argv, str(bad)])
-    out, err = capsys.readouterr()
+    _, err = capsys.readouterr()
     assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert "corrupt" in err and str(bad) in err, err
