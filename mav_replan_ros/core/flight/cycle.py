@@ -86,7 +86,6 @@ class GuidanceCycle:
     eta2: float = 1.0
     t_fail: float | None = None
     replans: int = 0
-    failed_replans: int = 0
     failures_in_row: int = 0
     cold_starts: int = 0
     holding: bool = False
@@ -120,6 +119,10 @@ class GuidanceCycle:
     @property
     def upgraded(self) -> bool:
         return self.rules.upgraded
+
+    @property
+    def failed_replans(self) -> int:
+        return len(self.failures)
 
     # -- inputs
     def on_estimate(self, est: FaultEstimate) -> None:
@@ -213,7 +216,6 @@ class GuidanceCycle:
 
     # -- rules
     def _failed(self, req: Request | None, t: float, reason: str, plan: Plan | None = None) -> Outcome:
-        self.failed_replans += 1
         self.failures_in_row += 1
         self.failures.append((t, reason))
         self.next_due = t + self.params.failures.retry_s
