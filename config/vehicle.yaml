@@ -11,3 +11,6 @@ stage2:
   propellant_kg: 51.0
   isp_s: 315.0
   thrust_N: 800.0
+# The attitude control's turn rate: a replan starts from the thrust direction in force and turns
+# away from it no faster than this (core/scp/slew.py).
+slew_rate_deg_s: 5.0

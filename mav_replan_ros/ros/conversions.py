@@ -84,6 +84,7 @@ def plan_msg(plan: CorePlan, plan_id: int, stamp_s: float, cutoff_energy: float 
     m.initial_position_m = [float(v) for v in f.r]
     m.initial_velocity_mps = [float(v) for v in f.v]
     m.initial_mass_kg = float(f.m)
+    m.initial_direction = [] if f.direction is None else [float(x) for x in f.direction]
     m.orbit_type = plan.orbit_type
     for ph in plan.phases:
         p = PlanPhase()
@@ -124,10 +125,11 @@ def phases_from_msg(m: Plan, g0: float, max_nodes: int = 1000) -> list[BurnPhase
 
 def fault_state_from_msg(m: Plan) -> FaultState:
     """The state a plan message was planned from, in its flight phase, with its thrust fractions and
-    what it knew of stage 2."""
+    what it knew of stage 2 and the thrust direction in force."""
     known = StageKnowledge(m.stage2_thrust_scale or 1.0, m.stage2_isp_scale or 1.0, m.stage2_reserve_kg)
+    direction = np.array(m.initial_direction, float) if len(m.initial_direction) else None
     return FaultState(m.initial_time_s, np.array(m.initial_position_m, float), np.array(m.initial_velocity_mps, float), m.initial_mass_kg,
-                      m.eta, m.fault_time_s, phase=m.initial_phase or "ascent", eta2=m.eta2, stage2=known)
+                      m.eta, m.fault_time_s, phase=m.initial_phase or "ascent", eta2=m.eta2, stage2=known, direction=direction)
 
 
 def plan_from_msg(m: Plan, g0: float) -> CorePlan:

@@ -50,6 +50,7 @@ class VehicleParams:
     payload: float = key("payload_kg", "kg", ge=0)  # kg
     stage1: StageParams = section("stage1")
     stage2: StageParams = section("stage2")
+    slew_rate: float = key("slew_rate_deg_s", "deg/s", gt=0, le=180)  # rad/s: how fast the thrust direction may turn
 
     @property
     def liftoff_mass(self) -> float:

@@ -39,7 +39,7 @@ DEG = math.pi / 180.0
 UNITS: dict[str, float] = {
     "km": KM, "km^3/s^2": KM**3, "deg": DEG,
     "m": 1.0, "s": 1.0, "kg": 1.0, "N": 1.0, "m/s": 1.0, "m/s^2": 1.0, "kg/m^3": 1.0, "m^2": 1.0,
-    "rad/s": 1.0, "1/rad": 1.0,
+    "rad/s": 1.0, "1/rad": 1.0, "deg/s": DEG,
 }
 
 

@@ -4,7 +4,8 @@ The vehicle keeps flying while the replanner works, so a plan computed from the 
 start in the past. A replan therefore starts from the state *predicted at the expected completion
 time* (the look-ahead, :mod:`.latency`): the latest navigation state flown on the plan in force at
 the estimated thrust fractions and the stage-2 engine as the guidance knows it
-(:class:`~..scp.problem.StageKnowledge`). The simulator switches to the new plan at its start.
+(:class:`~..scp.problem.StageKnowledge`). The simulator switches to the new plan at its start;
+the replan starts its burn from the plan in force's direction there (:mod:`..scp.slew`).
 """
 from __future__ import annotations
 
@@ -41,7 +42,14 @@ def predict_state(cfg: Config, t: float, r, v, m: float, eta: float, t_fail: flo
     if lead > 0.0:
         ph = BurnPhase.ascent(cfg, t, t + lead, eta, _resampled(ascent, t, t + lead))
         x0 = fly(Model.from_mars(cfg.mars), x0, [ph], rtol=1e-9)[-1]
-    return FaultState(t + lead, x0[:3], x0[3:6], float(x0[6]), eta, min(t_fail, t + lead))
+    return FaultState(t + lead, x0[:3], x0[3:6], float(x0[6]), eta, min(t_fail, t + lead), direction=direction_in_force([ascent], "ascent", t + lead))
+
+
+def direction_in_force(phases: list[BurnPhase], phase: str, t: float) -> np.ndarray | None:
+    """The unit thrust direction ``phases`` (the plan in force) steer at t in ``phase``; None
+    when none of them steers that phase (the coast)."""
+    ph = next((p for p in phases if p.name == phase and p.u is not None), None)
+    return None if ph is None else ph.direction(t)[0]
 
 
 def _resampled(ph: BurnPhase, t0: float, tf: float) -> np.ndarray:
@@ -90,10 +98,12 @@ def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, p
 def predict_ahead(cfg: Config, t: float, x: np.ndarray, phase: str, phases: list[BurnPhase], eta: float, eta2: float, t_fail: float,
                   lead_s: float, known: StageKnowledge = AS_CONFIGURED) -> FaultState:
     """The replan's initial state: ``x`` = [r, v, m] at t in ``phase``, flown on the plan in force
-    (:func:`remaining_phases`) to t + lead, in the phase it is then in, carrying ``known``."""
+    (:func:`remaining_phases`) to t + lead, in the phase it is then in, carrying ``known`` and
+    the direction in force there."""
     x = np.asarray(x, float)
     ahead = remaining_phases(cfg, phases, t, float(x[6]), phase, eta, eta2, known)
     t_end = t + max(lead_s, 0.0)
     flown = fly(Model.from_mars(cfg.mars), x, ahead, rtol=1e-9, t_end=t_end) if t_end > t else [x]
-    xe = flown[-1]
-    return FaultState(t_end, xe[:3], xe[3:6], float(xe[6]), eta, min(t_fail, t_end), phase=ahead[len(flown) - 1].name, eta2=eta2, stage2=known)
+    xe, name = flown[-1], ahead[len(flown) - 1].name
+    return FaultState(t_end, xe[:3], xe[3:6], float(xe[6]), eta, min(t_fail, t_end), phase=name, eta2=eta2, stage2=known,
+                      direction=direction_in_force(phases, name, t_end))

@@ -17,6 +17,7 @@ from ..mcpi.picard import PicardDivergence
 from ..model.dynamics import Scaling
 from .curvature import CurvatureCorrection
 from .problem import PhaseSetup
+from .slew import Slew
 from .step import project, second_order_correction, small_step
 from .subproblem import ConicAnswer, Subproblem, SubproblemStructure
 from .terminal import TerminalSpec
@@ -70,12 +71,15 @@ def _ratio(merit: float, actual: float, pred_red: float) -> float:
 
 
 class Search:
-    """The iterations of one replan: the subproblem, trust region and proximal weight they share."""
+    """The iterations of one replan: the subproblem, trust region, proximal weight and slew box
+    (:mod:`.slew`; none by default) they share."""
 
-    def __init__(self, model: TrajectoryModel, structure: SubproblemStructure, ps: PhaseSetup, region: TrustRegion, deadline: float):
+    def __init__(self, model: TrajectoryModel, structure: SubproblemStructure, ps: PhaseSetup, region: TrustRegion, deadline: float,
+                 slew: Slew | None = None):
         self.model, self.lay, self.ps, self.region, self.deadline = model, structure.layout, ps, region, deadline
         self.sol: SolverParams = model.sol
-        self.sub = Subproblem(structure)
+        self.slew = slew or Slew.none()
+        self.sub = Subproblem(structure, self.slew)
         self.prox = ProximalWeight(self.sol)
         self.burn_cap = structure.spec.burn_cap(ps)
         self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
@@ -111,7 +115,7 @@ class Search:
         step, and whether a step the model calls negligible would diverge is not asked (the plan
         is the iterate, not the step)."""
         lay, ps = self.lay, self.ps
-        z_new = project(lay, ans.x[lay.controls], z, radii, ps.t2_min, self.burn_cap)
+        z_new = project(lay, ans.x[lay.controls], z, radii, ps.t2_min, self.burn_cap, self.slew)
         phi_model = traj.phi + D @ (z_new - z)
         predicted = self.sub.model_merit(ans.x, phi_model)
         pred_red = traj.merit - predicted
@@ -155,6 +159,7 @@ class Search:
         if not np.any(active):
             return None
         zc = second_order_correction(self.lay, D[active], z, traj.phi[active], self.ps.t2_min)
+        zc = self.slew.clamp(zc) if zc is not None else None
         traj_c = self._propagate(zc, traj) if zc is not None else None
         return None if zc is None or traj_c is None else (zc, traj_c)
 

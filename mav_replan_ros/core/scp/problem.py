@@ -49,7 +49,10 @@ class FaultState:
     t: time since launch [s]; r [m], v [m/s] (3,); m [kg]; eta: remaining stage-1 thrust
     fraction in force from t on; t_fail: when the fault happened (<= t); phase: the flight phase
     the state is in ("ascent": stage 1 burning, "coast", "orbit": stage 2 burning); eta2: the
-    stage-2 thrust fraction in force; stage2: what is known of stage 2 (:class:`StageKnowledge`).
+    stage-2 thrust fraction in force; stage2: what is known of stage 2 (:class:`StageKnowledge`);
+    direction: the thrust direction in force at t (3,), from which the replan's burn starts and
+    turns at most vehicle.yaml's slew rate (:mod:`.slew`); None when nothing steers at t (the
+    coast) or nothing is in force.
     """
 
     t: float
@@ -61,6 +64,7 @@ class FaultState:
     phase: str = "ascent"
     eta2: float = 1.0
     stage2: StageKnowledge = StageKnowledge()
+    direction: np.ndarray | None = field(default=None, compare=False)
 
     def as_dict(self) -> dict:
         return {"t_s": self.t, "r_m": list(map(float, self.r)), "v_mps": list(map(float, self.v)), "m_kg": self.m, "phase": self.phase}
@@ -92,6 +96,10 @@ def _validate_numbers(cfg: Config, fs: FaultState) -> None:
         if not np.all(np.isfinite(arr)):
             raise InputError(f"{name} has non-finite components: {arr.tolist()}")
     k = fs.stage2
+    if fs.direction is not None:
+        d = np.asarray(fs.direction, dtype=float)
+        if d.shape != (3,) or not np.all(np.isfinite(d)) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-6:
+            raise InputError(f"the thrust direction in force must be a finite unit 3-vector, got {d.tolist()}")
     for name, val, lo, hi in (("stage-2 thrust scale", k.thrust_scale, 0.5, 1.5), ("stage-2 Isp scale", k.isp_scale, 0.8, 1.2),
                               ("propellant reserve", k.reserve_kg, 0.0, 10.0)):
         if not (math.isfinite(val) and lo <= val <= hi):

@@ -47,6 +47,7 @@ from .guess import Guess, cold_guess
 from .iteration import IterationRecord, Search, full_thrust
 from .layout import FULL, Layout
 from .problem import FaultState, PhaseSetup
+from .slew import Slew
 from .subproblem import SubproblemStructure
 from .terminal import TerminalSpec, sjtr_spec
 from .trajectory import Trajectory, TrajectoryModel, throttle_loss
@@ -137,24 +138,26 @@ class SJTRSolver:
         except PicardDivergence as exc:  # the cold guess propagates its own ascent
             return self._result(ps, t_start, np.zeros(lay.nc), None, [], "propagation_failed", f"cold guess: {exc}")
         z = lay.pack(g.u1, g.u3, g.t2, g.t3)
+        slew = Slew.build(lay, ps, self.ops, z)
+        z = slew.clamp(z)  # the guess starts from the direction in force too
         try:
             traj = self.propagate(ps, *lay.unpack(z))
         except PicardDivergence as exc:
             return self._result(ps, t_start, z, None, [], "propagation_failed", str(exc))
         history: list[IterationRecord] = []
-        z, traj, status, message = self._iterate(ps, z, traj, g.close, history, t_start)
+        z, traj, status, message = self._iterate(ps, z, traj, g.close, history, t_start, slew=slew)
         if status == "converged" and not full_thrust(sol, self.ops, traj, ps.scale):
-            z, traj, status, message = self._restart_at_full_thrust(ps, z, traj, history, t_start, (z, traj, status, message))
+            z, traj, status, message = self._restart_at_full_thrust(ps, z, traj, history, t_start, (z, traj, status, message), slew)
         return self._result(ps, t_start, z, traj, history, status, message)
 
     def _iterate(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, close: bool, history: list[IterationRecord], t_start: float,
-                 cap: int | None = None) -> tuple[np.ndarray, Trajectory, str, str]:
+                 cap: int | None = None, slew: Slew | None = None) -> tuple[np.ndarray, Trajectory, str, str]:
         """The SCP iterations from (z, traj) until a stop, the cap (``max_iterations`` unless
         smaller, counting ``history``, which each iteration's record joins) or the time budget:
         (z, traj, status, message)."""
         sol = self.cfg.solver
         cap = sol.max_iterations if cap is None else min(cap, sol.max_iterations)
-        search = Search(self.model, self.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, close), t_start + sol.time_budget)
+        search = Search(self.model, self.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, close), t_start + sol.time_budget, slew)
         status, message = "max_iterations", f"no convergence in {sol.max_iterations} iterations"
         while len(history) < cap:
             if time.perf_counter() - t_start > sol.time_budget:
@@ -171,7 +174,8 @@ class SJTRSolver:
                 break
         return z, traj, status, message
 
-    def _restart_at_full_thrust(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, history: list[IterationRecord], t_start: float, kept):
+    def _restart_at_full_thrust(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, history: list[IterationRecord], t_start: float, kept,
+                                slew: Slew | None = None):
         """A converged iterate that still flies |u| < 1 (:func:`.iteration.full_thrust`), set to
         |u| = 1 with its orbit burn shortened by the speed the throttle lost, then iterated again
         from there; the restart's answer if it converges at full thrust, else ``kept``.
@@ -184,6 +188,7 @@ class SJTRSolver:
         zf = z.copy()
         u = zf[lay.u].reshape(-1, 3)
         zf[lay.u] = (u / np.linalg.norm(u, axis=1, keepdims=True)).ravel()
+        zf = (slew or Slew.none()).clamp(zf)
         burn = traj.phases[-1]
         t2 = zf[lay.t2] if lay.t2 is not None else 0.0
         zf[lay.t3] = max(zf[lay.t3] - throttle_loss(self.ops, Trajectory([burn], traj.phi, traj.dphi_dx, traj.merit)) * burn.m[-1] / burn.thrust, t2)
@@ -191,7 +196,7 @@ class SJTRSolver:
             tf = self.propagate(ps, *lay.unpack(zf), guesses=[(p.r, p.v) for p in traj.phases])
         except PicardDivergence:
             return kept
-        out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + RESTART_ITERATIONS)
+        out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + RESTART_ITERATIONS, slew)
         return out if out[2] == "converged" and full_thrust(self.cfg.solver, self.ops, out[1], ps.scale) else kept
 
     def _result(self, ps: PhaseSetup, t_start: float, z: np.ndarray, traj: Trajectory | None, history: list[IterationRecord], status: str, message: str) -> SJTRResult:

@@ -6,16 +6,20 @@ import numpy as np
 from ..config.params import Tolerances
 from ..model.dynamics import Scaling
 from .layout import Layout
+from .slew import Slew
 from .trajectory import Trajectory
 
 
-def project(lay: Layout, zc: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float) -> np.ndarray:
-    """Clip a (possibly inexact) subproblem answer into the trust box, the unit balls and the
-    phase-time constraints, so every iterate is feasible for the next subproblem."""
-    out = np.clip(zc, z - radii, z + radii)
+def project(lay: Layout, zc: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, slew: Slew | None = None) -> np.ndarray:
+    """Clip a (possibly inexact) subproblem answer into the trust box, the unit balls, the slew
+    box (:mod:`.slew`) and the phase-time constraints, so every iterate is feasible for the next
+    subproblem."""
+    slew = slew or Slew.none()
+    out = np.clip(zc, *slew.bounds(z, radii))
     u = out[lay.u].reshape(-1, 3)
     n = np.linalg.norm(u, axis=1, keepdims=True)
     out[lay.u] = (u / np.maximum(n, 1.0)).ravel()
+    out = slew.clamp(out)
     t2 = 0.0  # the burn's start without a coast
     if lay.t2 is not None:
         t2 = max(out[lay.t2], t2_min)

@@ -22,6 +22,7 @@ import scipy.sparse as sp
 
 from ..config.params import SolverParams
 from .layout import Layout
+from .slew import Slew
 from .terminal import TerminalSpec
 
 # The radial reward of replans without an ascent, which also refine each Clarabel solve (the
@@ -187,10 +188,12 @@ class SubproblemStructure:
 
 class Subproblem:
     """The subproblem of one replan: refreshed and solved per iteration, on a shared
-    :class:`SubproblemStructure`. Clarabel is set up on the first solve and updated in place."""
+    :class:`SubproblemStructure`. Clarabel is set up on the first solve and updated in place.
+    ``slew``: the replan's slew box (:mod:`.slew`), which cuts the trust rows."""
 
-    def __init__(self, structure: SubproblemStructure):
+    def __init__(self, structure: SubproblemStructure, slew: Slew | None = None):
         st = self.structure = structure
+        self.slew = slew or Slew.none()
         self.layout, self.sol, self.smoothing = st.layout, st.sol, st.smoothing
         self.refinement, self.radial_reward = st.refinement, st.radial_reward
         self.pen, self.w, self.lin, self.q = st.pen, st.w, st.lin, st.q
@@ -207,7 +210,8 @@ class Subproblem:
     def refresh(self, D: np.ndarray, phi: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, prox_u: float, prox_t: float,
                 curvature: np.ndarray | None = None, time_hessian: np.ndarray | None = None) -> None:
         """The data at iterate z = Lambda^k: psi^k = phi, d psi / d Lambda = D, trust box radii,
-        phase-time bounds, the proximal weights on u and on the times, the curvature
+        phase-time bounds, the proximal weights on u and on the times (the trust rows hold the
+        trust box cut to the slew box), the curvature
         correction's c_j (:mod:`.curvature`; None: none) and the time curvature B
         (:mod:`.time_curvature`: 1/2 dt^T B dt; None: none)."""
         lay, pen, w = self.layout, self.pen, self.w
@@ -215,7 +219,8 @@ class Subproblem:
         self.A.data[self.dense_slots] = np.concatenate([wD, -wD]).ravel()
         c0 = w * (D[pen] @ z - phi[pen])
         self.b[lay.slack_rows] = np.concatenate([c0, -c0])
-        self.b[lay.trust_rows] = np.concatenate([z + radii, -(z - radii)])
+        lo, hi = self.slew.bounds(z, radii)
+        self.b[lay.trust_rows] = np.concatenate([hi, -lo])
         self.b[lay.timing_rows] = lay.timing_b(t2_min, burn_cap)
         prox = np.zeros(lay.nx)
         prox[lay.u] = prox_u

@@ -21,6 +21,7 @@ float64 initial_time_s          # time of the initial state [s since launch]
 float64[3] initial_position_m   # MCI [m]
 float64[3] initial_velocity_mps # MCI [m/s]
 float64 initial_mass_kg         # [kg]
+float64[] initial_direction     # MCI unit thrust direction in force at the initial state, where the plan's burn starts (empty: none, the coast)
 string orbit_type               # "A" | "B" | "C" | "D"
 PlanPhase[] phases              # the phases still to fly from the initial state, in flight order
 float64 cutoff_energy_j_kg      # stage-2 cut-off: the burn ends when v^2/2 - mu/r reaches this [J/kg];
