@@ -49,12 +49,15 @@ def test_a_params_file_with_an_undeclared_or_missing_key_is_refused(tmp_path):
 
 @pytest.fixture
 def replanner():
-    """A replanner node (solver in process) and a client node, on one isolated context."""
+    """A replanner node (solver in process), configured, not yet in flight (a node in flight takes no
+    parameter change: test_commands.py), and a client node, on one isolated context."""
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=fresh_domain())
-    node = ReplannerNode(context=ctx, solver_process=False, key_file=key_file("k"), autostart=True)
+    node = ReplannerNode(context=ctx, solver_process=False, key_file=key_file("k"))
+    node.trigger_configure()
+    assert node.configured
     client = rclpy.create_node("param_client", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -88,6 +91,9 @@ def test_set_parameters_refuses_every_change_in_flight(replanner):
     assert node.loop.cycle.params.cadence.burn_s == burn_s and node.loop.cycle.params.look_ahead.min_s == 2.0
     d = node.describe_parameter("cadence_s")
     assert d.floating_point_range[0].from_value == 0.0 and d.description and d.read_only
+    node.trigger_activate()  # in flight: no parameter change is even considered
+    out = set_("cadence_s", 20.0)
+    assert not out.successful and "in flight" in out.reason and node.commands_refused == 1
 
 
 @pytest.mark.parametrize("arg, says", [("real_time_factor:=0.0", "out of range"), ("real_time_factr:=1.0", "unknown parameter(s) real_time_factr")])

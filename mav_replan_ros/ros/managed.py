@@ -14,6 +14,10 @@ lifecycle manager), with its state published on ``~/transition_event``:
 
 ``autostart`` (a parameter) runs configure and activate in the constructor, for a node used on its
 own (tests, ``examples/external_sim_client.py``).
+
+Commands are authenticated (:mod:`.commands`): once in flight, a node with a ``key_file``
+parameter refuses every parameter change and every lifecycle transition that does not carry a
+token made with the run's key; each refusal is counted (``commands_refused``, on /diagnostics).
 """
 from __future__ import annotations
 
@@ -26,6 +30,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from ..core.errors import InputError
 from . import conversions as cv
 from . import topics as T
+from .commands import CommandGuard
 from .node_parameters import declare
 from .provenance import run_key
 
@@ -42,6 +47,7 @@ class ManagedNode(LifecycleNode):
         declare(self, self.which, dict(overrides or {}), extra=extra_params)
         # the run's key, read once from the file its key_file parameter names (b"": none)
         self.key = run_key(self.get_parameter("key_file").value) if self.has_parameter("key_file") else b""
+        self.commands = CommandGuard(self, self.key, self.has_parameter("key_file"), self._report_refusal)
         self.active = False
         self.configured = False
         self._timers: list = []
@@ -77,6 +83,26 @@ class ManagedNode(LifecycleNode):
             if not (self.configured if name == "configure" else self.active):
                 raise InputError(f"{self.get_name()}: {name} failed: {self.last_error or 'see the log'}")
 
+    def diagnostic_values(self) -> dict:
+        """The node's counters as published on /diagnostics (once configured)."""
+        return {}
+
+    @property
+    def commands_refused(self) -> int:
+        return self.commands.refused
+
+    def _report_refusal(self, why: str, count: int) -> None:
+        """A refused command (rate-limited by the guard): logged, and on /diagnostics (WARN)."""
+        self.get_logger().warning(why)
+        self._diagnostics(1, why, {**(self.diagnostic_values() if self.configured else {}), "commands_refused": count})
+
+    def _diagnostics(self, level: int, message: str, values: dict) -> None:
+        pub = self._error_pub or self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
+        self._error_pub = pub
+        arr = DiagnosticArray()
+        arr.status = [cv.diag(self.get_name(), level, message, values)]
+        pub.publish(arr)
+
     # -- the lifecycle callbacks
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
@@ -92,7 +118,7 @@ class ManagedNode(LifecycleNode):
         return OK
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = True
+        self.active = self.commands.in_flight = True
         self.start()
         return super().on_activate(state)
 
@@ -115,11 +141,7 @@ class ManagedNode(LifecycleNode):
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
         why = self.last_error or "an exception in a lifecycle transition"
         self.get_logger().error(f"lifecycle error: {why}")
-        pub = self._error_pub or self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
-        self._error_pub = pub
-        arr = DiagnosticArray()
-        arr.status = [cv.diag(self.get_name(), 2, f"lifecycle error: {why}", {"state": state.label})]
-        pub.publish(arr)
+        self._diagnostics(2, f"lifecycle error: {why}", {"state": state.label})
         self._drop_timers()
         self._release()
         return OK  # back to unconfigured: it may be configured again

@@ -32,6 +32,7 @@ import shutil
 import stat
 import struct
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -131,3 +132,39 @@ def sign(msg, key: bytes, publisher: str):
 def authentic(msg, key: bytes) -> bool:
     """True when ``msg`` carries a tag made with ``key`` over exactly its content."""
     return bool(key) and bool(msg.auth) and hmac.compare_digest(msg.auth, _tag(msg, key))
+
+
+# -- commands: a lifecycle transition of a node in flight carries a token made with the run's key
+TOKEN_PREFIX = "mav-command-1"
+TOKEN_WINDOW_S = 60.0  # a token's time stamp may be this far from the node's wall clock (one use each: the nonce)
+
+
+def command_token(key: bytes, node: str, transition: int, now_ns: int | None = None) -> str:
+    """A one-use token for ``transition`` (a lifecycle_msgs Transition id) of the node named
+    ``node``, time-stamped now: ``prefix:node:transition:time_ns:nonce:HMAC-SHA256``."""
+    body = f"{TOKEN_PREFIX}:{node}:{int(transition)}:{time.time_ns() if now_ns is None else now_ns}:{secrets.token_hex(8)}"
+    return f"{body}:{hmac.new(key, body.encode(), hashlib.sha256).hexdigest()}"
+
+
+def command_refusal(key: bytes, token: str, node: str, transition: int, used: set, now_ns: int | None = None) -> str | None:
+    """Why ``token`` does not authorise ``transition`` of ``node`` (None: it does, and its nonce is
+    now in ``used``): no key, no token, another key, another node or transition, too old or too
+    far ahead, or already used."""
+    if not key:
+        return "no run key to check it against (fails closed)"
+    parts = token.split(":")
+    if len(parts) != 6 or parts[0] != TOKEN_PREFIX:
+        return "no command token"
+    body, tag = token.rsplit(":", 1)
+    if not hmac.compare_digest(tag, hmac.new(key, body.encode(), hashlib.sha256).hexdigest()):
+        return "a token not made with this run's key"
+    who, what, stamp, nonce = parts[1:5]
+    if who != node or what != str(int(transition)):
+        return f"a token for transition {what} of {who}, not {int(transition)} of {node}"
+    age_s = ((time.time_ns() if now_ns is None else now_ns) - int(stamp)) * 1e-9
+    if abs(age_s) > TOKEN_WINDOW_S:
+        return f"a token stamped {age_s:+.0f} s from now (limit {TOKEN_WINDOW_S:g} s)"
+    if nonce in used:
+        return "a token already used (a replayed command)"
+    used.add(nonce)
+    return None

@@ -72,17 +72,26 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
         ex = _executor(executor, ctx)
         for n in nodes:
             ex.add_node(n)
-        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record))
+        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), key=key)
         if why := driver.bring_up(_managed(record)):
             result.node_failures.append(why)
         else:
             _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
         _spin_until(ex, lambda: False, time.perf_counter() + 0.3)  # let the last messages reach the recorder
+        _bring_down(driver, record, result)
         ex.shutdown()
     finally:
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _bring_down(driver: LifecycleDriver, record: bool, result: RunResult) -> None:
+    """After a flight no node failed in, every managed node deactivated (signed transitions)."""
+    if not result.node_failures:
+        why = driver.bring_down(_managed(record))
+        if why and not result.node_failures:  # (a node that died meanwhile is named already)
+            result.node_failures.append(why)
 
 
 def _node_process(name: str, params: dict, env: dict) -> subprocess.Popen:
@@ -153,13 +162,14 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
                                      and mon_node.count_subscribers(T.FAULT) >= 2) or _early_exit(procs, result), time.perf_counter() + 30.0)
             return ""
 
-        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), abort=lambda: _early_exit(procs, result))
+        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), abort=lambda: _early_exit(procs, result), key=key)
         why = driver.bring_up(_managed(record), before_last=listening)
         if why and not result.node_failures:
             result.node_failures.append(why)
         if not result.node_failures:
             _spin_until(ex, lambda: mon.finished() or _early_exit(procs, result), time.perf_counter() + sc.max_wall_s)
             _spin_until(ex, lambda: False, time.perf_counter() + 0.5)
+            _bring_down(driver, record, result)
         mon_node.destroy_node()
     finally:
         _reap(procs)

@@ -134,7 +134,8 @@ class DetectorNode(ManagedNode):
         level = 1 if rejected > self._reported else 0
         message = f"{rejected - self._reported} inputs rejected or unpaired since the last report" if level else "inputs nominal"
         self._reported = rejected
-        vals: dict[str, object] = {**self.counters, **{f"sample_{k}": v for k, v in self.det.counters.items()}, "declarations": len(self.det.declarations)}
+        vals: dict[str, object] = {**self.counters, **{f"sample_{k}": v for k, v in self.det.counters.items()}, "declarations": len(self.det.declarations),
+                                   "commands_refused": self.commands_refused}
         if self.det.declared is not None:
             vals |= {"stage": self.det.declared.stage, "eta": f"{self.det.declared.eta:.4f}"}
         arr = DiagnosticArray()
