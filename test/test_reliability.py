@@ -153,23 +153,28 @@ def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
     assert "latency_p50_s" in keys and "latency_p99_s" in keys
 
 
-# R4 a state stale against the node's sim clock (or going backwards) is not planned from, recovery
-# when a fresh one comes (issue 14, item 2: its own stamp, not its arrival); R5 latched decision
-# for a late subscriber
+# R4 a state older than the staleness limit (its time since it came, at the sim rate: the vehicle's
+# time, not /clock's) is not planned from, recovery when a fresh one comes, and a /clock far ahead
+# changes neither; a state going backwards is refused; R5 latched decision for a late subscriber
 def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
     rp, drv, ex = _graph(ctx, stale_after_s=0.3)
     fs = case_fault(cfg, 2)
-    drv.clock(fs.t + 1.0)
-    assert spin_until(ex, lambda: rp.clock_s is not None)
-    drv.state(fs)  # arrives now, but stamped 1 s before the clock
-    assert spin_until(ex, lambda: any("no replan from the navigation state" in s.message for d in drv.diags for s in d.status))
+    drv.state(fs)
+    assert spin_until(ex, lambda: rp.latest is not None)
+    stale = lambda: any("no replan from the navigation state" in s.message for d in drv.diags for s in d.status)
+    assert spin_until(ex, lambda: rp.state_age() > 0.3)
+    before = rp.loop.counters["submitted"]  # (a periodic replan from it while it was fresh)
+    drv.clock(fs.t + 1000.0)  # a forged clock: the flight time stays the states'
+    assert spin_until(ex, lambda: rp.clock_s is not None) and rp.now_s() < fs.t + 10.0
     drv.fault(fs.t_fail, fs.eta)
+    assert spin_until(ex, stale)
     assert spin_until(ex, lambda: rp.counters["fault_events"] == 1)
     spin_until(ex, lambda: False, timeout=0.5)
-    assert rp.counters["stale_state"] == 1 and rp.loop.counters["submitted"] == 0 and drv.plans == []
+    fault_plans = lambda: [p for p in drv.plans if p.eta == fs.eta]
+    assert rp.counters["stale_state"] == 1 and rp.loop.counters["submitted"] == before and fault_plans() == []
     drv.state(fs, t=fs.t + 1.0)  # a fresh state: the fault's replan goes at once
-    assert spin_until(ex, lambda: len(drv.plans) == 1 and len(drv.decisions) == 2, timeout=60)
-    assert drv.plans[0].verified and drv.plans[0].eta == fs.eta and drv.decisions[-1].orbit_type == "B"
+    assert spin_until(ex, lambda: len(fault_plans()) == 1 and drv.decisions and drv.decisions[-1].orbit_type == "B", timeout=60)
+    assert fault_plans()[0].verified
     assert "fault estimate" in drv.decisions[-1].reason
     drv.state(fs, t=fs.t + 0.5)  # time going backwards: refused at the boundary
     assert spin_until(ex, lambda: rp.counters["rejected_inputs"] == 1)

@@ -23,13 +23,19 @@ simulator for plans). An old event of the run's detector is refused by its detec
 Inputs are checked at the boundary and counted: a navigation state must be finite, within the
 physical ranges of the detector's samples, with a stamp that moves forward; a fault estimate must
 have eta in (0, 1] (below the solver's eta floor the cycle's replan is "no thrust"), finite times
-that move forward and a stage of 1 or 2. Staleness is judged by the state's own stamp against the
-node's sim clock (the newest /clock), not by its arrival: no replan starts from a state further
-than :meth:`ReplannerNode.stale_limit` from it, and a state stamped further ahead of it is refused
-at the boundary (it would hold off every true state). The limit is ``stale_after_s`` of wall time
-at the measured sim rate (at least ``stale_after_s`` of sim time): what it must tolerate is the
-jitter of two streams' delivery through the executors, which is wall time (measured at rtf 20 on
-2 cores: up to 0.4 s, 8 s of sim).
+that move forward and a stage of 1 or 2.
+
+Time: the flight logic's time is the vehicle's, from the navigation states accepted
+(:class:`...runtime.flight_clock.FlightClock`), never /clock, which any process on the bus can
+publish. No replan starts from a state older than :meth:`ReplannerNode.stale_limit` (its time since
+arrival at the measured sim rate); a solve's answer is given to the cycle, and a plan stamped, at
+the flight time (the newest stamp plus its age). The limit is ``stale_after_s`` of wall time at the
+sim rate (at least ``stale_after_s`` of sim time): what it must tolerate is the jitter of the
+states' delivery through the executors (measured at rtf 20 on 2 cores: up to 0.4 s, 8 s of sim).
+/clock is watched only: an implausible jump (back, below zero, or further ahead than the sim rate
+allows) is counted (``clock_jumps``) and reported at most once per ``REPORT_PERIOD_S``; and a state
+stamped further than the limit ahead of the newest /clock is refused at the boundary (it would hold
+off every true state): a forged /clock ahead only loosens that check, one behind is not taken.
 
 Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate (sim seconds per wall
 second), at least ``lead_s``, with ``expected_solve_s`` as the prior solve time; a plan that still
@@ -55,10 +61,12 @@ from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
 from ...core.planning.plan import TIMING_SPLIT, Plan
 from ...core.scp.problem import FaultState
+from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
+from ..commands import REPORT_PERIOD_S
 from ..managed import ManagedNode
 from ..provenance import authentic, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
@@ -101,16 +109,17 @@ class ReplannerNode(ManagedNode):
         cycle = GuidanceCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), self._guidance(float(g("lead_s")), float(g("expected_solve_s")), float(g("cadence_s"))))
         self.solver = solver
         self.loop = ReplanLoop(cycle, solver)
-        self.sim_rate: float | None = None
-        self._ref: tuple[float, float] | None = None  # (wall, sim) of the sim-rate window's start
-        self.clock_s: float | None = None  # the node's sim clock: the newest /clock [s]
+        self.flight = FlightClock()  # the flight time, from the accepted states
+        self.clock_watch = ClockWatch(lambda: self.sim_rate or 1.0, self.stale_limit)
+        self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
+        self.clock_s: float | None = None  # the newest /clock [s] (only the bound of a state's stamp)
         self.latest: NavState | None = None
         self._refused: float | None = None  # stamp of the last state refused as stale
         self._last_fault_t = -np.inf
         self.plan: Plan | None = None
         self.plan_from_t = float("nan")
         self.plan_id = 0
-        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
+        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0, "clock_jumps": 0}
         self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
@@ -168,8 +177,18 @@ class ReplannerNode(ManagedNode):
         return replace(g, look_ahead=la, cadence=replace(g.cadence, burn_s=cadence_s) if cadence_s > 0.0 else g.cadence)
 
     # -- inputs
+    @property
+    def sim_rate(self) -> float | None:
+        """The measured sim seconds per wall second (None before it was measured)."""
+        return self.flight.rate
+
     def on_clock(self, msg) -> None:
         t = cv.time_s(msg.clock)
+        if why := self.clock_watch.take(t):
+            self.counters["clock_jumps"] = self.clock_watch.jumps
+            if time.perf_counter() - self._jump_reported >= REPORT_PERIOD_S:
+                self._jump_reported = time.perf_counter()
+                self._diag(1, f"implausible clock jump: {why} (the flight time follows the navigation states)")
         if self.clock_s is None or t > self.clock_s:
             self.clock_s = t
 
@@ -186,7 +205,7 @@ class ReplannerNode(ManagedNode):
         if problem is not None:
             self._reject(f"navigation state rejected: {problem}")
             return
-        self._measure_rate(t)
+        self.flight.take(t)
         self.latest = NavState(t, r, v, float(msg.mass_kg), msg.phase)
 
     def on_imu(self, msg) -> None:
@@ -198,18 +217,6 @@ class ReplannerNode(ManagedNode):
         if nav is None or not np.all(np.isfinite(f)) or abs(t - nav.t) > 1.0:
             return
         self.loop.cycle.on_imu(t, f, nav.r, nav.v, nav.m, nav.phase)
-
-    def _measure_rate(self, t: float) -> None:
-        # sim seconds per wall second over windows of >= 0.5 s wall (samples come in bursts): the
-        # look-ahead must cover the solve in sim time
-        now = time.perf_counter()
-        if self._ref is None:
-            self._ref = (now, t)
-        elif now - self._ref[0] >= 0.5:
-            rate = (t - self._ref[1]) / (now - self._ref[0])
-            if rate > 0.0:
-                self.sim_rate = rate if self.sim_rate is None else 0.5 * (self.sim_rate + rate)
-            self._ref = (now, t)
 
     def fault_refusal(self, msg) -> str | None:
         """Why a fault event is not this run's detector's, or None."""
@@ -250,16 +257,12 @@ class ReplannerNode(ManagedNode):
         return self.stale_after * max(self.sim_rate or 1.0, 1.0)
 
     def state_age(self) -> float:
-        """Sim seconds from the latest navigation state's stamp to the node's clock (inf without either)."""
-        if self.latest is None or self.clock_s is None:
-            return float("inf")
-        return self.clock_s - self.latest.t
+        """Sim seconds since the latest navigation state came (inf before the first)."""
+        return self.flight.age()
 
     def now_s(self) -> float:
-        """The node's sim time: its clock, else the latest state's stamp, else 0."""
-        if self.clock_s is not None:
-            return self.clock_s
-        return self.latest.t if self.latest is not None else 0.0
+        """The flight time: the latest navigation state's stamp and its age, else 0."""
+        return self.flight.now()
 
     def tick(self) -> None:
         """Collect the solve in progress; drive the Replan action's goal; submit the next replan the
@@ -285,7 +288,7 @@ class ReplannerNode(ManagedNode):
         if self._refused != nav.t:
             self._refused = nav.t
             self.counters["stale_state"] += 1
-            what = "no sim clock received yet" if self.clock_s is None else f"it is {self.state_age():.2f} s from the clock (limit {self.stale_limit():.2f} s)"
+            what = f"it came {self.state_age():.2f} s of sim time ago (limit {self.stale_limit():.2f} s)"
             self._diag(2, f"no replan from the navigation state of {nav.t:.2f} s: {what}")
         return False
 
@@ -307,8 +310,7 @@ class ReplannerNode(ManagedNode):
         self.plan_id += 1
         self.plan = plan
         self.plan_from_t = out.request.t_s
-        now = self.clock_s if self.clock_s is not None else out.request.t_s
-        self.pub_plan.publish(sign(cv.plan_msg(plan, self.plan_id, now, out.cutoff_energy), self.plan_key, self.get_fully_qualified_name()))
+        self.pub_plan.publish(sign(cv.plan_msg(plan, self.plan_id, max(self.now_s(), out.request.t_s), out.cutoff_energy), self.plan_key, self.get_fully_qualified_name()))
         self.counters["published"] += 1
         self._publish_decisions(out.decisions, plan)
         fs = plan.fault
@@ -326,7 +328,7 @@ class ReplannerNode(ManagedNode):
         """Every counter, the latency percentiles and the decision, as published on /diagnostics."""
         cyc, solver = self.loop.cycle, self.solver
         p50, p99 = np.percentile(cyc.latencies_s, [50, 99]) if cyc.latencies_s else (np.nan, np.nan)
-        vals: dict[str, object] = {**self.counters, **{f"solves_{k}": v for k, v in self.loop.counters.items()}}
+        vals: dict[str, object] = {**self.counters, **{f"solves_{k}": v for k, v in self.loop.counters.items()}, "commands_refused": self.commands_refused}
         vals |= {"replans": cyc.replans, "failed_replans": cyc.failed_replans, "cold_starts": cyc.cold_starts, "held": cyc.held,
                  "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,
                  "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}", **self._split_medians(),
@@ -344,8 +346,8 @@ class ReplannerNode(ManagedNode):
 
     def _diag(self, level: int, message: str) -> None:
         arr = DiagnosticArray()
-        if self.clock_s is not None:
-            arr.header.stamp = cv.sim_time(self.clock_s)
+        if self.latest is not None:
+            arr.header.stamp = cv.sim_time(self.now_s())
         arr.status = [cv.diag("mav_replanner", level, message, self.diagnostic_values())]
         self.pub_diag.publish(arr)
         if level:
