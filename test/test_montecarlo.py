@@ -27,7 +27,7 @@ from mav_replan_ros.studies.montecarlo_figures import (
 )
 
 FLIGHT_KEYS = {"index", "fault", "dispersion", "decisions", "orbit_type", "replans", "failed_replans", "failures", "latency_ms", "final", "reached",
-               "truth_at_detection", "switch_deg", "compute_s"}
+               "truth_at_detection", "switch_deg", "compute_s", "latencies_ms", "late"}
 FINAL_KEYS = {"r_m", "v_mps", "m_kg", "altitude_km", "perigee_altitude_km", "eccentricity", "inclination_deg", "raan_deg",
               "delta_h_km", "delta_i_deg", "delta_raan_deg"}
 
@@ -104,7 +104,22 @@ def test_a_flight_is_the_same_in_every_run(cfg):
     assert flight_draws(cfg, [7, 4], "random", cfg.dispersions)[1] != f1
 
 
+def test_the_compute_scale_names_its_run_and_scales_the_sim_latency():
+    assert run_name("closed", "random", "default", 30.0) == "closed-random-default-k30"
+    assert run_name("closed", "random", "default", 1.0) == "closed-random-default"
+    flights = [_flight("A", True) | {"latencies_ms": [20.0, 40.0], "late": 1, "peak_rss_mb": 120.0}, _flight("B", True) | {"latencies_ms": [30.0], "late": 0}]
+    s1, s30 = summarise(flights), summarise(flights, compute_scale=30.0)
+    assert s1["sim_latency_s"]["p50"] == pytest.approx(0.03) and s30["sim_latency_s"]["p50"] == pytest.approx(0.9)
+    assert s30["late_plans"] == {"total": 1, "flights": 1} and s30["peak_rss_mb"] == 120.0
+    s30 |= {"run": {"guidance": "closed", "faults": "random", "dispersions": "default", "seed": 0, "dir": "x", "compute_scale": 30.0},
+            "wall": {"wall_s": 1.0, "flights_flown": 2, "workers": 1, "flight_s_total": 2.0}}
+    assert "compute scale 30: sim latency p50 0.90 s" in montecarlo_table(s30)
+
+
 def test_usage_mistakes_exit_2(tmp_path, capsys):
+    for k in ("0", "-3", "nan", "1e6"):
+        assert main(["montecarlo", "--n", "2", "--compute-scale", k, "--out", str(tmp_path)]) == 2
+    assert "--compute-scale must be a number in (0, 1000]" in capsys.readouterr().err
     assert main(["montecarlo", "--n", "0", "--out", str(tmp_path)]) == 2
     assert main(["montecarlo", "--n", "2", "--dispersions", str(tmp_path / "no.yaml"), "--out", str(tmp_path)]) == 2
     assert "dispersion file not found" in capsys.readouterr().err
@@ -118,7 +133,7 @@ def test_tiny_run_has_every_key_and_resumes_without_refying(tmp_path, capsys):
     assert set(doc) == {"summary", "flights"} and doc["summary"]["flights"] == 2
     assert [f["index"] for f in doc["flights"]] == [0, 1]
     for f in doc["flights"]:
-        assert set(f) == FLIGHT_KEYS and set(f["final"]) == FINAL_KEYS
+        assert set(f) == FLIGHT_KEYS | {"peak_rss_mb"} and set(f["final"]) == FINAL_KEYS
         assert f["orbit_type"] in ORBIT_TYPES and isinstance(f["reached"], bool)
     assert all(p.endswith(".png") and (tmp_path / p.split("/")[-1]).exists() for p in doc["summary"]["figures"])
     run_dir = tmp_path / run_name("closed", "random", "none")

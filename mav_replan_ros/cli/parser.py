@@ -132,6 +132,8 @@ def _add_montecarlo(sub) -> None:
     mc.add_argument("--ceiling", action="store_true",
                     help="also each flight's ceiling: the best orbit type reachable with its draws and fault known (a run of its own: "
                          "its folder refuses records without it)")
+    mc.add_argument("--compute-scale", type=float, default=1.0, metavar="K",
+                    help="each replan takes effect K x its measured compute time later, in sim seconds: a flight computer K x slower (default 1)")
     mc.set_defaults(func=cmd_montecarlo)
 
 

@@ -111,6 +111,7 @@ def montecarlo_table(s: dict) -> str:
         f"no-fault flights: {nf['flights']}, reached A: {nf['reached_a']} ({_num(nf['reached_a_pct'], '.1f')} %)",
         (f"replans per flight: mean {s['replans']['mean']:.1f}, max {s['replans']['max']}; failed replans: {s['failed_replans']['total']} "
          f"(in {s['failed_replans']['flights']} flights); latency p50 {_num(lat['p50'], '.0f')} ms, max {_num(lat['max'], '.0f')} ms"),
+        *_compute_lines(s),
         (f"wall time: {w['wall_s']:.1f} s for {w['flights_flown']} new flights on {w['workers']} worker(s); "
          f"{w['flight_s_total']:.1f} s of flight time over all {s['flights']} flights"),
     ]
@@ -119,6 +120,19 @@ def montecarlo_table(s: dict) -> str:
     if s.get("figures"):
         lines.append("figures: " + ", ".join(s["figures"]))
     return "\n".join(lines)
+
+
+def _compute_lines(s: dict) -> list[str]:
+    """The flight-computer budget of a run: compute scale, late plans, sim latency, the replans'
+    compute per flight and the workers' peak memory (runs that hold them)."""
+    if "sim_latency_s" not in s:
+        return []
+    sl, cs, late = s["sim_latency_s"], s["compute_s_per_flight"], s["late_plans"]
+    step = s.get("switch_deg", {})
+    return [f"compute scale {s['run'].get('compute_scale', 1.0):g}: sim latency p50 {_num(sl['p50'], '.2f')} s, p99 {_num(sl['p99'], '.2f')} s; "
+            f"late plans {late['total']} (in {late['flights']} flights); replans' compute per flight p50 {_num(cs['p50'], '.2f')} s, "
+            f"max {_num(cs['max'], '.2f')} s; worker peak memory {_num(s['peak_rss_mb'], '.0f')} MB",
+            f"plan-switch direction step p50 {_num(step.get('p50'), '.3f')} deg, p99 {_num(step.get('p99'), '.3f')} deg, max {_num(step.get('max'), '.3f')} deg"]
 
 
 def ceiling_lines(c: dict) -> list[str]:

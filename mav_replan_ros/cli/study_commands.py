@@ -72,7 +72,7 @@ def cmd_montecarlo(args) -> int:
 
     summary, flights = montecarlo(args.n, args.seed, args.out, faults=args.faults, guidance=args.guidance, dispersions=args.dispersions,
                                   workers=args.workers, scheduler=args.scheduler, shard_size=args.shard_size, config_dir=args.config,
-                                  ceiling=args.ceiling)
+                                  ceiling=args.ceiling, compute_scale=args.compute_scale)
     summary["figures"] = [str(p) for p in write_figures(args.out, summary, flights, args.config)]
     (Path(summary["run"]["dir"]) / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps({"summary": summary, "flights": flights}) if args.json else montecarlo_table(summary))

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
+import resource
 import time
 from pathlib import Path
 
@@ -44,6 +46,7 @@ FAULTS = ("random", "none")
 # The graph's sample rate (GraphScenario.sample_rate_hz): measured against 50 Hz, the no-fault
 # orbit moves by <= 1.5 m and detection comes 0.34 s later; a flight costs a fifth of the wall time.
 STUDY_IMU_RATE_HZ = 10.0
+MAX_COMPUTE_SCALE = 1000.0  # a flight computer 1000 x slower than this one is out of any study's scope
 GUIDANCE = ("closed", "open")
 NOMINAL_TYPE = "A"
 """The orbit type in force before any decision is published: the nominal plan's, the target orbit."""
@@ -56,9 +59,10 @@ def case_name(faults: str, dispersions: str) -> str:
     return f"{faults}-{label}"
 
 
-def run_name(guidance: str, faults: str, dispersions: str) -> str:
-    """The run's folder under OUT: e.g. ``closed-random-default``."""
-    return f"{guidance}-{case_name(faults, dispersions)}"
+def run_name(guidance: str, faults: str, dispersions: str, compute_scale: float = 1.0) -> str:
+    """The run's folder under OUT: e.g. ``closed-random-default``, ``closed-random-default-k30``
+    with a compute scale of 30."""
+    return f"{guidance}-{case_name(faults, dispersions)}" + ("" if compute_scale == 1.0 else f"-k{compute_scale:g}")
 
 
 def flight_draws(cfg: Config, seeds, faults: str, settings: DispersionSettings | None):
@@ -70,11 +74,13 @@ def flight_draws(cfg: Config, seeds, faults: str, settings: DispersionSettings |
     return disp, fault, int(s.generate_state(1)[0])
 
 
-def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersions: str, ceiling: bool = False) -> list[dict]:
+def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersions: str, ceiling: bool = False,
+              compute_scale: float = 1.0) -> list[dict]:
     """Worker task: fly each flight of a shard (truth simulator, detector, guidance) and keep its
     record. One replanner per shard, with the onboard warm start (the node's); IMU and simulator
-    at STUDY_IMU_RATE_HZ. ``ceiling``: each record also gets its ceiling (:mod:`.ceiling`; its
-    time is not in the row's ``wall_s``)."""
+    at STUDY_IMU_RATE_HZ; each replan takes effect ``compute_scale`` x its measured compute time
+    later (a flight computer that much slower). ``ceiling``: each record also gets its ceiling
+    (:mod:`.ceiling`; its time is not in the row's ``wall_s``)."""
     pin_threads()
     cfg = load_config(config_dir)
     settings = dispersion_settings(cfg, dispersions)
@@ -84,9 +90,9 @@ def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersion
     for i, s in zip(indices, seeds):
         t0 = time.perf_counter()
         disp, fault, noise_seed = flight_draws(cfg, s, faults, settings)
-        sc = Scenario(fault=fault, dispersion=disp, guidance=guidance, seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ)
+        sc = Scenario(fault=fault, dispersion=disp, guidance=guidance, seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ, compute_scale=compute_scale)
         res = run_scenario(cfg, sc, replanner)
-        rec = flight_record(cfg, int(i), res)
+        rec = flight_record(cfg, int(i), res) | {"peak_rss_mb": peak_rss_mb()}
         wall_s = time.perf_counter() - t0
         if ctx is not None:
             rec = with_ceiling(ctx, rec)
@@ -118,7 +124,14 @@ def flight_record(cfg: Config, index: int, res) -> dict:
         "truth_at_detection": res.truth_at_detection,  # the true state at the first declaration (None without one)
         "switch_deg": [float(x) for x in res.counters.get("switch_deg", [])],  # the thrust direction's step at each flown plan's start
         "compute_s": float(np.sum(res.latencies_s)),  # the replans' compute time in the flight
+        "latencies_ms": [round(float(x), 2) for x in lat_ms],  # each replan's compute time
+        "late": int(res.counters.get("late", 0)),  # flown plans whose answer came after their start
     }
+
+
+def peak_rss_mb() -> float:
+    """The worker process's peak resident memory so far [MB] (Linux reports ru_maxrss in kB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _file_hash(dispersions: str) -> str | None:
@@ -127,32 +140,37 @@ def _file_hash(dispersions: str) -> str | None:
     return hashlib.sha256(Path(dispersions).read_bytes()).hexdigest()[:16]
 
 
-def manifest_extra(faults: str, guidance: str, dispersions: str, ceiling: bool) -> dict:
+def manifest_extra(faults: str, guidance: str, dispersions: str, ceiling: bool, compute_scale: float = 1.0) -> dict:
     """What a run's manifest holds besides n, seed and the configuration: a rerun with other values
-    is refused, so a run folder never mixes records with and without the ceiling."""
-    return {"faults": faults, "guidance": guidance, "run": run_name(guidance, faults, dispersions), "dispersions_hash": _file_hash(dispersions),
-            "ceiling": bool(ceiling)}
+    is refused, so a run folder never mixes records with and without the ceiling, or of two
+    compute scales."""
+    return {"faults": faults, "guidance": guidance, "run": run_name(guidance, faults, dispersions, compute_scale), "dispersions_hash": _file_hash(dispersions),
+            "ceiling": bool(ceiling)} | ({"compute_scale": float(compute_scale)} if compute_scale != 1.0 else {})
 
 
 def montecarlo(n: int, seed: int, out, faults: str = "random", guidance: str = "closed", dispersions: str = "default", workers: int = 2,
                scheduler: str | None = None, shard_size: int = 10, config_dir=None, progress: bool = True,
-               ceiling: bool = False) -> tuple[dict, list[dict]]:
+               ceiling: bool = False, compute_scale: float = 1.0) -> tuple[dict, list[dict]]:
     """Fly (or complete) a run; returns its summary and the flight records, in index order.
-    ``ceiling``: each flight's ceiling too (:mod:`.ceiling`), and the summary's ``ceiling``."""
+    ``ceiling``: each flight's ceiling too (:mod:`.ceiling`), and the summary's ``ceiling``;
+    ``compute_scale``: each replan takes effect that many times its compute time later."""
     if faults not in FAULTS or guidance not in GUIDANCE:
         raise InputError(f"--faults is one of {', '.join(FAULTS)}, --guidance one of {', '.join(GUIDANCE)}")
+    if not (math.isfinite(compute_scale) and 0.0 < compute_scale <= MAX_COMPUTE_SCALE):
+        raise InputError(f"--compute-scale must be a number in (0, {MAX_COMPUTE_SCALE:g}], got {compute_scale!r}")
     config_dir = Path(config_dir) if config_dir else default_config_dir()
     if dispersions not in ("default", "none"):
         dispersions = str(Path(dispersions).resolve())
         dispersion_settings(load_config(config_dir), dispersions)  # a bad file is a usage error here, not in a worker
-    run_dir = Path(out) / run_name(guidance, faults, dispersions)
-    kwargs = {"faults": faults, "guidance": guidance, "dispersions": dispersions} | ({"ceiling": True} if ceiling else {})
+    run_dir = Path(out) / run_name(guidance, faults, dispersions, compute_scale)
+    kwargs = {"faults": faults, "guidance": guidance, "dispersions": dispersions} | ({"ceiling": True} if ceiling else {}) | (
+        {"compute_scale": compute_scale} if compute_scale != 1.0 else {})
     stats = run_sharded(fly_shard, kwargs, n, seed, run_dir, workers, scheduler, shard_size, config_dir, progress, "montecarlo",
-                        manifest_extra=manifest_extra(faults, guidance, dispersions, ceiling), inputs=[[seed, i] for i in range(n)], unit="flight")
+                        manifest_extra=manifest_extra(faults, guidance, dispersions, ceiling, compute_scale), inputs=[[seed, i] for i in range(n)], unit="flight")
     rows = read_rows(run_dir)
     flights = [json.loads(r["flight"]) for r in rows]
-    run = {"n": n, "seed": seed, "faults": faults, "guidance": guidance, "dispersions": dispersions, "dir": str(run_dir)}
-    summary = summarise(flights, load_config(config_dir) if ceiling else None) | {
+    run = {"n": n, "seed": seed, "faults": faults, "guidance": guidance, "dispersions": dispersions, "dir": str(run_dir), "compute_scale": compute_scale}
+    summary = summarise(flights, load_config(config_dir) if ceiling else None, compute_scale) | {
         "run": run | ({"ceiling": True} if ceiling else {}),
         "wall": {"wall_s": stats["wall_s"], "flights_flown": stats["solved"], "workers": workers, "flight_s_total": float(sum(r["wall_s"] for r in rows))},
     }
@@ -169,17 +187,18 @@ def comparison_runs(out, run: dict, flights: list[dict]) -> dict[str, list[dict]
     restricted to the flights both have flown."""
     runs = {run["guidance"]: flights}
     for g in GUIDANCE:
-        d = Path(out) / run_name(g, run["faults"], run["dispersions"])
+        d = Path(out) / run_name(g, run["faults"], run["dispersions"], run.get("compute_scale", 1.0))
         if g != run["guidance"] and (d / MANIFEST).exists() and json.loads((d / MANIFEST).read_text())["seed"] == run["seed"] and any(d.glob("shard-*.parquet")):
             runs[g] = [json.loads(r["flight"]) for r in read_rows(d)]
     common = set.intersection(*({f["index"] for f in fl} for fl in runs.values()))
     return {g: [f for f in runs[g] if f["index"] in common] for g in GUIDANCE if g in runs}
 
 
-def summarise(flights: list[dict], cfg: Config | None = None) -> dict:
+def summarise(flights: list[dict], cfg: Config | None = None, compute_scale: float = 1.0) -> dict:
     """Per final decision: flights and how many reached it; A-C together; the no-fault flights'
-    reached-A share; replans, failures and latency; with ``cfg``, and flights that carry their
-    ceiling, the ``ceiling`` (:func:`.ceiling.ceiling_summary`)."""
+    reached-A share; replans, failures, late plans and latency (``sim_latency_s``: compute_scale x
+    each replan's compute time); the replans' compute per flight and the workers' peak memory; with
+    ``cfg``, and flights that carry their ceiling, the ``ceiling`` (:func:`.ceiling.ceiling_summary`)."""
     def share(k: int, m: int) -> float | None:
         return 100.0 * k / m if m else None
 
@@ -203,6 +222,9 @@ def summarise(flights: list[dict], cfg: Config | None = None) -> dict:
         "latency_ms": {"p50": float(np.median(p50)) if p50 else None, "max": max(mx, default=None)},
         "switch_deg": _percentiles([x for f in flights for x in f.get("switch_deg", [])]),
         "compute_s_per_flight": _percentiles([f["compute_s"] for f in flights if "compute_s" in f]),
+        "late_plans": {"total": sum(f.get("late", 0) for f in flights), "flights": sum(f.get("late", 0) > 0 for f in flights)},
+        "sim_latency_s": _percentiles([compute_scale * x / 1e3 for f in flights for x in f.get("latencies_ms", [])]),
+        "peak_rss_mb": max((f["peak_rss_mb"] for f in flights if "peak_rss_mb" in f), default=None),
     } | ({"ceiling": ceiling_summary(cfg, flights)} if cfg is not None and any("ceiling_type" in f for f in flights) else {})
 
 

@@ -85,7 +85,7 @@ class ScenarioResult:
     dispersion: Dispersion
     fault: FaultProfile | None
     estimates: list[FaultEstimate] = field(default_factory=list)  # every declaration
-    counters: dict = field(default_factory=dict)  # held downgrades, cold starts, failures [(t, reason)], switch steps [deg]
+    counters: dict = field(default_factory=dict)  # held downgrades, cold starts, failures [(t, reason)], switch steps [deg], late plans
     truth_at_detection: dict | None = None  # the true state at the first declaration: {t_s, r_m, v_mps, m_kg, phase}
 
 
@@ -205,6 +205,7 @@ class _Flight:
         self.next_imu = 0.0
         self.busy: tuple[float, ActivePlan | None] | None = None  # (when the replan in work lands, its plan)
         self.plans: list[Plan] = []
+        self.late = 0  # flown plans whose answer came after their start (the look-ahead fell short)
         self.estimates: list[FaultEstimate] = []
         self.truth_at_detection: dict | None = None
         self.hist: dict[str, list] = {"t": [], "alt": [], "speed": [], "mass": [], "u": []}
@@ -262,6 +263,7 @@ class _Flight:
         active = None
         if out.flown and plan is not None:
             self.plans.append(plan)
+            self.late += int(t_answer > req.fault.t + 1e-9)
             active = ActivePlan(len(self.plans), plan.phases, cutoff_energy=self.guide.cutoff(plan))
         self.busy = (t_answer, active)
 
@@ -275,7 +277,8 @@ class _Flight:
 
     def result(self, fault: FaultProfile | None) -> ScenarioResult:
         sim, g = self.sim, self.guide
-        counters = {"held": g.held, "cold_starts": g.cold_starts, "failures": list(g.failures), "switch_deg": list(g.switch_deg)}
+        counters = {"held": g.held, "cold_starts": g.cold_starts, "failures": list(g.failures), "switch_deg": list(g.switch_deg),
+                    "late": self.late}
         return ScenarioResult(
             detection=self.estimates[0] if self.estimates else None,
             plans=self.plans,
