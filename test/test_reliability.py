@@ -23,6 +23,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
 from mav_replan_ros.ros import topics as T
+from mav_replan_ros.ros.provenance import sign
 
 _DOMAINS = itertools.count()
 _KEY_FILES = contextlib.ExitStack()
@@ -72,8 +73,9 @@ DETECTOR = "/mav_fault_detector"  # the fault events' publisher the replanner ac
 
 
 class Driver:
-    """A test node publishing the sim clock, navigation states and faults (signed as the run's
-    detector with ``key``), and collecting plans, decisions and diagnostics."""
+    """A test node publishing the sim clock, navigation states (signed as the simulator with
+    ``key``), faults (signed as the run's detector) and injections, and collecting plans,
+    decisions and diagnostics."""
 
     def __init__(self, ctx, key: str = ""):
         self.key = key.encode()
@@ -103,7 +105,14 @@ class Driver:
         m.t_s = float(fs.t if t is None else t)
         m.header.stamp = sim_time(m.t_s)
         m.position_m, m.velocity_mps, m.mass_kg, m.phase, m.stage = list(map(float, fs.r)), list(map(float, fs.v)), float(fs.m), "ascent", 1
-        self.pub_state.publish(m)
+        self.pub_state.publish(sign(m, self.key, "/mav_simulator") if self.key else m)
+
+    def inject(self, m, t=0.0):
+        """Publish the injection ``m``, stamped ``t``, signed with the driver's key (unsigned without one)."""
+        from mav_replan_ros.ros.conversions import sim_time
+
+        m.header.stamp = sim_time(t)
+        self.pub_inject.publish(sign(m, self.key, "/test_driver") if self.key else m)
 
     def fault(self, t_fail, eta, detection_delay=0.2, key=None, publisher=DETECTOR):
         """Publish a fault event signed with ``key`` (default: the driver's; b"": unsigned) as ``publisher``."""
@@ -111,12 +120,13 @@ class Driver:
 
 
 def fault_msg(t_fail, eta, key: bytes, publisher=DETECTOR, detection_delay=0.2):
-    """A stage-1 fault event; signed as ``publisher`` with ``key`` (unsigned when it is empty)."""
-    from mav_replan_ros.ros.provenance import sign
+    """A stage-1 fault event, stamped at its detection; signed as ``publisher`` with ``key`` (unsigned when it is empty)."""
+    from mav_replan_ros.ros.conversions import sim_time
 
     m = T.TOPICS[T.FAULT][1]()
     m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = float(t_fail) + detection_delay, float(t_fail), float(eta), 1.0
     m.stage, m.sequence, m.samples = 1, 1, 5
+    m.header.stamp = sim_time(m.detection_time_s)
     return sign(m, key, publisher) if key else m
 
 
@@ -235,20 +245,23 @@ def test_r10_injection_is_gated_and_validated(ctx):
     from mav_replan_ros.ros.conversions import injection_msg
     from mav_replan_ros.ros.nodes.simulator import SimulatorNode
 
-    off = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=False, real_time_factor=1.0)
-    drv = Driver(ctx)
+    from mav_replan_ros.ros.provenance import new_key
+
+    key = new_key()
+    off = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=False, real_time_factor=1.0, key_file=key_file(key))
+    drv = Driver(ctx, key)
     ex = SingleThreadedExecutor(context=ctx)
     for n in (off, drv.node):
         ex.add_node(n)
     m = T.TOPICS[T.INJECT][1]()
     m.eta, m.at_time_s = 0.3, 5.0  # no profile, no stage: a stage-1 step
     assert spin_until(ex, lambda: drv.pub_inject.get_subscription_count() >= 1)
-    drv.pub_inject.publish(m)
+    drv.inject(m)
     assert spin_until(ex, lambda: off.rejected["injection"] == 1)
     assert off.sim.fault is None
     ex.remove_node(off)
     off.destroy_node()
-    on = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=True, real_time_factor=1.0)
+    on = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=True, real_time_factor=1.0, key_file=key_file(key))
     ex.add_node(on)
     # the injection topic is latched: the enabled simulator receives the last valid request
     assert spin_until(ex, lambda: on.sim.fault == FaultProfile.step(5.0, 0.3))
@@ -256,11 +269,15 @@ def test_r10_injection_is_gated_and_validated(ctx):
     for k, (eta, at) in enumerate(bad, 1):
         m = T.TOPICS[T.INJECT][1]()
         m.eta, m.at_time_s = eta, at
-        drv.pub_inject.publish(m)
+        drv.inject(m)
         assert spin_until(ex, lambda k=k: on.rejected["injection"] == k)
+    unsigned = T.TOPICS[T.INJECT][1]()
+    unsigned.eta, unsigned.at_time_s = 0.05, 6.0
+    drv.pub_inject.publish(unsigned)  # not signed with the run's key: refused like a bad one
+    assert spin_until(ex, lambda: on.rejected["injection"] == len(bad) + 1)
     assert on.sim.fault == FaultProfile.step(5.0, 0.3)  # bad requests change nothing
     decay = FaultProfile("progressive", 2, 600.0, 0.4, duration_s=3.0)  # a stage-2 decay in the orbit burn
-    drv.pub_inject.publish(injection_msg(decay))
+    drv.inject(injection_msg(decay))
     assert spin_until(ex, lambda: on.sim.fault == decay)
 
 

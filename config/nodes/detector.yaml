@@ -8,3 +8,4 @@ mav_fault_detector:
     autostart: false
     config_dir: ''
     key_file: ''
+    repeat_s: 0.2

@@ -18,3 +18,4 @@ mav_replanner:
     liveliness_heartbeat: false
     key_file: ''
     detector_name: /mav_fault_detector
+    freshness_s: 30.0

@@ -20,3 +20,5 @@ mav_simulator:
     start_timeout_s: 20.0
     dispersions: none
     key_file: ''
+    freshness_s: 30.0
+    nav_bound_m: 1000.0

@@ -58,7 +58,7 @@ class Param:
 
 SHARED = {
     "config_dir": Param("configuration directory (empty: the package's config/)"),
-    "key_file": Param("the file holding the HMAC key of the run's plans and fault events (mode 0600, this user's; empty: no key)"),
+    "key_file": Param("the file holding the HMAC key of the run's signed messages (mode 0600, this user's; empty: no key)"),
 }
 
 MANAGED = {"autostart": Param("configure and activate at construction (a node used on its own); a launch drives the lifecycle instead")}
@@ -78,9 +78,13 @@ SIMULATOR = SHARED | MANAGED | {
     "wait_for_injection": Param("hold the clock at 0 until the fault injection has arrived"),
     "start_timeout_s": Param("give up waiting for subscribers and the injection after this [s of wall time]", (0.0, 3600.0)),
     "dispersions": Param("truth-model dispersions: none | default | a dispersions YAML file"),
+    "freshness_s": Param("a signed plan or injection is taken only when stamped within this of the vehicle's time [s of sim time]", (0.1, 600.0)),
+    "nav_bound_m": Param("a navigation state on /mav/nav_state further than this from the vehicle is refused and counted [m]", (1.0, 1e7)),
 }
 
-DETECTOR = SHARED | MANAGED  # plus DetectorSettings' fields (detector_params)
+DETECTOR = SHARED | MANAGED | {  # plus DetectorSettings' fields (detector_params)
+    "repeat_s": Param("the current declaration is published again every this [s of wall time]", (0.01, 60.0)),
+}
 
 REPLANNER = SHARED | MANAGED | {
     "warm_up": Param("run one solve (paper case 2's fault) at configure: its time sizes the first fault replan's look-ahead"),
@@ -95,6 +99,7 @@ REPLANNER = SHARED | MANAGED | {
     "solver_start_s": Param("wait this long for the solver child's start-up [s]", (0.0, 600.0)),
     "liveliness_heartbeat": Param("assert the plan publisher's liveliness from a timer (one-process graphs)"),
     "detector_name": Param("the fully qualified name of the only node whose fault events are acted on"),
+    "freshness_s": Param("a signed state or fault event is taken only when stamped within this of the newest state's [s of sim time]", (0.1, 600.0)),
 }
 
 SCENE = SHARED | {

@@ -1,5 +1,6 @@
-"""Provenance of plans and fault events: only this run's replanner's plans are flown, and only
-this run's detector's fault events are acted on (issue 14, item 3).
+"""Provenance of what commands or reports the flight: plans, decisions, fault events, fault
+injections and navigation states are signed with the run's key; each receiver takes only a fresh,
+authentic one from the sender it expects (:mod:`.intake`).
 
 The launcher draws a fresh key per run (:func:`new_key`) and writes it to a file of its own
 (:func:`key_file`: mode 0600 in a private 0700 directory, removed when the launch ends). The nodes
@@ -7,7 +8,8 @@ that need it (the detector, the replanner, the simulator, the scene) get only th
 their ``key_file`` parameter, and read it once (:func:`run_key`: a file that is not a regular
 file of this user's, readable by this user only, is refused with one line). No parameter and no
 environment variable of any node holds the key itself. The replanner signs every plan and the
-detector every fault event: ``publisher`` is the node's fully qualified name and ``auth`` the
+detector every fault event, the simulator every vehicle state, the launch's monitor every
+fault injection: ``publisher`` is the node's fully qualified name and ``auth`` the
 HMAC-SHA256 of the message type's name and a canonical encoding of every field of the message but
 ``auth`` (:func:`canonical`; not the CDR bytes, whose alignment padding was measured to differ
 between serialisations of the same message; the type's name keeps a tag of one type from
@@ -17,9 +19,9 @@ only if its tag verifies under its own key (the replanner also wants the detecto
 closed).
 
 What this protects against, and what not, is in the README's threat model: a node on the same
-domain cannot forge or alter a plan or a fault event without the key; it can still replay an old
-signed one (the simulator refuses plan ids that do not increase, the replanner fault events whose
-detection time does not) and it can read every message.
+domain cannot forge or alter a signed message without the key; an old signed one replayed is
+refused by its flight-time stamp or, within the freshness window, by its tag (:mod:`.intake`);
+every message can still be read.
 """
 from __future__ import annotations
 
@@ -122,7 +124,8 @@ def _tag(msg, key: bytes) -> str:
 
 
 def sign(msg, key: bytes, publisher: str):
-    """Stamp ``msg`` (a Plan or a FaultEvent) with its publisher and its tag (none without a key); returns it."""
+    """Stamp ``msg`` (a Plan, FaultEvent, OrbitDecision, FaultInjection or VehicleState) with its
+    publisher and its tag (none without a key); returns it."""
     msg.publisher = publisher
     msg.auth = _tag(msg, key) if key else ""
     return msg
@@ -131,3 +134,17 @@ def sign(msg, key: bytes, publisher: str):
 def authentic(msg, key: bytes) -> bool:
     """True when ``msg`` carries a tag made with ``key`` over exactly its content."""
     return bool(key) and bool(msg.auth) and hmac.compare_digest(msg.auth, _tag(msg, key))
+
+
+class Signer:
+    """One sender's signing of one message type: its name, the run's key and its own sequence
+    (1, 2, 3, ... in the message's ``sequence``)."""
+
+    def __init__(self, key: bytes, publisher: str):
+        self.key, self.publisher, self.sequence = key, publisher, 0
+
+    def __call__(self, msg):
+        """``msg`` with the next sequence, the publisher and the tag; returns it."""
+        self.sequence += 1
+        msg.sequence = self.sequence
+        return sign(msg, self.key, self.publisher)

@@ -24,8 +24,9 @@ STREAM = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, durabili
 COMMAND = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the replanner's intake of the latched fault events: a reader queue of one would let any other
-# writer's event displace the detector's before it is taken (each is then checked, see provenance.py)
-FAULT_INTAKE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# writer's event displace the detector's before it is taken (each is then checked, see intake.py);
+# 1000 holds a flood of 5000 a second for 0.2 s, and the detector repeats its declaration besides
+FAULT_INTAKE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the plan topic: latched, and its publisher (the replanner) asserts liveliness
 PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
                       liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))

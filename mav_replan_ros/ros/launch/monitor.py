@@ -1,14 +1,22 @@
 """The launcher's own node: injects the scenario's fault and records what the graph says (every
 fault event of the run's detector, plan, decision and diagnostic, the achieved orbit and whether it
 reached the decided type). A fault event that does not verify under the run's key (an outsider's)
-is kept apart, in ``refused_fault_events``."""
+is kept apart, in ``refused_fault_events``; the detector's repeats of a declaration are counted
+(``fault_repeats``), not kept again. "Reached" is judged against authentic decisions only: a
+decision not signed with the run's key by the replanner (``REPLANNER``), or an exact replay of
+one, is kept apart in ``refused_decisions``. The injection it publishes is signed."""
 from __future__ import annotations
 
 import time
 
+from ..intake import Intake
+from ..provenance import Signer
 from .messages import msg_dict
 from .result import RunResult
 from .scenario import GraphScenario
+
+REPLANNER = "/mav_replanner"  # the fully qualified name of the run's replanner
+DECISION_WINDOW_S = 1e9  # decisions are latched: one of any age of this run's is taken once
 
 
 class Monitor:
@@ -26,6 +34,8 @@ class Monitor:
         self.cfg = load_config()
         self.g0 = self.cfg.mars.g0
         self.key = key  # the run's key (the launcher's: it drew it)
+        self.decision_intake = Intake(key, (REPLANNER,), DECISION_WINDOW_S, "the replanner")
+        self.sign_injection = Signer(key, node.get_fully_qualified_name())
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
         from ..qos import LATEST
 
@@ -57,9 +67,11 @@ class Monitor:
         profile = self.sc.fault_profile()
         if self.injected or profile is None or self.pub_inject.get_subscription_count() < 1:
             return
-        from ..conversions import injection_msg
+        from ..conversions import injection_msg, sim_time
 
-        self.pub_inject.publish(injection_msg(profile))
+        m = injection_msg(profile)
+        m.header.stamp = sim_time(self.t_sim)
+        self.pub_inject.publish(self.sign_injection(m))
         self.injected = True
 
     def on_fault(self, m) -> None:
@@ -67,6 +79,9 @@ class Monitor:
 
         if not authentic(m, self.key):
             self.r.refused_fault_events.append(msg_dict(m))
+            return
+        if any(e["sequence"] == m.sequence and e["detection_time_s"] == m.detection_time_s for e in self.r.fault_events[-3:]):
+            self.r.fault_repeats += 1  # the detector's repeat of a declaration already kept
             return
         self.r.fault_events.append(msg_dict(m))
         if self.r.fault_wall is None:
@@ -84,6 +99,11 @@ class Monitor:
             self.r.plan_walls.append(time.perf_counter())
 
     def on_decision(self, m) -> None:
+        from ..conversions import time_s
+
+        if self.decision_intake.take(m, time_s(m.header.stamp), self.t_sim) is not None:
+            self.r.refused_decisions.append(msg_dict(m))
+            return
         self.r.decisions.append(msg_dict(m))
 
     def on_achieved(self, m) -> None:

@@ -13,6 +13,8 @@ class RunResult:
     mcap: Path | None
     fault_events: list = field(default_factory=list)  # every declaration of the run's detector, in order
     refused_fault_events: list = field(default_factory=list)  # fault events not signed with the run's key (outsiders')
+    fault_repeats: int = 0  # the detector's repeats of a declaration already kept
+    refused_decisions: list = field(default_factory=list)  # decisions not the run's replanner's, signed with its key (outsiders')
     plans: list = field(default_factory=list)
     decisions: list = field(default_factory=list)  # every published decision, in order (the first: the nominal ascent's)
     achieved: dict | None = None
@@ -74,6 +76,8 @@ def summary(r: RunResult) -> str:
         lines.append("detected:  no fault event")
     if r.refused_fault_events:
         lines.append(f"outsider:  {len(r.refused_fault_events)} fault events not signed with the run's key (refused)")
+    if r.refused_decisions:
+        lines.append(f"outsider:  {len(r.refused_decisions)} decisions not the run's replanner's (refused, not judged against)")
     for p, w in zip(r.plans, r.plan_walls):
         wl = f", {w - r.fault_wall:.3f} s wall after the fault event" if r.fault_wall and w >= r.fault_wall else ""
         lines.append(f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, {p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "

@@ -14,6 +14,11 @@ Every declaration is signed (:mod:`..provenance`): ``publisher`` is this node's 
 name and ``auth`` the HMAC under the run's key (read from the file its ``key_file`` parameter
 names, which the launcher sets), so that the replanner acts on this detector's declarations only.
 Without a key the declarations go out unsigned, and no replanner of a launch acts on them.
+
+The current declaration is published again every ``repeat_s`` of wall time for the rest of the
+flight (the same sequence and estimate, stamped with the newest sample's time, signed afresh), so
+that a flood of other writers' events on /mav/fault cannot push the genuine one out of a reader's
+queue for good; the replanner acts on each declaration once and counts the repeats.
 """
 from __future__ import annotations
 
@@ -62,6 +67,8 @@ class DetectorNode(ManagedNode):
         self.counters = {"paired": 0, "imu_without_state": 0, "state_without_imu": 0, "imu_stamp_not_forward": 0,
                          "state_stamp_not_forward": 0, "queue_overflow": 0}
         self._reported = self._rejections()
+        self.current: FaultEstimate | None = None  # the declaration in force, repeated
+        self.counters["repeats"] = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.TOPICS[T.STATE][2])
@@ -69,6 +76,13 @@ class DetectorNode(ManagedNode):
 
     def start(self) -> None:
         self.timer(DIAGNOSTICS_PERIOD_S, self.report)
+        self.timer(float(self.get_parameter("repeat_s").value), self.repeat)
+
+    def repeat(self) -> None:
+        """The declaration in force again, stamped with the newest sample's time."""
+        if self.current is not None and self.last["imu"] >= 0:
+            self.counters["repeats"] += 1
+            self._send(self.current, cv.sim_time(self.last["imu"] * 1e-9))
 
     def on_state(self, msg) -> None:
         self._queue("state", self.states, msg)
@@ -112,20 +126,24 @@ class DetectorNode(ManagedNode):
             self._publish(est, imu.header.stamp)
 
     def _publish(self, est: FaultEstimate, stamp) -> None:
+        self.current = est
+        self._send(est, stamp)
+        what = "thrust drop declared" if est.sequence == 1 else f"thrust estimate moved (declaration {est.sequence})"
+        self.get_logger().info(f"stage {est.stage} {what} at {est.detection_time:.2f} s: onset {est.fault_time:.2f} s, eta {est.eta:.4f} "
+                               f"({self.counters['paired']} IMU samples processed)")
+        self.report()
+
+    def _send(self, est: FaultEstimate, stamp) -> None:
         m = T.TOPICS[T.FAULT][1]()
         m.header.stamp = stamp
         m.detection_time_s, m.estimated_fault_time_s = est.detection_time, est.fault_time
         m.estimated_eta, m.confidence, m.samples = est.eta, est.confidence, est.samples
         m.stage, m.sequence = est.stage, est.sequence
         self.pub.publish(sign(m, self.key, self.get_fully_qualified_name()))
-        what = "thrust drop declared" if est.sequence == 1 else f"thrust estimate moved (declaration {est.sequence})"
-        self.get_logger().info(f"stage {est.stage} {what} at {est.detection_time:.2f} s: onset {est.fault_time:.2f} s, eta {est.eta:.4f} "
-                               f"({self.counters['paired']} IMU samples processed)")
-        self.report()
 
     def _rejections(self) -> int:
         """Messages and samples not used so far (paired samples the core skipped included)."""
-        dropped = sum(v for k, v in self.counters.items() if k != "paired")
+        dropped = sum(v for k, v in self.counters.items() if k not in ("paired", "repeats"))
         return dropped + sum(v for k, v in self.det.counters.items() if k != "accepted")
 
     def report(self) -> None:

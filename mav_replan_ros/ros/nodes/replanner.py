@@ -13,12 +13,17 @@ solve in progress; a warm spare child). /mav/imu feeds the cycle's vehicle estim
 The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz timer collects the
 answer and submits the next replan, and no callback ever waits for a solve.
 
-Fault events are acted on only when they are this run's detector's (:mod:`..provenance`): the tag
-verifies under the run's key (the file parameter ``key_file`` names) and ``publisher`` is
-the detector's name (parameter ``detector_name``). Any other event is refused before its content is
-looked at, logged with the reason and counted (``fault_events_refused``, and in
-``rejected_inputs``); a replanner without a key acts on no fault event (fails closed, like the
-simulator for plans). An old event of the run's detector is refused by its detection time.
+Fault events are acted on only when they are this run's detector's (:mod:`..intake`): the tag
+verifies under the run's key (the file parameter ``key_file`` names), ``publisher`` is the
+detector's name (parameter ``detector_name``) and the event is fresh (its stamp within
+``freshness_s`` of the newest authentic state's, not an exact replay). Any other event is refused
+before its content is looked at, counted (``fault_events_refused``, and in ``rejected_inputs``) and
+reported at most once per second of wall time per kind of refusal; a replanner without a key acts
+on no fault event (fails closed, like the simulator for plans). The detector repeats its current
+declaration: a repeat (the same declaration and detection time) is counted in ``fault_repeats``
+and not acted on again; an older declaration of the detector's is refused. Navigation states are
+taken only when they are signed with the key and fresh the same way; the rest are counted in
+``nav_states_refused``. Every decision is signed, with a sequence of its own.
 
 Inputs are checked at the boundary and counted: a navigation state must be finite, within the
 physical ranges of the detector's samples, with a stamp that moves forward; a fault estimate must
@@ -59,8 +64,9 @@ from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import topics as T
+from ..intake import Intake, Throttle
 from ..managed import ManagedNode
-from ..provenance import authentic, sign
+from ..provenance import Signer, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
 from ..runner import spin_node
@@ -88,6 +94,11 @@ class ReplannerNode(ManagedNode):
             self.get_logger().error("no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
                                     "and no fault event is acted on")
         self.detector_name = str(g("detector_name"))
+        window = float(g("freshness_s"))
+        self.fault_intake, self.nav_intake = Intake(self.key, (self.detector_name,), window, "the detector"), Intake(self.key, (), window)
+        self.sign_decision = Signer(self.key, self.get_fully_qualified_name())
+        self._throttles: dict[str, Throttle] = {}
+        self._acted: set[tuple[int, float]] = set()  # (sequence, detection time) of the declarations acted on
         changes: dict[str, float] = {}
         if int(g("max_iterations")) > 0:
             changes["max_iterations"] = int(g("max_iterations"))
@@ -110,7 +121,8 @@ class ReplannerNode(ManagedNode):
         self.plan: Plan | None = None
         self.plan_from_t = float("nan")
         self.plan_id = 0
-        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0}
+        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0,
+                         "fault_repeats": 0, "nav_states_refused": 0}
         self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
         self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
@@ -150,7 +162,7 @@ class ReplannerNode(ManagedNode):
         if self.counters["decisions"] == 0:
             first = self.loop.cycle.decisions[0]
             target_km = (self.cfg.mission.target.radius - self.cfg.mars.radius) / 1e3
-            self.pub_dec.publish(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km))
+            self.pub_dec.publish(self.sign_decision(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km)))
             self.counters["decisions"] += 1
         self.timer(0.02, self.tick, callback_group=self.group)
         if self.heartbeat:
@@ -173,8 +185,17 @@ class ReplannerNode(ManagedNode):
         if self.clock_s is None or t > self.clock_s:
             self.clock_s = t
 
+    def vehicle_now(self, stamp_s: float) -> float:
+        """The flight time a signed message is judged against: the newest authentic state's stamp
+        (the vehicle's time, not the bus's); before the first, the message's own."""
+        return self.latest.t if self.latest is not None else stamp_s
+
     def on_state(self, msg) -> None:
         t = cv.time_s(msg.header.stamp)
+        if (refused := self.nav_intake.take(msg, t, self.vehicle_now(t))) is not None:
+            self.counters["nav_states_refused"] += 1
+            self._refusal(f"nav {refused[0]}", f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {refused[1]}")
+            return
         r, v = np.asarray(msg.position_m, float), np.asarray(msg.velocity_mps, float)
         problem = sample_problem(self.cfg, t, np.zeros(3), r, v, float(msg.mass_kg))
         if problem is None and msg.phase not in PHASES:
@@ -211,29 +232,31 @@ class ReplannerNode(ManagedNode):
                 self.sim_rate = rate if self.sim_rate is None else 0.5 * (self.sim_rate + rate)
             self._ref = (now, t)
 
-    def fault_refusal(self, msg) -> str | None:
-        """Why a fault event is not this run's detector's, or None."""
-        if not self.plan_key:
-            return "no run key to check it against (fails closed)"
-        if not authentic(msg, self.plan_key):
-            return "not signed with this run's key"
-        if msg.publisher != self.detector_name:
-            return f"published by {msg.publisher!r}, not by the detector {self.detector_name!r}"
-        return None
+    def _refusal(self, kind: str, why: str) -> None:
+        """A refused input: counted (``rejected_inputs``); reported at most once a second per kind."""
+        self.counters["rejected_inputs"] += 1
+        n = self._throttles.setdefault(kind, Throttle(1.0)).due(time.perf_counter())
+        if n:
+            self._diag(1, why + (f" ({n} refused since the last report)" if n > 1 else ""))
 
     def on_fault(self, msg) -> None:
-        why = self.fault_refusal(msg)
         eta, t_fail, t_det = float(msg.estimated_eta), float(msg.estimated_fault_time_s), float(msg.detection_time_s)
-        if why is None and np.isfinite(t_det) and not t_det > self._last_fault_t:  # the detector's own, replayed
-            why = f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event"
+        stamp = cv.time_s(msg.header.stamp)
+        kind, why = self.fault_intake.take(msg, stamp, self.vehicle_now(stamp)) or ("", None)
+        if why is None and (int(msg.sequence), t_det) in self._acted:
+            self.counters["fault_repeats"] += 1  # the detector's repeat of a declaration acted on
+            return
+        if why is None and np.isfinite(t_det) and not t_det > self._last_fault_t:  # an older declaration of the detector's
+            kind, why = "older", f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event"
         if why is not None:
             self.counters["fault_events_refused"] += 1
-            self._reject(f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}")
+            self._refusal(f"fault {kind}", f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}")
             return
         if not (np.isfinite(eta) and 0.0 < eta <= 1.0 and np.isfinite(t_fail) and t_fail >= 0.0 and np.isfinite(t_det) and msg.stage in (1, 2)):
             self._reject(f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}")
             return
         self._last_fault_t = t_det
+        self._acted.add((int(msg.sequence), t_det))
         self.counters["fault_events"] += 1
         busy = self.loop.busy
         self.loop.on_estimate(FaultEstimate(t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)))
@@ -318,7 +341,7 @@ class ReplannerNode(ManagedNode):
 
     def _publish_decisions(self, decisions: tuple[dict, ...], plan: Plan | None) -> None:
         for d in decisions:
-            self.pub_dec.publish(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan))
+            self.pub_dec.publish(self.sign_decision(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan)))
             self.counters["decisions"] += 1
             self.get_logger().info(f"decision {d['orbit_type']} at {d['t_s']:.2f} s: {d['reason']}")
 

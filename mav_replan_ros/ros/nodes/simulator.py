@@ -13,6 +13,13 @@ It takes plans on /mav/plan (flown with their stage-2 cut-off energy) and fault 
 /mav/inject_fault (only when ``enable_fault_injection`` is true; a profile of core/flight/faults.py,
 with its times within the flight: not in the past, not after ``max_sim_time_s``), and at orbit
 insertion or impact publishes the achieved orbit on /mav/achieved_orbit (latched).
+
+Signed messages (:mod:`..intake`): it flies a plan and takes an injection only when signed with
+the run's key, stamped within ``freshness_s`` of its own time and not an exact replay (no plan id
+high-water mark: a forged plan with a high id locks out no later genuine plan); it signs every
+state it publishes, each stream with a sequence of its own. It watches /mav/nav_state and refuses
+(counts in ``nav_states_refused``, reports at most once a second) a state further than
+``nav_bound_m`` from its own vehicle carried to the state's stamp.
 ``real_time_factor`` sets sim seconds per wall second.
 """
 from __future__ import annotations
@@ -39,8 +46,9 @@ from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
 from .. import topics as T
+from ..intake import Intake, Throttle
 from ..managed import ManagedNode
-from ..provenance import authentic
+from ..provenance import Signer
 from ..runner import spin_node
 
 
@@ -75,13 +83,21 @@ class SimulatorNode(ManagedNode):
         self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:
             self.get_logger().error("no plan key (parameter key_file): no replanned plan will be flown")
-        self.last_plan_id = 0
+        window = float(g("freshness_s"))
+        self.plan_intake, self.inject_intake = Intake(self.key, (), window), Intake(self.key, (), window)
+        name = self.get_fully_qualified_name()
+        self.sign_state, self.sign_nav = Signer(self.key, name), Signer(self.key, name)
+        self.nav_bound = float(g("nav_bound_m"))
+        self.nav_refused, self._nav_report = 0, Throttle(1.0)
         self.pub_clock = self.create_publisher(Clock, T.CLOCK, T.TOPICS[T.CLOCK][2])
         self.pub_state = self.create_publisher(T.TOPICS[T.STATE][1], T.STATE, T.TOPICS[T.STATE][2])
         self.pub_nav = self.create_publisher(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, T.TOPICS[T.NAV_STATE][2])
         self.pub_imu = self.create_publisher(Imu, T.IMU, T.TOPICS[T.IMU][2])
         self.pub_orbit = self.create_publisher(T.TOPICS[T.ACHIEVED][1], T.ACHIEVED, T.TOPICS[T.ACHIEVED][2])
         self.create_subscription(T.TOPICS[T.INJECT][1], T.INJECT, self.on_inject, T.TOPICS[T.INJECT][2])
+        from ..qos import LATEST
+
+        self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_nav, LATEST)
         from rclpy.event_handler import SubscriptionEventCallbacks
 
         self.replanner_alive = None  # None: no replanner seen yet
@@ -118,6 +134,8 @@ class SimulatorNode(ManagedNode):
         """The fault profile an admissible injection asks for; InputError saying why it is not."""
         if not self.injection_enabled:
             raise InputError("disabled (parameter enable_fault_injection is false)")
+        if (refused := self.inject_intake.take(msg, cv.time_s(msg.header.stamp), self.sim.t)) is not None:
+            raise InputError(f"from {msg.publisher or 'an unnamed publisher'}: {refused[1]}")
         profile = cv.profile_from_injection(msg, self.sim.t)
         if profile.t_fail_s < self.sim.t - 1e-9:
             raise InputError(f"onset {profile.t_fail_s:g} s is in the past (now {self.sim.t:.2f} s)")
@@ -141,7 +159,6 @@ class SimulatorNode(ManagedNode):
             self.get_logger().warning(f"plan {msg.plan_id} from {msg.publisher or 'an unnamed publisher'} refused: {reason}")
             return
         phases = cv.phases_from_msg(msg, self.cfg.mars.g0)
-        self.last_plan_id = int(msg.plan_id)
         plan = ActivePlan(int(msg.plan_id), phases, cutoff_energy=cv.cutoff_from_msg(msg))
         # a newer plan supersedes every older one from its start on, queued ones included
         self.sim.queued = [q for q in self.sim.queued if q.start < plan.start]
@@ -149,10 +166,8 @@ class SimulatorNode(ManagedNode):
         self.get_logger().info(f"plan {msg.plan_id} ({msg.orbit_type}) active from t = {phases[0].t0:.2f} s")
 
     def _plan_refusal(self, msg) -> str | None:
-        if not authentic(msg, self.plan_key):
-            return "not signed with this run's plan key"
-        if msg.plan_id <= self.last_plan_id:
-            return f"plan id {msg.plan_id} does not follow {self.last_plan_id} (a replayed plan)"
+        if (refused := self.plan_intake.take(msg, cv.time_s(msg.header.stamp), self.sim.t)) is not None:
+            return refused[1] if refused[0] != "replay" else "a replayed plan: " + refused[1]
         if not msg.verified:
             return "not verified"
         try:
@@ -162,6 +177,18 @@ class SimulatorNode(ManagedNode):
         sim = self.sim
         initial = (msg.initial_time_s, np.asarray(msg.initial_position_m), np.asarray(msg.initial_velocity_mps), msg.initial_mass_kg)
         return refusal(self.cfg, phases, initial, (sim.t, sim.r, sim.v, sim.m))
+
+    def on_nav(self, msg) -> None:
+        """A navigation state on the bus, the own ones included: refused (counted, reported) when
+        further than ``nav_bound_m`` from the vehicle carried on a straight line to its stamp."""
+        sim, dt = self.sim, cv.time_s(msg.header.stamp) - self.sim.t
+        off = float(np.linalg.norm(np.asarray(msg.position_m, float) - (sim.r + sim.v * dt)))
+        if off <= self.nav_bound:
+            return
+        self.nav_refused += 1
+        if n := self._nav_report.due(self.get_clock().now().nanoseconds * 1e-9):
+            self.get_logger().warning(f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {off:.0f} m from the vehicle "
+                                      f"(bound {self.nav_bound:g} m); nav_states_refused {self.nav_refused} ({n} since the last report)")
 
     def on_tick(self) -> None:
         if self.finished:
@@ -183,7 +210,8 @@ class SimulatorNode(ManagedNode):
             o = sim.orbit() if sim.phase == "done" else None
             self.pub_orbit.publish(cv.orbit_msg(np.concatenate([sim.r, sim.v, [sim.m]]), o))
             self.get_logger().info(f"flight ended ({sim.phase}) at t = {sim.t:.2f} s" + (f": altitude {o.altitude / 1e3:.3f} km, e {o.eccentricity:.5f}" if o else "")
-                                   + f"; refused: {self.rejected['plan']} plans, {self.rejected['injection']} injections")
+                                   + f"; refused: {self.rejected['plan']} plans, {self.rejected['injection']} injections, "
+                                   f"nav_states_refused {self.nav_refused}")
             if self.replanner_alive is None:
                 self.get_logger().error("no replanner was seen during the whole flight")
 
@@ -193,8 +221,8 @@ class SimulatorNode(ManagedNode):
         c = Clock()
         c.clock = stamp
         self.pub_clock.publish(c)
-        self.pub_state.publish(cv.state_msg(sim))
-        self.pub_nav.publish(cv.state_msg(sim, nav_error(self.dispersion, self.nav_rng)))
+        self.pub_state.publish(self.sign_state(cv.state_msg(sim)))
+        self.pub_nav.publish(self.sign_nav(cv.state_msg(sim, nav_error(self.dispersion, self.nav_rng))))
         f = self.imu.imu_measurement(sim.specific_force(), self.rng)
         imu = Imu()
         imu.header.stamp = stamp

@@ -1,5 +1,10 @@
 # Request to inject a thrust fault (only honoured when injection is enabled): the thrust fraction
 # of one stage's engine against time, as core/flight/faults.py FaultProfile.
+std_msgs/Header header          # stamp: sim time of the request (its freshness is judged by it)
+string publisher                # fully qualified name of the node that asks (the launch's monitor)
+uint32 sequence                 # the sender's own count of its messages of this type: 1, 2, 3, ... (each supersedes the last)
+string auth                     # HMAC-SHA256 (hex) of a canonical encoding of every other field, keyed with
+                                # the launch's per-run key (see mav_replan_ros/ros/provenance.py)
 string profile                  # "step" | "progressive" | "double"; empty: "step"
 uint8 stage                     # the stage whose engine loses thrust: 1 (ascent) or 2 (orbit burn); 0: 1
 float64 eta                     # remaining thrust fraction after the (first) drop, in [0, 1]

@@ -1,5 +1,9 @@
 # Vehicle state as the simulator integrates it (MCI frame, SI units).
 std_msgs/Header header          # stamp: sim time; frame_id: "mci"
+string publisher                # fully qualified name of the simulator
+uint32 sequence                 # the sender's own count of its messages of this type: 1, 2, 3, ... (each supersedes the last)
+string auth                     # HMAC-SHA256 (hex) of a canonical encoding of every other field, keyed with
+                                # the launch's per-run key (see mav_replan_ros/ros/provenance.py)
 float64 t_s                     # time since launch [s]
 float64[3] position_m           # MCI position [m]
 float64[3] velocity_mps         # MCI inertial velocity [m/s]
