@@ -25,8 +25,9 @@ COMMAND = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durabilit
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the replanner's intake of the latched fault events: a reader queue of one would let any other
 # writer's event displace the detector's before it is taken (each is then checked, see intake.py);
-# 1000 holds a flood of 5000 a second for 0.2 s, and the detector repeats its declaration besides
-FAULT_INTAKE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# 20 000 holds a flood of 5000 a second for 4 s, so the detector's declaration waits behind the
+# junk that came before it instead of being dropped (the detector repeats it besides)
+FAULT_INTAKE = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the plan topic: latched, and its publisher (the replanner) asserts liveliness
 PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
                       liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
