@@ -244,7 +244,6 @@ def test_r10_injection_is_gated_and_validated(ctx):
     from mav_replan_ros.core.flight.faults import FaultProfile
     from mav_replan_ros.ros.conversions import injection_msg
     from mav_replan_ros.ros.nodes.simulator import SimulatorNode
-
     from mav_replan_ros.ros.provenance import new_key
 
     key = new_key()
