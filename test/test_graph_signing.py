@@ -174,8 +174,8 @@ def _run_attacked(tmp_path, monkeypatch, attack, name: str, node_name: str = "ou
     return r, sent, text
 
 
-@pytest.mark.xfail(strict=True, reason="the flood saturates the replanner's executor: the declaration is taken, but its replan comes about 5 s of wall "
-                   "time after it (C at ~272 km); the fault intake needs its own thread or a cheaper take")
+@pytest.mark.xfail(strict=True, reason="the replanner drains the flood behind the detector's declaration in arrival order (a reliable "
+                   "queue of 20 000); at rtf 20 the drain takes more flight time than the fault's plan may wait for B")
 def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(tmp_path, monkeypatch):
     r, _, _ = _run_attacked(tmp_path, monkeypatch, fault_flood, "fault-flood")
     values = _replanner_values(r)[-1]

@@ -88,6 +88,18 @@ def test_a_failed_periodic_solve_is_retried_from_the_newest_state(cfg, loop, cas
     assert req is not None and abs(req.t_s - (retry + 0.05)) < 1e-9
 
 
+def test_a_solves_wait_for_its_childs_start_up_is_no_latency_to_expect(cfg, case_plans):
+    """A solve that waited for a fresh child (no spare ready) gives the cycle its compute time
+    less that wait: the look-ahead of the replans after it is not sized on a one-off start-up."""
+    ticks = iter([10.0, 13.5])  # submitted at 10 s, answered at 13.5 s of the compute clock
+    loop = ReplanLoop(GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks))
+    loop.submit(nav(cfg, 25.0))
+    loop.solver.startup_s = 3.0  # of the 3.5 s, 3 s went to the child's start-up
+    loop.solver.answers.append(case_plans[1])
+    assert loop.collect(now_s=30.0).flown
+    assert loop.cycle.latencies_s == [pytest.approx(0.5)]
+
+
 def test_after_max_failures_in_a_row_the_retry_is_cold(cfg, loop, case_plans):
     loop.submit(nav(cfg, 21.0))
     loop.solver.answers.append(case_plans[1])

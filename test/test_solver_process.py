@@ -93,6 +93,9 @@ def test_the_wall_limit_counts_from_the_childs_readiness(cfg):
         plan = sp.plan(case_fault(cfg, 1))
         assert plan.orbit_type == "A" and sp.restarts == 0
         assert time.monotonic() - t0 > 2.5
+        assert sp.startup_s > 2.0  # the wait for the child's start-up, told apart from the solve
+        sp.plan(case_fault(cfg, 1))
+        assert sp.startup_s == 0.0  # a ready child: no wait
     finally:
         resume.join()
         sp.close()

@@ -15,7 +15,9 @@ solver process brings:
 - counters of the transport (submitted, lost, superseded) beside the cycle's own.
 
 Limits: a lost or hung child costs at most its solve's deadline and, while the spare is ready, no
-start-up; a solve that raises at once is retried at most once per ``retry_s`` of sim time.
+start-up; a solve that waited for a child's start-up (no spare was ready) hands the cycle its
+compute time without that wait, which is no latency to expect of the next replan; a solve that
+raises at once is retried at most once per ``retry_s`` of sim time.
 """
 from __future__ import annotations
 
@@ -42,6 +44,10 @@ class Solver(Protocol):
     def poll(self) -> Any: ...
 
     def abandon(self) -> None: ...
+
+    # how long the last answered solve waited for its child's start-up [s] (not compute: left out of
+    # the latency the look-ahead learns from); a solver without one reads as 0
+    startup_s: float
 
 
 @dataclass(frozen=True)
@@ -106,4 +112,5 @@ class ReplanLoop:
         except Exception as exc:  # noqa: BLE001 - InputError or a solver defect: a failed solve, not a dead node
             reason = f"cannot plan: {type(exc).__name__}: {exc}"
         self._job = None
-        return self.cycle.receive(req, plan, max(now_s, req.t_s), self.clock() - t0, reason)
+        compute = self.clock() - t0 - (getattr(self.solver, "startup_s", 0.0) if plan is not None else 0.0)
+        return self.cycle.receive(req, plan, max(now_s, req.t_s), max(compute, 0.0), reason)

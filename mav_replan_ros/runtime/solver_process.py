@@ -186,6 +186,7 @@ class SolverProcess:
         self.start_timeout = float(start_timeout_s)
         self.restarts = 0  # active children replaced (died, hung, abandoned)
         self.spare_restarts = 0  # idle spares that died and were started again
+        self.startup_s = 0.0  # how long the last answered solve waited for its child to start [s]
         self._pending: tuple[float, tuple[str, Any] | None] | None = None  # (submitted at, answer or None)
         self._local = _build(config_dir, changes, warm_start) if in_process else None
         self._local_progress: tuple | None = None
@@ -303,6 +304,7 @@ class SolverProcess:
             self._replace()
             return ("error", SolverUnavailable(f"solver process died ({exc}); replaced by the spare"))
         if answer is not None:
+            self.startup_s = max((child.ready_at or t0) - t0, 0.0)
             self._start_spare()  # the solve is over: a spare's start-up no longer competes with it
             return answer
         now = time.monotonic()

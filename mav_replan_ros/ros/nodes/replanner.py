@@ -133,7 +133,7 @@ class ReplannerNode(ManagedNode):
         self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0, "clock_jumps": 0,
                          "fault_repeats": 0, "nav_states_refused": 0}
         self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
-        self.group = MutuallyExclusiveCallbackGroup()  # the cycle: fault events and the timer
+        self.group = MutuallyExclusiveCallbackGroup()  # the cycle: its timer (which takes the fault estimates) and the IMU
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
         self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
         self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if self.heartbeat else T.TOPICS[T.PLAN][2])
@@ -143,7 +143,10 @@ class ReplannerNode(ManagedNode):
         # on 2 cores), each in its own callback group and thread
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
-        self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=self.group)
+        # fault events in a group of their own: a flood of them is checked (and refused) there while
+        # the cycle's timer runs on; an accepted estimate waits in ``_estimates`` for the cycle's tick
+        self._estimates: deque[FaultEstimate] = deque()
+        self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.TOPICS[T.IMU][2], callback_group=self.group)
         self.action = ReplanAction(self)  # /mav/replan, on the cycle's group and solver
         if bool(g("warm_up")):
@@ -265,10 +268,16 @@ class ReplannerNode(ManagedNode):
         self._last_fault_t = t_det
         self._acted.add((int(msg.sequence), t_det))
         self.counters["fault_events"] += 1
-        busy = self.loop.busy
-        self.loop.on_estimate(FaultEstimate(t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)))
-        self._diag(1 if busy else 0, f"stage {msg.stage} fault estimate eta {eta:.4f} (declaration {msg.sequence})"
-                   + (": the solve in progress is superseded" if busy else "") + "; replanning")
+        self._estimates.append(FaultEstimate(t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)))
+
+    def _take_estimates(self) -> None:
+        """Hand the fault estimates accepted since the last tick to the cycle (its thread)."""
+        while self._estimates:
+            est = self._estimates.popleft()
+            busy = self.loop.busy
+            self.loop.on_estimate(est)
+            self._diag(1 if busy else 0, f"stage {est.stage} fault estimate eta {est.eta:.4f} (declaration {est.sequence})"
+                       + (": the solve in progress is superseded" if busy else "") + "; replanning")
 
     def _reject(self, why: str) -> None:
         self.counters["rejected_inputs"] += 1
@@ -290,6 +299,7 @@ class ReplannerNode(ManagedNode):
     def tick(self) -> None:
         """Collect the solve in progress; drive the Replan action's goal; submit the next replan the
         cycle wants when no goal holds or waits for the solver."""
+        self._take_estimates()
         out = self.loop.collect(self.now_s())
         if out is not None:
             self._publish(out)
