@@ -129,9 +129,9 @@ def _compute_lines(s: dict) -> list[str]:
         return []
     sl, cs, late = s["sim_latency_s"], s["compute_s_per_flight"], s["late_plans"]
     step = s.get("switch_deg", {})
-    return [f"compute scale {s['run'].get('compute_scale', 1.0):g}: sim latency p50 {_num(sl['p50'], '.2f')} s, p99 {_num(sl['p99'], '.2f')} s; "
+    return [(f"compute scale {s['run'].get('compute_scale', 1.0):g}: sim latency p50 {_num(sl['p50'], '.2f')} s, p99 {_num(sl['p99'], '.2f')} s; "
             f"late plans {late['total']} (in {late['flights']} flights); replans' compute per flight p50 {_num(cs['p50'], '.2f')} s, "
-            f"max {_num(cs['max'], '.2f')} s; worker peak memory {_num(s['peak_rss_mb'], '.0f')} MB",
+            f"max {_num(cs['max'], '.2f')} s; worker peak memory {_num(s['peak_rss_mb'], '.0f')} MB"),
             f"plan-switch direction step p50 {_num(step.get('p50'), '.3f')} deg, p99 {_num(step.get('p99'), '.3f')} deg, max {_num(step.get('max'), '.3f')} deg"]
 
 
