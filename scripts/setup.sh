@@ -26,22 +26,26 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "$want" > "$stamp"
 fi
 
-# The ROS interfaces (msg_defs/mav_replan_msgs), built with plain cmake into the venv prefix.
+# The ROS interfaces, built with plain cmake into the venv prefix: msg_defs/mav_replan_msgs, and
+# msg_defs/tf2_msgs (ROS 2 Jazzy's tf2_msgs, which the PyPI wheels do not provide; the simulator
+# publishes /tf with it).
 msg_stamp=.venv/.msgs.sha
-msg_want=$(cat msg_defs/mav_replan_msgs/CMakeLists.txt msg_defs/mav_replan_msgs/package.xml msg_defs/mav_replan_msgs/msg/*.msg msg_defs/mav_replan_msgs/action/*.action "$stamp" | sha256sum | cut -d' ' -f1)
+msg_want=$(cat $(find msg_defs -type f \( -name CMakeLists.txt -o -name package.xml -o -name '*.msg' -o -name '*.srv' -o -name '*.action' \) | sort) "$stamp" | sha256sum | cut -d' ' -f1)
 if [ ! -f "$msg_stamp" ] || [ "$(cat "$msg_stamp")" != "$msg_want" ]; then
   command -v g++ >/dev/null || { echo "setup: g++ is required to build the ROS interfaces (apt-get install g++)" >&2; exit 1; }
-  echo "building ROS interfaces (about 30 s)..." >&2
+  echo "building ROS interfaces (about a minute)..." >&2
   venv=$(cd .venv && pwd)
-  build=$(mktemp -d)
-  log="$build/build.log"
-  if ! (PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv" cmake -S msg_defs/mav_replan_msgs -B "$build" -DCMAKE_INSTALL_PREFIX="$venv" \
-          -DCMAKE_PREFIX_PATH="$venv" -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF \
-        && PATH="$venv/bin:$PATH" cmake --build "$build" -j2 && cmake --install "$build") >"$log" 2>&1; then
-    tail -30 "$log" >&2
-    echo "setup: building the ROS interfaces failed (log above)" >&2
-    exit 1
-  fi
-  rm -rf "$build"
+  for pkg in tf2_msgs mav_replan_msgs; do
+    build=$(mktemp -d)
+    log="$build/build.log"
+    if ! (PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv" cmake -S "msg_defs/$pkg" -B "$build" -DCMAKE_INSTALL_PREFIX="$venv" \
+            -DCMAKE_PREFIX_PATH="$venv" -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF \
+          && PATH="$venv/bin:$PATH" cmake --build "$build" -j2 && cmake --install "$build") >"$log" 2>&1; then
+      tail -30 "$log" >&2
+      echo "setup: building the ROS interfaces ($pkg) failed (log above)" >&2
+      exit 1
+    fi
+    rm -rf "$build"
+  done
   echo "$msg_want" > "$msg_stamp"
 fi
