@@ -89,7 +89,7 @@ def test_recording_holds_every_topic_plan_and_decision(fault_run):
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     for topic, (tname, _, _) in T.TOPICS.items():
         assert topics[topic] == tname
-    for topic in (T.CLOCK, T.STATE, T.NAV_STATE, T.IMU, T.INJECT, T.FAULT, T.PLAN, T.DECISION, T.ACHIEVED, T.PLANNED_PATH, T.FLOWN_PATH, T.SCENE) + T.TRANSITION_EVENTS:
+    for topic in (T.CLOCK, T.STATE, T.NAV_STATE, T.IMU, T.TF, T.ODOM, T.INJECT, T.FAULT, T.PLAN, T.DECISION, T.ACHIEVED, T.PLANNED_PATH, T.FLOWN_PATH, T.SCENE) + T.TRANSITION_EVENTS:
         assert counts.get(topic, 0) > 0, topic  # the managed nodes' lifecycle transitions too (issue 13)
     published = _replanner_counters(fault_run)
     assert plan_ids == list(range(1, int(published["published"]) + 1)) == [p["plan_id"] for p in fault_run.plans]  # every plan, in order

@@ -5,6 +5,7 @@
 # override them with -p NAME:=VALUE or a params file of your own, under their detector.yaml names.
 mav_fault_detector:
   ros__parameters:
+    use_sim_time: true  # timers, stamps and /diagnostics on /clock (mav_replan_ros/ros/sim_clock.py)
     autostart: false
     config_dir: ''
     key_file: ''

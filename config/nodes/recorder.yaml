@@ -3,6 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_recorder:
   ros__parameters:
+    use_sim_time: true  # timers, stamps and /diagnostics on /clock (mav_replan_ros/ros/sim_clock.py)
     autostart: false
     output: bags/run.mcap
     chunk_size: 1048576

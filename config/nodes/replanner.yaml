@@ -3,6 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_replanner:
   ros__parameters:
+    use_sim_time: true  # timers, stamps and /diagnostics on /clock (mav_replan_ros/ros/sim_clock.py)
     autostart: false
     warm_up: true
     stale_after_s: 2.0

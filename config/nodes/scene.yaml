@@ -3,6 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_scene:
   ros__parameters:
+    use_sim_time: true  # timers, stamps and /diagnostics on /clock (mav_replan_ros/ros/sim_clock.py)
     config_dir: ''
     plan_samples: 200
     track_period_s: 2.0

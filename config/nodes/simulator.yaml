@@ -3,6 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 mav_simulator:
   ros__parameters:
+    use_sim_time: true  # it publishes /clock; its pacing is on a steady clock (mav_replan_ros/ros/sim_clock.py)
     autostart: false
     real_time_factor: 20.0
     imu_rate_hz: 10.0

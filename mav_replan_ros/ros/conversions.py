@@ -40,7 +40,7 @@ def state_msg(sim, error: tuple[np.ndarray, np.ndarray, float] | None = None) ->
     dr, dv, dm = error if error is not None else (np.zeros(3), np.zeros(3), 0.0)
     m = VehicleState()
     m.header.stamp = sim_time(sim.t)
-    m.header.frame_id = "mci"
+    m.header.frame_id = INERTIAL_FRAME
     m.t_s = float(sim.t)
     m.position_m = [float(x) for x in sim.r + dr]
     m.velocity_mps = [float(x) for x in sim.v + dv]
@@ -70,7 +70,7 @@ def plan_msg(plan: CorePlan, plan_id: int, stamp_s: float, cutoff_energy: float 
     """The plan as a message; ``cutoff_energy`` [J/kg] is the stage-2 cut-off to fly it with (None: NaN)."""
     m = Plan()
     m.header.stamp = sim_time(stamp_s)
-    m.header.frame_id = "mci"
+    m.header.frame_id = INERTIAL_FRAME
     m.plan_id = int(plan_id)
     m.method, m.status = plan.method, plan.status
     m.converged, m.verified = bool(plan.converged), bool(plan.verified)
@@ -220,9 +220,62 @@ def diag(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
     return s
 
 
+# --- frames: tf and odometry of the vehicle (ros/nodes/simulator.py) -------------------------
+
+# The inertial frame every message's frame_id names: Mars-centred inertial (MCI), metres. It is the
+# fixed world frame (REP 105's role of "map"), one for every vehicle. The body frame (REP 105's
+# base_link) is core/model/attitude.py's, x along the thrust; a namespaced simulator prefixes it
+# with its namespace ("veh1/mav_base_link"), so several vehicles share one /tf.
+INERTIAL_FRAME = "mci"
+BODY_FRAME = "mav_base_link"
+
+
+def _set_pose(pose, r_m, q) -> None:
+    pose.position.x, pose.position.y, pose.position.z = (float(c) for c in r_m)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
+
+
+def tf_msg(t_s: float, r_m, body_axes_mci, child: str = BODY_FRAME, parent: str = INERTIAL_FRAME):
+    """tf2_msgs/TFMessage of one transform ``parent`` -> ``child`` at sim time ``t_s``: the body's
+    origin at ``r_m`` [3] (m) and its axes ``body_axes_mci`` [3, 3] (columns, in ``parent``)."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    from ..core.model.attitude import quaternion
+
+    ts = TransformStamped()
+    ts.header.stamp = sim_time(t_s)
+    ts.header.frame_id, ts.child_frame_id = parent, child
+    tr = ts.transform
+    tr.translation.x, tr.translation.y, tr.translation.z = (float(c) for c in r_m)
+    tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w = quaternion(body_axes_mci)
+    return TFMessage(transforms=[ts])
+
+
+def odometry_msg(t_s: float, r_m, v_mps, body_axes_mci, child: str = BODY_FRAME, parent: str = INERTIAL_FRAME):
+    """nav_msgs/Odometry of the vehicle at sim time ``t_s``: the pose (``r_m`` [3] m, the body axes
+    [3, 3]) in ``parent``; the twist, as REP 105 has it, in the body frame ``child`` (the velocity
+    ``v_mps`` [3] m/s rotated into body axes; no angular rate is modelled: its covariance is -1)."""
+    from nav_msgs.msg import Odometry
+
+    from ..core.model.attitude import quaternion
+
+    R = np.asarray(body_axes_mci, float)
+    m = Odometry()
+    m.header.stamp = sim_time(t_s)
+    m.header.frame_id, m.child_frame_id = parent, child
+    _set_pose(m.pose.pose, r_m, quaternion(R))
+    vb = R.T @ np.asarray(v_mps, float)
+    m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = (float(c) for c in vb)
+    cov = [0.0] * 36
+    cov[21] = -1.0  # angular velocity unknown
+    m.twist.covariance = cov
+    return m
+
+
 # --- the 3D view (ros/nodes/scene.py): paths and markers in the MCI frame, metres -------------
 
-VIEW_FRAME = "mci"
+VIEW_FRAME = INERTIAL_FRAME
 # decided-orbit colours by type (RGBA): A green, B yellow, C orange, D red
 ORBIT_TYPE_COLOURS = {"A": (0.2, 0.8, 0.2, 1.0), "B": (0.95, 0.85, 0.1, 1.0), "C": (1.0, 0.5, 0.0, 1.0), "D": (0.9, 0.1, 0.1, 1.0)}
 

@@ -6,11 +6,16 @@ lifecycle manager), with its state published on ``~/transition_event``:
 
 - ``configure`` -> :meth:`ManagedNode.setup`: configuration, publishers, subscriptions, solver;
   a one-line InputError fails the transition (the node stays unconfigured and says why);
-- ``activate`` -> :meth:`ManagedNode.start`: the timers that make the node work;
+- ``activate`` -> :meth:`ManagedNode.start`: the timers that make the node work, and the periodic
+  /diagnostics (:meth:`ManagedNode.report`, every ``DIAGNOSTICS_PERIOD_S`` of sim time);
 - ``deactivate`` -> :meth:`ManagedNode.stop`: those timers cancelled (a deactivated replanner
   leaves the vehicle flying its last plan);
 - ``cleanup`` and ``shutdown`` -> :meth:`ManagedNode.release`: everything ``setup`` made;
 - ``error`` (an exception in a transition): reported on ``/diagnostics`` at level ERROR.
+
+Sim time (:mod:`.sim_clock`): a node's ROS clock is ``/clock`` (``use_sim_time``); :meth:`timer`
+makes a sim-time timer, or with ``steady=True`` one on the steady clock that no ``/clock`` stops.
+Its /diagnostics are stamped in sim time and carry its clock's jumps (``time_jumps_*``).
 
 ``autostart`` (a parameter) runs configure and activate in the constructor, for a node used on its
 own (tests, ``examples/external_sim_client.py``).
@@ -33,6 +38,7 @@ from . import topics as T
 from .commands import CommandGuard
 from .node_parameters import declare
 from .provenance import run_key
+from .sim_clock import DIAGNOSTICS_PERIOD_S, JumpCounter, steady_clock
 
 OK, FAIL, ERROR = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE, TransitionCallbackReturn.ERROR
 
@@ -41,17 +47,19 @@ class ManagedNode(LifecycleNode):
     """A lifecycle node of the graph: ``which`` names its params file (config/nodes/<which>.yaml)."""
 
     which = ""
+    periodic_report = True  # report() every DIAGNOSTICS_PERIOD_S of sim time while active (the simulator reports from its own tick)
 
     def __init__(self, name: str, context=None, overrides: dict | None = None, extra_params: dict | None = None):
         super().__init__(name, context=context)
         declare(self, self.which, dict(overrides or {}), extra=extra_params)
         # the run's key, read once from the file its key_file parameter names (b"": none)
         self.key = run_key(self.get_parameter("key_file").value) if self.has_parameter("key_file") else b""
+        self.jumps = JumpCounter(self.get_clock())
         self.commands = CommandGuard(self, self.key, self.has_parameter("key_file"), self._report_refusal)
         self.active = False
         self.configured = False
         self._timers: list = []
-        self._error_pub: Any = None  # /diagnostics, made by on_error when needed
+        self._error_pub: Any = None  # /diagnostics, made when first needed (pub_diag)
         self.last_error = ""
         if self.get_parameter("autostart").value:
             self.bring_up()
@@ -70,8 +78,11 @@ class ManagedNode(LifecycleNode):
         """Clean up: close what ``setup`` opened (the node's publishers and subscriptions stay)."""
 
     # -- helpers
-    def timer(self, period_s: float, callback, **kwargs):
-        """A timer of the active state: cancelled and destroyed on deactivate."""
+    def timer(self, period_s: float, callback, steady: bool = False, **kwargs):
+        """A timer of the active state, cancelled and destroyed on deactivate: on sim time, or
+        with ``steady`` on the steady clock (it runs whatever /clock does)."""
+        if steady:
+            kwargs["clock"] = steady_clock()
         t = self.create_timer(period_s, callback, **kwargs)
         self._timers.append(t)
         return t
@@ -87,6 +98,19 @@ class ManagedNode(LifecycleNode):
         """The node's counters as published on /diagnostics (once configured)."""
         return {}
 
+    def diagnostic_summary(self) -> tuple[int, str]:
+        """The periodic report's level (0 OK, 1 WARN, 2 ERROR) and message."""
+        return 0, "active"
+
+    def report(self) -> None:
+        """The periodic /diagnostics: :meth:`diagnostic_summary` with :meth:`diagnostic_values`."""
+        level, message = self.diagnostic_summary()
+        self._diagnostics(level, message, self.diagnostic_values())
+
+    def report_stamp_s(self) -> float | None:
+        """The sim time a report is stamped with (None: the node's ROS clock, i.e. /clock)."""
+        return None
+
     @property
     def commands_refused(self) -> int:
         return self.commands.refused
@@ -96,15 +120,25 @@ class ManagedNode(LifecycleNode):
         self.get_logger().warning(why)
         self._diagnostics(1, why, {**(self.diagnostic_values() if self.configured else {}), "commands_refused": count})
 
+    @property
+    def pub_diag(self):
+        """The node's /diagnostics publisher (made at the first report)."""
+        if self._error_pub is None:
+            self._error_pub = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
+        return self._error_pub
+
     def _diagnostics(self, level: int, message: str, values: dict) -> None:
-        pub = self._error_pub or self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
-        self._error_pub = pub
+        """One status on /diagnostics, stamped in sim time, with the clock's jump counters."""
+        pub = self.pub_diag
         arr = DiagnosticArray()
-        arr.status = [cv.diag(self.get_name(), level, message, values)]
+        t = self.report_stamp_s()
+        arr.header.stamp = self.get_clock().now().to_msg() if t is None else cv.sim_time(t)
+        arr.status = [cv.diag(self.get_name(), level, message, {**values, **self.jumps.counters})]
         pub.publish(arr)
 
     # -- the lifecycle callbacks
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.pub_diag  # noqa: B018 - made now, so that its subscribers have matched by the first report
         try:
             self.setup()
         except InputError as exc:
@@ -120,6 +154,8 @@ class ManagedNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = self.commands.in_flight = True
         self.start()
+        if self.periodic_report:  # on the node's working callback group, where it has one (the replanner's cycle)
+            self.timer(DIAGNOSTICS_PERIOD_S, self.report, callback_group=getattr(self, "group", None))
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -163,4 +199,5 @@ class ManagedNode(LifecycleNode):
 
     def destroy_node(self):
         self._release()
+        self.jumps.close()
         return super().destroy_node()

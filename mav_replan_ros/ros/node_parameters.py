@@ -29,6 +29,7 @@ from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
 )
+from rclpy.parameter import Parameter
 
 from ..core.config.declarations import DetectorSettings
 from ..core.config.loader import default_config_dir
@@ -56,7 +57,10 @@ class Param:
         return d
 
 
-SHARED = {
+# rclpy declares use_sim_time on every node; :func:`declare` sets it from the params file
+CLOCK = {"use_sim_time": Param("run on /clock (sim time): timers of sim time, stamps and /diagnostics (ros/sim_clock.py)", read_only=False)}
+
+SHARED = CLOCK | {
     "config_dir": Param("configuration directory (empty: the package's config/)"),
     "key_file": Param("the file holding the HMAC key of the run's signed messages (mode 0600, this user's; empty: no key)"),
 }
@@ -110,7 +114,7 @@ SCENE = SHARED | {
     "ring_points": Param("points per orbit ring", (8, 100000)),
 }
 
-RECORDER = MANAGED | {
+RECORDER = CLOCK | MANAGED | {
     "output": Param("the MCAP file written"),
     "chunk_size": Param("MCAP chunk size [bytes]", (1024, 2**30)),
     "flush_period_s": Param("the chunk in progress is written out every this [s of sim time]", (0.01, 60.0)),
@@ -172,13 +176,17 @@ def declare(node, which: str, overrides: dict, extra: dict[str, tuple[object, Pa
     decl = {k: (v, NODES[which][1][k]) for k, v in defaults(which).items()} | (extra or {})
     if unknown := sorted(set(overrides) - set(decl)):
         raise InputError(f"{NODES[which][0]}: unknown parameter(s) {', '.join(unknown)}")
+    given = getattr(node, "_parameter_overrides", {}) or {}
     for name, (value, p) in decl.items():
         value = overrides.get(name, value)
+        if name == "use_sim_time":  # declared by rclpy itself; a -p or --params-file value is taken already
+            if name not in given:
+                node.set_parameters([Parameter(name, value=bool(value))])
+            continue
         try:
             node.declare_parameter(name, value, p.descriptor(name, value))
         except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
             raise InputError(f"{NODES[which][0]}: parameter {name}: {' '.join(str(exc).split())}") from None
     # rclpy ignores a -p or params-file value for a name never declared: a typo would go unseen
-    given = getattr(node, "_parameter_overrides", {}) or {}
     if stray := sorted(k for k in given if k not in decl and k != "use_sim_time" and not k.startswith("qos_overrides.")):
         raise InputError(f"{NODES[which][0]}: unknown parameter(s) {', '.join(stray)} (declared: config/nodes/{which}.yaml)")

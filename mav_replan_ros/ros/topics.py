@@ -9,12 +9,13 @@ from mav_replan_msgs.msg import (
     Plan,
     VehicleState,
 )
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
-from .qos import COMMAND, LATCHED, PLAN_QOS, STREAM
+from .qos import COMMAND, LATCHED, PLAN_QOS, STREAM, TF_QOS
 
 CLOCK = "/clock"
 STATE = "/mav/state"  # the vehicle as flown (truth): detector, recorder, monitor
@@ -25,6 +26,8 @@ FAULT = "/mav/fault"
 PLAN = "/mav/plan"
 DECISION = "/mav/decision"
 ACHIEVED = "/mav/achieved_orbit"
+TF = "/tf"  # the vehicle's body frame in the inertial one, per sample (conversions.INERTIAL_FRAME, BODY_FRAME)
+ODOM = "/mav/odom"  # nav_msgs/Odometry of the vehicle (truth), beside /mav/state, for rviz and Foxglove
 DIAGNOSTICS = "/diagnostics"
 # the 3D view (ros/nodes/scene.py), frame "mci" in metres: see config/foxglove/mav_replan.json
 PLANNED_PATH = "/mav/viz/planned_path"  # the plan in force, flown from its initial state: a new one per plan
@@ -44,6 +47,8 @@ TOPICS = {
     PLAN: ("mav_replan_msgs/msg/Plan", Plan, PLAN_QOS),
     DECISION: ("mav_replan_msgs/msg/OrbitDecision", OrbitDecision, LATCHED),
     ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),
+    TF: ("tf2_msgs/msg/TFMessage", TFMessage, TF_QOS),
+    ODOM: ("nav_msgs/msg/Odometry", Odometry, STREAM),
     DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, COMMAND),
     PLANNED_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     FLOWN_PATH: ("nav_msgs/msg/Path", Path, LATCHED),

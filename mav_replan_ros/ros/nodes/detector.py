@@ -8,14 +8,15 @@ with its own state. Both streams come in stamp order (reliable, in order per pub
 pairing is a merge of two queues: a sample whose state never came (a newer state came first) is
 dropped, and so is a state without its sample. A message whose stamp does not move its stream
 forward is rejected. Counters of everything kept, dropped and rejected (the core's too) are
-published on /diagnostics every DIAGNOSTICS_PERIOD_S and with each declaration.
+published on /diagnostics every second of sim time (ros/sim_clock.py) and with each declaration,
+stamped with the node's sim time.
 
 Every declaration is signed (:mod:`..provenance`): ``publisher`` is this node's fully qualified
 name and ``auth`` the HMAC under the run's key (read from the file its ``key_file`` parameter
 names, which the launcher sets), so that the replanner acts on this detector's declarations only.
 Without a key the declarations go out unsigned, and no replanner of a launch acts on them.
 
-The current declaration is published again every ``repeat_s`` of wall time for the rest of the
+The current declaration is published again every ``repeat_s`` of wall time (a steady timer) for the rest of the
 flight (the same sequence and estimate, stamped with the newest sample's time, signed afresh), so
 that a flood of other writers' events on /mav/fault cannot push the genuine one out of a reader's
 queue for good; the replanner acts on each declaration once and counts the repeats.
@@ -27,7 +28,6 @@ import sys
 from collections import deque
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 
 from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
@@ -38,7 +38,6 @@ from ..node_parameters import detector_params
 from ..provenance import sign
 from ..runner import spin_node
 
-DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between counter reports
 QUEUE_DEPTH = 2000  # messages held per stream while its partner is late (the STREAM QoS depth)
 
 
@@ -70,13 +69,11 @@ class DetectorNode(ManagedNode):
         self.current: FaultEstimate | None = None  # the declaration in force, repeated
         self.counters["repeats"] = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
-        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.TOPICS[T.STATE][2])
         self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.TOPICS[T.IMU][2])
 
     def start(self) -> None:
-        self.timer(DIAGNOSTICS_PERIOD_S, self.report)
-        self.timer(float(self.get_parameter("repeat_s").value), self.repeat)
+        self.timer(float(self.get_parameter("repeat_s").value), self.repeat, steady=True)
 
     def repeat(self) -> None:
         """The declaration in force again, stamped with the newest sample's time."""
@@ -156,9 +153,7 @@ class DetectorNode(ManagedNode):
                                    "commands_refused": self.commands_refused}
         if self.det.declared is not None:
             vals |= {"stage": self.det.declared.stage, "eta": f"{self.det.declared.eta:.4f}"}
-        arr = DiagnosticArray()
-        arr.status = [cv.diag("mav_fault_detector", level, message, vals)]
-        self.pub_diag.publish(arr)
+        self._diagnostics(level, message, vals)
         if level:
             self.get_logger().warning(f"{message}: {vals}")
 

@@ -4,8 +4,9 @@ Messages are taken serialized (raw subscriptions) and written as they are. log_t
 time of the latest /clock (ns, :func:`clock_ns`), publish_time the wall time of receipt. A /clock
 stamped before zero (MCAP's log_time is unsigned) leaves the log time where it was, and one that
 goes back is taken (after an outsider's jump ahead, the true clock is again the log time): both
-are recorded as they came and counted (``clock_negative``, ``clock_backwards``), and the counters
-go on /diagnostics, at most once per ``DIAGNOSTICS_PERIOD_S`` while they grow. Every ``flush_period_s``
+are recorded as they came and counted (``clock_negative``, ``clock_backwards``). The counters and
+the messages recorded go on /diagnostics every second of sim time (ros/sim_clock.py), at WARN when
+an anomaly came since the last report. Every ``flush_period_s``
 of sim time (0.5 s) the chunk in progress is closed and flushed to the OS, so a SIGKILL loses at
 most that much of the recording (plus what was in flight); the cost is a lower compression ratio
 (see the closing notes for the measured size). The run's parameters go into the file as metadata.
@@ -22,18 +23,14 @@ import sys
 import time
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray
 from mcap.writer import CompressionType, Writer
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message
 
-from .. import conversions as cv
 from .. import topics as T
 from ..bag.msgdefs import full_text
 from ..managed import ManagedNode
 from ..runner import spin_node
-
-DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between reports of clock anomalies (only when they grew)
 
 
 def clock_ns(stamp) -> int:
@@ -66,7 +63,6 @@ class RecorderNode(ManagedNode):
         self.count = 0
         self.counters = {"clock_negative": 0, "clock_backwards": 0}
         self._reported = 0
-        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.flush_ns = int(float(g("flush_period_s")) * 1e9)
         self.flushed_ns = 0
         self.channels = {}
@@ -107,20 +103,15 @@ class RecorderNode(ManagedNode):
             self.counters["clock_backwards"] += 1
         self.sim_ns = ns
 
-    def start(self) -> None:
-        self.timer(DIAGNOSTICS_PERIOD_S, self.report)
-
     def report(self) -> None:
-        """The counters on /diagnostics (WARN) when a clock anomaly came since the last report."""
+        """The counters on /diagnostics: WARN when a clock anomaly came since the last report."""
         anomalies = sum(self.counters.values())
-        if anomalies == self._reported:
-            return
-        self._reported = anomalies
-        arr = DiagnosticArray()
-        message = f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
-        arr.status = [cv.diag(self.get_name(), 1, message, {**self.counters, "recorded": self.count})]
-        self.pub_diag.publish(arr)
-        self.get_logger().warning(message)
+        grew, self._reported = anomalies > self._reported, anomalies
+        message = (f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
+                   if grew else f"recording {self.path.name}")
+        self._diagnostics(1 if grew else 0, message, {**self.counters, "recorded": self.count})
+        if grew:
+            self.get_logger().warning(message)
 
     def finish(self) -> None:
         """Write the summary and footer and close the file (safe to call twice)."""

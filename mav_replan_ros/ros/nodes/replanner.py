@@ -11,7 +11,11 @@ solve in progress; a warm spare child). /mav/imu feeds the cycle's vehicle estim
 (core/flight/vehicle_estimate.py) with the latest navigation state.
 
 The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz timer collects the
-answer and submits the next replan, and no callback ever waits for a solve.
+answer and submits the next replan, and no callback ever waits for a solve. That timer, and the
+liveliness heartbeat, run on the steady clock (:func:`..sim_clock.steady_clock`), not on the node's
+sim time: with ``use_sim_time`` a /clock that freezes, stops or is forged back or ahead would
+otherwise stop or stall the guidance cycle. /diagnostics go out every second of sim time (and on
+each event), stamped with the flight time.
 
 Fault events are acted on only when they are this run's detector's (:mod:`..intake`): the tag
 verifies under the run's key (the file parameter ``key_file`` names), ``publisher`` is the
@@ -55,7 +59,6 @@ from collections import deque
 from dataclasses import replace
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 
 from ...core.config.params import load_config
@@ -138,7 +141,6 @@ class ReplannerNode(ManagedNode):
         self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
         self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if self.heartbeat else T.TOPICS[T.PLAN][2])
         self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
-        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
         # on 2 cores), each in its own callback group and thread
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
@@ -173,9 +175,10 @@ class ReplannerNode(ManagedNode):
             target_km = (self.cfg.mission.target.radius - self.cfg.mars.radius) / 1e3
             self.pub_dec.publish(self.sign_decision(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km)))
             self.counters["decisions"] += 1
-        self.timer(0.02, self.tick, callback_group=self.group)
+        # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py)
+        self.timer(0.02, self.tick, steady=True, callback_group=self.group)
         if self.heartbeat:
-            self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness)
+            self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness, steady=True)
 
     def release(self) -> None:
         self.solver.close()
@@ -367,12 +370,18 @@ class ReplannerNode(ManagedNode):
         return {f"latency_{k[:-2]}_p50_ms": f"{1e3 * float(np.median([t.get(k, np.nan) for t in self.splits])) if self.splits else np.nan:.2f}"
                 for k in TIMING_SPLIT}
 
+    def diagnostic_summary(self) -> tuple[int, str]:
+        """The periodic report: ERROR while no replan may start from a stale state, else the decision."""
+        if self._refused is not None:
+            return 2, f"no replan: the navigation state of {self._refused:.2f} s is stale"
+        return 0, f"decided {self.loop.cycle.decided}, plan {self.plan_id} in force, {self.loop.cycle.replans} replans"
+
+    def report_stamp_s(self) -> float | None:
+        """Reports are stamped with the flight time (the vehicle's), before the first state the node's /clock."""
+        return self.now_s() if getattr(self, "latest", None) is not None else None
+
     def _diag(self, level: int, message: str) -> None:
-        arr = DiagnosticArray()
-        if self.latest is not None:
-            arr.header.stamp = cv.sim_time(self.now_s())
-        arr.status = [cv.diag("mav_replanner", level, message, self.diagnostic_values())]
-        self.pub_diag.publish(arr)
+        self._diagnostics(level, message, self.diagnostic_values())
         if level:
             self.get_logger().warning(message)
 

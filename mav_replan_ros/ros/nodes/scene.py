@@ -13,12 +13,14 @@ A thin adapter: the geometry is ``core/planning/scene_geometry.py``, the message
   final state, coloured by type) and the fault point (on the flown track at the estimated onset).
 
 Only plans signed with this run's key are drawn when the node has one (what the vehicle may fly).
+Its counters go on /diagnostics every second of sim time (ros/sim_clock.py), stamped in sim time.
 """
 from __future__ import annotations
 
 import sys
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from ...core.config.params import load_config
@@ -35,6 +37,7 @@ from .. import topics as T
 from ..node_parameters import declare
 from ..provenance import authentic, run_key
 from ..runner import spin_node
+from ..sim_clock import DIAGNOSTICS_PERIOD_S, JumpCounter
 
 KEEP_PLANS = 16  # final states of the latest plans, by id, for the decision that names one
 
@@ -69,6 +72,9 @@ class SceneNode(Node):
         self.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
         self.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, T.TOPICS[T.DECISION][2])
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2])
+        self.jumps = JumpCounter(self.get_clock())
+        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.report)  # sim time
         self._publish_nominal()
         self._publish_scene()
 
@@ -114,6 +120,19 @@ class SceneNode(Node):
         self._publish_scene()
 
     # --- outputs --------------------------------------------------------------------------
+
+    def report(self) -> None:
+        """The counters on /diagnostics (WARN once a plan was refused)."""
+        bad = self.counters["plans_refused"]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [cv.diag(self.get_name(), 1 if bad else 0, f"{self.counters['plans_drawn']} plans drawn, {bad} refused",
+                              {**self.counters, **self.jumps.counters})]
+        self.pub_diag.publish(arr)
+
+    def destroy_node(self):
+        self.jumps.close()
+        return super().destroy_node()
 
     def _set_decided(self, orbit_type: str, plan_id: int) -> None:
         """The decided ring: the orbit of plan ``plan_id``'s final state (the newest plan if that

@@ -21,10 +21,21 @@ state it publishes, each stream with a sequence of its own. It watches /mav/nav_
 (counts in ``nav_states_refused``, reports at most once a second) a state further than
 ``nav_bound_m`` from its own vehicle carried to the state's stamp.
 ``real_time_factor`` sets sim seconds per wall second.
+
+Time: the simulator makes sim time. Its pacing timer runs on the steady clock
+(:func:`..sim_clock.steady_clock`), never on its own /clock, and every stamp it publishes is the
+vehicle's time. It reports on /diagnostics every second of sim time, from its tick.
+
+Frames (REP 105 in spirit): with each sample it publishes /tf, the body frame ``mav_base_link``
+(prefixed with the node's namespace: ``veh1/mav_base_link``) in the inertial frame ``mci``, the
+truth position and the attitude of core/model/attitude.py (x along the thrust), and /mav/odom, a
+``nav_msgs/Odometry`` of the same, so rviz and Foxglove show the vehicle without this package's
+messages. (The PyPI ROS 2 has no tf2_ros: /tf is published as tf2_msgs/TFMessage directly.)
 """
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -43,6 +54,7 @@ from ...core.flight.dispersions import (
 from ...core.flight.faults import FaultProfile
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
+from ...core.model.attitude import body_axes
 from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
 from .. import topics as T
@@ -50,6 +62,7 @@ from ..intake import Intake, Throttle
 from ..managed import ManagedNode
 from ..provenance import Signer
 from ..runner import spin_node
+from ..sim_clock import DIAGNOSTICS_PERIOD_S
 
 
 class SimulatorNode(ManagedNode):
@@ -57,6 +70,7 @@ class SimulatorNode(ManagedNode):
     the vehicle at the pad; the clock runs only while active (deactivate holds it)."""
 
     which = "simulator"
+    periodic_report = False  # it reports from its tick, every second of its own sim time
 
     def __init__(self, context=None, **overrides):
         super().__init__("mav_simulator", context, overrides)
@@ -94,6 +108,11 @@ class SimulatorNode(ManagedNode):
         self.pub_nav = self.create_publisher(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, T.TOPICS[T.NAV_STATE][2])
         self.pub_imu = self.create_publisher(Imu, T.IMU, T.TOPICS[T.IMU][2])
         self.pub_orbit = self.create_publisher(T.TOPICS[T.ACHIEVED][1], T.ACHIEVED, T.TOPICS[T.ACHIEVED][2])
+        self.pub_tf = self.create_publisher(T.TOPICS[T.TF][1], T.TF, T.TOPICS[T.TF][2])
+        self.pub_odom = self.create_publisher(T.TOPICS[T.ODOM][1], T.ODOM, T.TOPICS[T.ODOM][2])
+        ns = self.get_namespace().strip("/")
+        self.body_frame = f"{ns}/{cv.BODY_FRAME}" if ns else cv.BODY_FRAME
+        self.next_report = 0.0  # sim time of the next periodic /diagnostics
         self.create_subscription(T.TOPICS[T.INJECT][1], T.INJECT, self.on_inject, T.TOPICS[T.INJECT][2])
         from ..qos import LATEST
 
@@ -107,7 +126,7 @@ class SimulatorNode(ManagedNode):
         # scenario, until the injection has arrived), at most start_timeout_s of wall time
         self.wait_subs = (int(g("wait_for_subscribers")), int(g("wait_for_nav_subscribers")))
         self.wait_inject = bool(g("wait_for_injection"))
-        self.start_deadline = self.get_clock().now().nanoseconds * 1e-9 + float(g("start_timeout_s"))
+        self.start_deadline = time.monotonic() + float(g("start_timeout_s"))
         self.started = self.wait_subs == (0, 0) and not self.wait_inject
         self.tick_s = 1.0 / float(g("tick_hz"))
         self.sim_per_tick = self.tick_s * self.rtf
@@ -116,8 +135,8 @@ class SimulatorNode(ManagedNode):
                                f"fault injection {'enabled' if self.injection_enabled else 'disabled'}")
 
     def start(self) -> None:
-        self.start_deadline = self.get_clock().now().nanoseconds * 1e-9 + float(self.get_parameter("start_timeout_s").value)
-        self.timer(self.tick_s, self.on_tick)
+        self.start_deadline = time.monotonic() + float(self.get_parameter("start_timeout_s").value)
+        self.timer(self.tick_s, self.on_tick, steady=True)  # it makes /clock: a timer on it would never fire
 
     def on_inject(self, msg) -> None:
         try:
@@ -186,7 +205,7 @@ class SimulatorNode(ManagedNode):
         if off <= self.nav_bound:
             return
         self.nav_refused += 1
-        if n := self._nav_report.due(self.get_clock().now().nanoseconds * 1e-9):
+        if n := self._nav_report.due(time.monotonic()):
             self.get_logger().warning(f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {off:.0f} m from the vehicle "
                                       f"(bound {self.nav_bound:g} m); nav_states_refused {self.nav_refused} ({n} since the last report)")
 
@@ -196,7 +215,7 @@ class SimulatorNode(ManagedNode):
         if not self.started:
             ready = (self.pub_state.get_subscription_count() >= self.wait_subs[0] and self.pub_nav.get_subscription_count() >= self.wait_subs[1]
                      and not self.wait_inject)
-            if not ready and self.get_clock().now().nanoseconds * 1e-9 < self.start_deadline:
+            if not ready and time.monotonic() < self.start_deadline:
                 return
             self.started = True
             self.get_logger().info("flight starts" + ("" if ready else " (start-up wait timed out)"))
@@ -205,6 +224,9 @@ class SimulatorNode(ManagedNode):
         while sim.t < t_end - 1e-9 and sim.phase not in ("done", "impact"):
             sim.step(min(self.imu_dt, t_end - sim.t))
             self._publish_sample()
+        if sim.t >= self.next_report:
+            self.next_report = sim.t + DIAGNOSTICS_PERIOD_S
+            self.report()
         if sim.phase in ("done", "impact") or sim.t >= self.max_t:
             self.finished = True
             o = sim.orbit() if sim.phase == "done" else None
@@ -214,6 +236,20 @@ class SimulatorNode(ManagedNode):
                                    f"nav_states_refused {self.nav_refused}")
             if self.replanner_alive is None:
                 self.get_logger().error("no replanner was seen during the whole flight")
+            self.report()
+
+    def report_stamp_s(self) -> float | None:
+        return self.sim.t if self.configured else None
+
+    def diagnostic_summary(self) -> tuple[int, str]:
+        sim = self.sim
+        return (1 if self.finished and sim.phase != "done" else 0), f"{sim.phase} at t = {sim.t:.1f} s, plan {sim.plan.plan_id if sim.plan else '-'}"
+
+    def diagnostic_values(self) -> dict:
+        sim = self.sim
+        return {"t_s": f"{sim.t:.3f}", "phase": sim.phase, "altitude_m": f"{float(np.linalg.norm(sim.r)) - self.cfg.mars.radius:.1f}",
+                "plans_refused": self.rejected["plan"], "injections_refused": self.rejected["injection"],
+                "nav_states_refused": self.nav_refused, "commands_refused": self.commands_refused}
 
     def _publish_sample(self) -> None:
         sim = self.sim
@@ -226,13 +262,16 @@ class SimulatorNode(ManagedNode):
         f = self.imu.imu_measurement(sim.specific_force(), self.rng)
         imu = Imu()
         imu.header.stamp = stamp
-        imu.header.frame_id = "mci"
+        imu.header.frame_id = cv.INERTIAL_FRAME
         imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (float(x) for x in f)
         imu.orientation_covariance[0] = -1.0  # no orientation estimate
         imu.angular_velocity_covariance[0] = -1.0
         var = self.imu.imu_noise_mps2**2
         imu.linear_acceleration_covariance = [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
         self.pub_imu.publish(imu)
+        axes = body_axes(sim.r, sim.v, sim.direction)
+        self.pub_tf.publish(cv.tf_msg(sim.t, sim.r, axes, child=self.body_frame))
+        self.pub_odom.publish(cv.odometry_msg(sim.t, sim.r, sim.v, axes, child=self.body_frame))
 
 
 def main(args=None):
