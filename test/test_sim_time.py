@@ -19,9 +19,6 @@ from mav_replan_ros.core.model.attitude import rotation
 from mav_replan_ros.ros import conversions as cv
 from mav_replan_ros.ros import topics as T
 
-R_MARS = 3_396_200.0  # config/mars.yaml
-
-
 def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
@@ -81,7 +78,7 @@ def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypa
         clock_node.destroy_node()
 
 
-def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path):  # noqa: F811
+def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path, cfg):  # noqa: F811
     from mav_replan_ros.ros.nodes.detector import DetectorNode
     from mav_replan_ros.ros.nodes.recorder import RecorderNode
     from mav_replan_ros.ros.nodes.scene import SceneNode
@@ -93,7 +90,7 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path):  # noq
         listener.create_subscription(T.TOPICS[topic][1], topic, got[key].append, T.TOPICS[topic][2])
     rec = RecorderNode(context=ctx, output=str(tmp_path / "r.mcap"), autostart=True)
     others = [DetectorNode(context=ctx, autostart=True), SceneNode(context=ctx)]
-    sim = SimulatorNode(context=ctx, autostart=True, max_sim_time_s=12.0, wait_for_subscribers=4)
+    sim = SimulatorNode(context=ctx, autostart=True, max_sim_time_s=12.0, wait_for_subscribers=4, real_time_factor=4.0)  # 3 s of wall time
     nodes = [listener, rec, *others, sim]
     ex = SingleThreadedExecutor(context=ctx)
     for n in nodes:
@@ -102,9 +99,12 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path):  # noq
     def reporters():
         return {s.name for a in got["diag"] if _ns(a.header.stamp) > 0 for s in a.status}
 
+    def last_state_in() -> bool:  # the flight's last state has reached the listener
+        return bool(got["state"]) and _ns(got["state"][-1].header.stamp) == _ns(cv.sim_time(sim.sim.t))
+
     try:
         names = {"mav_simulator", "mav_fault_detector", "mav_recorder", "mav_scene"}
-        assert spin_until(ex, lambda: sim.finished and names <= reporters(), timeout=60.0), (sim.finished, reporters())
+        assert spin_until(ex, lambda: sim.finished and last_state_in() and names <= reporters(), timeout=60.0), (sim.finished, reporters())
         states = {_ns(s.header.stamp): s for s in got["state"]}
         assert len(got["tf"]) > 50 and len(got["odom"]) > 50
         for m in got["tf"]:
@@ -114,7 +114,7 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path):  # noq
             if st is None:
                 continue  # its state not received (yet)
             p = np.array([ts.transform.translation.x, ts.transform.translation.y, ts.transform.translation.z])
-            assert np.allclose(p, st.position_m) and abs(np.linalg.norm(p) - (R_MARS + st.altitude_m)) < 1.0
+            assert np.allclose(p, st.position_m) and abs(np.linalg.norm(p) - (cfg.mars.radius + st.altitude_m)) < 1e-3
             q = ts.transform.rotation
             R = rotation((q.x, q.y, q.z, q.w))
             if st.thrust_n > 0:
@@ -135,7 +135,11 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path):  # noq
         # the detector's periodic reports: a second of sim time apart, stamped within the flight
         stamps = sorted(_ns(a.header.stamp) * 1e-9 for a in got["diag"] if a.status[0].name == "mav_fault_detector")
         assert len(stamps) >= 8 and 0.0 < stamps[0] and stamps[-1] <= 12.5
-        assert all(0.9 <= b - a <= 2.1 for a, b in itertools.pairwise(stamps)), stamps
+        # due on the grid of whole sim seconds; each is late by the /clock step its node last took (a
+        # simulator tick's sim time, 0.08 s at rtf 4, more when the executor lags; a timer overtaken
+        # by a step of more than a period fires once)
+        assert all(0.0 < b - a <= 3.0 for a, b in itertools.pairwise(stamps)), stamps
+        assert len(stamps) >= 0.7 * (stamps[-1] - stamps[0]) + 1, stamps
     finally:
         for n in nodes:
             n.destroy_node()
