@@ -19,6 +19,7 @@ from mav_replan_ros.core.model.attitude import rotation
 from mav_replan_ros.ros import conversions as cv
 from mav_replan_ros.ros import topics as T
 
+
 def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 

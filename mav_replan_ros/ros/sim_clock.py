@@ -23,7 +23,7 @@ back, or ahead by more than ``JUMP_AHEAD_S`` in one step, is counted (``time_jum
 """
 from __future__ import annotations
 
-from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold
+from rclpy.clock import Clock, ClockChange, ClockType, JumpHandle, JumpThreshold
 from rclpy.duration import Duration
 
 DIAGNOSTICS_PERIOD_S = 1.0  # sim seconds between a node's periodic /diagnostics
@@ -42,7 +42,7 @@ class JumpCounter:
         self.clock = clock
         self.counters = {"time_jumps_back": 0, "time_jumps_ahead": 0}
         threshold = JumpThreshold(min_forward=Duration(seconds=JUMP_AHEAD_S), min_backward=Duration(nanoseconds=-1), on_clock_change=False)
-        self._handle = clock.create_jump_callback(threshold, post_callback=self._on_jump)  # kept: the callback lives with it
+        self._handle: JumpHandle | None = clock.create_jump_callback(threshold, post_callback=self._on_jump)  # kept: the callback lives with it
 
     def _on_jump(self, jump) -> None:
         if jump.clock_change != ClockChange.ROS_TIME_NO_CHANGE:
