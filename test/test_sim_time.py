@@ -107,7 +107,7 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path, cfg):  
         names = {"mav_simulator", "mav_fault_detector", "mav_recorder", "mav_scene"}
         assert spin_until(ex, lambda: sim.finished and last_state_in() and names <= reporters(), timeout=60.0), (sim.finished, reporters())
         states = {_ns(s.header.stamp): s for s in got["state"]}
-        assert len(got["tf"]) > 50 and len(got["odom"]) > 50
+        assert len(got["tf"]) > 50 and len(got["odom"]) > 50  # one a tick: every sample at rtf 4
         for m in got["tf"]:
             (ts,) = m.transforms
             assert (ts.header.frame_id, ts.child_frame_id) == ("mci", "mav_base_link")

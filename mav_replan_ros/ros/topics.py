@@ -26,7 +26,7 @@ FAULT = "/mav/fault"
 PLAN = "/mav/plan"
 DECISION = "/mav/decision"
 ACHIEVED = "/mav/achieved_orbit"
-TF = "/tf"  # the vehicle's body frame in the inertial one, per sample (conversions.INERTIAL_FRAME, BODY_FRAME)
+TF = "/tf"  # the vehicle's body frame in the inertial one, once a simulator tick (conversions.INERTIAL_FRAME, BODY_FRAME)
 ODOM = "/mav/odom"  # nav_msgs/Odometry of the vehicle (truth), beside /mav/state, for rviz and Foxglove
 DIAGNOSTICS = "/diagnostics"
 # the 3D view (ros/nodes/scene.py), frame "mci" in metres: see config/foxglove/mav_replan.json

@@ -26,7 +26,7 @@ Time: the simulator makes sim time. Its pacing timer runs on the steady clock
 (:func:`..sim_clock.steady_clock`), never on its own /clock, and every stamp it publishes is the
 vehicle's time. It reports on /diagnostics every second of sim time, from its tick.
 
-Frames (REP 105 in spirit): with each sample it publishes /tf, the body frame ``mav_base_link``
+Frames (REP 105 in spirit): once a tick (of its last sample) it publishes /tf, the body frame ``mav_base_link``
 (prefixed with the node's namespace: ``veh1/mav_base_link``) in the inertial frame ``mci``, the
 truth position and the attitude of core/model/attitude.py (x along the thrust), and /mav/odom, a
 ``nav_msgs/Odometry`` of the same, so rviz and Foxglove show the vehicle without this package's
@@ -224,6 +224,7 @@ class SimulatorNode(ManagedNode):
         while sim.t < t_end - 1e-9 and sim.phase not in ("done", "impact"):
             sim.step(min(self.imu_dt, t_end - sim.t))
             self._publish_sample()
+        self._publish_pose()  # once a tick (tick_hz of wall time), of the tick's last sample: for a view, not every sample
         if sim.t >= self.next_report:
             self.next_report = sim.t + DIAGNOSTICS_PERIOD_S
             self.report()
@@ -269,6 +270,10 @@ class SimulatorNode(ManagedNode):
         var = self.imu.imu_noise_mps2**2
         imu.linear_acceleration_covariance = [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
         self.pub_imu.publish(imu)
+
+    def _publish_pose(self) -> None:
+        """/tf and /mav/odom of the vehicle now (its latest sample)."""
+        sim = self.sim
         axes = body_axes(sim.r, sim.v, sim.direction)
         self.pub_tf.publish(cv.tf_msg(sim.t, sim.r, axes, child=self.body_frame))
         self.pub_odom.publish(cv.odometry_msg(sim.t, sim.r, sim.v, axes, child=self.body_frame))
