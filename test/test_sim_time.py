@@ -1,6 +1,6 @@
 """Sim time, frames and odometry on the graph (ros/sim_clock.py, the simulator's /tf and
 /mav/odom): every node runs with use_sim_time; the replanner's cycle timer is steady, so no
-/clock stops it; time jumps are counted; every node reports on /diagnostics every second of sim
+/clock stops it; time jumps are counted, and a /clock before zero is counted, not fatal; every node reports on /diagnostics every second of sim
 time with sim-time stamps; /tf and /mav/odom carry the vehicle's truth pose and body frame."""
 import itertools
 
@@ -10,6 +10,7 @@ import pytest
 pytest.importorskip("rclpy")
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rclpy.clock import ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
@@ -69,6 +70,10 @@ def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypa
             # sent again until taken (a best-effort message before the match is lost; the same time again is no jump)
             assert spin_until(ex, lambda msg=msg, ns=ns: pub.publish(msg) or node.get_clock().now().nanoseconds == ns, timeout=10.0), t
             assert (node.jumps.counters["time_jumps_back"], node.jumps.counters["time_jumps_ahead"]) == want
+        # a /clock before zero, which rclpy's own time source raises on (ending the spin): counted, ignored
+        neg = Clock(clock=Time(sec=-79))
+        assert spin_until(ex, lambda: pub.publish(neg) or node.jumps.counters["time_clock_negative"] >= 1, timeout=10.0)
+        assert node.get_clock().now().nanoseconds == round(1000.0 * 1e9)
         before = len(ticks)
         assert spin_until(ex, lambda: len(ticks) >= before + 10, timeout=10.0)
         assert node.now_s() == 0.0  # the flight time is the navigation states' (none came), not /clock's

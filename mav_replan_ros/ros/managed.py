@@ -54,7 +54,7 @@ class ManagedNode(LifecycleNode):
         declare(self, self.which, dict(overrides or {}), extra=extra_params)
         # the run's key, read once from the file its key_file parameter names (b"": none)
         self.key = run_key(self.get_parameter("key_file").value) if self.has_parameter("key_file") else b""
-        self.jumps = JumpCounter(self.get_clock())
+        self.jumps = JumpCounter(self)
         self.commands = CommandGuard(self, self.key, self.has_parameter("key_file"), self._report_refusal)
         self.active = False
         self.configured = False

@@ -72,7 +72,7 @@ class SceneNode(Node):
         self.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
         self.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, T.TOPICS[T.DECISION][2])
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2])
-        self.jumps = JumpCounter(self.get_clock())
+        self.jumps = JumpCounter(self)
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.report)  # sim time
         self._publish_nominal()
