@@ -79,7 +79,7 @@ def main(argv=None) -> int:
     rate = float(meta.get("run", {}).get("sample_rate_hz", 10.0))
     stamps, lag = [], []
     for topic, log, data in msgs:
-        if topic == T.STATE:
+        if T.key(topic) == T.STATE:  # in whatever namespace it was recorded
             t = deserialize_message(data, T.TOPICS[T.STATE][1]).t_s
             stamps.append(t)
             lag.append(t - log / 1e9)
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
         ts = np.unique(np.round(stamps, 9))
         gaps = np.diff(ts)
         missing = int(np.sum(np.maximum(np.round(gaps * rate) - 1, 0)))
-        print(f"/mav/state: {len(ts)} samples over {ts[-1] - ts[0]:.1f} s sim at {rate:g} Hz; largest gap {gaps.max():.3f} s; "
+        print(f"states: {len(ts)} samples over {ts[-1] - ts[0]:.1f} s sim at {rate:g} Hz; largest gap {gaps.max():.3f} s; "
               f"{missing} missing ({missing / (len(ts) + missing):.2%}); log_time differs from the stamp by up to {max(abs(x) for x in lag):.3f} s")
     return 0
 

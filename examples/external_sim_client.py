@@ -141,7 +141,7 @@ def _serve(cfg, case, args, server, domain: int) -> int:
     node = rclpy.create_node("external_sim_client", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    client = ActionClient(node, Replan, "/mav/replan")
+    client = ActionClient(node, Replan, "mav/replan")
     try:
         if not client.wait_for_server(timeout_sec=60.0):
             print("external_sim_client: error: no replanner answered on /mav/replan in 60 s", file=sys.stderr)

@@ -63,7 +63,7 @@ def test_the_recorder_survives_a_negative_and_a_jumping_clock(tmp_path):
         values = {kv.key: kv.value for kv in status.values}
         assert status.name == "mav_recorder" and status.level[0] == 1 and values["clock_negative"] == "1" and values["clock_backwards"] == "1", status
         rec.finish()
-        logs = [(topic, log) for topic, _, log, _ in iter_raw(out) if topic in (T.CLOCK, T.STATE)]
+        logs = [(T.key(topic), log) for topic, _, log, _ in iter_raw(out) if T.key(topic) in (T.CLOCK, T.STATE)]
         assert [t for t, _ in logs] == [t for t, _ in feed]  # every message recorded, the anomalous clocks too
         assert [log for _, log in logs] == [10_000_000_000, 10_000_000_000, 10_000_000_000, 10_000_000_000, 10_200_000_000,
                                             2**31 * 1_000_000_000 - 1, 2**31 * 1_000_000_000 - 1, 10_400_000_000, 10_400_000_000]

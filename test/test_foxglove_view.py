@@ -25,6 +25,7 @@ from mav_replan_ros.core.planning.scene_geometry import (
     decimate,
     sample_flight,
 )
+from mav_replan_ros.ros.names import resolve
 
 LAYOUT = Path(__file__).resolve().parents[1] / "config" / "foxglove" / "mav_replan.json"
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30's server accepts (not foxglove.websocket.v1)
@@ -149,13 +150,14 @@ def test_the_layout_shows_the_view_the_plots_and_the_diagnostics():
     assert sorted(_mosaic_ids(layout["layout"])) == sorted(ids)  # every panel placed, none missing
     three_d = [c for k, c in ids.items() if k.startswith("3D!")]
     assert len(three_d) == 1 and three_d[0]["followTf"] == "mci"
-    assert {T.PLANNED_PATH, T.FLOWN_PATH, T.SCENE} <= set(three_d[0]["topics"])
+    assert {resolve(T.PLANNED_PATH), resolve(T.FLOWN_PATH), resolve(T.SCENE)} <= set(three_d[0]["topics"])
     values = [p["value"] for c in ids.values() for p in c.get("paths", [])]
     for wanted in ("/mav/state.altitude_m", "/mav/state.velocity_mps.@norm", "/mav/state.mass_kg", "/mav/fault.estimated_eta",
                    "/mav/decision.orbit_type"):
         assert wanted in values, wanted
     assert any(k.startswith("DiagnosticSummary!") and c["topicToRender"] == T.DIAGNOSTICS for k, c in ids.items())
-    assert layout_topics(layout) <= set(T.TOPICS), layout_topics(layout) - set(T.TOPICS)
+    at_root = {resolve(t) for t in T.TOPICS}  # the layout names the topics of a graph at the root
+    assert layout_topics(layout) <= at_root, layout_topics(layout) - at_root
 
 
 # --- the live server, without DDS -----------------------------------------------------------------
@@ -290,12 +292,13 @@ def live_run(tmp_path_factory):
             seen["error"] = "never connected"
             return
         try:
-            client.pump(lambda: set(T.TOPICS) <= set(client.channels), 20.0)  # all advertised (in T.TOPICS order)
+            client.pump(lambda: {resolve(t) for t in T.TOPICS} <= set(client.channels), 20.0)  # all advertised (in T.TOPICS order)
             seen["channels"] = dict(client.channels)
-            client.subscribe([T.STATE, T.SCENE, T.PLANNED_PATH])
-            client.pump(lambda: stop.is_set() or {T.STATE, T.SCENE, T.PLANNED_PATH} <= set(client.received), 60.0)
+            wanted = [resolve(T.STATE), resolve(T.SCENE), resolve(T.PLANNED_PATH)]
+            client.subscribe(wanted)
+            client.pump(lambda: stop.is_set() or set(wanted) <= set(client.received), 60.0)
             seen["received"] = {k: len(v) for k, v in client.received.items()}
-            seen["scene_bytes"] = client.received.get(T.SCENE, [(0, b"")])[0][1]
+            seen["scene_bytes"] = client.received.get(resolve(T.SCENE), [(0, b"")])[0][1]
         except (ConnectionClosed, OSError, KeyError, StopIteration) as exc:  # e.g. the server went away early
             seen["error"] = f"{type(exc).__name__}: {exc}"
         finally:
@@ -325,12 +328,13 @@ def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
     paths, scenes, transitions = [], [], set()
     with open(res.mcap, "rb") as f:
         for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic in T.TRANSITION_EVENTS:
+            topic = T.key(channel.topic)
+            counts[topic] = counts.get(topic, 0) + 1
+            if topic in T.TRANSITION_EVENTS:
                 transitions.add((channel.topic.split("/")[1], msg.goal_state.label))
-            elif channel.topic == T.PLANNED_PATH:
+            elif topic == T.PLANNED_PATH:
                 paths.append(msg)
-            elif channel.topic == T.SCENE:
+            elif topic == T.SCENE:
                 scenes.append(msg)
     assert counts.get(T.FLOWN_PATH, 0) > 0 and scenes
     assert len(paths) >= 1 + len(res.plans)  # the nominal, then one per plan
@@ -340,7 +344,7 @@ def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
     assert last["decided_orbit"].action == 0 and last["decided_orbit_label"].text == "decided: B"  # 0: ADD
     fault = np.array([last["fault"].pose.position.x, last["fault"].pose.position.y, last["fault"].pose.position.z])
     assert 0.0 < np.linalg.norm(fault) - cfg.mars.radius < 100e3  # on the ascent, at the fault
-    missing = {t for t in layout_topics(json.loads(LAYOUT.read_text())) if counts.get(t, 0) == 0}
+    missing = {t for t in layout_topics(json.loads(LAYOUT.read_text())) if counts.get(T.key(t), 0) == 0}
     assert not missing, missing
     # managed nodes (issue 13, item 1): each one's lifecycle transitions are in the recording, the
     # activation of those the recorder saw being activated after it
@@ -354,9 +358,9 @@ def test_live_server_serves_the_graph_to_a_websocket_client(live_run):
 
     _, seen = live_run
     assert seen["error"] is None, seen["error"]
-    assert set(T.TOPICS) <= set(seen["channels"])  # every recorded topic is advertised
-    assert seen["channels"][T.SCENE]["schemaName"] == "visualization_msgs/msg/MarkerArray"
-    assert all(seen["received"].get(t, 0) > 0 for t in (T.STATE, T.SCENE, T.PLANNED_PATH)), seen["received"]
+    assert {resolve(t) for t in T.TOPICS} <= set(seen["channels"])  # every recorded topic is advertised
+    assert seen["channels"][resolve(T.SCENE)]["schemaName"] == "visualization_msgs/msg/MarkerArray"
+    assert all(seen["received"].get(resolve(t), 0) > 0 for t in (T.STATE, T.SCENE, T.PLANNED_PATH)), seen["received"]
     from rclpy.serialization import deserialize_message
 
     scene = deserialize_message(seen["scene_bytes"], T.TOPICS[T.SCENE][1])  # the CDR as recorded

@@ -76,8 +76,8 @@ class SolverStrike:
         self.gone_after: float | None = None  # wall seconds from the strike until the node had reaped that child
         real_node, real_on_fault = launchers._node_process, monitor.Monitor.on_fault
 
-        def node_process(name, params, env):
-            proc = real_node(name, params, env)
+        def node_process(name, params, env, *ns):
+            proc = real_node(name, params, env, *ns)
             if name == "replanner":
                 self.replanner_pid = proc.pid
             return proc

@@ -94,7 +94,7 @@ def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, mon
     monkeypatch.setattr(graph, "new_key", lambda: KEY)
     seen = {}
 
-    def stand_in(name, params, env):
+    def stand_in(name, params, env, *ns):
         path = params.get("key_file")
         seen[name] = (params, env, path, path is not None and stat.S_IMODE(os.stat(path).st_mode) == 0o600 and run_key(path) == KEY.encode())
         return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)

@@ -414,7 +414,7 @@ def test_r7_killed_recorder_loses_little(tmp_path):
         if proc.poll() is None:
             proc.kill()
         rclpy.try_shutdown(context=c)
-    times = [log * 1e-9 for topic, _, log, _ in iter_raw(out) if topic == T.STATE]
+    times = [log * 1e-9 for topic, _, log, _ in iter_raw(out) if T.key(topic) == T.STATE]
     assert times, "nothing readable"
     lost = t - max(times)
     assert lost <= 1.0, f"lost {lost:.2f} s of sim time"

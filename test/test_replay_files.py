@@ -25,7 +25,7 @@ def recording(tmp_path_factory):
         w = Writer(fh, chunk_size=512, compression=CompressionType.ZSTD)
         w.start(profile="ros2", library="test")
         w.add_metadata("run", {"scenario": "test"})
-        ch = w.register_channel(topic=T.STATE, message_encoding="cdr",
+        ch = w.register_channel(topic="/" + T.STATE, message_encoding="cdr",
                                 schema_id=w.register_schema(name=name, encoding="ros2msg", data=full_text(name).encode()))
         for k in range(N_STATES):
             m = cls()

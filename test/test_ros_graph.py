@@ -78,13 +78,15 @@ def test_recording_holds_every_topic_plan_and_decision(fault_run):
     with open(fault_run.mcap, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary_ = reader.get_summary()
-        topics = {c.topic: summary_.schemas[c.schema_id].name for c in summary_.channels.values()}
+        topics = {T.key(c.topic): summary_.schemas[c.schema_id].name for c in summary_.channels.values()}
+        assert all(T.topic_of(c.topic)[0] == "/" for c in summary_.channels.values())  # the graph at the root
         counts, plan_ids, decisions = {}, [], []
         for schema, channel, message, ros_msg in reader.iter_decoded_messages():
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.topic == T.DECISION:
+            topic = T.key(channel.topic)
+            counts[topic] = counts.get(topic, 0) + 1
+            if topic == T.DECISION:
                 decisions.append((ros_msg.orbit_type, ros_msg.plan_id, ros_msg.reason))
-            elif channel.topic == T.PLAN:
+            elif topic == T.PLAN:
                 plan_ids.append(ros_msg.plan_id)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     for topic, (tname, _, _) in T.TOPICS.items():
@@ -154,10 +156,10 @@ def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(3))
     real = launchers._node_process
 
-    def dying_detector(name, params, env):
+    def dying_detector(name, params, env, *ns):
         if name == "detector":
             return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)
-        return real(name, params, env)
+        return real(name, params, env, *ns)
 
     monkeypatch.setattr(launchers, "_node_process", dying_detector)
     sc = GraphScenario(name="t-dies", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
@@ -179,7 +181,7 @@ def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_
 
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(4))
     real = launchers._node_process
-    monkeypatch.setattr(launchers, "_node_process", lambda name, params, env: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env))
+    monkeypatch.setattr(launchers, "_node_process", lambda name, params, env, *ns: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env, *ns))
     sc = GraphScenario(name="t-unconfigured", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
     r = run(sc, out_dir=tmp_path, single_process=False)
     assert len(r.node_failures) == 1 and r.node_failures[0].startswith("mav_replanner did not reach inactive: configure refused"), r.node_failures

@@ -3,7 +3,7 @@
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
 # The detector's thresholds are config/detector.yaml's (shared with the ROS-free closed loop);
 # override them with -p NAME:=VALUE or a params file of your own, under their detector.yaml names.
-mav_fault_detector:
+/**/mav_fault_detector:
   ros__parameters:
     autostart: false
     config_dir: ''

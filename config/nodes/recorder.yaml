@@ -1,7 +1,7 @@
 # mav_recorder's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
 # `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
-mav_recorder:
+/**/mav_recorder:
   ros__parameters:
     autostart: false
     output: bags/run.mcap

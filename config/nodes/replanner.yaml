@@ -1,7 +1,7 @@
 # mav_replanner's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
 # `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
-mav_replanner:
+/**/mav_replanner:
   ros__parameters:
     autostart: false
     warm_up: true
@@ -17,5 +17,5 @@ mav_replanner:
     solver_start_s: 20.0
     liveliness_heartbeat: false
     key_file: ''
-    detector_name: /mav_fault_detector
+    detector_name: mav_fault_detector
     freshness_s: 30.0

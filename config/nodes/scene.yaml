@@ -1,7 +1,7 @@
 # mav_scene's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
 # `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
-mav_scene:
+/**/mav_scene:
   ros__parameters:
     config_dir: ''
     plan_samples: 200

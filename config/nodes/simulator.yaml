@@ -1,7 +1,7 @@
 # mav_simulator's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
 # `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
-mav_simulator:
+/**/mav_simulator:
   ros__parameters:
     autostart: false
     real_time_factor: 20.0

@@ -13,11 +13,13 @@ def cmd_launch(args) -> int:
     from ..ros.launch.graph import run
     from ..ros.launch.result import summary, verdict
     from ..ros.launch.scenario import GraphScenario
+    from ..ros.names import check_namespace
 
+    ns = check_namespace(args.namespace)  # before anything starts: a bad name is one line
     sc = GraphScenario.load(args.scenario)
     if args.real_time_factor is not None:
         sc = sc.with_changes(real_time_factor=args.real_time_factor)
-    res = run(sc, out_dir=args.out, single_process=args.single_process, executor=args.executor, foxglove_port=getattr(args, "foxglove", None))
+    res = run(sc, out_dir=args.out, single_process=args.single_process, executor=args.executor, foxglove_port=getattr(args, "foxglove", None), namespace=ns)
     print(summary(res))
     if res.mcap and res.mcap.exists():
         from ..ros.bag.figures import flight_figure

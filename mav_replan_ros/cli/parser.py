@@ -145,6 +145,8 @@ def _add_launch(sub) -> None:
                     help="--single-process executor: rclpy's EventsExecutor (default; keeps rtf 20) or MultiThreadedExecutor (about rtf 4 here)")
     la.add_argument("--real-time-factor", type=_finite, help="override the scenario's sim seconds per wall second")
     la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
+    la.add_argument("--namespace", default="", metavar="NS",
+                    help="run the whole graph, recorder included, under /NS (ROS name rules; its clock is /NS/clock), beside other vehicles on one domain")
     la.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                     help="also serve the flight live to Foxglove on ws://127.0.0.1:PORT (default 8765; 0: any free port; needs foxglove-sdk)")
     la.set_defaults(func=cmd_launch)

@@ -3,7 +3,9 @@ graph's messages as they are recorded (``ros/nodes/recorder.py``, ``foxglove_por
 
 Each topic is one channel with the recorder's own schema (``ros2msg``, the full definition) and
 the raw CDR bytes, stamped with the sim time the MCAP gets: the Foxglove app decodes them as it
-decodes the recording, so ``config/foxglove/mav_replan.json`` serves both. A latched topic's
+decodes the recording, so ``config/foxglove/mav_replan.json`` serves both (under a namespace,
+:func:`layout_for` moves its topics there; ``mav-replan launch --namespace`` writes it beside the
+recording). A latched topic's
 last message (Mars and the orbits, the plan, the decision) is sent again when a client subscribes
 to it, as DDS gives it to a late subscriber; the resend rides on the next message logged, never
 on the server's own thread.
@@ -11,12 +13,22 @@ on the server's own thread.
 from __future__ import annotations
 
 import importlib.util
+from pathlib import Path
 
+from ..core.config.loader import default_config_dir
 from ..core.errors import InputError
+from .names import ROOT, resolve
 
 HOST = "127.0.0.1"  # localhost only: the view is for this machine
 DEFAULT_PORT = 8765  # Foxglove's usual WebSocket port
 INSTALL_HINT = "pip install foxglove-sdk==0.30.3 (scripts/setup.sh installs it)"
+
+
+def layout_for(ns: str, layout: Path | None = None) -> str:
+    """The layout (``config/foxglove/mav_replan.json``) for a graph under namespace ``ns``: every
+    ``/mav/...`` topic in it moved to ``/NS/mav/...`` (``/diagnostics`` stays shared)."""
+    text = (layout or default_config_dir() / "foxglove" / "mav_replan.json").read_text()
+    return text if ns == ROOT else text.replace('"/mav/', f'"{resolve("mav/", ns)}')
 
 
 def available() -> bool:

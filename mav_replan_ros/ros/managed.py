@@ -100,7 +100,7 @@ class ManagedNode(LifecycleNode):
         pub = self._error_pub or self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
         self._error_pub = pub
         arr = DiagnosticArray()
-        arr.status = [cv.diag(self.get_name(), level, message, values)]
+        arr.status = [cv.diag(T.diag_name(self), level, message, values)]
         pub.publish(arr)
 
     # -- the lifecycle callbacks

@@ -1,7 +1,8 @@
 """Every node's ROS parameters, declared once with their descriptors.
 
 The values live in the ROS 2 params files ``config/nodes/<node>.yaml`` (the format
-``--ros-args --params-file`` reads); this module declares what each parameter is: its
+``--ros-args --params-file`` reads), keyed ``/**/<node>`` so that they apply in any namespace;
+this module declares what each parameter is: its
 description, its range and whether it may change in flight. :func:`declare` declares a node's
 parameters with the file's values as defaults and a ``ParameterDescriptor`` each, so rclpy itself
 refuses an out-of-range value, a wrong type or a change to a read-only parameter, whether it comes
@@ -98,7 +99,7 @@ REPLANNER = SHARED | MANAGED | {
     "solver_process": Param("solve in a child process (false: in the node, for tests)"),
     "solver_start_s": Param("wait this long for the solver child's start-up [s]", (0.0, 600.0)),
     "liveliness_heartbeat": Param("assert the plan publisher's liveliness from a timer (one-process graphs)"),
-    "detector_name": Param("the fully qualified name of the only node whose fault events are acted on"),
+    "detector_name": Param("the name of the only node whose fault events are acted on (relative: in this node's namespace)"),
     "freshness_s": Param("a signed state or fault event is taken only when stamped within this of the newest state's [s of sim time]", (0.1, 600.0)),
 }
 
@@ -141,9 +142,9 @@ def defaults(node: str, config_dir: str | Path | None = None) -> dict:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise InputError(f"params file {path}: {exc}") from None
-    values = ((data or {}).get(name) or {}).get("ros__parameters") if isinstance(data, dict) else None
+    values = ((data or {}).get(f"/**/{name}") or {}).get("ros__parameters") if isinstance(data, dict) else None
     if not isinstance(values, dict):
-        raise InputError(f"params file {path}: no '{name}: ros__parameters:' mapping")
+        raise InputError(f"params file {path}: no '/**/{name}: ros__parameters:' mapping")
     unknown, missing = sorted(set(values) - set(decl)), sorted(set(decl) - set(values))
     if unknown or missing:
         raise InputError(f"params file {path}: " + "; ".join(x for x in (f"undeclared {', '.join(unknown)}" if unknown else "",

@@ -1,4 +1,20 @@
-"""QoS by meaning (telemetry best effort; commands reliable; plan and decision latched)."""
+"""QoS by meaning: telemetry subscribed best effort, commands reliable, plan and decision latched.
+
+- Telemetry (``/clock``, the states, the IMU): the graph publishes it reliable (``STREAM``) and
+  subscribes best effort (``TELEMETRY_IN``, deep). A best-effort subscription matches a
+  best-effort publisher (a ``SensorDataQoS`` IMU driver) and a reliable one; a reliable
+  subscription would not match the former. Measured in the graph test (``test_namespaces.py``:
+  two vehicles at rtf 10 at once on 2 loaded cores, 100 samples per wall second each): subscribed
+  best effort to the graph's reliable publishers on localhost, the detector lost 0 of 6807 state
+  and IMU samples, the two recorders 0 of 6810 and 0 of 6818 (gaps in the states' sequence and
+  states without their IMU sample).
+- Commands and fault injection: reliable, volatile (``COMMAND``) or latched.
+- The plan and the decision: reliable and transient-local, depth 1 (``LATCHED``, ``PLAN_QOS``),
+  so a late subscriber gets the latest.
+
+:func:`rosbag2_profiles` writes profiles as rosbag2 records a channel's ``offered_qos_profiles``.
+"""
+import yaml
 from rclpy.duration import Duration
 from rclpy.qos import (
                       DurabilityPolicy,
@@ -19,8 +35,10 @@ LIVELINESS_LEASE_S = 1.0
 LIVELINESS_ASSERT_S = 0.25  # the replanner's assertion period, a quarter of the lease
 
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-# The detector and the recorder must not miss IMU/state samples on localhost: reliable, deep.
+# the telemetry's publishers: reliable and deep, so a reliable subscriber of a user's misses nothing
 STREAM = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+# what the telemetry's subscribers ask for: best effort (matches any publisher), as deep as STREAM
+TELEMETRY_IN = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 COMMAND = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the replanner's intake of the latched fault events: a reader queue of one would let any other
@@ -33,3 +51,20 @@ PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durabilit
                       liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 PLAN_QOS_HEARTBEAT = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
                                 liveliness=LivelinessPolicy.MANUAL_BY_TOPIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+
+
+def _duration(d: Duration) -> dict:
+    ns = int(d.nanoseconds)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def rosbag2_profiles(profiles) -> str:
+    """``profiles`` (rclpy QoSProfiles) as rosbag2's ``offered_qos_profiles``: a YAML list of
+    mappings with the policies as rmw's enum integers and durations as sec/nsec, the form
+    rosbag2 reads from an MCAP file that carries no bag metadata of its own (a zero duration is
+    rmw's "unspecified")."""
+    rows = [{"history": int(p.history), "depth": int(p.depth), "reliability": int(p.reliability), "durability": int(p.durability),
+             "deadline": _duration(p.deadline), "lifespan": _duration(p.lifespan), "liveliness": int(p.liveliness),
+             "liveliness_lease_duration": _duration(p.liveliness_lease_duration),
+             "avoid_ros_namespace_conventions": bool(p.avoid_ros_namespace_conventions)} for p in profiles]
+    return yaml.safe_dump(rows, sort_keys=False)

@@ -1,4 +1,4 @@
-"""The Replan action (``mav_replan_msgs/action/Replan`` on ``/mav/replan``): one replan on request,
+"""The Replan action (``mav_replan_msgs/action/Replan`` on ``mav/replan``): one replan on request,
 for a simulator of the caller's own (issue 13, item 2). Served by the replanner node beside its
 topic-driven guidance cycle, on the same solver process.
 
@@ -12,7 +12,7 @@ Rules:
 - A goal that no replan can start from (a state or fault outside the node's input checks, an
   unknown warm start) ends aborted with status ``rejected`` and the reason, without a solve.
 - Feedback: each SCP iteration's count, merit and trust radii, as the solver child reports them.
-- Result: the verified plan (signed like /mav/plan's, with its energy cut-off) and its decision,
+- Result: the verified plan (signed like mav/plan's, with its energy cut-off) and its decision,
   or the failure's status and reason; ``latency_s`` from acceptance to the answer.
 - Warm starts: the goal's ``warm_start``, or the node's; ``previous`` starts from this server's
   last verified plan (the natural guess when the caller replans periodically).
@@ -41,7 +41,7 @@ from ..runtime.solver_process import SolverUnavailable
 from . import conversions as cv
 from .provenance import sign
 
-ACTION = "/mav/replan"
+ACTION = "mav/replan"  # relative: in the replanner's namespace
 WARM_START_CHOICES = ("",) + WARM_STARTS + ("previous",)
 
 

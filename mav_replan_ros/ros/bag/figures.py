@@ -17,7 +17,8 @@ def flight_figure(mcap_path, png_path, t_fail=None) -> None:
     t, alt, spd, mass, u = [], [], [], [], []
     fault_t, plan_t = None, []
     state_cls, fault_cls, plan_cls = T.TOPICS[T.STATE][1], T.TOPICS[T.FAULT][1], T.TOPICS[T.PLAN][1]
-    for k, (topic, _, _, data) in enumerate(iter_raw(mcap_path)):
+    for k, (recorded, _, _, data) in enumerate(iter_raw(mcap_path)):
+        topic = T.key(recorded)  # in whatever namespace it was recorded
         if topic == T.STATE:
             if k % 5:  # every 5th sample is plenty for a figure
                 continue

@@ -28,7 +28,7 @@ def replan_check(path, config_dir=None, warm_start: str = "neighbour") -> list[d
     rp = Replanner(cfg, warm_start=make_warm_start(warm_start))
     plans = {}
     for topic, _, _, data in iter_raw(path):
-        if topic == T.PLAN:
+        if T.key(topic) == T.PLAN:  # in whatever namespace it was recorded
             m = deserialize_message(data, T.TOPICS[T.PLAN][1])
             if m.plan_id > 0:
                 plans[m.plan_id] = m
@@ -44,16 +44,21 @@ def replan_check(path, config_dir=None, warm_start: str = "neighbour") -> list[d
 
 
 def republish(path, rate: float = 1.0, context=None) -> int:
-    """Publish every recorded message on its topic, paced by its sim-time log_time / rate."""
+    """Publish every recorded message on its topic, paced by its sim-time log_time / rate. A topic
+    is published under the name it was recorded with (``/veh1/mav/state`` stays in ``/veh1``),
+    with the QoS the graph offers on it; a topic not of the graph is skipped."""
     import rclpy
 
     node = rclpy.create_node("mav_replay", context=context)
-    pubs = {topic: node.create_publisher(cls, topic, qos) for topic, (_, cls, qos) in T.TOPICS.items()}
+    pubs: dict = {}
     n = 0
     t_first, w_first = None, time.perf_counter()
     try:
         for topic, _, log_ns, data in iter_raw(path):
             if topic not in pubs:
+                which = T.key(topic)
+                pubs[topic] = None if which is None else node.create_publisher(T.TOPICS[which][1], topic, T.TOPICS[which][2])
+            if pubs[topic] is None:
                 continue
             if t_first is None:
                 t_first = log_ns

@@ -9,6 +9,7 @@ import sys
 import time
 
 from .. import topics as T
+from ..names import ROOT, remap_args
 from ..node_parameters import params_file
 from .lifecycle import LifecycleDriver
 from .monitor import Monitor
@@ -47,8 +48,14 @@ def _executor(kind: str, ctx):
     return MultiThreadedExecutor(num_threads=4, context=ctx)
 
 
-def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool, executor: str = "events", key: bytes = b"") -> None:
-    """Every node in this process, on one isolated context and one ``executor`` (``key``: the run's, the monitor's)."""
+def _init_args(ns: str) -> list[str] | None:
+    """The arguments of a context whose every node is under ``ns`` (None at the root: rclpy's own)."""
+    return ["mav-replan", "--ros-args", *remap_args(ns)] if ns != ROOT else None
+
+
+def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool, executor: str = "events", key: bytes = b"", ns: str = ROOT) -> None:
+    """Every node in this process, on one isolated context and one ``executor`` (``key``: the run's,
+    the monitor's), all under the namespace ``ns`` (the context's global remappings)."""
     import rclpy
     from rclpy.context import Context
 
@@ -59,7 +66,7 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
     from ..nodes.simulator import SimulatorNode
 
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    rclpy.init(args=_init_args(ns), context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     nodes = []
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
@@ -94,8 +101,8 @@ def _bring_down(driver: LifecycleDriver, record: bool, result: RunResult) -> Non
             result.node_failures.append(why)
 
 
-def _node_process(name: str, params: dict, env: dict) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"] + ros_args(params, params_file(name)), env=env)
+def _node_process(name: str, params: dict, env: dict, ns: str = ROOT) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"] + ros_args(params, params_file(name)) + remap_args(ns), env=env)
 
 
 def _reap(procs: dict) -> None:
@@ -134,8 +141,9 @@ def _shutdown_failures(procs: dict, result: RunResult) -> None:
             result.node_failures.append(f"node {name} {how}")
 
 
-def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict, key: bytes = b"") -> None:
-    """Each node its own process (``python -m mav_replan_ros.ros.nodes.<name>``), the monitor here.
+def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict, key: bytes = b"", ns: str = ROOT) -> None:
+    """Each node its own process (``python -m mav_replan_ros.ros.nodes.<name>``), the monitor here,
+    all under the namespace ``ns``.
 
     Fails fast: a node process that ends on its own (a crash, a kill, a bad parameter) ends the
     run at once, and the failure names the node and its exit status."""
@@ -145,15 +153,15 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
 
     procs: dict[str, subprocess.Popen] = {}
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    rclpy.init(args=_init_args(ns), context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
         mon = Monitor(mon_node, sc, result, key)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
-            procs[name] = _node_process(name, params[name], env)
-        procs["simulator"] = _node_process("simulator", dict(params["simulator"], **_listeners(record)), env)
+            procs[name] = _node_process(name, params[name], env, ns)
+        procs["simulator"] = _node_process("simulator", dict(params["simulator"], **_listeners(record)), env, ns)
 
         def listening() -> str:
             """Activate the simulator once the others listen (state, navigation state, fault subscribers)."""

@@ -1,5 +1,5 @@
 """The launch's lifecycle manager: drives the managed nodes through ``lifecycle_msgs`` services
-(``/<node>/change_state``, ``/<node>/get_state``), as nav2's lifecycle manager does.
+(``<node>/change_state``, ``<node>/get_state`` in its namespace), as nav2's lifecycle manager does.
 
 Order: configure every node (the recorder first), then activate the recorder (so it records the
 others' transitions), the detector, the replanner and, once the graph listens, the simulator;
@@ -34,8 +34,9 @@ class LifecycleDriver:
 
     def __init__(self, node, spin_once: Callable[[float], None], names: tuple[str, ...], abort: Callable[[], bool] = lambda: False, key: bytes = b""):
         self.spin_once, self.abort, self.key = spin_once, abort, key
-        self.change = {n: node.create_client(ChangeState, f"/{n}/change_state") for n in names}
-        self.get = {n: node.create_client(GetState, f"/{n}/get_state") for n in names}
+        # relative: the nodes of the driver's own namespace
+        self.change = {n: node.create_client(ChangeState, f"{n}/change_state") for n in names}
+        self.get = {n: node.create_client(GetState, f"{n}/get_state") for n in names}
 
     def _wait(self, done: Callable[[], bool], timeout_s: float) -> bool:
         deadline = time.perf_counter() + timeout_s

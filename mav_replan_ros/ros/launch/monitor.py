@@ -4,18 +4,22 @@ reached the decided type). A fault event that does not verify under the run's ke
 is kept apart, in ``refused_fault_events``; the detector's repeats of a declaration are counted
 (``fault_repeats``), not kept again. "Reached" is judged against authentic decisions only: a
 decision not signed with the run's key by the replanner (``REPLANNER``), or an exact replay of
-one, is kept apart in ``refused_decisions``. The injection it publishes is signed."""
+one, is kept apart in ``refused_decisions``. The injection it publishes is signed.
+
+Its topics are relative: under a namespace it watches that vehicle's graph only, and of the shared
+/diagnostics it keeps the statuses of its own namespace's nodes."""
 from __future__ import annotations
 
 import time
 
+from .. import names
 from ..intake import Intake
 from ..provenance import Signer
 from .messages import msg_dict
 from .result import RunResult
 from .scenario import GraphScenario
 
-REPLANNER = "/mav_replanner"  # the fully qualified name of the run's replanner
+REPLANNER = "mav_replanner"  # the run's replanner, in the monitor's namespace
 DECISION_WINDOW_S = 1e9  # decisions are latched: one of any age of this run's is taken once
 
 
@@ -34,7 +38,8 @@ class Monitor:
         self.cfg = load_config()
         self.g0 = self.cfg.mars.g0
         self.key = key  # the run's key (the launcher's: it drew it)
-        self.decision_intake = Intake(key, (REPLANNER,), DECISION_WINDOW_S, "the replanner")
+        self.decision_intake = Intake(key, (names.resolve(REPLANNER, node.get_namespace()),), DECISION_WINDOW_S, "the replanner")
+        self.mine = names.resolve("", node.get_namespace()).strip("/")  # a diagnostic status of this run's nodes is named "<it>/<node>"
         self.sign_injection = Signer(key, node.get_fully_qualified_name())
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
         from ..qos import LATEST
@@ -45,7 +50,14 @@ class Monitor:
         node.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
         node.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, T.TOPICS[T.DECISION][2])
         node.create_subscription(T.TOPICS[T.ACHIEVED][1], T.ACHIEVED, self.on_achieved, T.TOPICS[T.ACHIEVED][2])
-        node.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, lambda m: self.r.diagnostics.append(msg_dict(m)), T.TOPICS[T.DIAGNOSTICS][2])
+        node.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.on_diagnostics, T.TOPICS[T.DIAGNOSTICS][2])
+
+    def on_diagnostics(self, m) -> None:
+        """The statuses of this run's nodes (/diagnostics is shared by every vehicle on the domain)."""
+        mine = [st for st in m.status if st.name.rpartition("/")[0] == self.mine]
+        if mine:
+            m.status = mine
+            self.r.diagnostics.append(msg_dict(m))
 
     def on_state(self, m) -> None:
         self.r.final_phase = m.phase

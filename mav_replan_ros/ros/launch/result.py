@@ -29,6 +29,8 @@ class RunResult:
     plan_received_sim_s: list = field(default_factory=list)  # sim time of the latest state when each plan came
     exit_codes: dict = field(default_factory=dict)  # node name -> exit status (multi-process runs)
     node_failures: list = field(default_factory=list)  # "node X exited early with status N", a node that missed its state
+    namespace: str = "/"  # the graph's namespace
+    layout: Path | None = None  # the Foxglove layout written for a namespaced recording
 
     @property
     def fault_event(self) -> dict | None:
@@ -94,7 +96,9 @@ def summary(r: RunResult) -> str:
         lines.append(f"achieved:  no orbit: {_no_orbit(r)}")
     lines += [f"FAILED:    {f}" for f in r.node_failures]
     if r.mcap:
-        lines.append(f"recording: {r.mcap}")
+        lines.append(f"recording: {r.mcap}" + (f" (topics under {r.namespace})" if r.namespace != "/" else ""))
+    if r.layout:
+        lines.append(f"layout:    {r.layout}")
     return "\n".join(lines)
 
 

@@ -1,14 +1,18 @@
-"""Fault-detector node: declares thrust drops from /mav/imu and the expected thrust and mass
-(core.flight.detection) and publishes every declaration on /mav/fault, the first and each
-re-declaration, stamped with the sample's time. Never reads the injection topic.
+"""Fault-detector node: declares thrust drops from mav/imu and the expected thrust and mass
+(core.flight.detection) and publishes every declaration on mav/fault (topics in the node's
+namespace), the first and each re-declaration, stamped with the sample's time. Never reads the
+injection topic. It subscribes to the states and the IMU best effort (``topics.subscription_qos``),
+so an IMU driver's ``SensorDataQoS`` publisher matches as the simulator's reliable one does.
 
 Each IMU sample is paired with the vehicle state of the same stamp, never with the newest state:
 after a stall (the node stopped, then resumed) its backlog is worked off sample by sample, each
-with its own state. Both streams come in stamp order (reliable, in order per publisher), so the
-pairing is a merge of two queues: a sample whose state never came (a newer state came first) is
-dropped, and so is a state without its sample. A message whose stamp does not move its stream
-forward is rejected. Counters of everything kept, dropped and rejected (the core's too) are
-published on /diagnostics every DIAGNOSTICS_PERIOD_S and with each declaration.
+with its own state. Both streams come in stamp order (DDS delivers a publisher's samples in order,
+best effort included: it drops, never reorders), so the pairing is a merge of two queues: a sample
+whose state never came (a newer state came first) is dropped, and so is a state without its
+sample. A message whose stamp does not move its stream forward is rejected, and a gap in the
+states' sequence (the simulator numbers them) is counted as lost (``states_lost``). Counters of
+everything kept, dropped and rejected (the core's too) are published on /diagnostics every
+DIAGNOSTICS_PERIOD_S and with each declaration.
 
 Every declaration is signed (:mod:`..provenance`): ``publisher`` is this node's fully qualified
 name and ``auth`` the HMAC under the run's key (read from the file its ``key_file`` parameter
@@ -17,7 +21,7 @@ Without a key the declarations go out unsigned, and no replanner of a launch act
 
 The current declaration is published again every ``repeat_s`` of wall time for the rest of the
 flight (the same sequence and estimate, stamped with the newest sample's time, signed afresh), so
-that a flood of other writers' events on /mav/fault cannot push the genuine one out of a reader's
+that a flood of other writers' events on mav/fault cannot push the genuine one out of a reader's
 queue for good; the replanner acts on each declaration once and counts the repeats.
 """
 from __future__ import annotations
@@ -39,7 +43,7 @@ from ..provenance import sign
 from ..runner import spin_node
 
 DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between counter reports
-QUEUE_DEPTH = 2000  # messages held per stream while its partner is late (the STREAM QoS depth)
+QUEUE_DEPTH = 2000  # messages held per stream while its partner is late (the TELEMETRY_IN QoS depth)
 
 
 def stamp_ns(msg) -> int:
@@ -69,10 +73,13 @@ class DetectorNode(ManagedNode):
         self._reported = self._rejections()
         self.current: FaultEstimate | None = None  # the declaration in force, repeated
         self.counters["repeats"] = 0
+        self.counters["states_lost"] = 0  # gaps in the states' sequence (a signed simulator numbers them): lost in transport
+        self._state_seq = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, T.TOPICS[T.DIAGNOSTICS][2])
-        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.TOPICS[T.STATE][2])
-        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.TOPICS[T.IMU][2])
+        # best effort (qos.py): an IMU driver's SensorDataQoS publisher matches, and so does the simulator's reliable one
+        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.subscription_qos(T.STATE))
+        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU))
 
     def start(self) -> None:
         self.timer(DIAGNOSTICS_PERIOD_S, self.report)
@@ -85,6 +92,10 @@ class DetectorNode(ManagedNode):
             self._send(self.current, cv.sim_time(self.last["imu"] * 1e-9))
 
     def on_state(self, msg) -> None:
+        seq = int(msg.sequence)
+        if self.active and seq > self._state_seq > 0:
+            self.counters["states_lost"] += seq - self._state_seq - 1
+        self._state_seq = max(self._state_seq, seq)
         self._queue("state", self.states, msg)
 
     def on_imu(self, msg) -> None:
@@ -157,7 +168,7 @@ class DetectorNode(ManagedNode):
         if self.det.declared is not None:
             vals |= {"stage": self.det.declared.stage, "eta": f"{self.det.declared.eta:.4f}"}
         arr = DiagnosticArray()
-        arr.status = [cv.diag("mav_fault_detector", level, message, vals)]
+        arr.status = [cv.diag(T.diag_name(self), level, message, vals)]
         self.pub_diag.publish(arr)
         if level:
             self.get_logger().warning(f"{message}: {vals}")

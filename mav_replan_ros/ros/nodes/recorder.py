@@ -1,5 +1,11 @@
 """Recorder node: every topic of the graph to bags/<run>.mcap (ros2msg schemas, CDR messages).
 
+Each channel is the topic's fully qualified name in the recorder's namespace (``/veh1/mav/state``
+under ``/veh1``; the namespace is also in the ``run`` metadata) and carries rosbag2's
+``offered_qos_profiles`` (the profile the graph's publisher offers, :func:`..qos.rosbag2_profiles`),
+so a rosbag2 player restores the latched plan and decision. Telemetry is subscribed best effort
+(``topics.subscription_qos``).
+
 Messages are taken serialized (raw subscriptions) and written as they are. log_time is the sim
 time of the latest /clock (ns, :func:`clock_ns`), publish_time the wall time of receipt. A /clock
 stamped before zero (MCAP's log_time is unsigned) leaves the log time where it was, and one that
@@ -31,6 +37,7 @@ from .. import conversions as cv
 from .. import topics as T
 from ..bag.msgdefs import full_text
 from ..managed import ManagedNode
+from ..qos import rosbag2_profiles
 from ..runner import spin_node
 
 DIAGNOSTICS_PERIOD_S = 1.0  # wall seconds between reports of clock anomalies (only when they grew)
@@ -60,7 +67,7 @@ class RecorderNode(ManagedNode):
         self.fh = open(self.path, "wb")  # noqa: SIM115 - owned by the node, closed in close()
         self.writer = Writer(self.fh, chunk_size=int(g("chunk_size")), compression=CompressionType.ZSTD)
         self.writer.start(profile="ros2", library="mav_replan_ros recorder")
-        meta = json.loads(g("metadata_json") or "{}")
+        meta = json.loads(g("metadata_json") or "{}") | {"namespace": self.get_namespace()}
         self.writer.add_metadata("run", {str(k): str(v) for k, v in meta.items()})
         self.sim_ns = 0
         self.count = 0
@@ -70,18 +77,23 @@ class RecorderNode(ManagedNode):
         self.flush_ns = int(float(g("flush_period_s")) * 1e9)
         self.flushed_ns = 0
         self.channels = {}
+        self.recorded: dict[str, str] = {}  # topic -> the fully qualified name it is recorded under
         self.live = None
         if int(g("foxglove_port")) >= 0:
             from ..foxglove_live import LiveServer
 
             self.live = LiveServer(int(g("foxglove_port")))
             self.get_logger().info(f"foxglove: live view on {self.live.url} (layout config/foxglove/mav_replan.json)")
+        schemas: dict[str, int] = {}
         for topic, (tname, cls, qos) in T.TOPICS.items():
-            sid = self.writer.register_schema(name=tname, encoding="ros2msg", data=full_text(tname).encode())
-            self.channels[topic] = self.writer.register_channel(topic=topic, message_encoding="cdr", schema_id=sid)
+            if tname not in schemas:
+                schemas[tname] = self.writer.register_schema(name=tname, encoding="ros2msg", data=full_text(tname).encode())
+            name = self.recorded[topic] = self.resolve_topic_name(topic)  # in this node's namespace, remaps applied
+            self.channels[topic] = self.writer.register_channel(topic=name, message_encoding="cdr", schema_id=schemas[tname],
+                                                                metadata={"offered_qos_profiles": rosbag2_profiles([qos])})
             if self.live is not None:
-                self.live.add_topic(topic, tname, full_text(tname), latched=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(cls, topic, functools.partial(self.on_message, topic), qos, raw=True)
+                self.live.add_topic(name, tname, full_text(tname), latched=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(cls, topic, functools.partial(self.on_message, topic), T.subscription_qos(topic), raw=True)
         self.finished = False
 
     def on_message(self, topic: str, data: bytes) -> None:
@@ -91,7 +103,7 @@ class RecorderNode(ManagedNode):
             self._take_clock(clock_ns(deserialize_message(data, T.TOPICS[T.CLOCK][1]).clock))
         self.writer.add_message(channel_id=self.channels[topic], log_time=self.sim_ns, data=data, publish_time=time.time_ns(), sequence=self.count)
         if self.live is not None:
-            self.live.log(topic, data, self.sim_ns)
+            self.live.log(self.recorded[topic], data, self.sim_ns)
         self.count += 1
         if abs(self.sim_ns - self.flushed_ns) >= self.flush_ns:  # (abs: a clock that went back)
             # close the chunk in progress and push it to the OS: a SIGKILL loses at most this much
@@ -118,7 +130,7 @@ class RecorderNode(ManagedNode):
         self._reported = anomalies
         arr = DiagnosticArray()
         message = f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
-        arr.status = [cv.diag(self.get_name(), 1, message, {**self.counters, "recorded": self.count})]
+        arr.status = [cv.diag(T.diag_name(self), 1, message, {**self.counters, "recorded": self.count})]
         self.pub_diag.publish(arr)
         self.get_logger().warning(message)
 

@@ -1,13 +1,13 @@
 """Replanner node: the guidance cycle (core/flight/cycle.py) on the graph.
 
-It plans from /mav/nav_state (the navigation state), takes fault estimates from /mav/fault, and
-publishes every plan it flies on /mav/plan (signed, with its stage-2 cut-off energy), every
-decision change on /mav/decision (latched; the first is the nominal ascent's A) with its reason,
+It plans from mav/nav_state (the navigation state), takes fault estimates from mav/fault, and
+publishes every plan it flies on mav/plan (signed, with its stage-2 cut-off energy), every
+decision change on mav/decision (latched; the first is the nominal ascent's A) with its reason,
 and counters on /diagnostics. Every rule of the cycle (cadence in every phase, look-ahead, final
 hold, decisions, retries, the cold-start fallback, D after no verified plan) is the cycle's, the
 same the ROS-free closed loop flies; :mod:`...runtime.replan_loop` carries its requests to the
 solver process (a lost or hung solve is an answer without a plan; a fault estimate supersedes the
-solve in progress; a warm spare child). /mav/imu feeds the cycle's vehicle estimate
+solve in progress; a warm spare child). mav/imu (subscribed best effort) feeds the cycle's vehicle estimate
 (core/flight/vehicle_estimate.py) with the latest navigation state.
 
 The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz timer collects the
@@ -15,8 +15,9 @@ answer and submits the next replan, and no callback ever waits for a solve.
 
 Fault events are acted on only when they are this run's detector's (:mod:`..intake`): the tag
 verifies under the run's key (the file parameter ``key_file`` names), ``publisher`` is the
-detector's name (parameter ``detector_name``) and the event is fresh (its stamp within
-``freshness_s`` of the newest authentic state's, not an exact replay). Any other event is refused
+detector's name (parameter ``detector_name``; a relative one is in this node's namespace) and
+the event is fresh (its stamp within ``freshness_s`` of the newest authentic state's, not an
+exact replay). Any other event is refused
 before its content is looked at, counted (``fault_events_refused``, and in ``rejected_inputs``) and
 reported at most once per second of wall time per kind of refusal; a replanner without a key acts
 on no fault event (fails closed, like the simulator for plans). The detector repeats its current
@@ -70,6 +71,7 @@ from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
+from .. import names
 from .. import topics as T
 from ..commands import REPORT_PERIOD_S
 from ..intake import Intake, Throttle
@@ -101,7 +103,7 @@ class ReplannerNode(ManagedNode):
         if not self.plan_key:
             self.get_logger().error("no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
                                     "and no fault event is acted on")
-        self.detector_name = str(g("detector_name"))
+        self.detector_name = names.resolve(str(g("detector_name")), self.get_namespace())  # relative: the detector in this namespace
         window = float(g("freshness_s"))
         self.fault_intake, self.nav_intake = Intake(self.key, (self.detector_name,), window, "the detector"), Intake(self.key, (), window)
         self.sign_decision = Signer(self.key, self.get_fully_qualified_name())
@@ -144,8 +146,8 @@ class ReplannerNode(ManagedNode):
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=self.group)
-        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.TOPICS[T.IMU][2], callback_group=self.group)
-        self.action = ReplanAction(self)  # /mav/replan, on the cycle's group and solver
+        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU), callback_group=self.group)
+        self.action = ReplanAction(self)  # mav/replan, on the cycle's group and solver
         if bool(g("warm_up")):
             self._warm_up()
 
@@ -371,7 +373,7 @@ class ReplannerNode(ManagedNode):
         arr = DiagnosticArray()
         if self.latest is not None:
             arr.header.stamp = cv.sim_time(self.now_s())
-        arr.status = [cv.diag("mav_replanner", level, message, self.diagnostic_values())]
+        arr.status = [cv.diag(T.diag_name(self), level, message, self.diagnostic_values())]
         self.pub_diag.publish(arr)
         if level:
             self.get_logger().warning(message)

@@ -65,7 +65,7 @@ class SceneNode(Node):
         self.pub_plan = self.create_publisher(T.TOPICS[T.PLANNED_PATH][1], T.PLANNED_PATH, T.TOPICS[T.PLANNED_PATH][2])
         self.pub_track = self.create_publisher(T.TOPICS[T.FLOWN_PATH][1], T.FLOWN_PATH, T.TOPICS[T.FLOWN_PATH][2])
         self.pub_scene = self.create_publisher(T.TOPICS[T.SCENE][1], T.SCENE, T.TOPICS[T.SCENE][2])
-        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.TOPICS[T.STATE][2])
+        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.subscription_qos(T.STATE))
         self.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
         self.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, T.TOPICS[T.DECISION][2])
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2])
