@@ -1,7 +1,7 @@
 # mav_scene's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
 # `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
 # mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
-mav_scene:
+/**/mav_scene:
   ros__parameters:
     use_sim_time: true  # timers, stamps and /diagnostics on /clock (mav_replan_ros/ros/sim_clock.py)
     config_dir: ''

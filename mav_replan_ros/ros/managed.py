@@ -133,7 +133,7 @@ class ManagedNode(LifecycleNode):
         arr = DiagnosticArray()
         t = self.report_stamp_s()
         arr.header.stamp = self.get_clock().now().to_msg() if t is None else cv.sim_time(t)
-        arr.status = [cv.diag(self.get_name(), level, message, {**values, **self.jumps.counters})]
+        arr.status = [cv.diag(T.diag_name(self), level, message, {**values, **self.jumps.counters})]
         pub.publish(arr)
 
     # -- the lifecycle callbacks
