@@ -6,8 +6,7 @@ decision change on mav/decision (latched; the first is the nominal ascent's A) w
 and counters on /diagnostics. Every rule of the cycle (cadence in every phase, look-ahead, final
 hold, decisions, retries, the cold-start fallback, D after no verified plan) is the cycle's, the
 same the ROS-free closed loop flies; :mod:`...runtime.replan_loop` carries its requests to the
-solver process (a lost or hung solve is an answer without a plan; a fault estimate supersedes the
-solve in progress; a warm spare child). mav/imu (subscribed best effort) feeds the cycle's vehicle estimate
+solver process. mav/imu (subscribed best effort) feeds the cycle's vehicle estimate
 (core/flight/vehicle_estimate.py) with the latest navigation state.
 
 The solve runs in a child process (:mod:`...runtime.solver_process`): a 50 Hz timer collects the
@@ -18,13 +17,11 @@ otherwise stop or stall the guidance cycle. /diagnostics go out every second of 
 each event), stamped with the flight time.
 
 Fault events are acted on only when they are this run's detector's (:mod:`..intake`): the tag
-verifies under the run's key (the file parameter ``key_file`` names), ``publisher`` is the
-detector's name (parameter ``detector_name``; a relative one is in this node's namespace) and
-the event is fresh (its stamp within ``freshness_s`` of the newest authentic state's, not an
-exact replay). Any other event is refused
-before its content is looked at, counted (``fault_events_refused``, and in ``rejected_inputs``) and
-reported at most once per second of wall time per kind of refusal; a replanner without a key acts
-on no fault event (fails closed, like the simulator for plans). The detector repeats its current
+verifies under the run's key (file parameter ``key_file``), ``publisher`` is ``detector_name``
+(relative: in this node's namespace) and the stamp is within ``freshness_s`` of the newest
+authentic state's, no exact replay. Any other event is refused before its content is looked at,
+counted (``fault_events_refused``, ``rejected_inputs``), reported at most once a second per kind;
+without a key no fault event is acted on (fails closed, like the simulator for plans). The detector repeats its current
 declaration: a repeat (the same declaration and detection time) is counted in ``fault_repeats``
 and not acted on again; an older declaration of the detector's is refused. Navigation states are
 taken only when they are signed with the key and fresh the same way; the rest are counted in
@@ -37,15 +34,12 @@ that move forward and a stage of 1 or 2.
 
 Time: the flight logic's time is the vehicle's, from the navigation states accepted
 (:class:`...runtime.flight_clock.FlightClock`), never /clock, which any process on the bus can
-publish. No replan starts from a state older than :meth:`ReplannerNode.stale_limit` (its time since
-arrival at the measured sim rate); a solve's answer is given to the cycle, and a plan stamped, at
-the flight time (the newest stamp plus its age). The limit is ``stale_after_s`` of wall time at the
-sim rate (at least ``stale_after_s`` of sim time): what it must tolerate is the jitter of the
-states' delivery through the executors (measured at rtf 20 on 2 cores: up to 0.4 s, 8 s of sim).
-/clock is watched only: an implausible jump (back, below zero, or further ahead than the sim rate
-allows) is counted (``clock_jumps``) and reported at most once per ``REPORT_PERIOD_S``; and a state
-stamped further than the limit ahead of the newest /clock is refused at the boundary (it would hold
-off every true state): a forged /clock ahead only loosens that check, one behind is not taken.
+publish. No replan starts from a state older than :meth:`ReplannerNode.stale_limit` (``stale_after_s``
+of wall time at the measured sim rate: the states' delivery jitter through the executors, measured
+at rtf 20 on 2 cores, is up to 0.4 s, 8 s of sim); answers and plan stamps take the flight time
+(the newest stamp plus its age). /clock is watched only: an implausible jump is counted
+(``clock_jumps``, reported at most once per ``REPORT_PERIOD_S``), and a state stamped further than
+the limit ahead of the newest /clock is refused (a forged /clock ahead only loosens that check).
 
 Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate (sim seconds per wall
 second), at least ``lead_s``, with ``expected_solve_s`` as the prior solve time; a plan that still
