@@ -64,7 +64,9 @@ def test_a_replayed_fault_event_of_the_detector_is_a_refused_fault_event():
         older = fault_msg(30.0, 0.5, key.encode())  # signed by the detector, but declared before the last one acted on
         rp.on_fault(older)
         assert rp.counters["fault_events"] == 1 and rp.counters["fault_events_refused"] == 2 and rp.counters["rejected_inputs"] == 2
-        assert rp.loop.cycle.eta == 0.25
+        assert rp.loop.cycle.eta == 1.0  # the accepted estimate waits for the cycle's tick
+        rp.tick()  # no navigation state yet: the tick hands the estimate over and submits nothing
+        assert rp.loop.cycle.eta == 0.25 and not rp.loop.busy
     finally:
         rp.destroy_node()
         rclpy.try_shutdown(context=ctx)

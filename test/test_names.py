@@ -48,7 +48,8 @@ def test_relative_topics_land_in_the_namespace_and_absolute_ones_stay():
 
     assert resolve(T.STATE) == "/mav/state" and resolve(T.STATE, "/veh1") == "/veh1/mav/state"
     assert resolve(T.CLOCK, "/veh1") == "/clock" and resolve(T.DIAGNOSTICS, "/veh1") == "/diagnostics"
-    assert all(not t.startswith("/") for t in T.TOPICS if t not in (T.CLOCK, T.DIAGNOSTICS))  # every other topic is relative
+    assert resolve(T.TF, "/veh1") == "/tf"  # one tree for every vehicle: a namespace prefixes the body frame instead
+    assert all(not t.startswith("/") for t in T.TOPICS if t not in (T.CLOCK, T.DIAGNOSTICS, T.TF))  # every other topic is relative
     assert remap_args(ROOT) == [] and remap_args("/veh1") == ["-r", "__ns:=/veh1", "-r", "/clock:=/veh1/clock"]
     assert token("/fleet/veh1") == "fleet-veh1" and token(ROOT) == ""
 

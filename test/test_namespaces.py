@@ -119,8 +119,9 @@ def test_each_recording_holds_its_vehicle_under_its_namespace_with_offered_qos(t
     r1, _, _, _, mcap2 = two_vehicles
     for mcap, ns, other in ((r1.mcap, "/veh1", "/veh2"), (mcap2, "/veh2", "/veh1")):
         channels, messages = _read(mcap)
-        assert set(channels) == {T.DIAGNOSTICS} | {f"{ns}/{t.lstrip('/')}" for t in T.TOPICS if t != T.DIAGNOSTICS}  # its clock: /NS/clock
-        assert {T.topic_of(c)[0] for c in channels if c != T.DIAGNOSTICS} == {ns}
+        shared = (T.DIAGNOSTICS, T.TF)  # absolute: both vehicles' statuses, one tf tree (frames prefixed by the namespace)
+        assert set(channels) == set(shared) | {f"{ns}/{t.lstrip('/')}" for t in T.TOPICS if t not in shared}  # its clock: /NS/clock
+        assert {T.topic_of(c)[0] for c in channels if c not in shared} == {ns}
         counts = {t: 0 for t in channels}
         for t, _ in messages:
             counts[t] += 1

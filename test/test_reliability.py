@@ -237,7 +237,8 @@ def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg):
     assert rp.counters["fault_events_refused"] == 4 and rp.loop.cycle.eta == 1.0
     drv.fault(fs.t_fail, fs.eta)  # the detector's own: acted on
     assert spin_until(ex, lambda: rp.counters["fault_events"] == 1)
-    assert rp.loop.cycle.eta == fs.eta and rp.loop.cycle.t_fail == fs.t_fail
+    assert spin_until(ex, lambda: rp.loop.cycle.eta == fs.eta)  # handed to the cycle at its next tick
+    assert rp.loop.cycle.t_fail == fs.t_fail
     keyless = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", solver_process=False)
     keyless.on_fault(fault_msg(fs.t_fail, fs.eta, drv.key))  # a genuine event, but no key to check it
     assert keyless.counters["fault_events_refused"] == 1 and keyless.counters["fault_events"] == 0 and keyless.loop.cycle.eta == 1.0
