@@ -265,7 +265,7 @@ def _mass(t):
 
 
 def test_node_pairs_a_backlog_with_the_states_of_its_stamps(ros_ctx, cfg):
-    """Issue 14: a stalled detector paired its backlog with the newest state (eta 0.255 for 0.241).
+    """A stalled detector that paired its backlog with the newest state estimated eta 0.255 for 0.241.
     Here every state of 25 s comes before any IMU sample; each sample must meet its own state."""
     rig = NodeRig(ros_ctx, cfg)
     s = Synth(cfg)
@@ -276,9 +276,10 @@ def test_node_pairs_a_backlog_with_the_states_of_its_stamps(ros_ctx, cfg):
         s.m = _mass(t)
         rig.imu(t, s.force(1.0 if t < 20.0 else 0.3))
     assert rig.spin_until(lambda: rig.det.counters["paired"] == len(ts) and rig.events)
-    e = rig.events[-1]
+    e = rig.events[0]  # the declaration; later events are its repeats (the same sequence, stamped with the newest sample)
     assert abs(e.estimated_eta - 0.3) < 0.005 and abs(e.estimated_fault_time_s - 20.0) < 1e-9
     assert (e.stage, e.sequence, e.header.stamp.sec, e.header.stamp.nanosec) == (1, 1, 20, 300_000_000)
+    assert {m.sequence for m in rig.events} == {1}
     assert len(rig.det.det.declarations) == 1
 
 
