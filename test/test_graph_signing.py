@@ -3,7 +3,7 @@ outside node in the run's domain, each asserted by the mission outcome (case 2 d
 and by the counter or log line that shows the attack:
 
 - 19 286 unsigned /mav/fault events in 4 s from 35 s: the detector's repeated declaration still
-  gets through (``fault_events_refused`` counts the flood);
+  gets through (``fault_events_refused`` counts the part of the flood the replanner read);
 - an unsigned /mav/inject_fault of eta 0.05: refused by the simulator ("fault injection rejected");
 - 33 568 navigation states in 10 s, 5 km off, stamped 1 s ahead: refused by the replanner
   (``nav_states_refused``) and by the simulator's bound ("navigation state refused");
@@ -174,12 +174,11 @@ def _run_attacked(tmp_path, monkeypatch, attack, name: str, node_name: str = "ou
     return r, sent, text
 
 
-@pytest.mark.xfail(strict=True, reason="the replanner drains the flood behind the detector's declaration in arrival order (a reliable "
-                   "queue of 20 000); at rtf 20 the drain takes more flight time than the fault's plan may wait for B")
 def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(tmp_path, monkeypatch):
     r, _, _ = _run_attacked(tmp_path, monkeypatch, fault_flood, "fault-flood")
     values = _replanner_values(r)[-1]
-    assert int(values["fault_events_refused"]) >= 1000 and int(values["fault_events"]) >= 1, values
+    # the reader keeps the newest 100 (qos.FAULT_INTAKE): the rest of the flood is dropped unread
+    assert int(values["fault_events_refused"]) >= 100 and int(values["fault_events"]) == 1, values
     assert int(values["fault_repeats"]) >= 1, values
 
 

@@ -9,4 +9,4 @@
     autostart: false
     config_dir: ''
     key_file: ''
-    repeat_s: 0.2
+    repeat_s: 0.02

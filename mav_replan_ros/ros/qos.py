@@ -44,9 +44,10 @@ TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durabilit
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the replanner's intake of the latched fault events: a reader queue of one would let any other
 # writer's event displace the detector's before it is taken (each is then checked, see intake.py);
-# 20 000 holds a flood of 5000 a second for 4 s, so the detector's declaration waits behind the
-# junk that came before it instead of being dropped (the detector repeats it besides)
-FAULT_INTAKE = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# a deep queue makes the detector's declaration wait behind a flood in arrival order (20 000 deep:
+# a 4 s flood at 5000 a second took longer to drain than the fault's plan may wait). 100 keeps only
+# the newest: the detector repeats its declaration every repeat_s, so a repeat lands in it
+FAULT_INTAKE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
 # the plan topic: latched, and its publisher (the replanner) asserts liveliness
 PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
                       liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))

@@ -71,6 +71,7 @@ class DetectorNode(ManagedNode):
         self._reported = self._rejections()
         self.current: FaultEstimate | None = None  # the declaration in force, repeated
         self.counters["repeats"] = 0
+        self._repeated_ns = -1  # the sample stamp of the last repeat [ns]
         self.counters["states_lost"] = 0  # gaps in the states' sequence (a signed simulator numbers them): lost in transport
         self._state_seq = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
@@ -82,8 +83,10 @@ class DetectorNode(ManagedNode):
         self.timer(float(self.get_parameter("repeat_s").value), self.repeat, steady=True)
 
     def repeat(self) -> None:
-        """The declaration in force again, stamped with the newest sample's time."""
-        if self.current is not None and self.last["imu"] >= 0:
+        """The declaration in force again, stamped with the newest sample's time (once per sample: a
+        repeat with an old stamp would be an exact replay to the replanner)."""
+        if self.current is not None and self.last["imu"] > self._repeated_ns:
+            self._repeated_ns = self.last["imu"]
             self.counters["repeats"] += 1
             self._send(self.current, cv.sim_time(self.last["imu"] * 1e-9))
 
