@@ -131,6 +131,16 @@ class SolverStrike:
                 pass
 
 
+def _unattacked_fault_plan_start(tmp_path, rtf: float) -> float:
+    """The start [s] of the fault's first plan in case 2 without an attack, at ``rtf`` (the run ends
+    once the decision is out and flown)."""
+    sc = GraphScenario.load("case2").with_changes(name="t-case2-unattacked", real_time_factor=rtf, stop_after_decision=True, max_wall_s=200.0)
+    r = run(sc, out_dir=tmp_path / "unattacked", single_process=False, record=False)
+    k = r.first_fault_plan()
+    assert k is not None, summary(r)
+    return float(r.plans[k]["initial_time_s"])
+
+
 # The real-time factor of each: a hung child is found after the solver's 5 s budget plus 1 s of
 # wall time, 6 x rtf seconds of flight, and B was lost when the fault's plan started later than
 # about 62 s (measured on two loaded cores: starts of 62 to 126 s gave C). With the retry disabled
@@ -166,6 +176,9 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     pid = r.plans[k]["plan_id"]
     asked = next((float(v["plan_from_t_s"]) for v, m in zip(_replanner_values(r), _replanner_messages(r)) if m.startswith(f"plan {pid} published")), None)
     assert asked is not None and asked < r.fault_event["detection_time_s"] + sc.cadence_s, (asked, text)
+    if sig == signal.SIGKILL:  # the retry comes at once, from the spare: its plan starts within 10 s of an unattacked run's
+        start, unattacked = r.plans[k]["initial_time_s"], _unattacked_fault_plan_start(tmp_path, rtf)
+        assert start <= unattacked + 10.0, (start, unattacked, text)
     # the outcome: the decision is the fault's B, and the vehicle reaches it (~300 km)
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"] and r.decision["orbit_type"] == "B", text
     assert r.final_phase == "done" and r.reached, text

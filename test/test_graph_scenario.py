@@ -1,5 +1,5 @@
-"""Issue 11 in the graph's scenarios and messages (no DDS): dispersions and fault profiles in the
-scenario schema, the default scenario, the injection and plan messages' new fields."""
+"""The graph's scenarios and messages (no DDS): dispersions, fault profiles and the compute scale in
+the scenario schema, the default scenario, the injection and plan messages' fields."""
 import math
 from pathlib import Path
 
@@ -7,6 +7,7 @@ import pytest
 
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.flight.faults import FaultProfile
+from mav_replan_ros.ros.launch.parameters import node_parameters
 from mav_replan_ros.ros.launch.scenario import DEFAULT_SCENARIO, GraphScenario
 
 
@@ -27,6 +28,19 @@ def test_malformed_dispersions_and_profiles_are_one_line_errors(tmp_path, text, 
     with pytest.raises(InputError, match="^scenario ") as exc:
         GraphScenario.load(f)
     assert message in str(exc.value)
+
+
+def test_a_compute_scale_below_the_real_time_factor_is_a_one_line_error():
+    """At rtf 20 a replan already takes 20 x its compute time in sim seconds: K = 10 cannot be
+    flown, K = 30 is handed to the replanner, 0 is off."""
+    sc = GraphScenario.load("case2")
+    with pytest.raises(InputError, match="compute scale 10 is below the real-time factor 20"):
+        sc.with_changes(compute_scale=10.0)
+    with pytest.raises(InputError, match="compute scale must be a number in"):
+        sc.with_changes(compute_scale=math.nan)
+    assert node_parameters(sc.with_changes(compute_scale=30.0), Path("x.mcap"))["replanner"]["compute_scale"] == 30.0
+    assert node_parameters(sc, Path("x.mcap"))["replanner"]["compute_scale"] == 0.0
+    assert sc.with_changes(compute_scale=10.0, real_time_factor=10.0).compute_scale == 10.0
 
 
 def test_profiles_and_dispersion_files_load(tmp_path):

@@ -100,6 +100,32 @@ def test_a_solves_wait_for_its_childs_start_up_is_no_latency_to_expect(cfg, case
     assert loop.cycle.latencies_s == [pytest.approx(0.5)]
 
 
+def test_with_a_compute_scale_an_answer_waits_until_k_times_its_compute_time_after_its_state(cfg, case_plans):
+    """K = 30: a solve of 0.5 s from the state of 25 s reaches the cycle at 40 s of sim time, not
+    when it came; the loop stays busy meanwhile, and the look-ahead is sized at 30 sim s per s."""
+    ticks = iter([10.0, 10.5])  # submitted at 10 s, answered at 10.5 s of the compute clock
+    loop = ReplanLoop(GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks), compute_scale=30.0)
+    assert loop.rate(20.0) == 30.0 and loop.rate(50.0) == 50.0 and ReplanLoop(loop.cycle, FakeSolver()).rate(20.0) == 20.0
+    loop.submit(nav(cfg, 25.0))
+    loop.solver.answers.append(case_plans[1])
+    assert loop.collect(now_s=26.0) is None and loop.busy  # answered, held for its sim time
+    assert loop.submit(nav(cfg, 30.0)) is None  # no second solve while one is held
+    assert loop.collect(now_s=39.9) is None
+    out = loop.collect(now_s=40.0)
+    assert out.flown and not loop.busy and loop.cycle.latencies_s == [pytest.approx(0.5)]
+
+
+def test_a_fault_estimate_drops_an_answer_held_for_its_sim_time(cfg, case_plans):
+    ticks = iter([10.0, 10.5])
+    loop = ReplanLoop(GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks), compute_scale=30.0)
+    loop.submit(nav(cfg, 25.0))
+    loop.solver.answers.append(case_plans[1])
+    assert loop.collect(now_s=26.0) is None
+    loop.on_estimate(FaultEstimate(27.0, 26.9, 0.3, 1.0, 5))
+    assert not loop.busy and loop.counters["superseded"] == 1
+    assert loop.collect(now_s=41.0) is None and loop.cycle.replans == 0
+
+
 def test_after_max_failures_in_a_row_the_retry_is_cold(cfg, loop, case_plans):
     loop.submit(nav(cfg, 21.0))
     loop.solver.answers.append(case_plans[1])

@@ -10,6 +10,7 @@
     lead_s: 2.0
     expected_solve_s: 0.6
     cadence_s: 0.0
+    compute_scale: 0.0
     warm_start: neighbour
     config_dir: ''
     max_iterations: 0

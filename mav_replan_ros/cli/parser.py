@@ -144,6 +144,9 @@ def _add_launch(sub) -> None:
     la.add_argument("--executor", choices=["events", "multi-threaded"], default="events",
                     help="--single-process executor: rclpy's EventsExecutor (default; keeps rtf 20) or MultiThreadedExecutor (about rtf 4 here)")
     la.add_argument("--real-time-factor", type=_finite, help="override the scenario's sim seconds per wall second")
+    la.add_argument("--compute-scale", type=_finite, default=None, metavar="K",
+                    help="each replan takes effect K x its measured compute time after its state, in sim seconds: a flight computer K x slower "
+                         "(K no less than the real-time factor; default: off, a replan takes effect when it comes)")
     la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
     la.add_argument("--namespace", default="", metavar="NS",
                     help="run the whole graph, recorder included, under /NS (ROS name rules; its clock is /NS/clock), beside other vehicles on one domain")

@@ -96,6 +96,8 @@ REPLANNER = SHARED | MANAGED | {
     "stale_after_s": Param("no replan from a state older than this x the sim rate [s of wall time]", (0.01, 60.0)),
     "lead_s": Param("the shortest look-ahead [s of sim time]", (0.0, 60.0)),
     "expected_solve_s": Param("the solve time expected before any was measured [s of wall time]", (0.0, 60.0)),
+    "compute_scale": Param("a replan takes effect no earlier than this x its compute time after its state [s of sim time per s]: "
+                           "a flight computer this many times slower (0: off, when it comes)", (0.0, 1000.0)),
     "cadence_s": Param("periodic replans in the burns every this [s of sim time] (0: guidance.yaml's)", (0.0, 600.0)),
     "warm_start": Param("warm start of the solver child: neighbour | network | none"),
     "max_iterations": Param("SCP iteration limit (0: solver.yaml's)", (0, 10000)),

@@ -12,7 +12,12 @@ solver process brings:
 - **a fault estimate supersedes the solve in progress**: the solve is abandoned (its child is
   replaced at once by the warm spare; its answer never reaches the cycle) and the replan on the
   new estimate is submitted at the next call;
-- counters of the transport (submitted, lost, superseded) beside the cycle's own.
+- counters of the transport (submitted, lost, superseded) beside the cycle's own;
+- **a compute scale** K (``compute_scale``; None: off): an answer reaches the cycle no earlier than
+  the request's state time plus K x its measured compute time, in sim seconds, as on a flight
+  computer K x slower (the ROS-free loop's rule, :func:`..core.flight.closed_loop.solve_in_process`).
+  Until then the loop holds it and stays busy. It can only add delay: a graph at a real-time factor
+  above K already takes longer (``mav-replan launch`` refuses that pairing).
 
 Limits: a lost or hung child costs at most its solve's deadline and, while the spare is ready, no
 start-up; a solve that waited for a child's start-up (no spare was ready) hands the cycle its
@@ -67,25 +72,32 @@ class ReplanLoop:
     solver: Solver
     clock: Callable[[], float] = time.perf_counter  # the compute clock of the latencies
     counters: dict[str, int] = field(default_factory=lambda: dict.fromkeys(COUNTERS, 0))
+    compute_scale: float | None = None  # an answer takes effect K x its compute time after its request (None: when it comes)
     _job: tuple[Request, float] | None = None  # (request in work, compute-clock time of its submission)
+    _held: tuple[Request, Plan | None, float, str] | None = None  # an answer waiting for its sim time (compute scale)
 
     @property
     def busy(self) -> bool:
-        return self._job is not None
+        return self._job is not None or self._held is not None
+
+    def rate(self, sim_rate: float) -> float:
+        """Sim seconds per compute second of a replan: the compute scale's, or the graph's own
+        ``sim_rate`` where it is larger (or no scale is set)."""
+        return sim_rate if self.compute_scale is None else max(self.compute_scale, sim_rate)
 
     def on_estimate(self, est: FaultEstimate) -> None:
         """A new fault estimate: the cycle takes it, and a solve in progress is abandoned."""
         self.cycle.on_estimate(est)
-        if self._job is not None:
-            self.solver.abandon()
-            self._job = None
+        if self.busy:
+            self.solver.abandon()  # nothing to do when the answer is already held
+            self._job = self._held = None
             self.counters["superseded"] += 1
 
     def submit(self, nav: NavState, rate: float = 1.0) -> Request | Outcome | None:
         """Submit the replan the cycle wants from ``nav`` at ``rate`` sim seconds per compute
         second, if no solve is in progress: the request; the cycle's :class:`Outcome` when the
         call failed a replan or decided; None when nothing is due."""
-        if self._job is not None:
+        if self.busy:
             return None
         req = self.cycle.request(nav.t, nav.r, nav.v, nav.m, nav.phase, rate)
         if isinstance(req, Request):
@@ -95,10 +107,22 @@ class ReplanLoop:
         return req
 
     def collect(self, now_s: float) -> Outcome | None:
-        """The answer of the solve in progress once it is there, given to the cycle at sim time
-        ``now_s``; None while it runs or when nothing is in progress."""
-        if self._job is None:
+        """The answer of the solve in progress once it is there (and, with a compute scale, once
+        ``now_s`` has reached its sim time), given to the cycle at sim time ``now_s``; None while it
+        runs or waits, or when nothing is in progress."""
+        if self._held is None:
+            if self._job is None or (answer := self._answer()) is None:
+                return None
+            self._held, self._job = answer, None
+        req, plan, compute, reason = self._held
+        if self.compute_scale is not None and now_s < req.t_s + self.compute_scale * compute:
             return None
+        self._held = None
+        return self.cycle.receive(req, plan, max(now_s, req.t_s), compute, reason)
+
+    def _answer(self) -> tuple[Request, Plan | None, float, str] | None:
+        """(request, plan or None, compute seconds, why no plan) of the solve in progress once it
+        answered; None while it runs."""
         req, t0 = self._job
         plan: Plan | None = None
         reason = ""
@@ -111,6 +135,5 @@ class ReplanLoop:
             self.counters["lost"] += 1
         except Exception as exc:  # noqa: BLE001 - InputError or a solver defect: a failed solve, not a dead node
             reason = f"cannot plan: {type(exc).__name__}: {exc}"
-        self._job = None
         compute = self.clock() - t0 - (getattr(self.solver, "startup_s", 0.0) if plan is not None else 0.0)
-        return self.cycle.receive(req, plan, max(now_s, req.t_s), max(compute, 0.0), reason)
+        return req, plan, max(compute, 0.0), reason

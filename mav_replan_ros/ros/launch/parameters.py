@@ -20,7 +20,7 @@ def node_parameters(sc: GraphScenario, mcap: Path, key_path: Path | None = None)
                       "dispersions": dispersions} | keyed,
         "detector": dict(keyed),
         "scene": dict(keyed),
-        "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "warm_start": sc.warm_start} | keyed,
+        "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "compute_scale": float(sc.compute_scale), "warm_start": sc.warm_start} | keyed,
         "recorder": {"output": str(mcap), "metadata_json": meta},
     }
 

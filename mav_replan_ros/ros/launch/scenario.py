@@ -12,6 +12,7 @@ flies :data:`DEFAULT_SCENARIO`.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import re
 from pathlib import Path
@@ -67,6 +68,9 @@ class GraphScenario:
     lead_s: float = key("lead_s", "s", ge=0.0, le=60.0, default=2.0)
     cadence_s: float = key("cadence_s", "s", ge=0.0, le=1000.0, default=0.0)  # the guidance cycle's replans in the burns (0: guidance.yaml's)
     warm_start: str = key("warm_start", choices=WARM_STARTS, default="neighbour")
+    # a replan takes effect K x its compute time after its state (the replanner holds it): a flight
+    # computer K x slower; 0: off. K may not be below the real-time factor, whose own delay is R x compute
+    compute_scale: float = key("compute_scale", ge=0.0, le=1000.0, default=0.0)
     max_wall_s: float = key("max_wall_s", "s", gt=0.0, le=86400.0, default=180.0)
     # a short scenario: end once the decision is out and flown ~2 s
     stop_after_decision: bool = key("stop_after_decision", default=False)
@@ -74,6 +78,12 @@ class GraphScenario:
     def __post_init__(self) -> None:
         if not PLAIN_NAME.fullmatch(self.name) or ".." in self.name:
             raise InputError(f"scenario name {self.name!r} must be a plain name (letters, digits, '_', '-', '.')")
+        k, rtf = self.compute_scale, self.real_time_factor
+        if not (math.isfinite(k) and 0.0 <= k <= 1000.0):
+            raise InputError(f"compute scale must be a number in [0, 1000] (0: off), got {k!r}")
+        if 0.0 < k < rtf:
+            raise InputError(f"compute scale {k:g} is below the real-time factor {rtf:g}: at rtf {rtf:g} a replan already takes "
+                             f"{rtf:g} x its compute time in sim seconds (use a real-time factor of at most {k:g})")
         if self.dispersions not in ("none", "default"):
             load_dispersion_settings(self.dispersions)  # a file that does not hold dispersions fails here, before any node starts
 

@@ -118,7 +118,7 @@ class ReplannerNode(ManagedNode):
         self.stale_after = float(g("stale_after_s"))
         cycle = GuidanceCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), self._guidance(float(g("lead_s")), float(g("expected_solve_s")), float(g("cadence_s"))))
         self.solver = solver
-        self.loop = ReplanLoop(cycle, solver)
+        self.loop = ReplanLoop(cycle, solver, compute_scale=float(g("compute_scale")) or None)
         self.flight = FlightClock()  # the flight time, from the accepted states
         self.clock_watch = ClockWatch(lambda: self.sim_rate or 1.0, self.stale_limit)
         self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
@@ -306,7 +306,7 @@ class ReplannerNode(ManagedNode):
         if self.action.goal_pending:
             return  # the Replan action holds (or waits for) the solver
         if not self.loop.busy and self.latest is not None and self._fresh(self.latest):
-            step = self.loop.submit(self.latest, max(self.sim_rate or 1.0, 1e-3))
+            step = self.loop.submit(self.latest, self.loop.rate(max(self.sim_rate or 1.0, 1e-3)))
             if isinstance(step, Outcome):
                 self._publish(step)
 
