@@ -43,14 +43,15 @@ def _reaches_its_decision(cfg, r) -> bool:
 
 @pytest.fixture(scope="module")
 def fault_run(tmp_path_factory):
-    """The default scenario (paper case 2's fault on a dispersed vehicle, a fixed seed) at rtf 5.
+    """The default scenario (paper case 2's fault on a dispersed vehicle, a fixed seed) on the
+    lockstep clock: a replan takes effect its own compute time after its state whatever the load.
 
-    Not at run.sh's rtf 10: on CI's two loaded cores a fault replan takes ~3 s of wall time, 30 s
-    of flight at rtf 10, and this flight's B is lost from a look-ahead of ~40 s (ROS-free loop,
-    fixed look-ahead: B from 5 and 20 s, C from 40 s). At rtf 5 the same load costs half that."""
+    In real time it needs rtf 5 or less: on CI's two loaded cores a fault replan takes ~3 s of
+    wall time, 30 s of flight at rtf 10, and this flight's B is lost from a look-ahead of ~40 s
+    (ROS-free loop, fixed look-ahead: B from 5 and 20 s, C from 40 s)."""
     os.environ["ROS_DOMAIN_ID"] = _domain(0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    sc = GraphScenario.load(None).with_changes(name="t-case2-dispersed", real_time_factor=5.0, max_wall_s=400.0)
+    sc = GraphScenario.load(None).with_changes(name="t-case2-dispersed", lockstep=True, max_wall_s=400.0)
     assert sc.dispersions == "default" and sc.fault == FaultSpec(36.78, 0.2412)
     return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False)
 
@@ -92,7 +93,7 @@ def test_recording_holds_every_topic_plan_and_decision(fault_run):
     for topic, (tname, _, _) in T.TOPICS.items():
         assert topics[topic] == tname
     for topic in (T.CLOCK, T.STATE, T.NAV_STATE, T.IMU, T.TF, T.ODOM, T.INJECT, T.FAULT, T.PLAN, T.DECISION, T.ACHIEVED, T.PLANNED_PATH, T.FLOWN_PATH, T.SCENE) + T.TRANSITION_EVENTS:
-        assert counts.get(topic, 0) > 0, topic  # the managed nodes' lifecycle transitions too (issue 13)
+        assert counts.get(topic, 0) > 0, topic  # the managed nodes' lifecycle transitions too
     published = _replanner_counters(fault_run)
     assert plan_ids == list(range(1, int(published["published"]) + 1)) == [p["plan_id"] for p in fault_run.plans]  # every plan, in order
     assert len(decisions) == int(published["decisions"]) == len(fault_run.decisions)  # every decision

@@ -10,3 +10,4 @@
     config_dir: ''
     key_file: ''
     repeat_s: 0.02
+    lockstep: false

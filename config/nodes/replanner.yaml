@@ -11,6 +11,7 @@
     expected_solve_s: 0.6
     cadence_s: 0.0
     compute_scale: 0.0
+    lockstep: false
     warm_start: neighbour
     config_dir: ''
     max_iterations: 0

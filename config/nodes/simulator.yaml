@@ -19,6 +19,9 @@
     wait_for_nav_subscribers: 0
     wait_for_injection: false
     start_timeout_s: 20.0
+    lockstep: false
+    lockstep_step_s: 0.5
+    lockstep_timeout_s: 30.0
     dispersions: none
     key_file: ''
     freshness_s: 30.0

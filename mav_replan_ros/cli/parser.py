@@ -147,6 +147,8 @@ def _add_launch(sub) -> None:
     la.add_argument("--compute-scale", type=_finite, default=None, metavar="K",
                     help="each replan takes effect K x its measured compute time after its state, in sim seconds: a flight computer K x slower "
                          "(K no less than the real-time factor; default: off, a replan takes effect when it comes)")
+    la.add_argument("--lockstep", action="store_true",
+                    help="the simulator flies as fast as the CPU allows but never past a replan in flight (the real-time factor is unused; K = 1 unless --compute-scale)")
     la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
     la.add_argument("--namespace", default="", metavar="NS",
                     help="run the whole graph, recorder included, under /NS (ROS name rules; its clock is /NS/clock), beside other vehicles on one domain")

@@ -82,6 +82,9 @@ SIMULATOR = SHARED | MANAGED | {
     "wait_for_nav_subscribers": Param("hold the clock at 0 until this many /mav/nav_state subscribers", (0, 100)),
     "wait_for_injection": Param("hold the clock at 0 until the fault injection has arrived"),
     "start_timeout_s": Param("give up waiting for subscribers and the injection after this [s of wall time]", (0.0, 3600.0)),
+    "lockstep": Param("fly as fast as the CPU allows, never past the replanner's pace (runtime/lockstep.py); real_time_factor unused"),
+    "lockstep_step_s": Param("a lockstep chunk: sim time flown at most between two words of the replanner [s]", (0.01, 100.0)),
+    "lockstep_timeout_s": Param("fly a lockstep chunk anyway after this long without the replanner's leave [s of wall time]", (0.1, 3600.0)),
     "dispersions": Param("truth-model dispersions: none | default | a dispersions YAML file"),
     "freshness_s": Param("a signed plan or injection is taken only when stamped within this of the vehicle's time [s of sim time]", (0.1, 600.0)),
     "nav_bound_m": Param("a navigation state on /mav/nav_state further than this from the vehicle is refused and counted [m]", (1.0, 1e7)),
@@ -89,6 +92,7 @@ SIMULATOR = SHARED | MANAGED | {
 
 DETECTOR = SHARED | MANAGED | {  # plus DetectorSettings' fields (detector_params)
     "repeat_s": Param("the current declaration is published again every this [s of wall time]", (0.01, 60.0)),
+    "lockstep": Param("a lockstep graph: state and IMU taken reliably, every sample processed said on mav/lockstep/detector"),
 }
 
 REPLANNER = SHARED | MANAGED | {
@@ -96,6 +100,7 @@ REPLANNER = SHARED | MANAGED | {
     "stale_after_s": Param("no replan from a state older than this x the sim rate [s of wall time]", (0.01, 60.0)),
     "lead_s": Param("the shortest look-ahead [s of sim time]", (0.0, 60.0)),
     "expected_solve_s": Param("the solve time expected before any was measured [s of wall time]", (0.0, 60.0)),
+    "lockstep": Param("a lockstep graph: the simulator waits for this node's pace on mav/lockstep/replanner (compute_scale 0 means 1)"),
     "compute_scale": Param("a replan takes effect no earlier than this x its compute time after its state [s of sim time per s]: "
                            "a flight computer this many times slower (0: off, when it comes)", (0.0, 1000.0)),
     "cadence_s": Param("periodic replans in the burns every this [s of sim time] (0: guidance.yaml's)", (0.0, 600.0)),

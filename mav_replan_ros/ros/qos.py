@@ -34,6 +34,8 @@ from rclpy.qos import (
 LIVELINESS_LEASE_S = 1.0
 LIVELINESS_ASSERT_S = 0.25  # the replanner's assertion period, a quarter of the lease
 
+# a lockstep graph's newest state: reliable, so the last sample before the simulator waits is never lost
+LOCKSTEP_LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 # the telemetry's publishers: reliable and deep, so a reliable subscriber of a user's misses nothing
 STREAM = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)

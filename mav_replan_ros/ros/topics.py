@@ -12,6 +12,7 @@ from lifecycle_msgs.msg import TransitionEvent
 from mav_replan_msgs.msg import (
     FaultEvent,
     FaultInjection,
+    Lockstep,
     OrbitDecision,
     OrbitState,
     Plan,
@@ -42,6 +43,9 @@ DIAGNOSTICS = "/diagnostics"  # absolute: what diagnostics aggregators read; a s
 PLANNED_PATH = "mav/viz/planned_path"  # the plan in force, flown from its initial state: a new one per plan
 FLOWN_PATH = "mav/viz/flown_path"  # the truth track so far, decimated
 SCENE = "mav/viz/scene"  # Mars, the target orbit, the decided orbit, the fault point
+# a lockstep graph's pacing (runtime/lockstep.py): the detector's and the replanner's word
+LOCKSTEP_DETECTOR = "mav/lockstep/detector"
+LOCKSTEP_REPLANNER = "mav/lockstep/replanner"
 # each managed node's lifecycle transitions (ros/managed.py), as rclpy publishes them
 MANAGED_NODES = ("mav_recorder", "mav_fault_detector", "mav_replanner", "mav_simulator")  # in the launch's activation order
 TRANSITION_EVENTS = tuple(f"{n}/transition_event" for n in MANAGED_NODES)
@@ -62,6 +66,8 @@ TOPICS = {
     PLANNED_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     FLOWN_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     SCENE: ("visualization_msgs/msg/MarkerArray", MarkerArray, LATCHED),
+    LOCKSTEP_DETECTOR: ("mav_replan_msgs/msg/Lockstep", Lockstep, COMMAND),
+    LOCKSTEP_REPLANNER: ("mav_replan_msgs/msg/Lockstep", Lockstep, COMMAND),
 } | {t: ("lifecycle_msgs/msg/TransitionEvent", TransitionEvent, COMMAND) for t in TRANSITION_EVENTS}
 
 # the streams a subscriber takes best effort: a best-effort subscription matches a SensorDataQoS

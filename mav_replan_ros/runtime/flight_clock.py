@@ -10,6 +10,9 @@ it came, and the measured sim rate (sim seconds per compute second, over windows
 - ``now()``: the flight time now, the newest stamp plus its age: the time a solve's answer is
   given to the cycle and a plan is stamped with.
 
+On a lockstep graph (``extrapolate=False``) the simulator waits for the replanner, so the newest
+state is the vehicle's time: ``age()`` is 0 and ``now()`` the newest stamp.
+
 :class:`ClockWatch` only watches ``/clock``: a message that goes back, is negative, or runs further
 ahead of the one before than the sim rate allows is an implausible jump, counted. Nothing of the
 flight logic follows it.
@@ -25,8 +28,8 @@ RATE_WINDOW_S = 0.5  # compute seconds a sim-rate measurement spans at least
 class FlightClock:
     """The flight time from accepted state stamps; ``wall`` is the compute clock."""
 
-    def __init__(self, wall: Callable[[], float] = time.perf_counter):
-        self.wall = wall
+    def __init__(self, wall: Callable[[], float] = time.perf_counter, extrapolate: bool = True):
+        self.wall, self.extrapolate = wall, extrapolate
         self.t: float | None = None  # the newest accepted stamp [s]
         self.at = 0.0  # the compute-clock time it came
         self.rate: float | None = None  # measured sim seconds per compute second
@@ -48,6 +51,8 @@ class FlightClock:
         """Sim seconds since the newest accepted state came (inf before the first)."""
         if self.t is None:
             return float("inf")
+        if not self.extrapolate:
+            return 0.0
         return (self.wall() - self.at) * max(self.rate or 1.0, 1.0)
 
     def now(self) -> float:

@@ -17,7 +17,9 @@ solver process brings:
   the request's state time plus K x its measured compute time, in sim seconds, as on a flight
   computer K x slower (the ROS-free loop's rule, :func:`..core.flight.closed_loop.solve_in_process`).
   Until then the loop holds it and stays busy. It can only add delay: a graph at a real-time factor
-  above K already takes longer (``mav-replan launch`` refuses that pairing).
+  above K already takes longer (``mav-replan launch`` refuses that pairing). On a lockstep graph
+  (``lockstep``, :mod:`.lockstep`) the vehicle's time stands still while a solve runs, so the
+  look-ahead is sized at K sim seconds per compute second, whatever the states' measured rate.
 
 Limits: a lost or hung child costs at most its solve's deadline and, while the spare is ready, no
 start-up; a solve that waited for a child's start-up (no spare was ready) hands the cycle its
@@ -73,6 +75,7 @@ class ReplanLoop:
     clock: Callable[[], float] = time.perf_counter  # the compute clock of the latencies
     counters: dict[str, int] = field(default_factory=lambda: dict.fromkeys(COUNTERS, 0))
     compute_scale: float | None = None  # an answer takes effect K x its compute time after its request (None: when it comes)
+    lockstep: bool = False  # the simulator holds its clock while a solve runs (runtime/lockstep.py)
     _job: tuple[Request, float] | None = None  # (request in work, compute-clock time of its submission)
     _held: tuple[Request, Plan | None, float, str] | None = None  # an answer waiting for its sim time (compute scale)
 
@@ -80,10 +83,24 @@ class ReplanLoop:
     def busy(self) -> bool:
         return self._job is not None or self._held is not None
 
+    @property
+    def solving(self) -> bool:
+        """A solve is in progress (its answer has not come)."""
+        return self._job is not None
+
+    @property
+    def answer_due_s(self) -> float | None:
+        """The sim time a held answer takes effect (compute scale), else None."""
+        if self._held is None or self.compute_scale is None:
+            return None
+        return self._held[0].t_s + self.compute_scale * self._held[2]
+
     def rate(self, sim_rate: float) -> float:
-        """Sim seconds per compute second of a replan: the compute scale's, or the graph's own
-        ``sim_rate`` where it is larger (or no scale is set)."""
-        return sim_rate if self.compute_scale is None else max(self.compute_scale, sim_rate)
+        """Sim seconds per compute second of a replan: on a lockstep graph the compute scale's;
+        else the compute scale's or the graph's own ``sim_rate``, the larger (or no scale set)."""
+        if self.compute_scale is None:
+            return sim_rate
+        return self.compute_scale if self.lockstep else max(self.compute_scale, sim_rate)
 
     def on_estimate(self, est: FaultEstimate) -> None:
         """A new fault estimate: the cycle takes it, and a solve in progress is abandoned."""
@@ -111,19 +128,18 @@ class ReplanLoop:
         ``now_s`` has reached its sim time), given to the cycle at sim time ``now_s``; None while it
         runs or waits, or when nothing is in progress."""
         if self._held is None:
-            if self._job is None or (answer := self._answer()) is None:
+            if self._job is None or (answer := self._answer(*self._job)) is None:
                 return None
             self._held, self._job = answer, None
         req, plan, compute, reason = self._held
-        if self.compute_scale is not None and now_s < req.t_s + self.compute_scale * compute:
+        if (due := self.answer_due_s) is not None and now_s < due - 1e-9:
             return None
         self._held = None
         return self.cycle.receive(req, plan, max(now_s, req.t_s), compute, reason)
 
-    def _answer(self) -> tuple[Request, Plan | None, float, str] | None:
-        """(request, plan or None, compute seconds, why no plan) of the solve in progress once it
-        answered; None while it runs."""
-        req, t0 = self._job
+    def _answer(self, req: Request, t0: float) -> tuple[Request, Plan | None, float, str] | None:
+        """(request, plan or None, compute seconds, why no plan) of the solve of ``req`` submitted at
+        compute-clock time ``t0``, once it answered; None while it runs."""
         plan: Plan | None = None
         reason = ""
         try:

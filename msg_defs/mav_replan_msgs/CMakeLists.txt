@@ -26,6 +26,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlanPhase.msg"
   "msg/Plan.msg"
   "msg/OrbitDecision.msg"
+  "msg/Lockstep.msg"
   "action/Replan.action"
   DEPENDENCIES std_msgs builtin_interfaces action_msgs
 )

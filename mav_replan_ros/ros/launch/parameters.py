@@ -17,10 +17,10 @@ def node_parameters(sc: GraphScenario, mcap: Path, key_path: Path | None = None)
     return {
         "simulator": {"wait_for_injection": sc.t_fail_s is not None, "real_time_factor": float(sc.real_time_factor), "imu_rate_hz": float(sc.sample_rate_hz), "seed": int(sc.seed), "imu_noise_mps2": float(sc.imu_noise_mps2),
                       "imu_bias_mps2": float(sc.imu_bias_mps2), "drag_scale": float(sc.drag_scale), "enable_fault_injection": sc.t_fail_s is not None,
-                      "dispersions": dispersions} | keyed,
-        "detector": dict(keyed),
+                      "dispersions": dispersions, "lockstep": bool(sc.lockstep)} | keyed,
+        "detector": {"lockstep": bool(sc.lockstep)} | keyed,
         "scene": dict(keyed),
-        "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "compute_scale": float(sc.compute_scale), "warm_start": sc.warm_start} | keyed,
+        "replanner": {"lead_s": float(sc.lead_s), "cadence_s": float(sc.cadence_s), "compute_scale": float(sc.compute_scale), "lockstep": bool(sc.lockstep), "warm_start": sc.warm_start} | keyed,
         "recorder": {"output": str(mcap), "metadata_json": meta},
     }
 

@@ -64,9 +64,15 @@ def _fault_text(sc: GraphScenario) -> str:
     return what + (" (stage 2)" if f.stage == 2 else "")
 
 
+def _pacing(sc) -> str:
+    """How the flight was paced: lockstep or the real-time factor, and the compute scale."""
+    k = f", compute scale {sc.compute_scale:g}" if sc.compute_scale > 0.0 else ""
+    return ("lockstep" + (k or ", compute scale 1")) if sc.lockstep else f"rtf {sc.real_time_factor:g}{k}"
+
+
 def summary(r: RunResult) -> str:
     sc = r.scenario
-    lines = [f"scenario {sc.name}: {_fault_text(sc)}; dispersions {sc.dispersions}, seed {sc.seed} (rtf {sc.real_time_factor:g}, {r.wall_s:.1f} s wall)"]
+    lines = [f"scenario {sc.name}: {_fault_text(sc)}; dispersions {sc.dispersions}, seed {sc.seed} ({_pacing(sc)}, {r.wall_s:.1f} s wall)"]
     for k, f in enumerate(r.fault_events):
         if k == 0:
             lat = f["detection_time_s"] - sc.t_fail_s if sc.t_fail_s is not None else float("nan")

@@ -71,6 +71,9 @@ class GraphScenario:
     # a replan takes effect K x its compute time after its state (the replanner holds it): a flight
     # computer K x slower; 0: off. K may not be below the real-time factor, whose own delay is R x compute
     compute_scale: float = key("compute_scale", ge=0.0, le=1000.0, default=0.0)
+    # the simulator flies as fast as the CPU allows but never past a replan in flight (runtime/lockstep.py);
+    # the real-time factor is then unused and the compute scale 1 unless set
+    lockstep: bool = key("lockstep", default=False)
     max_wall_s: float = key("max_wall_s", "s", gt=0.0, le=86400.0, default=180.0)
     # a short scenario: end once the decision is out and flown ~2 s
     stop_after_decision: bool = key("stop_after_decision", default=False)
@@ -81,7 +84,7 @@ class GraphScenario:
         k, rtf = self.compute_scale, self.real_time_factor
         if not (math.isfinite(k) and 0.0 <= k <= 1000.0):
             raise InputError(f"compute scale must be a number in [0, 1000] (0: off), got {k!r}")
-        if 0.0 < k < rtf:
+        if 0.0 < k < rtf and not self.lockstep:
             raise InputError(f"compute scale {k:g} is below the real-time factor {rtf:g}: at rtf {rtf:g} a replan already takes "
                              f"{rtf:g} x its compute time in sim seconds (use a real-time factor of at most {k:g})")
         if self.dispersions not in ("none", "default"):

@@ -36,6 +36,7 @@ from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
 from .. import conversions as cv
 from .. import topics as T
+from ..lockstep_link import Sender
 from ..managed import ManagedNode
 from ..node_parameters import detector_params
 from ..provenance import sign
@@ -76,8 +77,11 @@ class DetectorNode(ManagedNode):
         self._state_seq = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
         # best effort (qos.py): an IMU driver's SensorDataQoS publisher matches, and so does the simulator's reliable one
-        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, T.subscription_qos(T.STATE))
-        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU))
+        # on a lockstep graph (runtime/lockstep.py) reliable, and every sample processed is said on mav/lockstep/detector
+        self.pace = Sender(self, T.LOCKSTEP_DETECTOR) if bool(g("lockstep")) else None
+        qos = (lambda topic: T.TOPICS[topic][2]) if self.pace else T.subscription_qos
+        self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, qos(T.STATE))
+        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, qos(T.IMU))
 
     def start(self) -> None:
         self.timer(float(self.get_parameter("repeat_s").value), self.repeat, steady=True)
@@ -126,6 +130,8 @@ class DetectorNode(ManagedNode):
                 self.counters["state_without_imu"] += 1
             else:
                 self._process(self.imus.popleft()[1], self.states.popleft()[1])
+                if self.pace is not None:
+                    self.pace.send(ks * 1e-9, declaration=self.current.sequence if self.current is not None else 0)
 
     def _process(self, imu, st) -> None:
         self.counters["paired"] += 1
@@ -137,6 +143,7 @@ class DetectorNode(ManagedNode):
 
     def _publish(self, est: FaultEstimate, stamp) -> None:
         self.current = est
+        self._repeated_ns = self.last["imu"]  # its sample's stamp: a repeat needs a newer one
         self._send(est, stamp)
         what = "thrust drop declared" if est.sequence == 1 else f"thrust estimate moved (declaration {est.sequence})"
         self.get_logger().info(f"stage {est.stage} {what} at {est.detection_time:.2f} s: onset {est.fault_time:.2f} s, eta {est.eta:.4f} "

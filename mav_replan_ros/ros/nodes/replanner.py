@@ -41,10 +41,10 @@ at rtf 20 on 2 cores, is up to 0.4 s, 8 s of sim); answers and plan stamps take 
 (``clock_jumps``, reported at most once per ``REPORT_PERIOD_S``), and a state stamped further than
 the limit ahead of the newest /clock is refused (a forged /clock ahead only loosens that check).
 
-Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate (sim seconds per wall
-second), at least ``lead_s``, with ``expected_solve_s`` as the prior solve time; a plan that still
-arrives late is joined at the current time by the simulator. ``lead_s``, ``expected_solve_s``,
-``cadence_s`` (0: guidance.yaml's) and ``stale_after_s`` are read at configure.
+Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate, at least ``lead_s``,
+``expected_solve_s`` the prior solve time. ``compute_scale`` K holds each answer until K x its
+compute time after its state; ``lockstep``: the simulator waits for this node's pace
+(:mod:`..lockstep_link`), the flight time is the newest state's and K is 1 unless set.
 """
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ from ...core.flight.detection import FaultEstimate, sample_problem
 from ...core.flight.latency import expected_compute
 from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
-from ...core.planning.plan import TIMING_SPLIT, Plan
+from ...core.planning.plan import Plan
 from ...core.scp.problem import FaultState
 from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop
@@ -72,10 +72,18 @@ from .. import names
 from .. import topics as T
 from ..commands import REPORT_PERIOD_S
 from ..intake import Intake, Throttle
+from ..lockstep_link import ReplannerPace
 from ..managed import ManagedNode
 from ..provenance import Signer, sign
-from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
+from ..qos import (
+    FAULT_INTAKE,
+    LATEST,
+    LIVELINESS_ASSERT_S,
+    LOCKSTEP_LATEST,
+    PLAN_QOS_HEARTBEAT,
+)
 from ..replan_action import ReplanAction
+from ..replanner_report import replanner_values
 from ..runner import spin_node
 
 SPLIT_WINDOW = 50  # the recent plans whose latency split /diagnostics summarises
@@ -118,8 +126,9 @@ class ReplannerNode(ManagedNode):
         self.stale_after = float(g("stale_after_s"))
         cycle = GuidanceCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), self._guidance(float(g("lead_s")), float(g("expected_solve_s")), float(g("cadence_s"))))
         self.solver = solver
-        self.loop = ReplanLoop(cycle, solver, compute_scale=float(g("compute_scale")) or None)
-        self.flight = FlightClock()  # the flight time, from the accepted states
+        self.lockstep = bool(g("lockstep"))  # the simulator waits for this node (runtime/lockstep.py); K = 1 unless set
+        self.loop = ReplanLoop(cycle, solver, compute_scale=float(g("compute_scale")) or (1.0 if self.lockstep else None), lockstep=self.lockstep)
+        self.flight = FlightClock(extrapolate=not self.lockstep)  # the flight time, from the accepted states
         self.clock_watch = ClockWatch(lambda: self.sim_rate or 1.0, self.stale_limit)
         self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
         self.clock_s: float | None = None  # the newest /clock [s] (only the bound of a state's stamp)
@@ -140,13 +149,14 @@ class ReplannerNode(ManagedNode):
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
         # on 2 cores), each in its own callback group and thread
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LATEST, callback_group=inputs)
+        self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LOCKSTEP_LATEST if self.lockstep else LATEST, callback_group=inputs)
         # fault events in a group of their own: a flood of them is checked (and refused) there while
         # the cycle's timer runs on; an accepted estimate waits in ``_estimates`` for the cycle's tick
         self._estimates: deque[FaultEstimate] = deque()
         self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU), callback_group=self.group)
         self.action = ReplanAction(self)  # mav/replan, on the cycle's group and solver
+        self.pace = ReplannerPace(self) if self.lockstep else None
         if bool(g("warm_up")):
             self._warm_up()
 
@@ -175,7 +185,7 @@ class ReplannerNode(ManagedNode):
             self.pub_dec.publish(self.sign_decision(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km)))
             self.counters["decisions"] += 1
         # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py)
-        self.timer(0.02, self.tick, steady=True, callback_group=self.group)
+        self.timer(0.005 if self.lockstep else 0.02, self.tick, steady=True, callback_group=self.group)
         if self.heartbeat:
             self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness, steady=True)
 
@@ -269,6 +279,10 @@ class ReplannerNode(ManagedNode):
         self.counters["fault_events"] += 1
         self._estimates.append(FaultEstimate(t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)))
 
+    def declaration_pending(self, declaration: int) -> bool:
+        """The detector's declaration ``declaration`` (its sequence) has not yet reached the cycle."""
+        return bool(self._estimates) or declaration > max((seq for seq, _ in self._acted), default=0)
+
     def _take_estimates(self) -> None:
         """Hand the fault estimates accepted since the last tick to the cycle (its thread)."""
         while self._estimates:
@@ -296,6 +310,12 @@ class ReplannerNode(ManagedNode):
         return self.flight.now()
 
     def tick(self) -> None:
+        """One step of the cycle (:meth:`_step`), then, on a lockstep graph, the pace."""
+        self._step()
+        if self.pace is not None:
+            self.pace.after_tick()
+
+    def _step(self) -> None:
         """Collect the solve in progress; drive the Replan action's goal; submit the next replan the
         cycle wants when no goal holds or waits for the solver."""
         self._take_estimates()
@@ -357,24 +377,7 @@ class ReplannerNode(ManagedNode):
             self.get_logger().info(f"decision {d['orbit_type']} at {d['t_s']:.2f} s: {d['reason']}")
 
     def diagnostic_values(self) -> dict:
-        """Every counter, the latency percentiles and the decision, as published on /diagnostics."""
-        cyc, solver = self.loop.cycle, self.solver
-        p50, p99 = np.percentile(cyc.latencies_s, [50, 99]) if cyc.latencies_s else (np.nan, np.nan)
-        vals: dict[str, object] = {**self.counters, **{f"solves_{k}": v for k, v in self.loop.counters.items()}, "commands_refused": self.commands_refused}
-        vals |= {"replans": cyc.replans, "failed_replans": cyc.failed_replans, "cold_starts": cyc.cold_starts, "held": cyc.held,
-                 "solver_restarts": solver.restarts, "spare_restarts": solver.spare_restarts,
-                 "latency_p50_s": f"{p50:.4f}", "latency_p99_s": f"{p99:.4f}", **self._split_medians(),
-                 "plan_id": self.plan_id, "decided": cyc.decided} | {f"action_{k}": v for k, v in self.action.counters.items()}
-        if self.plan is not None:  # plan_from_t_s: the navigation state's time the plan in force was asked for at
-            vals |= {"iterations": self.plan.iterations, "status": self.plan.status, "orbit_type": self.plan.orbit_type,
-                     "plan_from_t_s": f"{self.plan_from_t:.3f}"}
-        return vals
-
-    def _split_medians(self) -> dict[str, str]:
-        """The median of each part of the recent plans' latency split (guess, build, conic,
-        verification, other), ``latency_<part>_p50_ms``; nan before the first plan."""
-        return {f"latency_{k[:-2]}_p50_ms": f"{1e3 * float(np.median([t.get(k, np.nan) for t in self.splits])) if self.splits else np.nan:.2f}"
-                for k in TIMING_SPLIT}
+        return replanner_values(self)
 
     def diagnostic_summary(self) -> tuple[int, str]:
         """The periodic report: ERROR while no replan may start from a stale state, else the decision."""

@@ -20,7 +20,11 @@ high-water mark: a forged plan with a high id locks out no later genuine plan); 
 state it publishes, each stream with a sequence of its own. It watches /mav/nav_state and refuses
 (counts in ``nav_states_refused``, reports at most once a second) a state further than
 ``nav_bound_m`` from its own vehicle carried to the state's stamp.
-``real_time_factor`` sets sim seconds per wall second.
+``real_time_factor`` sets sim seconds per wall second. With ``lockstep`` it is not used: the
+simulator flies as fast as the CPU allows, in chunks of at most ``lockstep_step_s``, but never
+past the replanner's pace (:mod:`..lockstep_link`, :mod:`...runtime.lockstep`): it holds its clock
+while a replan is in flight, then flies to the answer's time and on; after ``lockstep_timeout_s``
+of wall time without leave it flies a chunk anyway (``lockstep_timeouts``).
 
 Time: the simulator makes sim time. Its pacing timer runs on the steady clock
 (:func:`..sim_clock.steady_clock`), never on its own /clock, and every stamp it publishes is the
@@ -59,6 +63,7 @@ from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
 from .. import topics as T
 from ..intake import Intake, Throttle
+from ..lockstep_link import SimulatorGate
 from ..managed import ManagedNode
 from ..provenance import Signer
 from ..runner import spin_node
@@ -131,12 +136,14 @@ class SimulatorNode(ManagedNode):
         self.tick_s = 1.0 / float(g("tick_hz"))
         self.sim_per_tick = self.tick_s * self.rtf
         self.finished = False
+        self.plan_seen = 0  # the highest id of a signed plan received, flown or refused
+        self.gate = SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s"))) if bool(g("lockstep")) else None
         self.get_logger().info(f"simulator configured: rtf {self.rtf:g}, dispersions {g('dispersions')} (seed {seed}), "
                                f"fault injection {'enabled' if self.injection_enabled else 'disabled'}")
 
     def start(self) -> None:
         self.start_deadline = time.monotonic() + float(self.get_parameter("start_timeout_s").value)
-        self.timer(self.tick_s, self.on_tick, steady=True)  # it makes /clock: a timer on it would never fire
+        self.timer(0.001 if self.gate else self.tick_s, self.on_tick, steady=True)  # it makes /clock: a timer on it would never fire
 
     def on_inject(self, msg) -> None:
         try:
@@ -187,6 +194,7 @@ class SimulatorNode(ManagedNode):
     def _plan_refusal(self, msg) -> str | None:
         if (refused := self.plan_intake.take(msg, cv.time_s(msg.header.stamp), self.sim.t)) is not None:
             return refused[1] if refused[0] != "replay" else "a replayed plan: " + refused[1]
+        self.plan_seen = max(self.plan_seen, int(msg.plan_id))
         if not msg.verified:
             return "not verified"
         try:
@@ -218,12 +226,12 @@ class SimulatorNode(ManagedNode):
             if not ready and time.monotonic() < self.start_deadline:
                 return
             self.started = True
-            self.get_logger().info("flight starts" + ("" if ready else " (start-up wait timed out)"))
+            self.get_logger().info("flight starts" + ("" if ready else " (start-up wait timed out)") + (", lockstep" if self.gate else ""))
+            if self.gate is not None:
+                self._publish_sample()  # the first sample: the pace starts from it
+        if not self._fly():
+            return
         sim = self.sim
-        t_end = sim.t + self.sim_per_tick
-        while sim.t < t_end - 1e-9 and sim.phase not in ("done", "impact"):
-            sim.step(min(self.imu_dt, t_end - sim.t))
-            self._publish_sample()
         self._publish_pose()  # once a tick (tick_hz of wall time), of the tick's last sample: for a view, not every sample
         if sim.t >= self.next_report:
             self.next_report = sim.t + DIAGNOSTICS_PERIOD_S
@@ -239,6 +247,24 @@ class SimulatorNode(ManagedNode):
                 self.get_logger().error("no replanner was seen during the whole flight")
             self.report()
 
+    def _fly(self) -> bool:
+        """Fly this tick's samples: a tick's worth of sim time, or on a lockstep graph what the
+        replanner's pace allows (False: nothing flown, it waits)."""
+        sim = self.sim
+        if self.gate is not None:
+            n = self.gate.samples(sim.t, self.plan_seen, self.imu_dt)
+            for _ in range(n):
+                if sim.phase in ("done", "impact"):
+                    break
+                sim.step(self.imu_dt)
+                self._publish_sample()
+            return n > 0
+        t_end = sim.t + self.sim_per_tick
+        while sim.t < t_end - 1e-9 and sim.phase not in ("done", "impact"):
+            sim.step(min(self.imu_dt, t_end - sim.t))
+            self._publish_sample()
+        return True
+
     def report_stamp_s(self) -> float | None:
         return self.sim.t if self.configured else None
 
@@ -250,7 +276,8 @@ class SimulatorNode(ManagedNode):
         sim = self.sim
         return {"t_s": f"{sim.t:.3f}", "phase": sim.phase, "altitude_m": f"{float(np.linalg.norm(sim.r)) - self.cfg.mars.radius:.1f}",
                 "plans_refused": self.rejected["plan"], "injections_refused": self.rejected["injection"],
-                "nav_states_refused": self.nav_refused, "commands_refused": self.commands_refused}
+                "nav_states_refused": self.nav_refused, "commands_refused": self.commands_refused,
+                "lockstep_timeouts": self.gate.timeouts if self.gate else 0}
 
     def _publish_sample(self) -> None:
         sim = self.sim

@@ -1,0 +1,97 @@
+"""The lockstep clock on the graph (:mod:`...runtime.lockstep`): each node's signed word on its
+``mav/lockstep/...`` topic, and what the replanner and the simulator make of the other's.
+
+Every message is signed with the run's key and taken only when authentic, fresh and from the
+sender expected (:mod:`.intake`), so an outsider can neither hold the clock nor release it."""
+from __future__ import annotations
+
+import math
+import time
+
+from ..runtime.lockstep import Pace, flight_limit, replanner_pace, samples_to_fly
+from . import conversions as cv
+from . import topics as T
+from .intake import Intake
+from .provenance import Signer
+
+
+class Sender:
+    """A node's lockstep word: published when it changed."""
+
+    def __init__(self, node, topic: str):
+        self.pub = node.create_publisher(T.TOPICS[topic][1], topic, T.TOPICS[topic][2])
+        self.sign = Signer(node.key, node.get_fully_qualified_name())
+        self.last: tuple | None = None
+
+    def send(self, through_s: float, hold_s: float = math.inf, plan_id: int = 0, declaration: int = 0) -> None:
+        word = (through_s, hold_s, plan_id, declaration)
+        if word == self.last:
+            return
+        self.last = word
+        m = T.TOPICS[T.LOCKSTEP_REPLANNER][1]()
+        m.header.stamp = cv.sim_time(max(through_s, 0.0))
+        m.through_s, m.hold_s, m.plan_id, m.declaration = float(through_s), float(hold_s), int(plan_id), int(declaration)
+        self.pub.publish(self.sign(m))
+
+
+class Reader:
+    """The newest authentic lockstep word of ``sender`` (a fully qualified name; empty: any holder
+    of the key) on ``topic``; ``now()`` is the reader's flight time."""
+
+    def __init__(self, node, topic: str, sender: str, now, callback_group=None):
+        self.intake = Intake(node.key, (sender,) if sender else (), role="the lockstep peer")
+        self.now, self.msg = now, None
+        node.create_subscription(T.TOPICS[topic][1], topic, self._take, T.TOPICS[topic][2], callback_group=callback_group)
+
+    def _take(self, msg) -> None:
+        stamp = cv.time_s(msg.header.stamp)
+        if self.intake.take(msg, stamp, self.now(stamp)) is None:
+            self.msg = msg
+
+
+class ReplannerPace:
+    """The replanner's side: after each tick of the cycle, its pace from its newest state, the
+    detector's word and the replan loop (:func:`...runtime.lockstep.replanner_pace`)."""
+
+    def __init__(self, node):
+        self.node = node
+        self.detector = Reader(node, T.LOCKSTEP_DETECTOR, node.detector_name, node.vehicle_now)
+        self.sender = Sender(node, T.LOCKSTEP_REPLANNER)
+        self.last: Pace | None = None
+
+    def after_tick(self) -> None:
+        node, det = self.node, self.detector.msg
+        if node.latest is None or det is None:
+            return
+        pending = node.declaration_pending(int(det.declaration))
+        loop = node.loop
+        self.last = replanner_pace(node.latest.t, float(det.through_s), pending, loop.solving, loop.answer_due_s,
+                                   loop.cycle.next_due, loop.cycle.holding, node.plan_id, self.last)
+        self.sender.send(self.last.through_s, self.last.hold_s, self.last.plan_id)
+
+
+class SimulatorGate:
+    """The simulator's side: how many samples it may fly now (:func:`...runtime.lockstep.flight_limit`);
+    after ``timeout_s`` of wall time without leave it flies one chunk anyway, counted in ``timeouts``
+    (a lost peer must not hang the flight)."""
+
+    def __init__(self, node, step_s: float, timeout_s: float):
+        self.replanner = Reader(node, T.LOCKSTEP_REPLANNER, "", lambda stamp: node.sim.t)
+        self.step_s, self.timeout_s = float(step_s), float(timeout_s)
+        self.waiting_since: float | None = None
+        self.timeouts = 0
+
+    def samples(self, t: float, plan_seen: int, dt: float) -> int:
+        m = self.replanner.msg
+        pace = None if m is None else Pace(float(m.through_s), float(m.hold_s), int(m.plan_id))
+        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), self.step_s, dt)
+        if n:
+            self.waiting_since = None
+            return n
+        now = time.monotonic()
+        if self.waiting_since is None:
+            self.waiting_since = now
+        if now - self.waiting_since < self.timeout_s:
+            return 0
+        self.waiting_since, self.timeouts = None, self.timeouts + 1
+        return samples_to_fly(t, math.inf, self.step_s, dt)

@@ -1,0 +1,78 @@
+"""The lockstep clock of a graph (``mav-replan launch --lockstep``), without ROS: the simulator
+flies as fast as the CPU allows, but never past what the guidance has not taken in or answered.
+
+Gazebo and PX4 call this lockstep. Three nodes take part, each through a signed message of its
+own (``mav_replan_msgs/Lockstep``):
+
+- the detector says up to which sample it has processed (``through_s``) and its newest
+  declaration's sequence;
+- the replanner says (:func:`replanner_pace`) up to which sample both it and the detector have
+  taken everything (its newest navigation state, the detector's ``through_s``, and every
+  declaration the detector sent), and how far the simulator may fly (``hold_s``): no further than
+  its state while a solve runs (the vehicle's time stands still while the computer works), to the
+  answer's time with a compute scale K (the request's state time plus K x the measured compute
+  time), else to the cycle's next due time, at least one sample;
+- the simulator (:func:`flight_limit`, :func:`samples_to_fly`) flies, in chunks of at most
+  ``step_s``, up to the first sample at or after the hold, once the replanner has taken every
+  sample flown so far and the simulator holds the plan the replanner last published.
+
+So detection and state intake keep their rates in sim time, a replan takes effect K x its compute
+time after its state whatever the machine's load, and the flight is bound by the CPU, not by the
+wall clock.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+EPS_S = 1e-6  # sim seconds: "the next sample after this one"
+
+
+@dataclass(frozen=True)
+class Pace:
+    """The replanner's word to the simulator."""
+
+    through_s: float  # every sample up to here is taken [s]
+    hold_s: float  # fly no further than the first sample at or after this [s] (inf: no hold)
+    plan_id: int  # the newest plan published
+
+
+def replanner_pace(nav_t: float, detector_through_s: float, declaration_pending: bool, solving: bool,
+                   answer_due_s: float | None, next_due_s: float, holding: bool, plan_id: int, last: Pace | None) -> Pace:
+    """The replanner's pace after its tick.
+
+    nav_t: its newest navigation state's stamp; detector_through_s: the detector's; declaration_pending:
+    a declaration the detector sent has not yet reached the cycle (the pace then stays where it was);
+    solving: a solve is in progress; answer_due_s: the sim time a held answer takes effect (compute
+    scale), else None; next_due_s: the cycle's next due time; holding: the cycle's final hold (it
+    asks for nothing more)."""
+    through = min(nav_t, detector_through_s)
+    if declaration_pending and last is not None:
+        through = min(through, last.through_s)
+    if solving:
+        hold = through
+    elif answer_due_s is not None:
+        hold = answer_due_s
+    elif holding:
+        hold = math.inf
+    else:
+        hold = max(next_due_s, through + EPS_S)
+    return Pace(through, hold, plan_id)
+
+
+def flight_limit(t: float, pace: Pace | None, plan_seen: int) -> float:
+    """How far the simulator at ``t`` may fly: ``t`` (it waits) until the replanner has taken every
+    sample up to ``t`` and the simulator has the replanner's newest plan (``plan_seen``: the
+    highest plan id it received, flown or refused); then the replanner's hold."""
+    if pace is None or pace.through_s < t - EPS_S or plan_seen < pace.plan_id:
+        return t
+    return pace.hold_s
+
+
+def samples_to_fly(t: float, limit: float, step_s: float, dt: float) -> int:
+    """Samples of ``dt`` to fly from ``t`` now: up to ``step_s`` of sim time, and no further than
+    the first sample at or after ``limit``; 0 while ``limit`` is not ahead."""
+    if not limit > t + 1e-9:  # the replanner's "one sample on" is EPS_S ahead
+        return 0
+    span = min(step_s, limit - t)
+    return max(1, math.ceil(span / dt - 1e-9))

@@ -1,0 +1,56 @@
+"""The whole graph on the lockstep clock (separate processes): the simulator flies as fast as the
+CPU allows and never past a replan in flight, so a flight is the same whatever the machine's load,
+and a compute scale K holds each answer K x its compute time after its state."""
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("mav_replan_msgs")
+
+from test_reliability import fresh_domain
+
+from mav_replan_ros.ros.launch.graph import run
+from mav_replan_ros.ros.launch.result import summary
+from mav_replan_ros.ros.launch.scenario import GraphScenario
+
+pytestmark = pytest.mark.slow  # each test launches the whole graph
+
+
+def _fly(tmp_path, monkeypatch, name: str, **changes):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain()))
+    sc = GraphScenario.load("case2").with_changes(name=name, lockstep=True, max_wall_s=300.0, **changes)
+    r = run(sc, out_dir=tmp_path / name, single_process=False, record=False)
+    text = summary(r)
+    assert r.ok and r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
+    return r, text
+
+
+def _stamp(d) -> float:
+    return d["header"]["stamp"]["sec"] + d["header"]["stamp"]["nanosec"] * 1e-9
+
+
+def _flight(r) -> tuple:
+    """What repeats: each decision (type, time, plan) and each plan (id, type, start). Not the last
+    digits of a plan: the replanner's vehicle estimate pairs an IMU sample with the newest state it
+    holds, which within a chunk of samples is not always the same one (its iterations then differ
+    by one or two, and the orbit by ~0.02 deg)."""
+    return ([(d["orbit_type"], round(_stamp(d), 6), d["plan_id"]) for d in r.decisions],
+            [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6)) for p in r.plans])
+
+
+def test_a_lockstep_flight_is_deterministic(tmp_path, monkeypatch):
+    """Case 2 twice at K = 1: the same decisions at the same times and the same plans starting at the
+    same times (the look-ahead is the 2 s floor: K x a solve is less), the same orbit."""
+    a, text_a = _fly(tmp_path, monkeypatch, "t-lockstep-a")
+    b, text_b = _fly(tmp_path, monkeypatch, "t-lockstep-b")
+    assert _flight(a) == _flight(b), text_a + "\n---\n" + text_b
+    assert len(a.plans) >= 5 and "lockstep, compute scale 1" in text_a, text_a
+    assert abs(a.achieved["altitude_km"] - b.achieved["altitude_km"]) < 0.01, text_a + "\n---\n" + text_b
+    assert abs(a.achieved["delta_i_deg"] - b.achieved["delta_i_deg"]) < 0.05, text_a + "\n---\n" + text_b
+
+
+def test_case2_on_a_flight_computer_30_times_slower_reaches_b(tmp_path, monkeypatch):
+    """K = 30: every replan takes effect 30 x its compute time after its state (the fault's ~0.2 s
+    solve: ~6 s of flight); the look-ahead grows with it and the vehicle still reaches B."""
+    r, text = _fly(tmp_path, monkeypatch, "t-lockstep-k30", compute_scale=30.0)
+    assert "lockstep, compute scale 30" in text and abs(r.achieved["altitude_km"] - 300.0) < 5.0, text
+    print(text)
