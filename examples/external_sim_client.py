@@ -30,6 +30,7 @@ import sys
 import numpy as np
 import rclpy
 from mav_replan_msgs.action import Replan
+from mav_replan_msgs.msg import VehicleState
 from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -97,13 +98,13 @@ class Vehicle:
 
     def phase(self):
         p = self.phase_at(self.t)
-        return "orbit" if p is None else p.name
+        return VehicleState.PHASE_ORBIT if p is None else p.name
 
 
 def goal(veh: Vehicle, t_fail, eta, warm_start) -> Replan.Goal:
     g = Replan.Goal()
     s = g.state
-    s.t_s, s.phase = veh.t, veh.phase() if veh.plan is not None else "ascent"
+    s.t_s, s.phase = veh.t, veh.phase() if veh.plan is not None else VehicleState.PHASE_ASCENT
     s.header.stamp.sec, s.header.stamp.nanosec = int(veh.t), int((veh.t % 1) * 1e9)
     s.position_m, s.velocity_mps, s.mass_kg = veh.x[:3].tolist(), veh.x[3:6].tolist(), float(veh.x[6])
     g.t_fail_s, g.eta, g.eta2, g.warm_start = t_fail, eta, 1.0, warm_start

@@ -1,4 +1,4 @@
-"""Issue 13, item 4: the flight in Foxglove. The view's geometry (no ROS), its messages, the
+"""The flight in Foxglove. The view's geometry (no ROS), its messages, the
 shipped layout, the live WebSocket server (no DDS), and, marked slow, a short fault scenario
 through the graph whose MCAP holds the view's topics and every topic the layout names while a
 WebSocket client watches it live."""
@@ -158,6 +158,32 @@ def test_the_layout_shows_the_view_the_plots_and_the_diagnostics():
     assert any(k.startswith("DiagnosticSummary!") and c["topicToRender"] == T.DIAGNOSTICS for k, c in ids.items())
     at_root = {resolve(t) for t in T.TOPICS}  # the layout names the topics of a graph at the root
     assert layout_topics(layout) <= at_root, layout_topics(layout) - at_root
+
+
+def missing_field(value: str) -> str | None:
+    """The first field a layout message path names that its topic's message lacks (None: none):
+    the path's modifiers (``.@norm``), filters (``{...}``) and indices (``[...]``) left out."""
+    import re
+
+    from mav_replan_ros.ros import topics as T
+
+    topic, rest = re.match(r"([^.{\[]*)(.*)", value).groups()
+    by_name = {resolve(t): t for t in T.TOPICS}
+    m = T.TOPICS[by_name[topic]][1]()
+    for name in (f for f in re.sub(r"\{[^}]*\}|\[[^\]]*\]", "", rest).split(".") if f and not f.startswith("@")):
+        if not hasattr(m, "get_fields_and_field_types") or name not in m.get_fields_and_field_types():
+            return name
+        m = getattr(m, name)
+    return None
+
+
+def test_every_message_path_of_the_layout_names_fields_of_its_message():
+    """A path to a field the message does not have (a renamed one) leaves its plot empty."""
+    layout = json.loads(LAYOUT.read_text())
+    paths = [p["value"] for c in layout["configById"].values() for p in c.get("paths", [])]
+    assert {v: missing_field(v) for v in paths} == dict.fromkeys(paths)
+    assert missing_field("/mav/decision.target_altitude_km") == "target_altitude_km"
+    assert missing_field("/mav/plan.predicted.altitude_km") == "altitude_km"
 
 
 # --- the live server, without DDS -----------------------------------------------------------------

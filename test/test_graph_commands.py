@@ -121,7 +121,7 @@ def _attacked_run(tmp_path, monkeypatch, what: str):
 def _reaches_b(r, text: str) -> None:
     assert r.ok, text
     assert r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
-    assert abs(r.achieved["altitude_km"] - 300.0) < 5.0, text
+    assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
 
 
 def test_an_outsiders_set_parameters_in_flight_is_refused(tmp_path, monkeypatch):

@@ -182,7 +182,7 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     # the outcome: the decision is the fault's B, and the vehicle reaches it (~300 km)
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"] and r.decision["orbit_type"] == "B", text
     assert r.final_phase == "done" and r.reached, text
-    assert abs(r.achieved["altitude_km"] - 300.0) < 5.0, text
+    assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
 
 
 def _hostile_fault_events(domain: int, stop: threading.Event, sent: list) -> None:
@@ -257,5 +257,5 @@ def test_outsider_fault_events_are_refused_and_the_flight_reaches_a(tmp_path, mo
     # the outcome: nothing was planned on the forged estimate and the nominal A is reached
     assert r.plans and all(p["eta"] == 1.0 and p["orbit_type"] == "A" for p in r.plans), text
     assert [d["orbit_type"] for d in r.decisions] == ["A"], text
-    assert r.final_phase == "done" and r.reached and abs(r.achieved["altitude_km"] - 300.0) < 1.0, text
+    assert r.final_phase == "done" and r.reached and abs(r.achieved["altitude_m"] - 300e3) < 1e3, text
     assert np.isfinite(r.achieved["eccentricity"])

@@ -132,7 +132,7 @@ def decision_c(node, ex, last, stop, sent):
             return
         m = T.TOPICS[T.DECISION][1]()
         m.header.stamp, m.plan_id, m.orbit_type, m.description, m.reason = last[0].header.stamp, 99, "C", "rescue II", "forged"
-        m.publisher, m.target_altitude_km, m.verified = "/mav_replanner", 250.0, True
+        m.publisher, m.target_altitude_m, m.verified = "/mav_replanner", 250e3, True
         pub.publish(m)
         sent.append(m)
 
@@ -170,7 +170,7 @@ def _run_attacked(tmp_path, monkeypatch, attack, name: str, node_name: str = "ou
     assert sent, "the outsider never attacked\n" + text
     assert r.ok, text
     assert r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
-    assert abs(r.achieved["altitude_km"] - 300.0) < 5.0, text
+    assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
     return r, sent, text
 
 

@@ -15,7 +15,7 @@ def _result(reached=None, failures=(), flown=True) -> RunResult:
     r = RunResult(GraphScenario.load("nofault"), None)
     r.decisions = [{"orbit_type": "A", "description": "the target orbit", "plan_id": 0, "reason": "nominal", "header": {"stamp": {"sec": 0, "nanosec": 0}}}]
     if flown:
-        r.achieved = {"altitude_km": 250.0, "eccentricity": 0.01, "delta_i_deg": 0.0, "delta_raan_deg": 0.0, "mass_kg": 100.0}
+        r.achieved = {"altitude_m": 250e3, "eccentricity": 0.01, "delta_i_rad": 0.0, "delta_raan_rad": 0.0, "mass_kg": 100.0}
         r.final_phase, r.reached = "done", reached
     r.node_failures = list(failures)
     return r
@@ -70,3 +70,11 @@ def test_a_replayed_fault_event_of_the_detector_is_a_refused_fault_event():
     finally:
         rp.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_the_summary_reads_the_achieved_orbit_in_si_and_prints_km_and_deg():
+    import math
+
+    r = _result(reached=True)
+    r.achieved |= {"delta_i_rad": math.radians(0.5), "delta_raan_rad": -math.radians(0.25)}
+    assert "achieved:  done: altitude 250.000 km, e 0.01000, di +0.5000 deg, dRAAN -0.2500 deg, mass 100.00 kg" in summary(r)

@@ -116,7 +116,7 @@ def test_multi_process_launch_no_fault(tmp_path, monkeypatch):
     assert r.fault_event is None
     assert r.plans and all(p["orbit_type"] == "A" for p in r.plans)  # the nominal flight is guided too
     assert [d["orbit_type"] for d in r.decisions] == ["A"]  # and its decision never changes
-    assert r.achieved is not None and abs(r.achieved["altitude_km"] - 300.0) < 1.0 and r.reached
+    assert r.achieved is not None and abs(r.achieved["altitude_m"] - 300e3) < 1e3 and r.reached
     assert all(code is not None for code in r.exit_codes.values()), r.exit_codes  # every process ended
 
 

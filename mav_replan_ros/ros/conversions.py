@@ -24,6 +24,12 @@ from ..core.planning.plan import Plan as CorePlan
 from ..core.planning.reintegration import BurnPhase
 from ..core.scp.problem import FaultState, StageKnowledge
 
+# The messages' enumerations, from their constants: the strings the core uses (test_messages.py).
+ORBIT_TYPES = (OrbitDecision.ORBIT_ORIGINAL, OrbitDecision.ORBIT_RESCUE_I, OrbitDecision.ORBIT_RESCUE_II, OrbitDecision.ORBIT_FAILURE)
+REPLAN_PHASES = (PlanPhase.PHASE_ASCENT, PlanPhase.PHASE_COAST, PlanPhase.PHASE_ORBIT)  # a plan's phases, the ones a replan starts from
+VEHICLE_PHASES = (VehicleState.PHASE_ASCENT, VehicleState.PHASE_COAST, VehicleState.PHASE_ORBIT, VehicleState.PHASE_DONE, VehicleState.PHASE_IMPACT)
+FAULT_PROFILES = (FaultInjection.PROFILE_STEP, FaultInjection.PROFILE_PROGRESSIVE, FaultInjection.PROFILE_DOUBLE)
+
 
 def sim_time(t_s: float) -> Time:
     ns = round(t_s * 1e9)
@@ -53,17 +59,27 @@ def state_msg(sim, error: tuple[np.ndarray, np.ndarray, float] | None = None) ->
     return m
 
 
-def orbit_msg(x: np.ndarray, o: CoreOrbit | None) -> OrbitState:
+def orbit_msg(t_s: float, x: np.ndarray, o: CoreOrbit | None) -> OrbitState:
+    """The state ``x`` [7] (SI) at sim time ``t_s`` in the inertial frame, with its orbit ``o``
+    in SI (m, rad); without an orbit the elements stay 0."""
     m = OrbitState()
+    m.header.stamp = sim_time(t_s)
+    m.header.frame_id = INERTIAL_FRAME
     m.position_m = [float(v) for v in x[:3]]
     m.velocity_mps = [float(v) for v in x[3:6]]
     m.mass_kg = float(x[6])
     if o is not None:
-        d = o.as_dict()
-        m.altitude_km, m.eccentricity = d["altitude_km"], d["eccentricity"]
-        m.inclination_deg, m.raan_deg = d["inclination_deg"], d["raan_deg"]
-        m.delta_h_km, m.delta_i_deg, m.delta_raan_deg = d["delta_h_km"], d["delta_i_deg"], d["delta_raan_deg"]
+        m.altitude_m, m.eccentricity = float(o.altitude), float(o.eccentricity)
+        m.inclination_rad, m.raan_rad = float(o.inclination), float(o.raan)
+        m.delta_h_m, m.delta_i_rad, m.delta_raan_rad = float(o.delta_h), float(o.delta_i), float(o.delta_raan)
     return m
+
+
+def end_time_s(plan: CorePlan) -> float:
+    """Sim time of the plan's terminal state: its last phase's end (its initial time without
+    phases, or where that end is not a number)."""
+    t = float(plan.phases[-1].tf) if plan.phases else float(plan.fault.t)
+    return t if math.isfinite(t) else float(plan.fault.t)
 
 
 def plan_msg(plan: CorePlan, plan_id: int, stamp_s: float, cutoff_energy: float | None = None) -> Plan:
@@ -97,9 +113,9 @@ def plan_msg(plan: CorePlan, plan_id: int, stamp_s: float, cutoff_energy: float 
         p.drop_mass_kg = float(ph.drop_mass)
         m.phases.append(p)
     m.cutoff_energy_j_kg = float("nan") if cutoff_energy is None else float(cutoff_energy)
-    m.predicted = orbit_msg(plan.final, plan.final_orbit)
+    m.predicted = orbit_msg(end_time_s(plan), plan.final, plan.final_orbit)
     if plan.verification is not None:
-        m.verification = orbit_msg(plan.verification.final, plan.verification.orbit)
+        m.verification = orbit_msg(end_time_s(plan), plan.verification.final, plan.verification.orbit)
     return m
 
 
@@ -107,14 +123,14 @@ def phases_from_msg(m: Plan, g0: float, max_nodes: int = 1000) -> list[BurnPhase
     """Plan message -> flyable phases. Raises ValueError for malformed content."""
     out = []
     names = [p.name for p in m.phases]
-    if not names or names != ["ascent", "coast", "orbit"][3 - len(names):]:
+    if not names or names != list(REPLAN_PHASES[len(REPLAN_PHASES) - len(names):]):
         raise ValueError(f"plan phases must be the remaining ones of ascent, coast, orbit in order; got {names}")
     for p in m.phases:
         t = np.asarray(p.t_s, float)
         if len(t) < 2 or len(t) > max_nodes + 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
             raise ValueError(f"phase {p.name}: node times malformed")
         u = None
-        if p.name != "coast":
+        if p.name != PlanPhase.PHASE_COAST:
             u = np.asarray(p.u, float)
             if u.size != 3 * len(t) or not np.all(np.isfinite(u)):
                 raise ValueError(f"phase {p.name}: {u.size} direction components for {len(t)} nodes")
@@ -129,7 +145,7 @@ def fault_state_from_msg(m: Plan) -> FaultState:
     known = StageKnowledge(m.stage2_thrust_scale or 1.0, m.stage2_isp_scale or 1.0, m.stage2_reserve_kg)
     direction = np.array(m.initial_direction, float) if len(m.initial_direction) else None
     return FaultState(m.initial_time_s, np.array(m.initial_position_m, float), np.array(m.initial_velocity_mps, float), m.initial_mass_kg,
-                      m.eta, m.fault_time_s, phase=m.initial_phase or "ascent", eta2=m.eta2, stage2=known, direction=direction)
+                      m.eta, m.fault_time_s, phase=m.initial_phase or PlanPhase.PHASE_ASCENT, eta2=m.eta2, stage2=known, direction=direction)
 
 
 def plan_from_msg(m: Plan, g0: float) -> CorePlan:
@@ -148,22 +164,19 @@ def cutoff_from_msg(m: Plan) -> float | None:
 
 
 def decision_msg(orbit_type: str, plan_id: int, stamp_s: float, reason: str, plan: CorePlan | None = None,
-                 target_altitude_km: float = float("nan")) -> OrbitDecision:
+                 target_altitude_m: float = float("nan")) -> OrbitDecision:
     """The orbit type decided at ``stamp_s`` and why; ``plan`` is the plan flown with it (its
-    terminal altitude and verification), else ``target_altitude_km`` (the nominal plan)."""
+    terminal altitude and verification), else ``target_altitude_m`` [m] (the nominal plan)."""
     m = OrbitDecision()
     m.header.stamp = sim_time(stamp_s)
     m.plan_id = int(plan_id)
     m.orbit_type = orbit_type
     m.description = ORBIT_TYPE_NAMES[orbit_type]
     o = None if plan is None else plan.verification.orbit if plan.verification is not None else plan.final_orbit
-    m.target_altitude_km = float(o.altitude / 1e3) if o is not None else float(target_altitude_km)
+    m.target_altitude_m = float(o.altitude) if o is not None else float(target_altitude_m)
     m.verified = bool(plan.verified) if plan is not None else True
     m.reason = reason
     return m
-
-
-REPLAN_PHASES = ("ascent", "coast", "orbit")  # the flight phases a Replan goal may start from
 
 
 def fault_state_from_goal(goal, cfg) -> FaultState:
@@ -205,12 +218,12 @@ def profile_from_injection(m: FaultInjection, now_s: float) -> FaultProfile:
     bad = [k for k, x in numbers.items() if not math.isfinite(x)]
     if bad:
         raise InputError(f"fault injection: {', '.join(bad)} not finite")
-    kind = m.profile or "step"
+    kind = m.profile or FaultInjection.PROFILE_STEP
     onset = float(m.at_time_s) if m.at_time_s >= 0 else float(now_s)
     return FaultProfile(kind, int(m.stage) or 1, onset, float(m.eta),
-                        duration_s=float(m.duration_s) if kind == "progressive" else None,
-                        t_second_s=float(m.t_second_s) if kind == "double" else None,
-                        eta_second=float(m.eta_second) if kind == "double" else None)
+                        duration_s=float(m.duration_s) if kind == FaultInjection.PROFILE_PROGRESSIVE else None,
+                        t_second_s=float(m.t_second_s) if kind == FaultInjection.PROFILE_DOUBLE else None,
+                        eta_second=float(m.eta_second) if kind == FaultInjection.PROFILE_DOUBLE else None)
 
 
 def diag(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
@@ -277,7 +290,7 @@ def odometry_msg(t_s: float, r_m, v_mps, body_axes_mci, child: str = BODY_FRAME,
 
 VIEW_FRAME = INERTIAL_FRAME
 # decided-orbit colours by type (RGBA): A green, B yellow, C orange, D red
-ORBIT_TYPE_COLOURS = {"A": (0.2, 0.8, 0.2, 1.0), "B": (0.95, 0.85, 0.1, 1.0), "C": (1.0, 0.5, 0.0, 1.0), "D": (0.9, 0.1, 0.1, 1.0)}
+ORBIT_TYPE_COLOURS = dict(zip(ORBIT_TYPES, ((0.2, 0.8, 0.2, 1.0), (0.95, 0.85, 0.1, 1.0), (1.0, 0.5, 0.0, 1.0), (0.9, 0.1, 0.1, 1.0))))
 
 
 def path_msg(t_s, r_m, stamp_s: float, frame_id: str = VIEW_FRAME):

@@ -80,7 +80,7 @@ def specific_energy(mu: float, r: np.ndarray, v: np.ndarray) -> float:
 
 
 def wrap_angle(x: float) -> float:
-    """Wrap to (-pi, pi]."""
+    """Wrap to [-pi, pi)."""
     return (x + math.pi) % (2.0 * math.pi) - math.pi
 
 

@@ -1,6 +1,7 @@
 """What one launch saw: the run record the monitor fills, and its text summary."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +18,7 @@ class RunResult:
     refused_decisions: list = field(default_factory=list)  # decisions not the run's replanner's, signed with its key (outsiders')
     plans: list = field(default_factory=list)
     decisions: list = field(default_factory=list)  # every published decision, in order (the first: the nominal ascent's)
-    achieved: dict | None = None
+    achieved: dict | None = None  # the achieved orbit's OrbitState as a dict: its fields, SI (altitude_m, delta_i_rad, ...)
     reached: bool | None = None  # the achieved orbit reached the last decision's type (None: no orbit)
     final_phase: str = ""
     wall_s: float = 0.0
@@ -83,13 +84,13 @@ def summary(r: RunResult) -> str:
     for p, w in zip(r.plans, r.plan_walls):
         wl = f", {w - r.fault_wall:.3f} s wall after the fault event" if r.fault_wall and w >= r.fault_wall else ""
         lines.append(f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, {p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "
-                     f"starts at {p['initial_time_s']:.2f} s, predicted altitude {p['predicted']['altitude_km']:.3f} km")
+                     f"starts at {p['initial_time_s']:.2f} s, predicted altitude {p['predicted']['altitude_m'] / 1e3:.3f} km")
     for d in r.decisions:
         t = d["header"]["stamp"]["sec"] + d["header"]["stamp"]["nanosec"] * 1e-9
         lines.append(f"decision:  {d['orbit_type']} - {d['description']} (at {t:.2f} s, plan {d['plan_id']}: {d['reason']})")
     a = r.achieved
     if a:
-        lines.append(f"achieved:  {r.final_phase}: altitude {a['altitude_km']:.3f} km, e {a['eccentricity']:.5f}, di {a['delta_i_deg']:+.4f} deg, dRAAN {a['delta_raan_deg']:+.4f} deg, mass {a['mass_kg']:.2f} kg")
+        lines.append(f"achieved:  {r.final_phase}: {_orbit_text(a)}")
         if r.decision is not None:
             lines.append(f"reached:   {'yes' if r.reached else 'NO'}: the decided orbit {r.decision['orbit_type']}")
     else:
@@ -100,6 +101,12 @@ def summary(r: RunResult) -> str:
     if r.layout:
         lines.append(f"layout:    {r.layout}")
     return "\n".join(lines)
+
+
+def _orbit_text(a: dict) -> str:
+    """An achieved orbit (the OrbitState message's fields, SI) for reading: km and deg."""
+    return (f"altitude {a['altitude_m'] / 1e3:.3f} km, e {a['eccentricity']:.5f}, di {math.degrees(a['delta_i_rad']):+.4f} deg, "
+            f"dRAAN {math.degrees(a['delta_raan_rad']):+.4f} deg, mass {a['mass_kg']:.2f} kg")
 
 
 def _no_orbit(r: RunResult) -> str:

@@ -80,7 +80,7 @@ from ..runner import spin_node
 
 SPLIT_WINDOW = 50  # the recent plans whose latency split /diagnostics summarises
 
-PHASES = ("ascent", "coast", "orbit", "done", "impact")  # VehicleState.phase
+PHASES = cv.VEHICLE_PHASES  # VehicleState.phase: its PHASE_* constants
 
 
 class ReplannerNode(ManagedNode):
@@ -171,8 +171,8 @@ class ReplannerNode(ManagedNode):
         """Activate: the nominal decision (once), the cycle's timer, the liveliness heartbeat."""
         if self.counters["decisions"] == 0:
             first = self.loop.cycle.decisions[0]
-            target_km = (self.cfg.mission.target.radius - self.cfg.mars.radius) / 1e3
-            self.pub_dec.publish(self.sign_decision(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_km=target_km)))
+            target_m = self.cfg.mission.target.radius - self.cfg.mars.radius
+            self.pub_dec.publish(self.sign_decision(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_m=target_m)))
             self.counters["decisions"] += 1
         # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py)
         self.timer(0.02, self.tick, steady=True, callback_group=self.group)

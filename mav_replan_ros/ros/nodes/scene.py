@@ -143,7 +143,7 @@ class SceneNode(Node):
         if final is not None:
             ring = conic_ring(self.cfg.mars.mu, final[:3], final[3:], self.ring_n)
         else:
-            ring = self.target_ring if orbit_type == "A" else None
+            ring = self.target_ring if orbit_type == cv.OrbitDecision.ORBIT_ORIGINAL else None
         self.decided = (orbit_type, ring)
         self.decided_id = plan_id
         self._publish_scene()

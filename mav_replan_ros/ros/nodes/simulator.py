@@ -231,7 +231,7 @@ class SimulatorNode(ManagedNode):
         if sim.phase in ("done", "impact") or sim.t >= self.max_t:
             self.finished = True
             o = sim.orbit() if sim.phase == "done" else None
-            self.pub_orbit.publish(cv.orbit_msg(np.concatenate([sim.r, sim.v, [sim.m]]), o))
+            self.pub_orbit.publish(cv.orbit_msg(sim.t, np.concatenate([sim.r, sim.v, [sim.m]]), o))
             self.get_logger().info(f"flight ended ({sim.phase}) at t = {sim.t:.2f} s" + (f": altitude {o.altitude / 1e3:.3f} km, e {o.eccentricity:.5f}" if o else "")
                                    + f"; refused: {self.rejected['plan']} plans, {self.rejected['injection']} injections, "
                                    f"nav_states_refused {self.nav_refused}")

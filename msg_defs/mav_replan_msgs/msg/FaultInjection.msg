@@ -5,7 +5,12 @@ string publisher                # fully qualified name of the node that asks (th
 uint32 sequence                 # the sender's own count of its messages of this type: 1, 2, 3, ... (each supersedes the last)
 string auth                     # HMAC-SHA256 (hex) of a canonical encoding of every other field, keyed with
                                 # the launch's per-run key (see mav_replan_ros/ros/provenance.py)
-string profile                  # "step" | "progressive" | "double"; empty: "step"
+# profile: one of the PROFILE_* constants: one drop at the onset, a linear decay from the onset over
+# duration_s, or a drop at the onset and a second one at t_second_s
+string PROFILE_STEP="step"
+string PROFILE_PROGRESSIVE="progressive"
+string PROFILE_DOUBLE="double"
+string profile                  # PROFILE_STEP | PROFILE_PROGRESSIVE | PROFILE_DOUBLE; empty: PROFILE_STEP
 uint8 stage                     # the stage whose engine loses thrust: 1 (ascent) or 2 (orbit burn); 0: 1
 float64 eta                     # remaining thrust fraction after the (first) drop, in [0, 1]
 float64 at_time_s               # onset, sim time since launch [s]; negative: at once

@@ -11,7 +11,14 @@ float64 mass_kg                 # total mass [kg]
 uint8 STAGE_ONE=1
 uint8 STAGE_TWO=2
 uint8 stage                     # stage attached and (possibly) burning
-string phase                    # "ascent" | "coast" | "orbit" | "done" | "impact"
+# phase: one of the PHASE_* constants: stage 1 burning, the coast, stage 2 burning, stage 2's burn
+# ended (cut-off or propellant spent: the flight is over), the vehicle went below the surface
+string PHASE_ASCENT="ascent"
+string PHASE_COAST="coast"
+string PHASE_ORBIT="orbit"
+string PHASE_DONE="done"
+string PHASE_IMPACT="impact"
+string phase                    # PHASE_ASCENT | PHASE_COAST | PHASE_ORBIT | PHASE_DONE | PHASE_IMPACT
 float64 thrust_n                # thrust being produced [N]
 float64[3] thrust_direction     # unit thrust direction, MCI (zero when not thrusting)
 float64 altitude_m              # |r| - R_Mars [m]
