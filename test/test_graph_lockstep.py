@@ -44,13 +44,13 @@ def test_a_lockstep_flight_is_deterministic(tmp_path, monkeypatch):
     b, text_b = _fly(tmp_path, monkeypatch, "t-lockstep-b")
     assert _flight(a) == _flight(b), text_a + "\n---\n" + text_b
     assert len(a.plans) >= 5 and "lockstep, compute scale 1" in text_a, text_a
-    assert abs(a.achieved["altitude_km"] - b.achieved["altitude_km"]) < 0.01, text_a + "\n---\n" + text_b
-    assert abs(a.achieved["delta_i_deg"] - b.achieved["delta_i_deg"]) < 0.05, text_a + "\n---\n" + text_b
+    assert abs(a.achieved["altitude_m"] - b.achieved["altitude_m"]) < 10.0, text_a + "\n---\n" + text_b
+    assert abs(a.achieved["delta_i_rad"] - b.achieved["delta_i_rad"]) < 1e-3, text_a + "\n---\n" + text_b
 
 
 def test_case2_on_a_flight_computer_30_times_slower_reaches_b(tmp_path, monkeypatch):
     """K = 30: every replan takes effect 30 x its compute time after its state (the fault's ~0.2 s
     solve: ~6 s of flight); the look-ahead grows with it and the vehicle still reaches B."""
     r, text = _fly(tmp_path, monkeypatch, "t-lockstep-k30", compute_scale=30.0)
-    assert "lockstep, compute scale 30" in text and abs(r.achieved["altitude_km"] - 300.0) < 5.0, text
+    assert "lockstep, compute scale 30" in text and abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
     print(text)

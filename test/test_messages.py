@@ -18,7 +18,7 @@ NON_SI_SUFFIXES = ("_km", "_kmps", "_kms", "_kmph", "_deg", "_degps", "_dps", "_
                    "_lbf", "_lb", "_kn", "_kt", "_pct", "_percent", "_bar", "_atm", "_g0")
 NON_SI_UNITS = re.compile(r"\[(km|km/s|deg|deg/s|mm|cm|ms|min|h|ft|lbf|lb|kn|%|bar|atm)\]")
 # the messages that describe a state at a time; PlanPhase, a stretch of a plan, is none
-STAMPED = ("VehicleState", "FaultEvent", "FaultInjection", "OrbitState", "Plan", "OrbitDecision")
+STAMPED = ("VehicleState", "FaultEvent", "FaultInjection", "OrbitState", "Plan", "OrbitDecision", "Lockstep")
 
 
 def interface_files() -> list[Path]:
@@ -50,7 +50,8 @@ def non_si(path: Path) -> list[str]:
 
 def test_no_field_of_any_interface_is_named_or_documented_in_a_non_si_unit():
     files = interface_files()
-    assert len(files) == 8
+    built = re.findall(r'"((?:msg|action)/\w+\.(?:msg|action))"', (INTERFACES / "CMakeLists.txt").read_text())
+    assert sorted(str(p.relative_to(INTERFACES)) for p in files) == sorted(built)  # every interface the package builds
     assert [b for p in files for b in non_si(p)] == []
 
 

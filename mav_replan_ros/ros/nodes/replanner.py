@@ -68,20 +68,14 @@ from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
-from .. import names
+from .. import names, qos
 from .. import topics as T
 from ..commands import REPORT_PERIOD_S
 from ..intake import Intake, Throttle
 from ..lockstep_link import ReplannerPace
 from ..managed import ManagedNode
 from ..provenance import Signer, sign
-from ..qos import (
-    FAULT_INTAKE,
-    LATEST,
-    LIVELINESS_ASSERT_S,
-    LOCKSTEP_LATEST,
-    PLAN_QOS_HEARTBEAT,
-)
+from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
 from ..replanner_report import replanner_values
 from ..runner import spin_node
@@ -149,7 +143,7 @@ class ReplannerNode(ManagedNode):
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
         # on 2 cores), each in its own callback group and thread
         self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, LOCKSTEP_LATEST if self.lockstep else LATEST, callback_group=inputs)
+        self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, qos.LOCKSTEP_LATEST if self.lockstep else LATEST, callback_group=inputs)
         # fault events in a group of their own: a flood of them is checked (and refused) there while
         # the cycle's timer runs on; an accepted estimate waits in ``_estimates`` for the cycle's tick
         self._estimates: deque[FaultEstimate] = deque()
