@@ -1,4 +1,4 @@
-"""The guidance cycle's replans by their start (a benchmark, not a test; issue 12 item 4): how
+"""The guidance cycle's replans by their start (a benchmark, not a test): how
 many iterations and how long a replan takes warm-started from the plan in force, against the
 first replan after a fault (the onboard warm-start table, or the cold start where the table cannot
 serve: an estimated eta outside its range, a coast or stage-2 state) or without one (the nominal

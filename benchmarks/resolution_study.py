@@ -1,5 +1,5 @@
-"""The resolution of the MCPI discretisation chosen by measurement (a benchmark, not a test;
-issue 12, item 2): cold SJTR on the same random faults at several node counts N (and Picard
+"""The resolution of the MCPI discretisation chosen by measurement (a benchmark, not a test):
+cold SJTR on the same random faults at several node counts N (and Picard
 tolerances), each plan verified by the package's independent re-integration.
 
     .venv/bin/python benchmarks/resolution_study.py --n 1000 --seed 2 --out benchmarks/out/resolution
@@ -274,7 +274,7 @@ def main(argv=None) -> int:
                 summary[name] = summarise(run(at, ptol), ref, tol) | {"nodes": at, "picard_tol": ptol}
 
     result = {
-        "study": "resolution of the MCPI discretisation (issue 12, item 2): cold SJTR, the same faults at each N",
+        "study": "resolution of the MCPI discretisation: cold SJTR, the same faults at each N",
         "command": "python benchmarks/resolution_study.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "faults": {"n": a.n, "seed": a.seed, "solved_upto": upto, "sampler": "studies.sampling.sample_faults (= mav-replan evaluate --n N --seed S)"},
         "reference": variant_name(REFERENCE_NODES, None),

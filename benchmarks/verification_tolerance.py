@@ -1,5 +1,5 @@
-"""The verification's integrator and tolerance, chosen by measurement (issue 12, item 3; a
-benchmark, not a test).
+"""The verification's integrator and tolerance, chosen by measurement (a benchmark,
+not a test).
 
     .venv/bin/python benchmarks/verification_tolerance.py [--n 30] [--seed 12] [--repeat 1]
         [--json benchmarks/results/verification_tolerance.json]

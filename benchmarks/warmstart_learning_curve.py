@@ -1,4 +1,4 @@
-"""The neighbour warm start's learning curve (issue 12, items 4 and 6; a benchmark, not a test).
+"""The neighbour warm start's learning curve (a benchmark, not a test).
 
     .venv/bin/python benchmarks/warmstart_learning_curve.py --data datasets/sjtr-6k-disp-seed1 \
         --sizes 1000,3000,6000 --n 300 --seed 2 --state-dispersion 300,3,0.5 --out /tmp/curve \

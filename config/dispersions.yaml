@@ -1,4 +1,4 @@
-# The truth model's dispersions (issue 11): how the flown vehicle and Mars differ from the models
+# The truth model's dispersions: how the flown vehicle and Mars differ from the models
 # the planner uses. core/flight/dispersions.py draws one set per flight from a seed; all values are
 # 1 sigma. Where no number could be cited, the value is an engineering assumption and says so.
 # Schema: DispersionSettings in mav_replan_ros/core/config/declarations.py (types, units, bounds; unknown keys are refused).

@@ -12,7 +12,7 @@ classification:
   altitude_tol_km: 0.5      # |h_f - h*| below this: target altitude reached
   eccentricity_tol: 1.0e-3  # e below this: circular
   plane_tol_deg: 0.05       # |i_f - i*| and |RAAN_f - RAAN*| below this: target plane reached
-# "Reached" (issue 11): the truth state after cut-off is in the decided orbit. A: altitude,
+# "Reached": the truth state after cut-off is in the decided orbit. A: altitude,
 # eccentricity and plane; B: altitude and eccentricity; C: eccentricity and the perigee floor;
 # D: never. Looser than the decision's classification tolerances: these judge a flown orbit.
 reached:

@@ -1,4 +1,4 @@
-"""Every CLI read is bounded: size cap, UTF-8, nesting and number-length limits (issue 14, item 5)."""
+"""Every CLI read is bounded: size cap, UTF-8, nesting and number-length limits."""
 import json
 
 import pytest

@@ -34,7 +34,7 @@ def test_solve_case_json_contract(capsys, cfg):
     assert asc["isp_s"] == pytest.approx(293.0) and orb["isp_s"] == pytest.approx(315.0)
     for k in ("r_m", "v_mps", "m_kg", "altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg"):
         assert k in d["final"] and k in d["verification"]
-    # latency: the request to the verified plan, the verification included (issue 12 item 1)
+    # latency: the request to the verified plan, the verification included
     assert d["latency_s"] >= d["solve_time_s"] + d["verification"]["time_s"]
     assert d["timing"]["verification_s"] == d["verification"]["time_s"]
 
@@ -239,7 +239,7 @@ def test_evaluate_on_dispersed_states_reports_latency_and_agreement_with_cold(ca
 
 def test_evaluate_compares_orbit_types_with_a_reference_run_of_the_same_faults(capsys, tmp_path):
     """``--reference DIR``: each variant's types against the cold start of another run on the
-    same faults (the N = 100 comparison of issue 12); a run of other faults is refused."""
+    same faults (such as the cold start at N = 100); a run of other faults is refused."""
     from mav_replan_ros.studies.dataset import read_dataset
 
     ref, run = tmp_path / "ref", tmp_path / "run"

@@ -234,7 +234,7 @@ def test_open_loop_is_the_product_before_the_cycle(cfg, replanner):
 
 @pytest.mark.parametrize("corruption", ["nan", "backwards"])
 def test_a_burst_of_invalid_states_before_the_fault_does_not_lose_the_mission(cfg, monkeypatch, corruption):
-    """Issue 14, invalid and backwards states, by the mission outcome: 1 s of NaN states (or of
+    """Invalid and backwards states, by the mission outcome: 1 s of NaN states (or of
     states stamped 5 s in the past) reaches the detector before the case-2 fault; the fault is
     still detected and the flight still reaches the orbit it decides (B)."""
     import math
@@ -277,8 +277,8 @@ def test_no_c_decision_where_b_is_reachable(cfg, replanner):
 
 
 def test_a_no_fault_flight_near_the_floor_is_not_lost(cfg, replanner):
-    """No-fault flight 57 of seed 1 (stage-1 Isp 1.6 sigma low, density 1.19): decided D in the
-    session-4 Monte Carlo, through P5's C at the orbit burn's start and P2 plans at the floor that
+    """No-fault flight 57 of seed 1 (stage-1 Isp 1.6 sigma low, density 1.19): decided D in a
+    Monte Carlo without the B check, through P5's C at the orbit burn's start and P2 plans at the floor that
     turned eccentric in the last 40 s. With the B check it decides B and reaches it."""
     res = run_scenario(cfg, _monte_carlo_flight(cfg, 57), replanner)
     types = [d["orbit_type"] for d in res.decisions]

@@ -1,4 +1,4 @@
-"""Detection as faults happen (issue 11, item 3; issue 14, item 2): step, progressive and double
+"""Detection as faults happen: step, progressive and double
 drops, a stage-2 drop, re-declarations, and invalid input that is skipped and counted, never latched.
 
 Most samples are synthesised from the force model itself: specific force f = (eta T / m) u plus
@@ -118,7 +118,7 @@ def test_stage2_nominal_burn_and_coast_are_quiet(cfg):
 
 
 def test_nan_burst_then_a_real_fault(cfg):
-    """Issue 14: NaN states for 1 s at t = 10 s used to declare a NaN fault and latch it."""
+    """NaN states for 1 s at t = 10 s are skipped and counted, never declared a NaN fault and latched."""
     det = FaultDetector(cfg)
 
     def nan_state(t, f, r, v, m):
@@ -186,7 +186,7 @@ def test_simulated_step_fault_through_burnout(cfg):
     assert abs(det.declared.eta - 0.3) < 0.01 and abs(det.declared.fault_time - 20.0) < 0.15
 
 
-# -- the detector node (issue 14, item 2): pairing by stamp, a backlog, counters on /diagnostics
+# -- the detector node: pairing by stamp, a backlog, counters on /diagnostics
 
 
 @pytest.fixture

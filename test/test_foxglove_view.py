@@ -372,7 +372,7 @@ def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
     assert 0.0 < np.linalg.norm(fault) - cfg.mars.radius < 100e3  # on the ascent, at the fault
     missing = {t for t in layout_topics(json.loads(LAYOUT.read_text())) if counts.get(T.key(t), 0) == 0}
     assert not missing, missing
-    # managed nodes (issue 13, item 1): each one's lifecycle transitions are in the recording, the
+    # managed nodes (ros/managed.py): each one's lifecycle transitions are in the recording, the
     # activation of those the recorder saw being activated after it
     assert all(counts.get(t, 0) > 0 for t in T.TRANSITION_EVENTS), {t: counts.get(t, 0) for t in T.TRANSITION_EVENTS}
     assert {(n, "active") for n in ("mav_fault_detector", "mav_replanner", "mav_simulator")} <= transitions, transitions

@@ -1,4 +1,4 @@
-"""Issue 14 on the whole graph (separate processes), each attack asserted by the mission outcome:
+"""Hardening of the whole graph (separate processes), each attack asserted by the mission outcome:
 
 - the replanner's solver child SIGKILLed, or SIGSTOPped and left stopped, while it solves the
   case-2 fault: the solve is lost (or found hung), retried on the warm spare, and the flight

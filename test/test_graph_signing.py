@@ -191,7 +191,8 @@ def test_an_unsigned_injection_is_refused(tmp_path, monkeypatch, capfd):
 def test_a_flood_of_forged_navigation_states_is_refused(tmp_path, monkeypatch, capfd):
     r, _, _ = _run_attacked(tmp_path, monkeypatch, nav_flood, "nav-flood")
     values = _replanner_values(r)[-1]
-    assert int(values["nav_states_refused"]) >= 1000, values
+    # the replanner keeps only the newest state (qos.LATEST): most of the flood is overwritten unread
+    assert int(values["nav_states_refused"]) >= 100, values
     assert "navigation state refused (/mav_simulator):" in capfd.readouterr().err
 
 

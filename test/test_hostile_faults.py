@@ -1,5 +1,5 @@
 """A fault estimate of no thrust (eta 0, or below the floor) is a type-D answer at once: never a
-division by the zero flow, never a hang (issue 14: the eta-0 and eta-1e-9 fault events)."""
+division by the zero flow, never a hang (the eta-0 and eta-1e-9 fault events)."""
 import math
 
 import pytest

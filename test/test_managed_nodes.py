@@ -1,4 +1,4 @@
-"""Managed nodes (issue 13, item 1; ros/managed.py): a node does nothing until configured,
+"""Managed nodes (ros/managed.py): a node does nothing until configured,
 works only while active, and releases what it made; configure runs the replanner's warm-up solve,
 which sizes the first fault replan's look-ahead; a refused configure says why in one line; an
 exception in a transition is reported on /diagnostics."""
@@ -36,7 +36,7 @@ def test_the_replanner_through_its_lifecycle(ctx):
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS and node.configured
         (warm,) = node.loop.cycle.solved  # the warm-up solve, counted as a fault replan
         assert warm.urgent and warm.iterations > 0 and warm.compute_s > 0
-        diag = node.diagnostic_values()  # the latency's split, the warm-up's so far (issue 12 item 1)
+        diag = node.diagnostic_values()  # the latency's split, the warm-up's so far
         parts = {k: float(diag[f"latency_{k}_p50_ms"]) for k in ("guess", "build", "conic", "verification", "other")}
         assert parts["build"] > 0 and parts["conic"] > 0 and parts["verification"] > 0 and sum(parts.values()) <= 1e3 * warm.compute_s * 1.01
         la = node.loop.cycle.params.look_ahead

@@ -1,4 +1,4 @@
-"""``mav-replan montecarlo``: flight records with the issue's keys, the summary, the figures, the
+"""``mav-replan montecarlo``: flight records with their keys, the summary, the figures, the
 per-flight seeds, and a tiny run on Dask that resumes without re-flying."""
 import json
 import math
@@ -52,7 +52,7 @@ def _result(cfg, dh_m, decisions, fault=True):
     )
 
 
-def test_flight_record_holds_the_issue_keys_and_reached(cfg):
+def test_flight_record_holds_its_keys_and_reached(cfg):
     rec = flight_record(cfg, 3, _result(cfg, 0.0, [{"t_s": 21.0, "orbit_type": "B", "reason": "plane out of reach"}]))
     assert set(rec) == FLIGHT_KEYS and set(rec["final"]) == FINAL_KEYS
     assert rec["orbit_type"] == "B" and rec["reached"] is True

@@ -43,7 +43,7 @@ def test_detector_defaults_come_from_config(cfg):
     assert FaultDetector(cfg, Scenario().detector).settings == cfg.detector
 
 
-def test_issue11_settings_in_si(cfg):
+def test_reached_eta_floor_and_dispersion_settings_in_si(cfg):
     r = cfg.mission.reached
     assert (r.altitude_tol, r.eccentricity_tol, r.perigee_min) == (1000.0, 1e-3, 250e3)
     assert r.plane_tol == pytest.approx(0.05 * 3.141592653589793 / 180.0)

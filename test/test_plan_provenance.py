@@ -1,5 +1,5 @@
-"""Only this run's replanner's plans are flown, and only plans this vehicle can fly now
-(issue 14, item 3): the HMAC tag, and the vehicle's own checks on a plan."""
+"""Only this run's replanner's plans are flown, and only plans this vehicle can fly now:
+the HMAC tag, and the vehicle's own checks on a plan."""
 import dataclasses
 
 import numpy as np
@@ -72,7 +72,7 @@ def test_the_tag_covers_every_field_and_needs_the_key(plan2):
 
 
 def test_a_fault_events_tag_covers_every_field_and_is_not_a_plans(plan2):
-    """The detector's fault events are signed like plans (issue 14): any change breaks the tag,
+    """The detector's fault events are signed like plans: any change breaks the tag,
     another key does not make it, and a tag made for another message does not verify it."""
     from mav_replan_msgs.msg import FaultEvent
 

@@ -1,4 +1,4 @@
-"""The re-integration is bounded: a step cap, a wall-time budget and the surface (issue 14, item 5); its RK45 stepper takes scipy's steps."""
+"""The re-integration is bounded: a step cap, a wall-time budget and the surface; its RK45 stepper takes scipy's steps."""
 import math
 
 import numpy as np
@@ -65,7 +65,7 @@ def test_step_limit_and_time_budget(cfg):
 
 
 def test_shipped_verification_accepts_the_plan_and_rejects_a_small_corruption(cfg, solver):
-    """At solver.yaml's verification settings (issue 12 item 3: RK45, chosen by
+    """At solver.yaml's verification settings (RK45, chosen by
     benchmarks/verification_tolerance.py): the case-2 plan verifies, agreeing with a DOP853 rtol
     1e-12 flight to 10 % of each tolerance, for fewer evaluations than DOP853 at rtol 1e-11; its
     orbit burn 0.05 s longer (~0.25 m/s more, the tolerance is 0.1 m/s) is refused."""

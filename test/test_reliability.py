@@ -1,4 +1,4 @@
-"""Flight-software requirements (issue 6), each proven by a test. See the README's table.
+"""Flight-software requirements, each proven by a test. See the README's table.
 
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""
@@ -207,7 +207,7 @@ def test_r3_bad_fault_events_rejected(ctx, cfg, eta):
     assert rp.counters["fault_events"] == 0 and rp.loop.cycle.eta == 1.0 and rp.loop.cycle.t_fail is None
 
 
-# R19 (issue 14): only the run's detector's fault events are acted on; others are refused, counted
+# R19: only the run's detector's fault events are acted on; others are refused, counted
 # and said why, before their content is looked at; a replanner without a key acts on none
 def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
@@ -465,7 +465,7 @@ def test_r3_bad_replanner_parameter_is_a_one_line_error():
     assert "unknown warm start 'oracle'" in r.stderr and "Traceback" not in r.stderr
 
 
-# R15 (issue 14, item 3): only this run's replanner's plans are flown; an outsider's is refused
+# R15: only this run's replanner's plans are flown; an outsider's is refused
 def _plan_from_here(cfg, sim, plan_id):
     """A genuine SJTR plan from the simulated vehicle's current state (no fault: eta 1)."""
     from mav_replan_ros.core.planning.plan import replan

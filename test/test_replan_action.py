@@ -1,4 +1,4 @@
-"""The Replan action (/mav/replan, issue 13 item 2): a client in this process, the replanner node
+"""The Replan action (/mav/replan): a client in this process, the replanner node
 in another. The case-2 state gives a verified B with feedback on the way; a new goal pre-empts
 the running one; a cancel ends the goal canceled; a goal no replan can start from is refused with
 its reason, without a solve."""

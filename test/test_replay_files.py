@@ -1,5 +1,5 @@
 """Recordings that are not what they claim: one-line errors, every truncation offset read
-without a traceback (issue 14, item 5), a corrupt chunk a one-line error."""
+without a traceback, a corrupt chunk a one-line error."""
 import struct
 
 import pytest

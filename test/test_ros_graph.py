@@ -148,8 +148,8 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
 
 
 def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
-    """A node process that ends on its own ends the launch at once, named, with a failed status
-    (issue 14, item 5): here the detector dies at start-up, before the simulator is activated."""
+    """A node process that ends on its own ends the launch at once, named, with a failed status:
+    here the detector dies at start-up, before the simulator is activated."""
     import subprocess
 
     from mav_replan_ros.ros.launch import launchers
@@ -175,7 +175,7 @@ def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
 
 
 def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_path, monkeypatch):
-    """The launch drives the managed nodes through their lifecycle services (issue 13, item 1): a
+    """The launch drives the managed nodes through their lifecycle services: a
     replanner whose configure is refused (its config_dir does not exist) ends the launch with one
     line naming it and the state it did not reach; the simulator is never activated."""
     from mav_replan_ros.ros.launch import launchers

@@ -1,5 +1,5 @@
 """Scenario files: one declared schema (types, bounds, unknown keys refused), plain names, and the
-CLI's one-line error for each malformed file (issue 14, item 7)."""
+CLI's one-line error for each malformed file."""
 import pytest
 
 from mav_replan_ros.cli.main import main

@@ -56,8 +56,20 @@ class ReplannerPace:
     def __init__(self, node):
         self.node = node
         self.detector = Reader(node, T.LOCKSTEP_DETECTOR, node.detector_name, node.vehicle_now)
+        self.simulator = Reader(node, T.LOCKSTEP_SIMULATOR, "", node.vehicle_now)
         self.sender = Sender(node, T.LOCKSTEP_REPLANNER)
         self.last: Pace | None = None
+
+    def ready(self) -> bool:
+        """Whether a replan may start now: the newest state is the last sample of the simulator's
+        newest chunk (not one before it: the chunk is all in, nor one after an older chunk's end),
+        the detector has processed it and every declaration reached the cycle; so a replan starts
+        from the same state whatever the order the messages came in."""
+        node, sim, det = self.node, self.simulator.msg, self.detector.msg
+        if node.latest is None or sim is None or det is None:
+            return False
+        end = float(sim.through_s)
+        return abs(node.latest.t - end) <= 1e-6 and float(det.through_s) >= end - 1e-6 and not node.declaration_pending(int(det.declaration))
 
     def after_tick(self) -> None:
         node, det = self.node, self.detector.msg
@@ -77,9 +89,14 @@ class SimulatorGate:
 
     def __init__(self, node, step_s: float, timeout_s: float):
         self.replanner = Reader(node, T.LOCKSTEP_REPLANNER, "", lambda stamp: node.sim.t)
+        self.sender = Sender(node, T.LOCKSTEP_SIMULATOR)
         self.step_s, self.timeout_s = float(step_s), float(timeout_s)
         self.waiting_since: float | None = None
         self.timeouts = 0
+
+    def flew(self, t: float) -> None:
+        """A chunk (or the first sample) was flown and published: it ends at ``t``."""
+        self.sender.send(t)
 
     def samples(self, t: float, plan_seen: int, dt: float) -> int:
         m = self.replanner.msg

@@ -1,4 +1,4 @@
-"""The managed (lifecycle) node every node of the graph is (issue 13, item 1).
+"""The managed (lifecycle) node every node of the graph is.
 
 A :class:`ManagedNode` declares its parameters when constructed and does nothing else until it is
 driven through the ROS 2 lifecycle (``lifecycle_msgs`` services, by ``mav-replan launch`` or any

@@ -1,5 +1,5 @@
 """The Replan action (``mav_replan_msgs/action/Replan`` on ``mav/replan``): one replan on request,
-for a simulator of the caller's own (issue 13, item 2). Served by the replanner node beside its
+for a simulator of the caller's own. Served by the replanner node beside its
 topic-driven guidance cycle, on the same solver process.
 
 Rules:

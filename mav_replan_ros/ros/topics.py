@@ -46,6 +46,7 @@ SCENE = "mav/viz/scene"  # Mars, the target orbit, the decided orbit, the fault 
 # a lockstep graph's pacing (runtime/lockstep.py): the detector's and the replanner's word
 LOCKSTEP_DETECTOR = "mav/lockstep/detector"
 LOCKSTEP_REPLANNER = "mav/lockstep/replanner"
+LOCKSTEP_SIMULATOR = "mav/lockstep/simulator"  # where each chunk the simulator flew ends
 # each managed node's lifecycle transitions (ros/managed.py), as rclpy publishes them
 MANAGED_NODES = ("mav_recorder", "mav_fault_detector", "mav_replanner", "mav_simulator")  # in the launch's activation order
 TRANSITION_EVENTS = tuple(f"{n}/transition_event" for n in MANAGED_NODES)
@@ -68,6 +69,7 @@ TOPICS = {
     SCENE: ("visualization_msgs/msg/MarkerArray", MarkerArray, LATCHED),
     LOCKSTEP_DETECTOR: ("mav_replan_msgs/msg/Lockstep", Lockstep, COMMAND),
     LOCKSTEP_REPLANNER: ("mav_replan_msgs/msg/Lockstep", Lockstep, COMMAND),
+    LOCKSTEP_SIMULATOR: ("mav_replan_msgs/msg/Lockstep", Lockstep, COMMAND),
 } | {t: ("lifecycle_msgs/msg/TransitionEvent", TransitionEvent, COMMAND) for t in TRANSITION_EVENTS}
 
 # the streams a subscriber takes best effort: a best-effort subscription matches a SensorDataQoS

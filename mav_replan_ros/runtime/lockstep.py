@@ -14,7 +14,9 @@ own (``mav_replan_msgs/Lockstep``):
   time), else to the cycle's next due time, at least one sample;
 - the simulator (:func:`flight_limit`, :func:`samples_to_fly`) flies, in chunks of at most
   ``step_s``, up to the first sample at or after the hold, once the replanner has taken every
-  sample flown so far and the simulator holds the plan the replanner last published.
+  sample flown so far and the simulator holds the plan the replanner last published; it says
+  where each chunk ends, and a replan starts only from that chunk's last sample (so from the
+  same state whatever order the messages come in).
 
 So detection and state intake keep their rates in sim time, a replan takes effect K x its compute
 time after its state whatever the machine's load, and the flight is bound by the CPU, not by the

@@ -7,7 +7,7 @@ fault stream) - the comparisons are on the same seeds.
 
 A run lives in OUT/<guidance>-<faults>-<dispersions>/ as resumable Parquet shards (see
 :func:`.dataset.run_sharded`); a row holds the flight's index, its wall time and its record as JSON
-(the issue's keys: fault, dispersion, decisions, orbit_type, replans, failed_replans, latency_ms,
+(the flight record's keys: fault, dispersion, decisions, orbit_type, replans, failed_replans, latency_ms,
 final, reached; and index, and failures: each failed replan's time and reason). Runs of the other guidance with the same faults and dispersions in
 the same OUT are the comparison of the insertion-error figure. With ``--ceiling`` each record
 also holds its ceiling (:mod:`.ceiling`: ceiling_type, ceiling_margin_kg, ceiling_start,
@@ -101,7 +101,7 @@ def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersion
 
 
 def flight_record(cfg: Config, index: int, res) -> dict:
-    """A flown scenario (``ScenarioResult``) as the issue's flight record."""
+    """A flown scenario (``ScenarioResult``) as its flight record."""
     r, v, m = res.final_state
     orbit = orbit_state(cfg, np.asarray(r, float), np.asarray(v, float))
     od = orbit.as_dict()
@@ -116,7 +116,7 @@ def flight_record(cfg: Config, index: int, res) -> dict:
         "orbit_type": orbit_type,
         "replans": int(res.replans),
         "failed_replans": int(res.failed_replans),
-        # each failed replan's (t [s], reason): what a failure count alone cannot tell (issue 11)
+        # each failed replan's (t [s], reason): what a failure count alone cannot tell
         "failures": [[float(t), str(why)] for t, why in getattr(res, "counters", {}).get("failures", [])],
         "latency_ms": {"p50": float(np.median(lat_ms)), "max": float(lat_ms.max())} if lat_ms.size else {"p50": None, "max": None},
         "final": {"r_m": [float(x) for x in r], "v_mps": [float(x) for x in v], "m_kg": float(m)} | {k: float(od[k]) for k in FINAL_ORBIT_KEYS},

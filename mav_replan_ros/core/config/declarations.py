@@ -95,7 +95,7 @@ class Classification:
 
 @schema
 class ReachedTolerances:
-    """When a flown orbit is the decided one (issue 11, "reached"): A within altitude, eccentricity
+    """When a flown orbit is the decided one (mission.yaml ``reached``): A within altitude, eccentricity
     and plane; B the same without the plane; C eccentricity and a perigee floor; D never."""
 
     altitude_tol: float = key("altitude_tol_km", "km", gt=0)  # m, |h - h*| (A, B)

@@ -1,4 +1,4 @@
-"""Thrust faults as they happen (issue 11, item 3): a step drop, a progressive decay, a double drop.
+"""Thrust faults as they happen: a step drop, a progressive decay, a double drop.
 
 A :class:`FaultProfile` is the thrust fraction of one stage's engine against time (s since
 launch): 1 before ``t_fail_s``; then

@@ -1,4 +1,4 @@
-"""What the vehicle checks before it flies a plan (issue 14, item 3), whoever sent it.
+"""What the vehicle checks before it flies a plan, whoever sent it.
 
 A plan that passes its provenance check (see ``ros/provenance.py``) is still refused when it
 cannot be a plan for this vehicle now:

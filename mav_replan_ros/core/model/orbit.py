@@ -142,7 +142,7 @@ def _not_an_orbit(orbit: OrbitState) -> str:
 
 
 def classify_with_reason(cfg: Config, orbit: OrbitState | None, feasible: bool = True) -> tuple[str, str]:
-    """The orbit type decided on an orbit (Section II-C, issue 14 item 4) and why, from its elements.
+    """The orbit type decided on an orbit (Section II-C) and why, from its elements.
 
     A: the terminal rows met (target altitude and circular, eq. 8-10) and the plane (eq. 11-12);
     B: the terminal rows met, plane off; C: a closed orbit, circular within the eccentricity
@@ -179,7 +179,7 @@ def decision_altitudes(cfg: Config) -> tuple[float, float, float]:
 
 
 def reached(cfg: Config, orbit_type: str, orbit: OrbitState | None) -> bool:
-    """Whether a flown orbit reached the decided type, by mission.yaml ``reached`` (issue 11, item 6).
+    """Whether a flown orbit reached the decided type, by mission.yaml ``reached``.
 
     A: |dh|, e and the plane within the tolerances; B: the same without the plane; C: e within the
     tolerance and perigee at or above ``perigee_min``; D: never.

@@ -7,7 +7,7 @@ normalised as the engine flies it), and the reference integrator (DOP853 by defa
 nominal-ascent state at a given time. RK45 is :mod:`.dormand_prince`'s, scipy's method and step
 control on plain numbers; DOP853 is scipy's.
 
-Every flight is bounded (issue 14, "every wait is bounded"): a cap on the integrator's steps, a
+Every flight is bounded, like every wait in the package: a cap on the integrator's steps, a
 wall-time budget, and a stop when the state goes below the surface (a point mass integrated
 through the planet is meaningless and its steps shrink without end). Each ends the flight with
 a :class:`FlightStopped` that says which limit and when.

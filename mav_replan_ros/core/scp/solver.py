@@ -58,7 +58,7 @@ __all__ = ["IterationRecord", "SJTRResult", "SJTRSolver", "Trajectory"]
 # Iterations the restart at full thrust may take (SJTRSolver._restart_at_full_thrust). Measured:
 # of the 4 restarts in the replans of 20 Monte Carlo flights (benchmarks/cycle_replans.py), the 3
 # that converged took 2-3 iterations, the fourth ran 25 without; case 1's burn replan from a
-# guess throttled to 0.8 took 3. 10 until session 12: with the time curvature, fault 187 of
+# guess throttled to 0.8 took 3. 30, not 10: with the time curvature, fault 187 of
 # `evaluate --seed 2` (a D plan, warm) first stops throttled after 14 iterations and its restart
 # needs 13 more (48 in one solve before). One that does not converge keeps the throttled answer.
 RESTART_ITERATIONS = 30

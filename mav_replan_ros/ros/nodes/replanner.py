@@ -319,7 +319,7 @@ class ReplannerNode(ManagedNode):
         self.action.step()
         if self.action.goal_pending:
             return  # the Replan action holds (or waits for) the solver
-        if not self.loop.busy and self.latest is not None and self._fresh(self.latest):
+        if not self.loop.busy and self.latest is not None and self._fresh(self.latest) and (self.pace is None or self.pace.ready()):
             step = self.loop.submit(self.latest, self.loop.rate(max(self.sim_rate or 1.0, 1e-3)))
             if isinstance(step, Outcome):
                 self._publish(step)

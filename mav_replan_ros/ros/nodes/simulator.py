@@ -229,6 +229,7 @@ class SimulatorNode(ManagedNode):
             self.get_logger().info("flight starts" + ("" if ready else " (start-up wait timed out)") + (", lockstep" if self.gate else ""))
             if self.gate is not None:
                 self._publish_sample()  # the first sample: the pace starts from it
+                self.gate.flew(self.sim.t)
         if not self._fly():
             return
         sim = self.sim
@@ -258,6 +259,8 @@ class SimulatorNode(ManagedNode):
                     break
                 sim.step(self.imu_dt)
                 self._publish_sample()
+            if n:
+                self.gate.flew(sim.t)
             return n > 0
         t_end = sim.t + self.sim_per_tick
         while sim.t < t_end - 1e-9 and sim.phase not in ("done", "impact"):
