@@ -19,7 +19,8 @@ class Sender:
     """A node's lockstep word: published when it changed."""
 
     def __init__(self, node, topic: str):
-        self.pub = node.create_publisher(T.TOPICS[topic][1], topic, T.TOPICS[topic][2])
+        self.cls = T.TOPICS[topic][1]
+        self.pub = node.create_publisher(self.cls, topic, T.TOPICS[topic][2])
         self.sign = Signer(node.key, node.get_fully_qualified_name())
         self.last: tuple | None = None
 
@@ -28,7 +29,7 @@ class Sender:
         if word == self.last:
             return
         self.last = word
-        m = T.TOPICS[T.LOCKSTEP_REPLANNER][1]()
+        m = self.cls()
         m.header.stamp = cv.sim_time(max(through_s, 0.0))
         m.through_s, m.hold_s, m.plan_id, m.declaration = float(through_s), float(hold_s), int(plan_id), int(declaration)
         self.pub.publish(self.sign(m))
