@@ -45,7 +45,7 @@ from mav_replan_ros.core.model.orbit import classify, orbit_state
 from mav_replan_ros.core.planning.inputs import fault_from_case
 from mav_replan_ros.core.planning.nominal import fault_on_nominal
 from mav_replan_ros.core.planning.plan import Plan, replan, verify
-from mav_replan_ros.core.planning.reintegration import fly, scaled_atol
+from mav_replan_ros.core.planning.reintegration import flight_bounds, fly, scaled_atol
 from mav_replan_ros.core.scp.problem import FaultState
 from mav_replan_ros.core.scp.solver import SJTRSolver
 from mav_replan_ros.runtime.threads import pin_threads
@@ -66,7 +66,7 @@ def _state(f: FaultState) -> np.ndarray:
 def _later_state(cfg: Config, plan: Plan, phase: str, t: float) -> FaultState:
     """The state of ``plan`` flown (reference accuracy) to ``t``, in ``phase``, with its fault."""
     f = plan.fault
-    x = fly(Model.from_mars(cfg.mars), _state(f), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12), t_end=t)[-1]
+    x = fly(Model.from_mars(cfg.mars), _state(f), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12), t_end=t, **flight_bounds(cfg))[-1]
     return FaultState(t, x[:3], x[3:6], float(x[6]), f.eta, f.t_fail, phase=phase, eta2=f.eta2)
 
 

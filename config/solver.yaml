@@ -18,6 +18,7 @@ trust_region:
   # see while the ratio stays good. P2 rescues of 20 C faults: 406 -> 287 iterations, orbits within
   # 0.1 km (README, "How it works", "Step").
   shrink_on_turn: true
+  edge: 0.9                             # a step beyond this fraction of a radius reached the boundary (grow, shrink_on_turn)
 tolerances:                             # successive-iterate convergence (paper Section IV-A)
   position_m: 1.0
   velocity_m_s: 0.1
@@ -54,6 +55,12 @@ verification:                           # re-integration vs. prediction
   position_tol_m: 100.0
   velocity_tol_m_s: 0.1
   angle_tol_deg: 0.01
+  # The bounds of every re-integrated flight (core/planning/reintegration.py fly: the verification,
+  # the nominal, the state carried ahead). The four paper cases take 100-210 DOP853 steps at rtol
+  # 1e-11 and 0.2-0.3 s (fewer at the verification's RK45 1e-9: 45-46 on cases 1-2); the cap is
+  # 50 times that, the budget the solver's default time_budget_s.
+  max_steps: 10000                      # integrator steps of one flight
+  wall_budget_s: 5.0                    # wall-clock seconds of one flight
 # The cap on the thrust-sphere curvature correction's alpha (scp/curvature.py: the cone |u| <= 1
 # lends the model a curvature along the sphere that the merit does not have; the correction takes
 # up to this fraction of it away, following the ratio). 0: none. 0.5 ended some rescues 0.8 km low.
@@ -64,6 +71,9 @@ curvature_correction: 0.3
 # plan's coast, P2's), or creeps 0.5 -> 1.5 -> 4.5 s to a warm coast 10-25 s off. On the 1 000
 # faults of `evaluate --seed 2`: 2 797 -> 2 628 iterations, the 20 longest 287 -> 244.
 time_curvature: true
+# A pair counts when its time step is mostly a shift: |v . s| at least this fraction of |s| (the
+# secant along v is otherwise the cross-curvature with the burn's length as much as along v).
+time_curvature_shift: 0.5
 # Proximal weights (nondimensional) on the step of u and of (t2f, t3f): the least-change step
 # among the many that satisfy the linearised terminal rows equally well.
 proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
@@ -107,3 +117,28 @@ smoothing: 1.0e-5
 # the loose conic tolerance: max | |u| - 1 | went from up to 0.18 (a non-throttleable thrust
 # "throttled") to 4.5e-5 on 16 faults, all verified, masses within 0.05 kg. Not part of the merit.
 radial_reward: 1.0e-4
+# The radial reward of replans without an ascent (from the coast or the stage-2 burn), which also
+# refine each Clarabel solve (the "late" settings, scp/subproblem.py). Measured on the four cases
+# from 7 states each along the coast and the stage-2 burn, with and without a 0.05 % velocity
+# error, cold and warm (112 solves): with the stage-1 settings 16 ended unverified, 12 of them
+# case 1's throttled plans (type A leaves the burn length free, so |u| < 1 on a burn that cannot
+# throttle costs the penalised merit little: |u| down to 0.7, ~0.165 kg short); with these, 5 (one
+# of case 1's; the other 4 are warm replans 20 s before the end of a burn to depletion, the
+# end-of-burn degeneracy, which fail either way). Setting Clarabel up anew per solve
+# (re-equilibrating) helped case 1 and cost cases 2-4 more.
+late_radial_reward: 3.0e-3
+# Iterations the restart at full thrust may take (scp/solver.py, SJTRSolver._restart_at_full_thrust).
+# Measured: of the 4 restarts in the replans of 20 Monte Carlo flights (benchmarks/cycle_replans.py),
+# the 3 that converged took 2-3 iterations, the fourth ran 25 without; case 1's burn replan from a
+# guess throttled to 0.8 took 3. 30, not 10: with the time curvature, fault 187 of
+# `evaluate --seed 2` (a D plan, warm) first stops throttled after 14 iterations and its restart
+# needs 13 more (48 in one solve before). One that does not converge keeps the throttled answer.
+restart_iterations: 30
+terminal:                               # the downgrade problems' terminal parts (scp/terminal.py)
+  # P2 and P3 say nothing about propellant; where their optimum leaves it free (a reachable plane,
+  # say) the burn would be arbitrary and the thrust could be wasted (|u| < 1). This weight on
+  # (t3f - t2f), a thousandth of P4's and P5's, breaks that tie towards the shortest burn.
+  tie_break: 1.0e-3
+  # P4 has no final-mass floor: its burn t3f - t2f is capped at this share of the stage-2
+  # ignition mass burnt.
+  p4_burn_share: 0.9

@@ -76,7 +76,7 @@ def test_plane_element_and_p2_jacobians(cfg):
     rng = np.random.default_rng(3)
     r = np.array([0.2, -0.9, 0.1]) + 0.01 * rng.standard_normal(3)
     v = np.array([0.7, 0.2, 0.5]) + 0.01 * rng.standard_normal(3)
-    for fn in (_plane_elements, p2_spec(1.0, 1.0).functions):
+    for fn in (_plane_elements, p2_spec(1.0, 1.0, cfg.solver.tie_break).functions):
         J, fd = _fd_jac(fn, r, v, ps)
         np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-8)
     pl, _ = _plane_elements(r, v, ps)

@@ -17,7 +17,7 @@ import pytest
 
 from mav_replan_ros.core.model.dynamics import Model
 from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
-from mav_replan_ros.core.planning.reintegration import BurnPhase, fly
+from mav_replan_ros.core.planning.reintegration import BurnPhase, flight_bounds, fly
 from mav_replan_ros.core.planning.scene_geometry import (
     Track,
     circular_ring,
@@ -69,7 +69,7 @@ def test_a_plan_is_sampled_by_flying_it(cfg):
     t0 = time.perf_counter()
     s = sample_flight(model, x0, phases, 200)
     took = time.perf_counter() - t0
-    ref = fly(model, x0, phases, rtol=1e-9, method="RK45")[-1]
+    ref = fly(model, x0, phases, rtol=1e-9, method="RK45", **flight_bounds(cfg))[-1]
     assert s.complete and 190 <= len(s.t) <= 215
     assert np.all(np.diff(s.t) >= 0) and s.t[0] == phases[0].t0 and s.t[-1] == phases[-1].tf
     assert np.linalg.norm(s.x[-1, :3] - ref[:3]) < 100.0 and np.linalg.norm(s.x[-1, 3:6] - ref[3:6]) < 0.1

@@ -11,7 +11,7 @@ from mav_replan_ros.core.mcpi.picard import (
 )
 from mav_replan_ros.core.model.dynamics import Model, Scaling
 from mav_replan_ros.core.model.propulsion import mass_flow
-from mav_replan_ros.core.planning.reintegration import BurnPhase, fly
+from mav_replan_ros.core.planning.reintegration import BurnPhase, flight_bounds, fly
 
 
 @pytest.fixture
@@ -46,7 +46,7 @@ def test_phase_matches_dop853(cfg, setup):
     u_smooth /= np.linalg.norm(u_smooth, axis=1, keepdims=True)
     bp = BurnPhase("ascent", t0, tf, s["thrust"] * sc.force, s["mdot"] * sc.mass_flow, u_smooth)
     ph_unit = propagate_phase(ops, s["mod"], s["r0"], s["v0"], s["m0"], u_smooth, s["h"], s["thrust"], s["mdot"])
-    xf = fly(si, x0, [bp], rtol=1e-12)[-1]
+    xf = fly(si, x0, [bp], rtol=1e-12, **flight_bounds(cfg))[-1]
     assert np.linalg.norm(ph_unit.r[-1] * sc.length - xf[:3]) < 0.05  # m
     assert np.linalg.norm(ph_unit.v[-1] * sc.speed - xf[3:6]) < 1e-4  # m/s
     assert ph.m[-1] * sc.mass == pytest.approx(xf[6], rel=1e-12)

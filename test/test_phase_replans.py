@@ -11,7 +11,7 @@ from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.model.dynamics import Model
 from mav_replan_ros.core.planning.plan import replan
 from mav_replan_ros.core.planning.previous_plan import guess_from_plan
-from mav_replan_ros.core.planning.reintegration import fly
+from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 from mav_replan_ros.core.scp.guess import cold_guess
 from mav_replan_ros.core.scp.problem import FaultState, PhaseSetup
 
@@ -21,7 +21,7 @@ STRUCTURES = {"coast": ("coast", "orbit"), "orbit": ("orbit",)}
 def _state_on(cfg, plan, phase: str, t: float) -> FaultState:
     """The state the vehicle reaches at t flying ``plan`` (DOP853, the physical density)."""
     f = plan.fault
-    x = fly(Model.from_mars(cfg.mars), np.concatenate([f.r, f.v, [f.m]]), plan.phases, rtol=1e-11, t_end=t)[-1]
+    x = fly(Model.from_mars(cfg.mars), np.concatenate([f.r, f.v, [f.m]]), plan.phases, rtol=1e-11, t_end=t, **flight_bounds(cfg))[-1]
     return FaultState(t, x[:3], x[3:6], float(x[6]), f.eta, f.t_fail, phase=phase)
 
 
@@ -160,7 +160,7 @@ def test_a_burn_replan_that_stops_throttled_is_restarted_at_full_thrust(cfg, cas
 
     from mav_replan_ros.core.planning.plan import result_to_plan
     from mav_replan_ros.core.scp.iteration import full_thrust
-    from mav_replan_ros.core.scp.solver import RESTART_ITERATIONS, SJTRSolver
+    from mav_replan_ros.core.scp.solver import SJTRSolver
 
     plan = case_plans[1]
     orb = plan.phases[-1]
@@ -176,7 +176,7 @@ def test_a_burn_replan_that_stops_throttled_is_restarted_at_full_thrust(cfg, cas
     assert not result_to_plan(cfg, solver._result(ps, t0, z, traj, [], "converged", "")).verified
     history: list = []
     zr, trr, status, _ = solver._restart_at_full_thrust(ps, z, traj, history, t0, (z, traj, "converged", ""))
-    assert status == "converged" and 0 < len(history) <= RESTART_ITERATIONS
+    assert status == "converged" and 0 < len(history) <= cfg.solver.restart_iterations
     assert full_thrust(cfg.solver, solver.ops, trr, ps.scale)
     res = solver._result(ps, t0, zr, trr, history, status, "")
     assert np.linalg.norm(res.u3, axis=1).min() > 0.9999

@@ -12,6 +12,7 @@ from mav_replan_ros.core.planning.plan import replan, verify
 from mav_replan_ros.core.planning.reintegration import (
     BurnPhase,
     FlightStopped,
+    flight_bounds,
     fly,
     scaled_atol,
 )
@@ -34,7 +35,7 @@ def test_bounded_flight_is_the_solve_ivp_flight(cfg):
     model = Model.from_mars(cfg.mars)
     # the same right-hand side (direction_at agrees with direction to rounding: test below)
     ref = solve_ivp(lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot), (ph.t0, ph.tf), _state(f), method="DOP853", rtol=1e-11, atol=ATOL)
-    assert np.array_equal(fly(model, _state(f), [ph])[-1], ref.y[:, -1])
+    assert np.array_equal(fly(model, _state(f), [ph], **flight_bounds(cfg))[-1], ref.y[:, -1])
 
 
 def test_near_zero_thrust_ends_at_the_surface_at_once(cfg):
@@ -42,7 +43,7 @@ def test_near_zero_thrust_ends_at_the_surface_at_once(cfg):
     f = fault_on_nominal(cfg, 20.0, 1e-9)
     ph = BurnPhase.ascent(cfg, f.t, f.t + 1e11, f.eta, _up(f))
     with pytest.raises(FlightStopped) as exc:
-        fly(Model.from_mars(cfg.mars), _state(f), [ph])
+        fly(Model.from_mars(cfg.mars), _state(f), [ph], **flight_bounds(cfg))
     assert exc.value.status == "impact" and f.t < exc.value.t < f.t + 1e3
     assert "below the surface" in str(exc.value)
     ver = verify(cfg, f, [ph], _state(f))
@@ -55,12 +56,12 @@ def test_step_limit_and_time_budget(cfg):
     v = np.cross(cfg.mission.target.normal, r) / np.linalg.norm(r) * np.sqrt(cfg.mars.mu / np.linalg.norm(r))
     x0 = np.concatenate([r, v, [f.m]])
     coast = BurnPhase.coast(0.0, 1e7)  # ~1400 orbits
-    model = Model.from_mars(cfg.mars)
+    model, ver = Model.from_mars(cfg.mars), cfg.solver.verification
     with pytest.raises(FlightStopped) as exc:
-        fly(model, x0, [coast], max_steps=50)
+        fly(model, x0, [coast], max_steps=50, wall_budget_s=ver.wall_budget_s)
     assert exc.value.status == "step_limit" and "50 steps" in str(exc.value)
     with pytest.raises(FlightStopped) as exc:
-        fly(model, x0, [coast], wall_budget_s=0.0)
+        fly(model, x0, [coast], max_steps=ver.max_steps, wall_budget_s=0.0)
     assert exc.value.status == "time_budget"
 
 
@@ -76,7 +77,7 @@ def test_shipped_verification_accepts_the_plan_and_rejects_a_small_corruption(cf
     plan = replan(cfg, case_fault(cfg, 2), solver=solver)
     ver = verify(cfg, plan.fault, plan.phases, plan.final)
     assert plan.verified and ver.ok
-    ref = fly(Model.from_mars(cfg.mars), _state(plan.fault), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12))[-1]
+    ref = fly(Model.from_mars(cfg.mars), _state(plan.fault), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12), **flight_bounds(cfg))[-1]
     assert np.linalg.norm(ver.final[:3] - ref[:3]) <= 0.1 * tol.position_tol
     assert np.linalg.norm(ver.final[3:6] - ref[3:6]) <= 0.1 * tol.velocity_tol
     old = verify(cfg.with_solver(verification=replace(tol, method="DOP853", rtol=1e-11)), plan.fault, plan.phases, plan.final)

@@ -183,13 +183,13 @@ def test_a_verified_plan_the_vehicle_would_refuse_is_a_failed_replan(cfg, loop, 
 def test_the_orbit_burn_is_replanned_from_its_ignition_at_the_burns_cadence(cfg, before_ignition_s, due):
     from mav_replan_ros.core.model.dynamics import Model
     from mav_replan_ros.core.planning.nominal import launch_state
-    from mav_replan_ros.core.planning.reintegration import fly
+    from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 
     loop = _loop(cfg, look_ahead_s=15.0)
     ignition = next(p.t0 for p in loop.cycle.phases if p.name == "orbit")  # the nominal's coast end
     t = ignition - before_ignition_s
     x0 = launch_state(cfg)
-    x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), loop.cycle.phases, rtol=1e-9, t_end=t)[-1]
+    x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), loop.cycle.phases, rtol=1e-9, t_end=t, **flight_bounds(cfg))[-1]
     req = loop.submit(NavState(t, x[:3], x[3:6], float(x[6]), "coast"))
     assert req.fault.phase == ("coast" if before_ignition_s > 15.0 else "orbit")
     cad = loop.cycle.params.cadence

@@ -70,7 +70,7 @@ def linearised(cfg, solver):
     sub = Subproblem(solver.structure_for(lay.phases))
     sub.b[: lay.n_nonneg] = np.nan  # the refresh must write every nonnegative row
     radii = TrustRegion(cfg.solver.trust, ps.scale.time, close=False).radii(lay)
-    burn_cap = solver.spec.burn_cap(ps)
+    burn_cap = solver.spec.burn_cap(ps, cfg.solver.p4_burn_share)
     sub.refresh(D, traj.phi, z, radii, ps.t2_min, burn_cap, 1e-3, 0.0)
     return SimpleNamespace(sub=sub, lay=lay, ps=ps, z=z, traj=traj, D=D, radii=radii, burn_cap=burn_cap)
 

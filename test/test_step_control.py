@@ -124,12 +124,13 @@ def test_case_3_rescue_takes_fewer_iterations_to_the_same_orbit(cfg):
     assert all(abs(alt - base_alt) < 100.0 for alt in (turn_alt, both_alt, times_alt, all_alt))
 
 
-def test_the_time_curvature_is_the_secant_along_the_burns_shift():
+def test_the_time_curvature_is_the_secant_along_the_burns_shift(cfg):
     """b = (change of the time gradient along v) / (step along v) over the last accepted step,
     with the multipliers of the subproblem that proposed it; a rejection (no new iterate), a move
     of the burn below the time tolerance and a step that is mostly a change of the burn's length
     leave it; a negative curvature or no coast make or leave the model linear."""
-    tc = TimeCurvature(True, min_shift=1e-4)
+    mostly = cfg.solver.time_curvature_shift
+    tc = TimeCurvature(True, min_shift=1e-4, mostly_shift=mostly)
     lam = np.array([2.0, -1.0, 0.0])
     D0 = np.array([[1.0, 2.0], [0.5, 0.0], [9.0, 9.0]])
     t0 = np.array([0.40, 0.60])
@@ -150,11 +151,11 @@ def test_the_time_curvature_is_the_secant_along_the_burns_shift():
     tc.step_accepted(t0, D0, lam)
     tc.observe(t0 + step, D0 - dD)  # negative curvature: linear again
     assert tc.b == 0.0 and tc.hessian() is None
-    late = TimeCurvature(False, min_shift=1e-4)  # no coast: t3f alone, no shift to model
+    late = TimeCurvature(False, min_shift=1e-4, mostly_shift=mostly)  # no coast: t3f alone, no shift to model
     late.step_accepted(np.array([0.5]), np.ones((3, 1)), lam)
     late.observe(np.array([0.6]), 2 * np.ones((3, 1)))
     assert late.hessian() is None
-    off = TimeCurvature(True, min_shift=1e-4, enabled=False)
+    off = TimeCurvature(True, min_shift=1e-4, mostly_shift=mostly, enabled=False)
     off.step_accepted(t0, D0, lam)
     off.observe(t0 + step, D0 + dD)
     assert off.hessian() is None

@@ -22,7 +22,7 @@ def test_row_tolerances_are_the_verification_tolerances_of_each_kind(cfg):
     assert tol[0] * sc.length == pytest.approx(ver.position_tol)  # |r| - a*
     assert tol[1] * sc.speed == pytest.approx(ver.velocity_tol)  # |v| - v*
     np.testing.assert_allclose(tol[2:], ver.angle_tol)  # flight-path angle and the plane's tilt
-    p2 = row_tolerances(p2_spec(1e6, 1.0), ver, sc)  # circular speed, r.v, the radius it maximises
+    p2 = row_tolerances(p2_spec(1e6, 1.0, cfg.solver.tie_break), ver, sc)  # circular speed, r.v, the radius it maximises
     np.testing.assert_allclose(p2 * [sc.speed, 1.0, sc.length], [ver.velocity_tol, ver.angle_tol, ver.position_tol])
 
 
@@ -132,7 +132,7 @@ def test_an_objective_row_is_resolved_coarsely_only_far_from_where_the_type_chan
         frac = s._row_fractions(np.array([0.0, 0.0, (R + h) / a - 1.0]))
         np.testing.assert_allclose(frac[:2], sol.physical_stationary)
         assert frac[2] == (sol.objective_stationary if coarse else sol.physical_stationary), h
-    bare = SJTRSolver(cfg, p2_spec(cfg.baseline.hard_p2, cfg.baseline.altitude_gain))  # P2 without decision values
+    bare = SJTRSolver(cfg, p2_spec(cfg.baseline.hard_p2, cfg.baseline.altitude_gain, cfg.solver.tie_break))  # P2 without decision values
     s = Search(bare.model, bare.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, True), math.inf)
     np.testing.assert_allclose(s._row_fractions(np.array([0.0, 0.0, (R + 270e3) / a - 1.0])), sol.physical_stationary)
 

@@ -53,7 +53,7 @@ from ..core.planning.baseline import GeneralReplanner
 from ..core.planning.nominal import launch_state, load_nominal_phases, solve_nominal
 from ..core.planning.plan import Plan, replan, result_to_plan
 from ..core.planning.previous_plan import guess_from_plan
-from ..core.planning.reintegration import fly
+from ..core.planning.reintegration import flight_bounds, fly
 from ..core.planning.rescue import plan_guess
 from ..core.planning.warmstart import log as warm_start_log
 from ..core.scp.guess import Guess
@@ -86,7 +86,7 @@ def drag_weights(cfg: Config, dt: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     start = np.concatenate([x0.r, x0.v, [x0.m]])
     states = []
     for t in np.arange(dt, phases[-1].tf, dt):
-        x = fly(model, start, phases, t_end=float(t))[-1]
+        x = fly(model, start, phases, t_end=float(t), **flight_bounds(cfg))[-1]
         if np.linalg.norm(x[:3]) - mars.radius >= mars.atmosphere_top:
             break
         states.append(x)

@@ -128,6 +128,7 @@ class TrustRegion:
     u0_warm: float = key("initial_warm.u", gt=0)  # initial radii for a close guess (Guess.close)
     t0_warm: float = key("initial_warm.t_s", "s", gt=0)  # s
     shrink_on_turn: bool = key("shrink_on_turn")  # a time step at the radius that turns back on the last one shrinks the time radius
+    edge: float = key("edge", gt=0, le=1)  # a step beyond this fraction of a radius reached the region's boundary
 
 
 @schema
@@ -146,6 +147,8 @@ class VerificationParams:
     position_tol: float = key("position_tol_m", "m", gt=0)  # m
     velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s
     angle_tol: float = key("angle_tol_deg", "deg", gt=0)  # rad
+    max_steps: int = key("max_steps", ge=1, le=10_000_000)  # integrator steps of one re-integrated flight (reintegration.fly)
+    wall_budget_s: float = key("wall_budget_s", "s", gt=0)  # s of wall time of one re-integrated flight
 
 
 @schema
@@ -173,6 +176,11 @@ class SolverParams:
     verification: VerificationParams = section("verification")
     conic_tol: float = key("clarabel.tol", gt=0, lt=1)  # Clarabel's gap and feasibility tolerances
     radial_reward: float = key("radial_reward", ge=0)  # merit units per node, see the subproblem
+    late_radial_reward: float = key("late_radial_reward", ge=0)  # the same for replans without an ascent
+    restart_iterations: int = key("restart_iterations", ge=1, le=10_000)  # iterations of the restart at full thrust
+    tie_break: float = key("terminal.tie_break", gt=0)  # P2's and P3's weight on (t3f - t2f)
+    p4_burn_share: float = key("terminal.p4_burn_share", gt=0, lt=1)  # P4's burn cap: this share of the stage-2 ignition mass
+    time_curvature_shift: float = key("time_curvature_shift", gt=0, le=1)  # a secant pair counts when |v . s| >= this x |s|
     curvature_max: float = key("curvature_correction", ge=0, lt=1)  # the cap on alpha of scp/curvature.py (0: no correction)
     time_curvature: bool = key("time_curvature")  # the secant model of the merit's curvature in the phase times (scp/time_curvature.py)
     early_exit: bool = key("stationary.early_exit")  # converged on an interior, well-predicted step whose gain was stationary-small

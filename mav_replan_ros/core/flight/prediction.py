@@ -18,7 +18,7 @@ from ..errors import InputError
 from ..mcpi.chebyshev import cgl_nodes
 from ..model.dynamics import Model
 from ..model.propulsion import mass_flow, stage1_burn_time
-from ..planning.reintegration import BurnPhase, fly, node_times
+from ..planning.reintegration import BurnPhase, flight_bounds, fly, node_times
 from ..scp.problem import FaultState, StageKnowledge
 
 AS_CONFIGURED = StageKnowledge()  # vehicle.yaml's stage 2, no reserve
@@ -41,7 +41,7 @@ def predict_state(cfg: Config, t: float, r, v, m: float, eta: float, t_fail: flo
     x0 = np.concatenate([r, v, [m]])
     if lead > 0.0:
         ph = BurnPhase.ascent(cfg, t, t + lead, eta, _resampled(ascent, t, t + lead))
-        x0 = fly(Model.from_mars(cfg.mars), x0, [ph], rtol=1e-9)[-1]
+        x0 = fly(Model.from_mars(cfg.mars), x0, [ph], rtol=1e-9, **flight_bounds(cfg))[-1]
     return FaultState(t + lead, x0[:3], x0[3:6], float(x0[6]), eta, min(t_fail, t + lead), direction=direction_in_force([ascent], "ascent", t + lead))
 
 
@@ -103,7 +103,7 @@ def predict_ahead(cfg: Config, t: float, x: np.ndarray, phase: str, phases: list
     x = np.asarray(x, float)
     ahead = remaining_phases(cfg, phases, t, float(x[6]), phase, eta, eta2, known)
     t_end = t + max(lead_s, 0.0)
-    flown = fly(Model.from_mars(cfg.mars), x, ahead, rtol=1e-9, t_end=t_end) if t_end > t else [x]
+    flown = fly(Model.from_mars(cfg.mars), x, ahead, rtol=1e-9, t_end=t_end, **flight_bounds(cfg)) if t_end > t else [x]
     xe, name = flown[-1], ahead[len(flown) - 1].name
     return FaultState(t_end, xe[:3], xe[3:6], float(xe[6]), eta, min(t_fail, t_end), phase=name, eta2=eta2, stage2=known,
                       direction=direction_in_force(phases, name, t_end))

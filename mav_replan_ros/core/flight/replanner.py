@@ -92,7 +92,7 @@ class Replanner:
         decided, P2 reached circular orbits 4 to 13 km above the target altitude."""
         if self._p3 is None:
             b = self.cfg.baseline
-            self._p3 = SJTRSolver(self.cfg.with_solver(max_iterations=b.max_iterations), p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan))
+            self._p3 = SJTRSolver(self.cfg.with_solver(max_iterations=b.max_iterations), p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan, self.cfg.solver.tie_break))
         p3 = result_to_plan(self.cfg, self._p3.solve(fault, guess=plan_guess(p, PhaseSetup.build(self.cfg, fault))))
         if p3.verified and p3.orbit_type == "B":
             p3.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": f"P3: B reachable where P5 gave {p.orbit_type}"}

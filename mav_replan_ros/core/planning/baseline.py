@@ -69,7 +69,7 @@ class GeneralReplanner:
         self.cfg = cfg
         self.solvers = {
             "P4": SJTRSolver(cfg, p4_spec(b.hard_p4)),
-            "P3": SJTRSolver(cfg, p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan)),
+            "P3": SJTRSolver(cfg, p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan, cfg.solver.tie_break)),
             "P2": SJTRSolver(cfg, p2_spec_for(cfg)),
         }
 

@@ -21,7 +21,7 @@ from ..scp.solver import SJTRSolver
 from .data_files import DATA_DIR
 from .plan import Plan, replan
 from .previous_plan import guess_from_plan
-from .reintegration import BurnPhase, fly
+from .reintegration import BurnPhase, flight_bounds, fly
 
 DATA_FILE = DATA_DIR / "nominal_ascent.json"
 
@@ -126,5 +126,5 @@ def fault_on_nominal(cfg: Config, t_fail: float, eta: float, path: Path = DATA_F
         raise InputError(f"no fault: stage 1 already burnt out (t_fail {t_fail:g} s >= burn-out {t_bo:.2f} s)")
     phases = load_nominal_phases(cfg.mars.g0, path)
     x0 = launch_state(cfg)
-    x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), phases, t_end=t_fail)[-1]
+    x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), phases, t_end=t_fail, **flight_bounds(cfg))[-1]
     return FaultState(float(t_fail), x[:3], x[3:6], float(x[6]), float(eta), float(t_fail))

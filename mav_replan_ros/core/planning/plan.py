@@ -20,7 +20,7 @@ from ..model.orbit import OrbitState, classify, classify_with_reason, orbit_stat
 from ..model.propulsion import specific_impulse
 from ..scp.problem import FaultState, PhaseSetup, no_thrust_reason, validate_fault
 from ..scp.solver import SJTRResult, SJTRSolver
-from .reintegration import BurnPhase, fly, scaled_atol
+from .reintegration import BurnPhase, flight_bounds, fly, scaled_atol
 
 
 @dataclass
@@ -137,7 +137,7 @@ def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: n
     x0 = np.concatenate([fault.r, fault.v, [fault.m]])
     stats: dict = {}
     try:
-        xf = fly(model, x0, phases, rtol=tol.rtol, method=tol.method, atol=scaled_atol(tol.rtol), stats=stats)[-1]
+        xf = fly(model, x0, phases, rtol=tol.rtol, method=tol.method, atol=scaled_atol(tol.rtol), stats=stats, **flight_bounds(cfg))[-1]
     except RuntimeError as exc:
         nan = np.full(7, np.nan)
         return Verification(nan, orbit_state(cfg, predicted[:3], predicted[3:6]), math.inf, math.inf, math.inf, math.inf, False, time.perf_counter() - t, str(exc),

@@ -18,6 +18,7 @@ import math
 import time
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TypedDict
 
 import numpy as np
 from scipy.integrate import DOP853
@@ -133,11 +134,18 @@ def scaled_atol(rtol: float) -> np.ndarray:
     return rtol * ATOL_SCALE
 
 
-# The bounds of one flight. The four paper cases take 100-210 DOP853 steps at rtol 1e-11 and
-# 0.2-0.3 s (fewer at the verification's RK45 1e-9: 45-46 on cases 1-2); the cap is 50 times that, the budget the solver's default time budget
-# (solver.yaml ``time_budget_s``).
-MAX_STEPS = 10_000
-WALL_BUDGET_S = 5.0
+class FlightBounds(TypedDict):
+    """:func:`fly`'s bound keywords."""
+
+    max_steps: int
+    wall_budget_s: float
+
+
+def flight_bounds(cfg: Config) -> FlightBounds:
+    """The bounds of every flight :func:`fly` integrates, as its keywords: solver.yaml's
+    ``verification.max_steps`` and ``verification.wall_budget_s``."""
+    ver = cfg.solver.verification
+    return {"max_steps": ver.max_steps, "wall_budget_s": ver.wall_budget_s}
 
 
 class FlightStopped(RuntimeError):
@@ -198,13 +206,14 @@ def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: floa
     return ode.y.copy()
 
 
-def fly(model: Model, x0: np.ndarray, phases: list[BurnPhase], rtol: float = 1e-11, t_end: float | None = None, max_steps: int = MAX_STEPS,
-        wall_budget_s: float = WALL_BUDGET_S, method: str = "DOP853", atol: np.ndarray | None = None, stats: dict | None = None):
+def fly(model: Model, x0: np.ndarray, phases: list[BurnPhase], *, max_steps: int, wall_budget_s: float, rtol: float = 1e-11,
+        t_end: float | None = None, method: str = "DOP853", atol: np.ndarray | None = None, stats: dict | None = None):
     """Integrate the 7-state [r, v, m] (SI) through ``phases`` (stopping at t_end if given).
 
     ``method``: a key of :data:`INTEGRATORS`; ``atol``: [7], :data:`ATOL` if not given. Returns the
     list of terminal states per phase flown (the last one at t_end if it cut short). At most
-    ``max_steps`` steps and ``wall_budget_s`` seconds in all, and never below the surface: past
+    ``max_steps`` steps and ``wall_budget_s`` seconds in all (solver.yaml's
+    ``verification.max_steps`` and ``verification.wall_budget_s``, :func:`flight_bounds`), and never below the surface: past
     either bound, or on the integrator's failure, raises :class:`FlightStopped`. ``stats``, if
     given, receives the number of steps taken (``steps``) and of right-hand sides evaluated
     (``evaluations``).

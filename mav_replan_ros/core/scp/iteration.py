@@ -81,12 +81,13 @@ class Search:
         self.slew = slew or Slew.none()
         self.sub = Subproblem(structure, self.slew)
         self.prox = ProximalWeight(self.sol)
-        self.burn_cap = structure.spec.burn_cap(ps)
+        self.burn_cap = structure.spec.burn_cap(ps, self.sol.p4_burn_share)
         self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
         self.curvature = CurvatureCorrection(self.sol.curvature_max)
         # from a close guess only: from a cold one the linear model's long time steps are what finds
         # the better coast (README, "How it works", "Step")
-        self.time_curvature = TimeCurvature(self.lay.has_coast, self.sol.tol.time / ps.scale.time, self.sol.time_curvature and region.close)
+        self.time_curvature = TimeCurvature(self.lay.has_coast, self.sol.tol.time / ps.scale.time, self.sol.time_curvature_shift,
+                                            self.sol.time_curvature and region.close)
         self.moved = False  # an accepted step has moved the iterate from the guess
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:

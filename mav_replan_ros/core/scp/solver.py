@@ -55,14 +55,6 @@ from .trust_region import TrustRegion
 
 __all__ = ["IterationRecord", "SJTRResult", "SJTRSolver", "Trajectory"]
 
-# Iterations the restart at full thrust may take (SJTRSolver._restart_at_full_thrust). Measured:
-# of the 4 restarts in the replans of 20 Monte Carlo flights (benchmarks/cycle_replans.py), the 3
-# that converged took 2-3 iterations, the fourth ran 25 without; case 1's burn replan from a
-# guess throttled to 0.8 took 3. 30, not 10: with the time curvature, fault 187 of
-# `evaluate --seed 2` (a D plan, warm) first stops throttled after 14 iterations and its restart
-# needs 13 more (48 in one solve before). One that does not converge keeps the throttled answer.
-RESTART_ITERATIONS = 30
-
 
 @dataclass
 class SJTRResult:
@@ -196,7 +188,7 @@ class SJTRSolver:
             tf = self.propagate(ps, *lay.unpack(zf), guesses=[(p.r, p.v) for p in traj.phases])
         except PicardDivergence:
             return kept
-        out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + RESTART_ITERATIONS, slew)
+        out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + self.cfg.solver.restart_iterations, slew)
         return out if out[2] == "converged" and full_thrust(self.cfg.solver, self.ops, out[1], ps.scale) else kept
 
     def _result(self, ps: PhaseSetup, t_start: float, z: np.ndarray, traj: Trajectory | None, history: list[IterationRecord], status: str, message: str) -> SJTRResult:

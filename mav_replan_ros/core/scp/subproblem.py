@@ -9,7 +9,7 @@ once, and each iteration only rewrites their data (the dense w D block of A, the
 the proximal diagonal of P and q) and hands it to Clarabel's ``update``.
 
 Replans without an ascent (from the coast or the stage-2 burn) refine each Clarabel solve
-iteratively and push |u| onto the sphere harder (:data:`LATE_RADIAL_REWARD`).
+iteratively and push |u| onto the sphere harder (solver.yaml ``late_radial_reward``).
 """
 from __future__ import annotations
 
@@ -24,16 +24,6 @@ from ..config.params import SolverParams
 from .layout import Layout
 from .slew import Slew
 from .terminal import TerminalSpec
-
-# The radial reward of replans without an ascent, which also refine each Clarabel solve (the
-# "late" settings). Measured on the four cases from 7 states each along the coast and the stage-2
-# burn, with and without a 0.05 % velocity error, cold and warm (112 solves): with the stage-1
-# settings 16 ended unverified, 12 of them case 1's throttled plans (type A leaves the burn length
-# free, so |u| < 1 on a burn that cannot throttle costs the penalised merit little: |u| down to
-# 0.7, ~0.165 kg short); with these, 5 (one of case 1's; the other 4 are warm replans 20 s before
-# the end of a burn to depletion, the end-of-burn degeneracy, which fail either way). Setting
-# Clarabel up anew per solve (re-equilibrating) helped case 1 and cost cases 2-4 more.
-LATE_RADIAL_REWARD = 3.0e-3
 
 Status = clarabel.SolverStatus
 OK_STATUSES = frozenset({Status.Solved, Status.AlmostSolved})
@@ -149,14 +139,14 @@ class SubproblemStructure:
     :class:`Subproblem` copies the arrays it rewrites.
 
     From the stage-1 burn with solver.yaml's refinement and radial reward, without an ascent
-    refined, with :data:`LATE_RADIAL_REWARD`."""
+    refined, with ``late_radial_reward`` (the measurements are in solver.yaml)."""
 
     def __init__(self, layout: Layout, spec: TerminalSpec, sol: SolverParams, smoothing: sp.csc_matrix):
         lay = self.layout = layout
         late = layout.u1 is None  # no ascent: the late settings
         self.spec = spec
         self.refinement = late or sol.iterative_refinement
-        self.radial_reward = LATE_RADIAL_REWARD if late else sol.radial_reward
+        self.radial_reward = sol.late_radial_reward if late else sol.radial_reward
         self.sol, self.smoothing = sol, smoothing
         self.pen = spec.penalised
         self.w = spec.weights[self.pen]

@@ -24,11 +24,6 @@ from ..config.params import Config
 from ..model.orbit import decision_altitudes, terminal_constraints, wrap_angle
 from .problem import PhaseSetup
 
-# P2 and P3 say nothing about propellant; where their optimum leaves it free (a reachable plane,
-# say) the burn would be arbitrary and the thrust could be wasted (|u| < 1). A weight of 1e-3 on
-# (t3f - t2f), a thousandth of P4/P5's, breaks that tie towards the shortest burn.
-TIE_BREAK = 1.0e-3
-
 TerminalFn = Callable[[np.ndarray, np.ndarray, "object"], tuple[np.ndarray, np.ndarray]]
 
 
@@ -76,10 +71,11 @@ class TerminalSpec:
             return math.inf
         return float(np.min(np.abs(psi[self.objective_rows][:, None] - np.asarray(self.decision_values)[None, :])))
 
-    def burn_cap(self, ps: PhaseSetup) -> float:
+    def burn_cap(self, ps: PhaseSetup, unfloored_share: float) -> float:
         """Upper bound on t3f - t2f (nd): the propellant bound of eq. 13, or where the problem
-        has no final-mass floor (P4), 90 % of the stage-2 ignition mass burnt."""
-        return ps.burn_max if self.mass_floor else 0.9 * ps.m30 / ps.mdot3
+        has no final-mass floor (P4), ``unfloored_share`` (solver.yaml ``terminal.p4_burn_share``)
+        of the stage-2 ignition mass burnt."""
+        return ps.burn_max if self.mass_floor else unfloored_share * ps.m30 / ps.mdot3
 
 
 def _phi(r, v, ps):
@@ -121,24 +117,31 @@ def _plane_elements(r, v, ps):
 
 
 def p2_spec_for(cfg: Config) -> TerminalSpec:
-    """P2 with the baseline's weights (baseline.yaml) and the decision radii of the orbit types."""
+    """P2 with the baseline's weights (baseline.yaml), solver.yaml's tie break and the decision
+    radii of the orbit types."""
     b, a = cfg.baseline, cfg.mission.target.radius
-    return p2_spec(b.hard_p2, b.altitude_gain, tuple((cfg.mars.radius + h) / a for h in decision_altitudes(cfg)))
+    return p2_spec(b.hard_p2, b.altitude_gain, cfg.solver.tie_break, tuple((cfg.mars.radius + h) / a for h in decision_altitudes(cfg)))
 
 
-def p3_spec(hard: float, lam_i: float, lam_raan: float) -> TerminalSpec:
-    """P3: target altitude, circular (eq. 8-10 hard); least weighted plane deviation."""
+def p3_spec(hard: float, lam_i: float, lam_raan: float, tie_break: float) -> TerminalSpec:
+    """P3: target altitude, circular (eq. 8-10 hard); least weighted plane deviation.
+
+    P2 and P3 say nothing about propellant; where their optimum leaves it free (a reachable
+    plane, say) the burn would be arbitrary and the thrust could be wasted (|u| < 1). The weight
+    ``tie_break`` on (t3f - t2f) (solver.yaml ``terminal.tie_break``, a thousandth of P4's and
+    P5's) breaks that tie towards the shortest burn."""
 
     def fn(r, v, ps):
         phi, J = _phi(r, v, ps)
         pl, Jp = _plane_elements(r, v, ps)
         return np.concatenate([phi[:3], pl]), np.vstack([J[:3], Jp])
 
-    return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), PHI_KINDS[:3] + ("angle", "angle"), time_cost=TIE_BREAK)
+    return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), PHI_KINDS[:3] + ("angle", "angle"), time_cost=tie_break)
 
 
-def p2_spec(hard: float, altitude_gain: float, decision_radii: tuple[float, ...] = ()) -> TerminalSpec:
-    """P2: the highest circular orbit: |v| = sqrt(mu/|r|) (eq. 16), r.v = 0 (eq. 10), max a_f.
+def p2_spec(hard: float, altitude_gain: float, tie_break: float, decision_radii: tuple[float, ...] = ()) -> TerminalSpec:
+    """P2: the highest circular orbit: |v| = sqrt(mu/|r|) (eq. 16), r.v = 0 (eq. 10), max a_f;
+    ``tie_break`` weighs (t3f - t2f) as P3's does (:func:`p3_spec`).
 
     ``decision_radii``: the terminal radii over a* (the radius row is r_f / a* - 1) at which a
     circular orbit changes type (:func:`~..model.orbit.decision_altitudes`): where the iterate is
@@ -160,5 +163,5 @@ def p2_spec(hard: float, altitude_gain: float, decision_radii: tuple[float, ...]
         J[2, :3] = r / (rn * ps.a_star)
         return psi, J
 
-    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), ("speed", "angle", "length"), time_cost=TIE_BREAK,
+    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), ("speed", "angle", "length"), time_cost=tie_break,
                         decision_values=tuple(float(x) - 1.0 for x in decision_radii))

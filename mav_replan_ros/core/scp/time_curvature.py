@@ -27,20 +27,20 @@ from __future__ import annotations
 import numpy as np
 
 SHIFT = np.array([1.0, 1.0]) / np.sqrt(2.0)  # the burn moved whole: t2f and t3f together
-# A pair counts when its time step is mostly a shift: |v . s| at least this fraction of |s| (the
-# secant along v is otherwise the cross-curvature with the burn's length as much as along v)
-MOSTLY_SHIFT = 0.5
 
 
 class TimeCurvature:
     """b (nondimensional merit per nondimensional time squared) of one replan's iterations."""
 
-    def __init__(self, has_coast: bool, min_shift: float, enabled: bool = True):
+    def __init__(self, has_coast: bool, min_shift: float, mostly_shift: float, enabled: bool = True):
         """``min_shift``: the smallest move of the burn (nd, the mean of its start's and end's)
         whose pair counts. Along a step that barely moves the times the change of their gradient
-        is the thrust directions' doing (plans decided D: curvatures of 1e16)."""
+        is the thrust directions' doing (plans decided D: curvatures of 1e16). ``mostly_shift``
+        (solver.yaml ``time_curvature_shift``): a pair counts only when its time step is mostly a
+        shift, |v . s| at least this fraction of |s| (the secant along v is otherwise the
+        cross-curvature with the burn's length as much as along v)."""
         self.enabled = enabled and has_coast
-        self.min_shift = min_shift
+        self.min_shift, self.mostly_shift = min_shift, mostly_shift
         self.b = 0.0
         self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -68,6 +68,6 @@ class TimeCurvature:
         self._pending = None
         step = times - t0
         along = float(SHIFT @ step)
-        if abs(along) / np.sqrt(2.0) < self.min_shift or abs(along) < MOSTLY_SHIFT * float(np.linalg.norm(step)):
+        if abs(along) / np.sqrt(2.0) < self.min_shift or abs(along) < self.mostly_shift * float(np.linalg.norm(step)):
             return
         self.b = max(float(SHIFT @ (lam @ (D_times - D0))) / along, 0.0)

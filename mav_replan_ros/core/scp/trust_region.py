@@ -20,8 +20,6 @@ from ..config.params import SolverParams
 from ..config.params import TrustRegion as TrustParams
 from .layout import Layout
 
-EDGE = 0.9  # a step beyond this fraction of a radius "reached the boundary"
-
 
 class TrustRegion:
     """Radii du, dt (nd) of the trust box, adapted by the ratio test."""
@@ -42,8 +40,10 @@ class TrustRegion:
         return layout.radii(self.du, self.dt)
 
     def at_edge(self, step: np.ndarray, layout: Layout) -> tuple[bool, bool]:
-        """Whether the step's u part and its time part reached the boundary of the region."""
-        return bool(np.max(np.abs(step[layout.u])) > EDGE * self.du), bool(np.max(np.abs(step[layout.times])) > EDGE * self.dt)
+        """Whether the step's u part and its time part reached the boundary of the region (went
+        beyond the ``edge`` fraction of its radius)."""
+        edge = self.p.edge
+        return bool(np.max(np.abs(step[layout.u])) > edge * self.du), bool(np.max(np.abs(step[layout.times])) > edge * self.dt)
 
     def shrink(self) -> None:
         self.du, self.dt = self.du * self.p.shrink, self.dt * self.p.shrink
