@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from mav_replan_ros.core.flight.detection import (
-    SETTLE_S,
     DetectorParams,
     FaultDetector,
     FaultEstimate,
@@ -79,7 +78,8 @@ def test_progressive_decay_is_redeclared_at_its_end(cfg, rate):
     first, second = out
     assert first.eta < cfg.detector.threshold and 20.0 < first.fault_time < 21.0
     assert abs(second.eta - 0.3) < 0.01 and second.stage == 1
-    assert 24.0 + SETTLE_S <= second.detection_time <= 24.0 + SETTLE_S + 0.5
+    settle = cfg.detector.settle_s
+    assert 24.0 + settle <= second.detection_time <= 24.0 + settle + 0.5
     assert det.declarations == out and det.declared is second
 
 
@@ -89,7 +89,7 @@ def test_double_drop_gives_a_second_event(cfg):
     assert [e.sequence for e in out] == [1, 2]
     assert abs(out[0].eta - 0.45) < 0.005 and abs(out[1].eta - 0.30) < 0.005
     assert abs(out[1].fault_time - 27.0) < 1e-9
-    assert 27.0 + SETTLE_S <= out[1].detection_time <= 28.0
+    assert 27.0 + cfg.detector.settle_s <= out[1].detection_time <= 28.0
 
 
 def test_a_move_within_the_threshold_is_not_redeclared(cfg):

@@ -223,6 +223,8 @@ class DetectorSettings:
     persistence: int = key("persistence", ge=1, le=1000)  # consecutive anomalous samples to declare
     min_time_s: float = key("min_time_s", "s", ge=0)  # ignore the first instants after lift-off
     redeclare_delta: float = key("redeclare_delta", gt=0, le=1)  # a move of the eta estimate that declares again
+    settle_s: float = key("settle_s", "s", ge=0, le=60)  # s a re-declaration's estimate stays moved and settled
+    burnout_margin_kg: float = key("burnout_margin_kg", "kg", ge=0, le=10)  # kg: a stage this close to its burn-out mass is not watched
 
 
 @schema

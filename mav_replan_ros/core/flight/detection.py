@@ -16,11 +16,11 @@ keeps a running estimate, the median of the last 2 x ``persistence`` samples, an
 when both hold:
 
 - the running estimate has differed from the stage's last declared estimate by more than
-  ``redeclare_delta`` on every sample for at least ``persistence`` samples and ``SETTLE_S``;
-- it has settled: over the last ``SETTLE_S`` (and at least ``persistence`` samples) it moved by
+  ``redeclare_delta`` on every sample for at least ``persistence`` samples and ``settle_s``;
+- it has settled: over the last ``settle_s`` (and at least ``persistence`` samples) it moved by
   at most ``redeclare_delta`` / 2. A fast decay is declared at its end, not on the way (an
   estimate still falling would be stale before the replan lands); a slow one each time it has
-  moved by ``redeclare_delta``. ``SETTLE_S`` is in seconds, so the number of declarations does
+  moved by ``redeclare_delta``. ``settle_s`` is in seconds, so the number of declarations does
   not depend on the IMU rate (the graph's 10 Hz, the closed loop's 50 Hz).
 
 The new declaration's eta is the running estimate, its onset the first sample of the window that
@@ -50,10 +50,6 @@ MAX_ALTITUDE_M = 10_000e3
 MAX_SPEED_MPS = 10e3  # Mars escape speed is 5 km/s
 MAX_SPECIFIC_FORCE_MPS2 = 1000.0
 MAX_MASS_FACTOR = 2.0  # mass in (0, 2 x lift-off mass]
-# Re-declaration: the running estimate must have stayed moved, and settled, this long. Half a
-# second is 5 samples of the graph's 10 Hz IMU; a replan takes 0.1 to 1 s.
-SETTLE_S = 0.5
-BURNOUT_MARGIN_KG = 0.05  # a stage within this of its burn-out mass is not watched
 
 # counters of FaultDetector: samples used, and samples skipped by reason
 COUNTERS = ("accepted", "non_finite", "out_of_range", "stamp_not_forward")
@@ -69,6 +65,8 @@ class DetectorParams:
     persistence: int | None = None  # consecutive anomalous samples to declare
     min_time_s: float | None = None  # ignore the first instants after lift-off
     redeclare_delta: float | None = None  # a move of the running estimate that declares again
+    settle_s: float | None = None  # a re-declaration's estimate stays moved and settled this long
+    burnout_margin_kg: float | None = None  # a stage this close to its burn-out mass is not watched
 
     def applied_to(self, configured: DetectorSettings) -> DetectorSettings:
         changes = {k: v for k, v in vars(self).items() if v is not None}
@@ -112,7 +110,7 @@ class StageWatch:
     reference: float = 1.0  # the declared estimate before its clip to 1: what moves are measured from
     run: list[tuple[float, float]] = field(default_factory=list)  # (t, eta_hat) anomalous, before the declaration
     window: deque = field(default_factory=deque)  # (t, eta_hat), the running estimate's samples
-    streak: deque = field(default_factory=deque)  # (t, running estimate) off the declared eta, in a row, last SETTLE_S
+    streak: deque = field(default_factory=deque)  # (t, running estimate) off the declared eta, in a row, last settle_s
     streak_start: float | None = None  # time of the streak's first sample (None: no streak)
     onset: float = 0.0  # the streak's onset estimate
 
@@ -151,10 +149,10 @@ class StageWatch:
             self.streak_start = t
             self.onset = self.window[int(np.argmax(np.abs(etas - self.reference) > s.redeclare_delta))][0]
         self.streak.append((t, est))
-        while len(self.streak) > s.persistence and self.streak[0][0] < t - SETTLE_S:
+        while len(self.streak) > s.persistence and self.streak[0][0] < t - s.settle_s:
             self.streak.popleft()
         recent = [x[1] for x in self.streak]
-        if len(recent) < s.persistence or t - self.streak_start < SETTLE_S or max(recent) - min(recent) > 0.5 * s.redeclare_delta:
+        if len(recent) < s.persistence or t - self.streak_start < s.settle_s or max(recent) - min(recent) > 0.5 * s.redeclare_delta:
             return None
         self._end_streak()
         self.reference = est
@@ -217,7 +215,7 @@ class FaultDetector:
     def _watched(self, t: float, m: float, phase: str) -> StageWatch | None:
         """The watch of the stage burning now, or None (coast, before min_time_s, propellant gone)."""
         watch = self.watches.get(phase)
-        if watch is None or m <= watch.burnout_mass + BURNOUT_MARGIN_KG:
+        if watch is None or m <= watch.burnout_mass + self.settings.burnout_margin_kg:
             return None
         if watch.stage == 1 and t < self.settings.min_time_s:
             return None
