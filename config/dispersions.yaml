@@ -41,3 +41,12 @@ navigation:
   position_sigma_m: 100.0
   velocity_sigma_m_s: 0.1
   mass_sigma_kg: 0.2         # engineering assumption: stage-2 mass from propellant gauging and the integrated flow, 0.4 % of its 51 kg
+faults:
+  # The Monte Carlo's random faults (core/flight/faults.py random_fault): the stage and the kind
+  # are drawn independently; each range is [low, high] of a uniform draw.
+  stage2_share: 0.15         # the share of stage-2 faults (in the orbit burn); the rest are stage 1's
+  kind_shares: {step: 0.60, progressive: 0.25, double: 0.15}
+  eta_range: [0.15, 0.5]     # the paper's Monte Carlo range of eta (Section IV-A), for both stages' drops; also studies/sampling.py's
+  decay_range_s: [1.0, 5.0]  # progressive: the decay's duration [s]
+  second_delay_range_s: [2.0, 10.0]  # double: the second drop this long after the first [s]
+  second_ratio_range: [0.5, 0.9]     # double: eta_second / eta

@@ -19,7 +19,7 @@ from mav_replan_ros.core.flight.dispersions import (
     nav_error,
     told_config,
 )
-from mav_replan_ros.core.flight.faults import ETA_RANGE, FaultProfile, random_fault
+from mav_replan_ros.core.flight.faults import FaultProfile, random_fault
 from mav_replan_ros.core.flight.simulation import CUTOFF_TOL, ActivePlan, VehicleSim
 from mav_replan_ros.core.model.propulsion import mass_flow
 from mav_replan_ros.core.planning.nominal import (
@@ -232,13 +232,15 @@ def test_random_faults_are_reproducible_with_the_stated_mix(cfg):
     assert random_fault(cfg, np.random.default_rng(4)) == random_fault(cfg, np.random.default_rng(4))
     faults = [random_fault(cfg, np.random.default_rng(k)) for k in range(1500)]
     share = lambda pred: np.mean([pred(f) for f in faults])
-    assert share(lambda f: f.stage == 2) == pytest.approx(0.15, abs=0.03)
-    assert share(lambda f: f.kind == "progressive") == pytest.approx(0.25, abs=0.035)
-    assert share(lambda f: f.kind == "double") == pytest.approx(0.15, abs=0.03)
+    mix = cfg.dispersions.faults
+    assert (mix.stage2_share, mix.kind_shares) == (0.15, (0.60, 0.25, 0.15))  # dispersions.yaml's faults
+    assert share(lambda f: f.stage == 2) == pytest.approx(mix.stage2_share, abs=0.03)
+    assert share(lambda f: f.kind == "progressive") == pytest.approx(mix.progressive_share, abs=0.035)
+    assert share(lambda f: f.kind == "double") == pytest.approx(mix.double_share, abs=0.03)
     burn = next(p for p in load_nominal_phases(cfg.mars.g0) if p.name == "orbit")
     for f in faults:
         lo, hi = (0.0, stage1_burnout_time(cfg)) if f.stage == 1 else (burn.t0, burn.tf)
-        assert lo <= f.t_fail_s <= hi and ETA_RANGE[0] <= f.eta <= ETA_RANGE[1]
+        assert lo <= f.t_fail_s <= hi and mix.eta_range[0] <= f.eta <= mix.eta_range[1]
         if f.kind == "double":
             assert f.eta_second < f.eta and f.t_second_s > f.t_fail_s
 

@@ -55,7 +55,7 @@ def _add_compare(sub) -> None:
     c = sub.add_parser("compare", help="general (downgrade) method vs SJTR on the same faults, paper Tables 3-6")
     c.add_argument("--t-fail", type=_finite, metavar="SECONDS", help="one fault on the nominal ascent (with --eta)")
     c.add_argument("--eta", type=_finite, metavar="FRACTION")
-    c.add_argument("--n", type=int, help="a random sample of N faults (t_fail ~ U[0, burn-out], eta ~ U[0.15, 0.5])")
+    c.add_argument("--n", type=int, help="a random sample of N faults (t_fail uniform over [0, burn-out], eta over dispersions.yaml's faults.eta_range)")
     c.add_argument("--seed", type=int, default=0, help="seed of the random sample (default 0)")
     c.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
     c.add_argument("--csv", metavar="FILE", help="also write one CSV row per fault")

@@ -1,14 +1,14 @@
-"""Monte Carlo fault sampling (paper Section IV-A): t_fail ~ U[0, t1_std], eta ~ U[0.15, 0.5].
+"""Monte Carlo fault sampling (paper Section IV-A): t_fail ~ U[0, t1_std], eta uniform over ``faults.eta_range``.
 
 The one sampler of ``dataset``, ``evaluate`` and ``compare --n``: a seed means the same faults
 in all three. The Monte Carlo's fault profiles (:func:`~..core.flight.faults.random_fault`) draw
-their stage-1 (t_fail, eta) over the same ranges (``ETA_RANGE`` is written once, there)."""
+their stage-1 (t_fail, eta) over the same ranges (the eta range is written once, in
+config/dispersions.yaml: the paper's)."""
 from __future__ import annotations
 
 import numpy as np
 
 from ..core.config.params import Config
-from ..core.flight.faults import ETA_RANGE
 from ..core.planning.nominal import stage1_burnout_time
 
 
@@ -17,5 +17,6 @@ def sample_faults(cfg: Config, n: int, seed: int) -> np.ndarray:
     fault for the same (seed, n); another n draws other etas (its t_fail are the same)."""
     rng = np.random.default_rng(seed)
     t = rng.uniform(0.0, stage1_burnout_time(cfg), n)
-    eta = rng.uniform(*ETA_RANGE, n)
+    lo, hi = cfg.dispersions.faults.eta_range
+    eta = rng.uniform(lo, hi, n)
     return np.stack([t, eta], axis=1)

@@ -236,6 +236,26 @@ class StageDispersion:
 
 
 @schema
+class FaultMix:
+    """The Monte Carlo's fault draws (core.flight.faults.random_fault): the stage, the kind and
+    their ranges; each range is [low, high] of a uniform draw."""
+
+    stage2_share: float = key("stage2_share", ge=0, le=1)  # the share of stage-2 faults
+    step_share: float = key("kind_shares.step", ge=0, le=1)  # the kinds' shares, in the order of faults.KINDS
+    progressive_share: float = key("kind_shares.progressive", ge=0, le=1)
+    double_share: float = key("kind_shares.double", ge=0, le=1)
+    eta_range: tuple[float, ...] = key("eta_range", length=2, gt=0, le=1)  # eta of the (first) drop, both stages
+    decay_range: tuple[float, ...] = key("decay_range_s", "s", length=2, gt=0)  # s, a progressive decay's duration
+    second_delay_range: tuple[float, ...] = key("second_delay_range_s", "s", length=2, gt=0)  # s, a double drop's second after the first
+    second_ratio_range: tuple[float, ...] = key("second_ratio_range", length=2, ge=0, le=1)  # a double drop's eta_second / eta
+
+    @property
+    def kind_shares(self) -> tuple[float, float, float]:
+        """The shares of the kinds step, progressive and double."""
+        return (self.step_share, self.progressive_share, self.double_share)
+
+
+@schema
 class DispersionSettings:
     """The truth model's dispersions (core.flight.dispersions): 1-sigma values of the draws, each
     normal draw truncated at ``truncation`` sigma; the sources are in config/dispersions.yaml."""
@@ -254,6 +274,7 @@ class DispersionSettings:
     nav_position_sigma: float = key("navigation.position_sigma_m", "m", ge=0)  # m per axis
     nav_velocity_sigma: float = key("navigation.velocity_sigma_m_s", "m/s", ge=0)  # m/s per axis
     nav_mass_sigma: float = key("navigation.mass_sigma_kg", "kg", ge=0)  # kg
+    faults: FaultMix = section("faults")  # the Monte Carlo's fault draws
 
 
 @schema

@@ -9,6 +9,7 @@ from .declarations import (
     DetectorSettings,
     DispersionSettings,
     FaultCase,
+    FaultMix,
     GuidanceParams,
     LookAheadParams,
     MarsParams,
@@ -32,7 +33,7 @@ from .loader import (
 from .schema import DEG, KM, validate_mapping
 
 __all__ = [
-    "DEG", "KM", "BaselineParams", "Classification", "Config", "DetectorSettings", "DispersionSettings", "FaultCase",
+    "DEG", "KM", "BaselineParams", "Classification", "Config", "DetectorSettings", "DispersionSettings", "FaultCase", "FaultMix",
     "GuidanceParams", "LookAheadParams", "MarsParams", "MissionParams", "ReachedTolerances", "SolverParams", "StageDispersion", "StageParams", "TargetOrbit",
     "Tolerances", "TrustRegion", "VehicleParams", "VerificationParams", "default_config_dir", "load_config",
     "load_dispersion_settings", "read_yaml_mapping", "validate_mapping",

@@ -22,14 +22,6 @@ from ..errors import InputError
 from ..planning.nominal import load_nominal_phases, stage1_burnout_time
 
 KINDS = ("step", "progressive", "double")
-# The paper's Monte Carlo range of eta (Section IV-A), for both stages' drops.
-ETA_RANGE = (0.15, 0.5)
-# random_fault's mix: the stage and the kind are drawn independently.
-STAGE2_SHARE = 0.15
-KIND_SHARES = {"step": 0.60, "progressive": 0.25, "double": 0.15}
-DECAY_RANGE_S = (1.0, 5.0)  # progressive: the decay's duration
-SECOND_DELAY_RANGE_S = (2.0, 10.0)  # double: the second drop this long after the first
-SECOND_RATIO_RANGE = (0.5, 0.9)  # double: eta_second / eta
 
 
 @dataclass(frozen=True)
@@ -99,40 +91,43 @@ class FaultProfile:
 
 
 def random_fault(cfg: Config, rng: np.random.Generator) -> FaultProfile:
-    """One fault drawn from ``rng`` (six uniforms, always, in a fixed order).
+    """One fault drawn from ``rng`` (six uniforms, always, in a fixed order), by the mix of
+    dispersions.yaml's ``faults`` (``cfg.dispersions.faults``).
 
-    Stage 2 with probability ``STAGE2_SHARE``; the kind by ``KIND_SHARES``. Stage 1: t_fail uniform
-    over the nominal stage-1 burn and eta uniform over ``ETA_RANGE``, the ranges of
+    Stage 2 with probability ``stage2_share``; the kind by ``kind_shares``. Stage 1: t_fail uniform
+    over the nominal stage-1 burn and eta uniform over ``eta_range``, the ranges of
     studies/sampling.py; stage 2: t_fail uniform over the nominal orbit burn, the same eta range.
-    A progressive decay lasts ``DECAY_RANGE_S``; a double drop's second comes
-    ``SECOND_DELAY_RANGE_S`` after the first, to ``SECOND_RATIO_RANGE`` times eta.
+    A progressive decay lasts ``decay_range_s``; a double drop's second comes
+    ``second_delay_range_s`` after the first, to ``second_ratio_range`` times eta.
     """
+    mix = cfg.dispersions.faults
     x = rng.random(6)
-    stage = 2 if x[0] < STAGE2_SHARE else 1
-    kind = _kind(float(x[1]))
+    stage = 2 if x[0] < mix.stage2_share else 1
+    kind = _kind(mix.kind_shares, float(x[1]))
     if stage == 1:
         lo, hi = 0.0, stage1_burnout_time(cfg)
     else:
         burn = next(p for p in load_nominal_phases(cfg.mars.g0) if p.name == "orbit")
         lo, hi = burn.t0, burn.tf
     t = float(lo + x[2] * (hi - lo))
-    eta = float(_within(ETA_RANGE, x[3]))
+    eta = float(_within(mix.eta_range, x[3]))
     if kind == "progressive":
-        return FaultProfile(kind, stage, t, eta, duration_s=float(_within(DECAY_RANGE_S, x[4])))
+        return FaultProfile(kind, stage, t, eta, duration_s=float(_within(mix.decay_range, x[4])))
     if kind == "double":
-        return FaultProfile(kind, stage, t, eta, t_second_s=float(t + _within(SECOND_DELAY_RANGE_S, x[4])),
-                            eta_second=float(eta * _within(SECOND_RATIO_RANGE, x[5])))
+        return FaultProfile(kind, stage, t, eta, t_second_s=float(t + _within(mix.second_delay_range, x[4])),
+                            eta_second=float(eta * _within(mix.second_ratio_range, x[5])))
     return FaultProfile(kind, stage, t, eta)
 
 
-def _kind(u: float) -> str:
+def _kind(shares: tuple[float, ...], u: float) -> str:
+    """The kind of :data:`KINDS` whose share (``shares``, in that order) holds u in [0, 1)."""
     edge = 0.0
-    for kind, share in KIND_SHARES.items():
+    for kind, share in zip(KINDS, shares, strict=True):
         edge += share
         if u < edge:
             break
     return kind  # the last kind also takes what rounding leaves above the sum of the shares
 
 
-def _within(bounds: tuple[float, float], u: float) -> float:
+def _within(bounds: tuple[float, ...], u: float) -> float:
     return bounds[0] + u * (bounds[1] - bounds[0])
