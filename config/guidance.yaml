@@ -19,7 +19,7 @@ look_ahead:
   window: 5                 # the recent replans of each kind the expectation takes the largest of
   fault_replan_iterations: 30  # a fault replan is expected to take this many SCP iterations (warm from a plan made for the thrust no longer there: 15-33 measured, 60 for case 3's rescue)
   min_s: 0.0                # the shortest look-ahead [s of sim time]
-  max_s: 60.0               # the longest: half the vehicle's plan-start window (plan_acceptance.MAX_GAP_S)
+  max_s: 60.0               # the longest: half the vehicle's plan-start window (acceptance.max_gap_s)
 decisions:
   upgrade_plane_share: 0.5  # an A plan counts as A for moving a decision up only with its plane within this share of mission.yaml's plane tolerance
 vehicle_estimate:
@@ -34,3 +34,16 @@ vehicle_estimate:
   # 400, but 154 of them were D (79 of 280 at 1 sigma): decided on the smaller reserve, the
   # rescue orbit's later replans found it out of reach. Not kept: it trades orbits for decisions.
   reserve_sigma: 1.0
+acceptance:
+  # What the vehicle checks before it flies a plan, whoever sent it (core/flight/plan_acceptance.py).
+  unit_tol: 1.0e-3           # | |u| - 1 | at any node (the solver's own is 4.5e-5)
+  stage1_rel_tol: 1.0e-6     # stage 1's thrust and Isp against vehicle.yaml's (relative)
+  max_gap_s: 120.0           # a plan starts at most this far from now [s]
+  # the plan's initial state against the vehicle's carried to the plan's start on a straight line;
+  # the tolerances grow with the time gap dt, since the replanner predicts ahead
+  position_tol_m: 2000.0     # + position_growth_m_s2 x dt^2
+  position_growth_m_s2: 30.0 # ~ half of the largest thrust acceleration
+  velocity_tol_m_s: 50.0     # + velocity_growth_m_s2 x |dt|
+  velocity_growth_m_s2: 60.0
+  mass_tol_kg: 2.0           # + the largest mass flow x |dt|; a burn may also burn this much more than the stage's propellant
+  burn_margin_s: 1.0         # and last this much longer

@@ -311,6 +311,22 @@ class EstimateParams:
 
 
 @schema
+class AcceptanceParams:
+    """What the vehicle accepts as a plan (core.flight.plan_acceptance): the plan's own tolerances
+    and how far its start may lie from the vehicle's state, growing with the time gap dt."""
+
+    unit_tol: float = key("unit_tol", gt=0, lt=1)  # | |u| - 1 | at any node
+    stage1_rel_tol: float = key("stage1_rel_tol", gt=0, lt=1)  # stage 1's thrust and Isp against vehicle.yaml's
+    max_gap: float = key("max_gap_s", "s", gt=0)  # s: a plan starts at most this far from now
+    position_tol: float = key("position_tol_m", "m", gt=0)  # m, + position_growth dt^2
+    position_growth: float = key("position_growth_m_s2", "m/s^2", ge=0)  # m/s^2
+    velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s, + velocity_growth |dt|
+    velocity_growth: float = key("velocity_growth_m_s2", "m/s^2", ge=0)  # m/s^2
+    mass_tol: float = key("mass_tol_kg", "kg", gt=0)  # kg, + the largest mass flow x |dt|; also a burn's propellant allowance
+    burn_margin: float = key("burn_margin_s", "s", ge=0)  # s a burn may last past its propellant
+
+
+@schema
 class GuidanceParams:
     """The guidance cycle (core.flight.cycle), the same in the ROS graph and the closed loop."""
 
@@ -319,6 +335,7 @@ class GuidanceParams:
     look_ahead: LookAheadParams = section("look_ahead")
     upgrade_plane_share: float = key("decisions.upgrade_plane_share", gt=0, le=1)
     estimate: EstimateParams = section("vehicle_estimate")
+    acceptance: AcceptanceParams = section("acceptance")
 
 
 @schema

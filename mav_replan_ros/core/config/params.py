@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .declarations import (
+    AcceptanceParams,
     BaselineParams,
     Classification,
     Config,
@@ -33,7 +34,7 @@ from .loader import (
 from .schema import DEG, KM, validate_mapping
 
 __all__ = [
-    "DEG", "KM", "BaselineParams", "Classification", "Config", "DetectorSettings", "DispersionSettings", "FaultCase", "FaultMix",
+    "DEG", "KM", "AcceptanceParams", "BaselineParams", "Classification", "Config", "DetectorSettings", "DispersionSettings", "FaultCase", "FaultMix",
     "GuidanceParams", "LookAheadParams", "MarsParams", "MissionParams", "ReachedTolerances", "SolverParams", "StageDispersion", "StageParams", "TargetOrbit",
     "Tolerances", "TrustRegion", "VehicleParams", "VerificationParams", "default_config_dir", "load_config",
     "load_dispersion_settings", "read_yaml_mapping", "validate_mapping",

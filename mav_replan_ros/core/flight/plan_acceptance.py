@@ -5,18 +5,18 @@ cannot be a plan for this vehicle now:
 
 - its phases are not the flight's remaining phases in order (a suffix of ascent, coast, orbit),
   or their times are not finite, increasing and contiguous;
-- a thrust direction is not a unit vector (| |u| - 1 | <= ``UNIT_TOL`` at every node);
+- a thrust direction is not a unit vector (| |u| - 1 | <= ``unit_tol`` at every node);
 - a burn's thrust or specific impulse is not the stage's (stage 1 at eta T1 with 0 < eta <= 1,
   stage 2 at its rated thrust or a drop of it; stage 2 within ``STAGE2_KNOWN_TOL`` of vehicle.yaml's,
   since its plans fly the engine as the vehicle estimate knows it), or a burn lasts longer than
-  the stage's propellant and ``MASS_TOL_KG`` burn (a plan from a navigation mass ``MASS_TOL_KG``
+  the stage's propellant and ``mass_tol_kg`` burn (a plan from a navigation mass ``mass_tol_kg``
   high, or a stage-1 structure lighter than vehicle.yaml's, plans a longer stage-2 burn; checked
   at the stage's bare propellant, 31 585 replans of 111 in 1 000 faulted flights were refused);
 - it does not start near the vehicle: its initial state differs from the current state carried
   to the plan's start by more than the tolerances below (they grow with the time gap, since the
   replanner predicts ahead; the look-ahead is seconds).
 
-:func:`refusal` returns the reason, or None for an admissible plan. Pure numpy, no ROS.
+The tolerances are guidance.yaml's ``acceptance`` (``cfg.guidance.acceptance``). :func:`refusal` returns the reason, or None for an admissible plan. Pure numpy, no ROS.
 """
 from __future__ import annotations
 
@@ -25,28 +25,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..config.params import Config
+from ..config.params import AcceptanceParams, Config
 from ..model.phases import FLIGHT_PHASES
 from ..model.propulsion import mass_flow, specific_impulse, stage1_mass_flow
 from ..planning.reintegration import BurnPhase
 
-UNIT_TOL = 1e-3  # |u| - 1 at any node (the solver's own is 4.5e-5)
-REL_TOL = 1e-6  # stage 1's thrust and Isp against the vehicle's
-STAGE2_KNOWN_TOL = 0.2  # stage 2's: the vehicle estimate's bounds (vehicle_estimate.VehicleEstimator.knowledge)
-MAX_GAP_S = 120.0  # a plan may start at most this far from now
-POSITION_TOL_M = 2000.0  # + POSITION_TOL_PER_S2 dt^2: the state carried ahead on a straight line
-POSITION_TOL_PER_S2 = 30.0  # ~ half of the largest thrust acceleration
-VELOCITY_TOL_MPS = 50.0  # + VELOCITY_TOL_PER_S |dt|
-VELOCITY_TOL_PER_S = 60.0
-MASS_TOL_KG = 2.0  # + the largest mass flow times |dt|
-BURN_MARGIN_S = 1.0
+STAGE2_KNOWN_TOL = 0.2  # stage 2's thrust and Isp: the vehicle estimate's bounds (vehicle_estimate.VehicleEstimator.knowledge)
 
 
 def refusal(cfg: Config, phases: Sequence[BurnPhase], initial: tuple[float, np.ndarray, np.ndarray, float],
             now: tuple[float, np.ndarray, np.ndarray, float]) -> str | None:
     """Why the vehicle at ``now`` = (t, r, v, m) must not fly ``phases`` planned from ``initial``
     = (t0, r0, v0, m0) (SI, MCI); None when it may."""
-    for check in (_structure(phases), _directions(phases), _engines(cfg, phases), _start(cfg, initial, now)):
+    acc = cfg.guidance.acceptance
+    for check in (_structure(phases), _directions(acc, phases), _engines(cfg, phases), _start(cfg, initial, now)):
         if check is not None:
             return check
     return None
@@ -72,30 +64,30 @@ def _structure(phases: Sequence[BurnPhase]) -> str | None:
     return None
 
 
-def _directions(phases: Sequence[BurnPhase]) -> str | None:
+def _directions(acc: AcceptanceParams, phases: Sequence[BurnPhase]) -> str | None:
     for p in phases:
         if p.u is None:
             continue
         norms = np.linalg.norm(np.asarray(p.u, float), axis=1)
-        if not np.all(np.isfinite(norms)) or np.max(np.abs(norms - 1.0)) > UNIT_TOL:
+        if not np.all(np.isfinite(norms)) or np.max(np.abs(norms - 1.0)) > acc.unit_tol:
             return f"phase {p.name}: thrust directions are not unit vectors"
     return None
 
 
 def _engines(cfg: Config, phases: Sequence[BurnPhase]) -> str | None:
-    veh, g0 = cfg.vehicle, cfg.mars.g0
+    veh, g0, acc = cfg.vehicle, cfg.mars.g0, cfg.guidance.acceptance
     for p in phases:
         if p.name == "coast":
             if p.thrust != 0.0 or p.mdot != 0.0:
                 return "the coast has thrust"
             continue
         stage = veh.stage1 if p.name == "ascent" else veh.stage2
-        tol = REL_TOL if p.name == "ascent" else STAGE2_KNOWN_TOL
+        tol = acc.stage1_rel_tol if p.name == "ascent" else STAGE2_KNOWN_TOL
         if not (0.0 < p.thrust <= stage.thrust * (1.0 + tol)):
             return f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust * (1.0 + tol):g} N)"
         if not math.isclose(p.mdot, mass_flow(p.thrust, stage.isp, g0), rel_tol=tol):
             return f"phase {p.name}: specific impulse {specific_impulse(p.thrust, p.mdot, g0):g} s is not the stage's {stage.isp:g} s"
-        if p.mdot > 0.0 and p.tf - p.t0 > (stage.propellant + MASS_TOL_KG) / p.mdot + BURN_MARGIN_S:
+        if p.mdot > 0.0 and p.tf - p.t0 > (stage.propellant + acc.mass_tol) / p.mdot + acc.burn_margin:
             return f"phase {p.name}: a {p.tf - p.t0:.1f} s burn exceeds the stage's propellant"
     return None
 
@@ -103,16 +95,17 @@ def _engines(cfg: Config, phases: Sequence[BurnPhase]) -> str | None:
 def _start(cfg: Config, initial, now) -> str | None:
     t0, r0, v0, m0 = initial
     t, r, v, m = now
+    acc = cfg.guidance.acceptance
     dt = float(t0 - t)
-    if not (math.isfinite(dt) and abs(dt) <= MAX_GAP_S):
-        return f"the plan starts {dt:+.1f} s from now (at most {MAX_GAP_S:g} s)"
+    if not (math.isfinite(dt) and abs(dt) <= acc.max_gap):
+        return f"the plan starts {dt:+.1f} s from now (at most {acc.max_gap:g} s)"
     dr = float(np.linalg.norm(np.asarray(r0, float) - (np.asarray(r, float) + dt * np.asarray(v, float))))
     dv = float(np.linalg.norm(np.asarray(v0, float) - np.asarray(v, float)))
     mdot_max = stage1_mass_flow(cfg, 1.0)
-    if not dr <= POSITION_TOL_M + POSITION_TOL_PER_S2 * dt**2:
+    if not dr <= acc.position_tol + acc.position_growth * dt**2:
         return f"the plan starts {dr / 1e3:.1f} km from the vehicle"
-    if not dv <= VELOCITY_TOL_MPS + VELOCITY_TOL_PER_S * abs(dt):
+    if not dv <= acc.velocity_tol + acc.velocity_growth * abs(dt):
         return f"the plan starts {dv:.0f} m/s off the vehicle's velocity"
-    if not abs(float(m0) - float(m)) <= MASS_TOL_KG + mdot_max * abs(dt):
+    if not abs(float(m0) - float(m)) <= acc.mass_tol + mdot_max * abs(dt):
         return f"the plan starts at {float(m0):.1f} kg, the vehicle is {float(m):.1f} kg"
     return None

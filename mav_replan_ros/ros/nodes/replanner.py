@@ -60,7 +60,6 @@ from ...core.config.params import load_config
 from ...core.flight.cycle import GuidanceCycle, Outcome
 from ...core.flight.detection import FaultEstimate, sample_problem
 from ...core.flight.latency import expected_compute
-from ...core.flight.plan_acceptance import MAX_GAP_S
 from ...core.planning.nominal import load_nominal_phases
 from ...core.planning.plan import Plan
 from ...core.scp.problem import FaultState
@@ -191,7 +190,7 @@ class ReplannerNode(ManagedNode):
         the cadence in the burns (0: the file's), and the longest look-ahead at most half the
         simulator's plan-start window (it refuses a plan that starts further ahead)."""
         g = self.cfg.guidance
-        la = replace(g.look_ahead, min_s=lead_s, prior_s=expected_solve_s, max_s=min(g.look_ahead.max_s, 0.5 * MAX_GAP_S))
+        la = replace(g.look_ahead, min_s=lead_s, prior_s=expected_solve_s, max_s=min(g.look_ahead.max_s, 0.5 * g.acceptance.max_gap))
         return replace(g, look_ahead=la, cadence=replace(g.cadence, burn_s=cadence_s) if cadence_s > 0.0 else g.cadence)
 
     # -- inputs
