@@ -213,10 +213,10 @@ def fly(model: Model, x0: np.ndarray, phases: list[BurnPhase], *, max_steps: int
     ``method``: a key of :data:`INTEGRATORS`; ``atol``: [7], :data:`ATOL` if not given. Returns the
     list of terminal states per phase flown (the last one at t_end if it cut short). At most
     ``max_steps`` steps and ``wall_budget_s`` seconds in all (solver.yaml's
-    ``verification.max_steps`` and ``verification.wall_budget_s``, :func:`flight_bounds`), and never below the surface: past
-    either bound, or on the integrator's failure, raises :class:`FlightStopped`. ``stats``, if
-    given, receives the number of steps taken (``steps``) and of right-hand sides evaluated
-    (``evaluations``).
+    ``verification.max_steps`` and ``verification.wall_budget_s``: :func:`flight_bounds`), and
+    never below the surface: past either bound, or on the integrator's failure, raises
+    :class:`FlightStopped`. ``stats``, if given, receives the number of steps taken (``steps``)
+    and of right-hand sides evaluated (``evaluations``).
     """
     if method not in INTEGRATORS:
         raise ValueError(f"unknown integrator {method!r}: one of {', '.join(INTEGRATORS)}")
