@@ -128,6 +128,7 @@ class TrustRegion:
     u0_warm: float = key("initial_warm.u", gt=0)  # initial radii for a close guess (Guess.close)
     t0_warm: float = key("initial_warm.t_s", "s", gt=0)  # s
     shrink_on_turn: bool = key("shrink_on_turn")  # a time step at the radius that turns back on the last one shrinks the time radius
+    edge: float = key("edge", gt=0, le=1)  # a step beyond this fraction of a radius reached the region's boundary
 
 
 @schema
@@ -146,6 +147,8 @@ class VerificationParams:
     position_tol: float = key("position_tol_m", "m", gt=0)  # m
     velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s
     angle_tol: float = key("angle_tol_deg", "deg", gt=0)  # rad
+    max_steps: int = key("max_steps", ge=1, le=10_000_000)  # integrator steps of one re-integrated flight (reintegration.fly)
+    wall_budget_s: float = key("wall_budget_s", "s", gt=0)  # s of wall time of one re-integrated flight
 
 
 @schema
@@ -173,6 +176,11 @@ class SolverParams:
     verification: VerificationParams = section("verification")
     conic_tol: float = key("clarabel.tol", gt=0, lt=1)  # Clarabel's gap and feasibility tolerances
     radial_reward: float = key("radial_reward", ge=0)  # merit units per node, see the subproblem
+    late_radial_reward: float = key("late_radial_reward", ge=0)  # the same for replans without an ascent
+    restart_iterations: int = key("restart_iterations", ge=1, le=10_000)  # iterations of the restart at full thrust
+    tie_break: float = key("terminal.tie_break", gt=0)  # P2's and P3's weight on (t3f - t2f)
+    p4_burn_share: float = key("terminal.p4_burn_share", gt=0, lt=1)  # P4's burn cap: this share of the stage-2 ignition mass
+    time_curvature_shift: float = key("time_curvature_shift", gt=0, le=1)  # a secant pair counts when |v . s| >= this x |s|
     curvature_max: float = key("curvature_correction", ge=0, lt=1)  # the cap on alpha of scp/curvature.py (0: no correction)
     time_curvature: bool = key("time_curvature")  # the secant model of the merit's curvature in the phase times (scp/time_curvature.py)
     early_exit: bool = key("stationary.early_exit")  # converged on an interior, well-predicted step whose gain was stationary-small
@@ -215,6 +223,8 @@ class DetectorSettings:
     persistence: int = key("persistence", ge=1, le=1000)  # consecutive anomalous samples to declare
     min_time_s: float = key("min_time_s", "s", ge=0)  # ignore the first instants after lift-off
     redeclare_delta: float = key("redeclare_delta", gt=0, le=1)  # a move of the eta estimate that declares again
+    settle_s: float = key("settle_s", "s", ge=0, le=60)  # s a re-declaration's estimate stays moved and settled
+    burnout_margin_kg: float = key("burnout_margin_kg", "kg", ge=0, le=10)  # kg: a stage this close to its burn-out mass is not watched
 
 
 @schema
@@ -223,6 +233,26 @@ class StageDispersion:
 
     thrust_sigma: float = key("thrust_sigma", ge=0, lt=0.5)  # of T
     isp_sigma: float = key("isp_sigma", ge=0, lt=0.5)  # of Isp
+
+
+@schema
+class FaultMix:
+    """The Monte Carlo's fault draws (core.flight.faults.random_fault): the stage, the kind and
+    their ranges; each range is [low, high] of a uniform draw."""
+
+    stage2_share: float = key("stage2_share", ge=0, le=1)  # the share of stage-2 faults
+    step_share: float = key("kind_shares.step", ge=0, le=1)  # the kinds' shares, in the order of faults.KINDS
+    progressive_share: float = key("kind_shares.progressive", ge=0, le=1)
+    double_share: float = key("kind_shares.double", ge=0, le=1)
+    eta_range: tuple[float, ...] = key("eta_range", length=2, gt=0, le=1)  # eta of the (first) drop, both stages
+    decay_range: tuple[float, ...] = key("decay_range_s", "s", length=2, gt=0)  # s, a progressive decay's duration
+    second_delay_range: tuple[float, ...] = key("second_delay_range_s", "s", length=2, gt=0)  # s, a double drop's second after the first
+    second_ratio_range: tuple[float, ...] = key("second_ratio_range", length=2, ge=0, le=1)  # a double drop's eta_second / eta
+
+    @property
+    def kind_shares(self) -> tuple[float, float, float]:
+        """The shares of the kinds step, progressive and double."""
+        return (self.step_share, self.progressive_share, self.double_share)
 
 
 @schema
@@ -244,6 +274,7 @@ class DispersionSettings:
     nav_position_sigma: float = key("navigation.position_sigma_m", "m", ge=0)  # m per axis
     nav_velocity_sigma: float = key("navigation.velocity_sigma_m_s", "m/s", ge=0)  # m/s per axis
     nav_mass_sigma: float = key("navigation.mass_sigma_kg", "kg", ge=0)  # kg
+    faults: FaultMix = section("faults")  # the Monte Carlo's fault draws
 
 
 @schema
@@ -280,6 +311,22 @@ class EstimateParams:
 
 
 @schema
+class AcceptanceParams:
+    """What the vehicle accepts as a plan (core.flight.plan_acceptance): the plan's own tolerances
+    and how far its start may lie from the vehicle's state, growing with the time gap dt."""
+
+    unit_tol: float = key("unit_tol", gt=0, lt=1)  # | |u| - 1 | at any node
+    stage1_rel_tol: float = key("stage1_rel_tol", gt=0, lt=1)  # stage 1's thrust and Isp against vehicle.yaml's
+    max_gap: float = key("max_gap_s", "s", gt=0)  # s: a plan starts at most this far from now
+    position_tol: float = key("position_tol_m", "m", gt=0)  # m, + position_growth dt^2
+    position_growth: float = key("position_growth_m_s2", "m/s^2", ge=0)  # m/s^2
+    velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s, + velocity_growth |dt|
+    velocity_growth: float = key("velocity_growth_m_s2", "m/s^2", ge=0)  # m/s^2
+    mass_tol: float = key("mass_tol_kg", "kg", gt=0)  # kg, + the largest mass flow x |dt|; also a burn's propellant allowance
+    burn_margin: float = key("burn_margin_s", "s", ge=0)  # s a burn may last past its propellant
+
+
+@schema
 class GuidanceParams:
     """The guidance cycle (core.flight.cycle), the same in the ROS graph and the closed loop."""
 
@@ -288,6 +335,7 @@ class GuidanceParams:
     look_ahead: LookAheadParams = section("look_ahead")
     upgrade_plane_share: float = key("decisions.upgrade_plane_share", gt=0, le=1)
     estimate: EstimateParams = section("vehicle_estimate")
+    acceptance: AcceptanceParams = section("acceptance")
 
 
 @schema
