@@ -1,6 +1,6 @@
 # SJTR settings (paper Section IV; docs/problem.md, "Method settings").
 # Schema: SolverParams in mav_replan_ros/core/config/declarations.py (types, units, bounds; unknown keys are refused).
-nodes: 30                               # CGL nodes per phase: N (N + 1 points); the smallest N that keeps every orbit type of N = 100 (benchmarks/resolution_study.py, README "Resolution")
+nodes: 30                               # CGL nodes per phase: N (N + 1 points); the smallest N that keeps every orbit type of N = 100 (benchmarks/resolution_study.py, docs/method.md, "Resolution")
 trust_region:
   initial: {u: 0.5, t_s: 6.0}           # radii on u1/u3 (each component) and t2f/t3f
   # radii for a guess of the whole solution near the optimum (the neighbour fit, the previous
@@ -16,7 +16,7 @@ trust_region:
   # time radius, and a turned step never grows it (trust_region.TrustRegion.accepted): the phase
   # times zig-zag across their optimum at the radius, which the model (first order in them) cannot
   # see while the ratio stays good. P2 rescues of 20 C faults: 406 -> 287 iterations, orbits within
-  # 0.1 km (README, "How it works", "Step").
+  # 0.1 km (docs/method.md, "The trust region and the step").
   shrink_on_turn: true
   edge: 0.9                             # a step beyond this fraction of a radius reached the boundary (grow, shrink_on_turn)
 tolerances:                             # successive-iterate convergence (paper Section IV-A)
@@ -97,7 +97,7 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # the iterate lies at least decision_margin_km from every altitude where a circular orbit changes
 # type (the safe altitude, the target's band). P2 climbs linearly, each step gaining ~0.8 of the
 # last: at 0.3 the 21 slowest rescues of `evaluate` seed 2 took 221 -> 150 P2 iterations and ended
-# 0.02-0.29 km lower, every type kept (README, "How it works", "Step"); within the
+# 0.02-0.29 km lower, every type kept (docs/method.md, "The trust region and the step"); within the
 # margin, where the orbit type depends on it, the rows' own 0.1.
 stationary: {abs: 1.0e-4, rel: 1.0e-5, early_exit: true, physical: 0.1, objective: 0.3, decision_margin_km: 1.0}
 clarabel:

@@ -1,4 +1,4 @@
-"""Flight-software requirements, each proven by a test. See the README's table.
+"""Flight-software requirements, each proven by a test. See docs/reliability.md's table.
 
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""

@@ -18,7 +18,7 @@ only if its tag verifies under its own key (the replanner also wants the detecto
 ``publisher``); a node without a key flies no replanned plan and acts on no fault event (fails
 closed).
 
-What this protects against, and what not, is in the README's threat model: a node on the same
+What this protects against, and what not, is in docs/reliability.md's threat model: a node on the same
 domain cannot forge or alter a signed message without the key; an old signed one replayed is
 refused by its flight-time stamp or, within the freshness window, by its tag (:mod:`.intake`);
 every message can still be read.

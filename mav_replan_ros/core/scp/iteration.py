@@ -85,7 +85,7 @@ class Search:
         self.row_tol = row_tolerances(structure.spec, self.sol.verification, ps.scale)
         self.curvature = CurvatureCorrection(self.sol.curvature_max)
         # from a close guess only: from a cold one the linear model's long time steps are what finds
-        # the better coast (README, "How it works", "Step")
+        # the better coast (docs/method.md, "The trust region and the step")
         self.time_curvature = TimeCurvature(self.lay.has_coast, self.sol.tol.time / ps.scale.time, self.sol.time_curvature_shift,
                                             self.sol.time_curvature and region.close)
         self.moved = False  # an accepted step has moved the iterate from the guess
@@ -207,7 +207,7 @@ class Search:
         stopped 0.1 kg short on case 1 without this guard; a burn at its propellant bound, as in
         B and C plans, does not move). Without this test the penalised merit (1e7 per unit of
         row) keeps a met plan iterating on millimetres, or an unreachable orbit's slacks on
-        metres, long after the plan has stopped changing (README, "Convergence").
+        metres, long after the plan has stopped changing (docs/method.md, "Convergence").
         """
         frac, tol, sc = self.sol.physical_stationary, self.sol.tol, self.ps.scale
         u_edge, t_edge = edge

@@ -16,7 +16,7 @@ pattern is fixed, so the solver is set up once per replan and only its data chan
 the merit (t3f - t2f) + sum_i w_i |phi_i|, and stops when successive accepted iterates differ by
 less than the paper's tolerances (Section IV-A), or at a stationary point of the model.
 
-Beyond the paper (each measured; see config/solver.yaml and the README): a proximal term, a
+Beyond the paper (each measured; see config/solver.yaml and docs/method.md): a proximal term, a
 second-order correction, a smoothness term; a small initial trust region for a close guess
 (``Guess.close``); subproblems at Clarabel tolerance ``clarabel.tol`` with the radial term
 -eps uhat.u that keeps |u| = 1 tight; and stationarity declared below the subproblem accuracy.

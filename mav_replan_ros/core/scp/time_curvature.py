@@ -20,7 +20,7 @@ Numerical Optimization, 2nd ed., Sec. 18.3). A pair of negative curvature leaves
 The whole (t2f, t3f) block (a damped BFGS matrix) measured the same on the warm faults. The model
 is used from close guesses only (:class:`.iteration.Search`): from a cold guess the linear model's
 long time steps are what find the better coast, and with the curvature 18 of 151 cold A plans
-ended 0.05-0.50 kg lighter (README, "How it works", "Step").
+ended 0.05-0.50 kg lighter (docs/method.md, "The trust region and the step").
 """
 from __future__ import annotations
 
