@@ -51,8 +51,8 @@ MAX_ATTEMPTS = 3
 def resolution_shard(config_dir, indices, faults) -> list[dict]:
     """Cold replan + verification of faults [(t_fail, eta)] (runs in a Dask worker)."""
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
-    from mav_replan_ros.core.planning.plan import replan
     from mav_replan_ros.core.planning.reintegration import FlightStopped
+    from mav_replan_ros.core.planning.replan import replan
     from mav_replan_ros.studies.workers import _solvers
 
     cfg, solver = _solvers(config_dir)  # one solver per process and configuration, BLAS pinned to 1 thread

@@ -44,8 +44,9 @@ from mav_replan_ros.core.model.dynamics import Model
 from mav_replan_ros.core.model.orbit import classify, orbit_state
 from mav_replan_ros.core.planning.inputs import fault_from_case
 from mav_replan_ros.core.planning.nominal import fault_on_nominal
-from mav_replan_ros.core.planning.plan import Plan, replan, verify
+from mav_replan_ros.core.planning.plan import Plan, verify
 from mav_replan_ros.core.planning.reintegration import fly, scaled_atol
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.problem import FaultState
 from mav_replan_ros.core.scp.solver import SJTRSolver
 from mav_replan_ros.runtime.threads import pin_threads

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mav_replan_ros.core.config.params import load_config
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.problem import FaultState
 from mav_replan_ros.core.scp.solver import SJTRSolver
 

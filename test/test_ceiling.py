@@ -12,7 +12,7 @@ from mav_replan_ros.core.flight.dispersions import Dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.flight.replanner import RANK
 from mav_replan_ros.core.planning.nominal import fault_on_nominal, solve_nominal
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from mav_replan_ros.studies.ceiling import (
     CeilingContext,

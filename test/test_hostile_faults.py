@@ -7,7 +7,7 @@ from conftest import case_fault
 
 from mav_replan_ros.core.flight.prediction import ascent_time_left, predict_state
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 
 
 @pytest.mark.parametrize("eta", [0.0, 1e-9, 0.019])

@@ -9,7 +9,7 @@ from mav_replan_ros.core.config.params import default_config_dir, load_config
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.mcpi.chebyshev import cgl_nodes
 from mav_replan_ros.core.model.orbit import ORBIT_TYPES
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.planning.warmstart import (
     MLP,
     NeighbourWarmStart,
@@ -302,8 +302,7 @@ def test_nominal_track_measures_a_state_against_the_nominal_flown_with_the_fault
 
     from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
-    from mav_replan_ros.core.planning.nominal import load_nominal_phases
-    from mav_replan_ros.core.planning.nominal_track import nominal_track
+    from mav_replan_ros.core.planning.nominal import load_nominal_phases, nominal_track
 
     track = nominal_track(cfg)
     f = fault_from_nominal(cfg, 30.2, 0.3)
@@ -445,7 +444,7 @@ def test_replan_hands_the_p2_rescue_the_warm_starts_rescue_guess(cfg, solver, mo
     rescue guess the warm start attached to it (a table's circularised plans)."""
     from dataclasses import replace
 
-    from mav_replan_ros.core.planning import rescue
+    from mav_replan_ros.core.planning import replan as replan_module
     from mav_replan_ros.core.scp.guess import cold_guess
     from mav_replan_ros.core.scp.problem import PhaseSetup
 
@@ -461,12 +460,12 @@ def test_replan_hands_the_p2_rescue_the_warm_starts_rescue_guess(cfg, solver, mo
             return given, ""
 
     seen = {}
-    real = rescue.circularise
+    real = replan_module.circularise
 
     def spy(cfg_, plan, p2=None, guess=None):
         seen["guess"] = guess
         return real(cfg_, plan, p2, guess)
 
-    monkeypatch.setattr(rescue, "circularise", spy)
+    monkeypatch.setattr(replan_module, "circularise", spy)
     plan = replan(cfg, fault, solver=solver, warm_start=Stub())
     assert plan.orbit_type == "C" and seen["guess"] is marker

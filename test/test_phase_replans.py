@@ -9,9 +9,9 @@ from conftest import case_fault
 
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.model.dynamics import Model
-from mav_replan_ros.core.planning.plan import replan
 from mav_replan_ros.core.planning.previous_plan import guess_from_plan
 from mav_replan_ros.core.planning.reintegration import fly
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.guess import cold_guess
 from mav_replan_ros.core.scp.problem import FaultState, PhaseSetup
 

@@ -5,7 +5,7 @@ import pytest
 from mav_replan_ros.core.model.propulsion import stage1_mass_flow
 from mav_replan_ros.core.planning.inputs import fault_from_nominal
 from mav_replan_ros.core.planning.nominal import stage1_burnout_time
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 
 _rng = np.random.default_rng(2024)
 _FAULTS = [(float(_rng.uniform(0, 62.5)), float(_rng.uniform(0.15, 0.5))) for _ in range(4)]

@@ -8,13 +8,14 @@ from scipy.integrate import solve_ivp
 
 from mav_replan_ros.core.model.dynamics import Model, state_derivative
 from mav_replan_ros.core.planning.nominal import fault_on_nominal
-from mav_replan_ros.core.planning.plan import replan, verify
+from mav_replan_ros.core.planning.plan import verify
 from mav_replan_ros.core.planning.reintegration import (
     BurnPhase,
     FlightStopped,
     fly,
     scaled_atol,
 )
+from mav_replan_ros.core.planning.replan import replan
 
 ATOL = np.array([1e-4] * 3 + [1e-7] * 3 + [1e-9])
 

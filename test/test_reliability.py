@@ -16,7 +16,8 @@ from conftest import case_fault
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mav_replan_ros.core.planning.plan import replan, verify
+from mav_replan_ros.core.planning.plan import verify
+from mav_replan_ros.core.planning.replan import replan
 
 rclpy = pytest.importorskip("rclpy")
 from rclpy.context import Context
@@ -468,7 +469,7 @@ def test_r3_bad_replanner_parameter_is_a_one_line_error():
 # R15: only this run's replanner's plans are flown; an outsider's is refused
 def _plan_from_here(cfg, sim, plan_id):
     """A genuine SJTR plan from the simulated vehicle's current state (no fault: eta 1)."""
-    from mav_replan_ros.core.planning.plan import replan
+    from mav_replan_ros.core.planning.replan import replan
     from mav_replan_ros.core.scp.problem import FaultState
     from mav_replan_ros.ros import conversions as cv
 

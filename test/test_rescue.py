@@ -3,7 +3,7 @@ import pytest
 
 from mav_replan_ros.core.model.orbit import classify_with_reason
 from mav_replan_ros.core.planning.inputs import fault_from_nominal
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.planning.rescue import (
     circularise,
     decided_orbit,

@@ -9,7 +9,7 @@ from conftest import case_fault
 
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.flight.prediction import direction_in_force, predict_ahead
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.layout import Layout
 from mav_replan_ros.core.scp.problem import PhaseSetup
 from mav_replan_ros.core.scp.slew import H_MIN, Slew

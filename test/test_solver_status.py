@@ -1,7 +1,7 @@
 """The solver ends with a clear status instead of hanging or pretending."""
 from conftest import case_fault
 
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.solver import SJTRSolver
 
 
@@ -45,7 +45,7 @@ def test_cold_guess_that_cannot_be_propagated_ends_with_a_status(cfg, solver):
     from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
     from mav_replan_ros.core.planning.nominal import load_nominal_phases
-    from mav_replan_ros.core.planning.plan import replan
+    from mav_replan_ros.core.planning.replan import replan
 
     f = fault_from_nominal(cfg, 5.89011334480921, 0.15052152922809264)
     fs = predict_state(cfg, f.t, f.r, f.v, f.m, f.eta, f.t_fail, load_nominal_phases(cfg.mars.g0)[0], 30.0)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import case_fault
 
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.curvature import CurvatureCorrection
 from mav_replan_ros.core.scp.layout import Layout
 from mav_replan_ros.core.scp.subproblem import Subproblem, SubproblemStructure

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import case_fault
 
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.scp.guess import cold_guess
 from mav_replan_ros.core.scp.iteration import Search, row_tolerances
 from mav_replan_ros.core.scp.problem import PhaseSetup

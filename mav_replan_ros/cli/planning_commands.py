@@ -16,7 +16,7 @@ from .report import bench_table, summary
 
 def cmd_solve(args) -> int:
     from ..core.planning.baseline import general_replan
-    from ..core.planning.plan import replan
+    from ..core.planning.replan import replan
 
     cfg = config_from_args(args)
     fault = fault_from_args(cfg, args)
@@ -118,7 +118,7 @@ def _bench_row(cfg, number: int, runs: list) -> dict:
 
 def cmd_bench(args) -> int:
     from ..core.planning.inputs import fault_from_case
-    from ..core.planning.plan import replan
+    from ..core.planning.replan import replan
     from ..core.scp.solver import SJTRSolver
 
     cfg = config_from_args(args)

@@ -51,9 +51,10 @@ from ..core.model.dynamics import Model, density, relative_velocity
 from ..core.model.orbit import ORBIT_TYPES, classify, orbit_state
 from ..core.planning.baseline import GeneralReplanner
 from ..core.planning.nominal import launch_state, load_nominal_phases, solve_nominal
-from ..core.planning.plan import Plan, replan, result_to_plan
+from ..core.planning.plan import Plan, result_to_plan
 from ..core.planning.previous_plan import guess_from_plan
 from ..core.planning.reintegration import fly
+from ..core.planning.replan import replan
 from ..core.planning.rescue import plan_guess
 from ..core.planning.warmstart import log as warm_start_log
 from ..core.scp.guess import Guess

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from ..core.config.params import Config
 from ..core.planning.baseline import GeneralReplanner
 from ..core.planning.inputs import fault_from_case, fault_from_nominal
-from ..core.planning.plan import Plan, replan
+from ..core.planning.plan import Plan
+from ..core.planning.replan import replan
 from ..core.scp.problem import FaultState
 from ..core.scp.solver import SJTRSolver
 from .sampling import sample_faults

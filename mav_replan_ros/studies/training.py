@@ -18,7 +18,7 @@ import numpy as np
 from ..core.config.loader import default_config_dir
 from ..core.config.params import load_config
 from ..core.errors import InputError
-from ..core.planning.nominal_track import nominal_track
+from ..core.planning.nominal import nominal_track
 from ..core.planning.warmstart import MLP, NeighbourWarmStart
 from .dataset import read_dataset
 from .records import DEVIATION_COLUMNS, INPUT_COLUMNS, SJTR_COLUMNS

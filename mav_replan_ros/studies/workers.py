@@ -28,7 +28,7 @@ def solve_shard(config_dir, indices, faults, state_dispersion=(0.0, 0.0, 0.0)) -
     no deviation columns). Records of another format never share a directory (the manifest's
     ``records``)."""
     from ..core.planning.inputs import fault_from_nominal
-    from ..core.planning.plan import replan
+    from ..core.planning.replan import replan
     from .records import plan_record
 
     cfg, solver = _solvers(config_dir)
@@ -74,7 +74,8 @@ def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, bas
     One record per (fault, variant)."""
     from ..core.planning.baseline import GeneralReplanner
     from ..core.planning.inputs import fault_from_nominal
-    from ..core.planning.plan import TIMING_SPLIT, replan
+    from ..core.planning.plan import TIMING_SPLIT
+    from ..core.planning.replan import replan
     from ..core.planning.warmstart import make_warm_start
 
     cfg, solver = _solvers(config_dir)

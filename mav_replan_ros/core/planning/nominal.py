@@ -19,9 +19,11 @@ from ..model.propulsion import stage1_burn_time
 from ..scp.problem import FaultState, PhaseSetup
 from ..scp.solver import SJTRSolver
 from .data_files import DATA_DIR
-from .plan import Plan, replan
+from .nominal_track import GRID_STEP_S, NominalTrack
+from .plan import Plan
 from .previous_plan import guess_from_plan
 from .reintegration import BurnPhase, fly
+from .replan import replan
 
 DATA_FILE = DATA_DIR / "nominal_ascent.json"
 
@@ -128,3 +130,15 @@ def fault_on_nominal(cfg: Config, t_fail: float, eta: float, path: Path = DATA_F
     x0 = launch_state(cfg)
     x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), phases, t_end=t_fail)[-1]
     return FaultState(float(t_fail), x[:3], x[3:6], float(x[6]), float(eta), float(t_fail))
+
+
+def nominal_track(cfg: Config, step_s: float = GRID_STEP_S) -> NominalTrack:
+    """Tabulate the shipped nominal ascent over the stage-1 burn (one re-integration per grid
+    time: seconds, offline)."""
+    t_bo = stage1_burnout_time(cfg)
+    t = np.append(np.arange(0.0, t_bo, step_s), np.nextafter(t_bo, 0.0))
+    states = [fault_on_nominal(cfg, float(tk), 1.0) for tk in t]
+    x = np.array([np.concatenate([s.r, s.v, [s.m]]) for s in states])
+    ascent = load_nominal_phases(cfg.mars.g0)[0]
+    u = np.array([ascent.direction(float(tk))[0] for tk in t])
+    return NominalTrack(t, x, ascent.thrust / x[:, 6:7] * u, float(ascent.mdot))

@@ -2,8 +2,8 @@
 
 A warm-start table solved on dispersed fault states (``dataset --state-dispersion``) knows each
 entry's deviation from the nominal at its t_fail. A query needs the same deviation for its own
-state, at any time of the stage-1 burn, in microseconds: the nominal is tabulated here once (at
-``train`` time, stored in the table) and interpolated linearly (0.5 s steps: under 1 m and
+state, at any time of the stage-1 burn, in microseconds: the nominal is tabulated once
+(:func:`.nominal.nominal_track`, at ``train`` time, stored in the table) and interpolated linearly (0.5 s steps: under 1 m and
 0.02 m/s of interpolation error, against 300 m and 3 m/s of dispersion).
 
 A replan from a state flown on after the fault (the closed loop's look-ahead) is compared with
@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config.params import Config
 from ..scp.problem import FaultState
 
 GRID_STEP_S = 0.5
@@ -65,17 +64,3 @@ class NominalTrack:
     @classmethod
     def from_arrays(cls, z) -> NominalTrack:
         return cls(np.asarray(z["nominal_t_s"], float), np.asarray(z["nominal_x"], float), np.asarray(z["nominal_a_thrust"], float), float(z["nominal_mdot"]))
-
-
-def nominal_track(cfg: Config, step_s: float = GRID_STEP_S) -> NominalTrack:
-    """Tabulate the shipped nominal ascent over the stage-1 burn (one re-integration per grid
-    time: seconds, offline)."""
-    from .nominal import fault_on_nominal, load_nominal_phases, stage1_burnout_time
-
-    t_bo = stage1_burnout_time(cfg)
-    t = np.append(np.arange(0.0, t_bo, step_s), np.nextafter(t_bo, 0.0))
-    states = [fault_on_nominal(cfg, float(tk), 1.0) for tk in t]
-    x = np.array([np.concatenate([s.r, s.v, [s.m]]) for s in states])
-    ascent = load_nominal_phases(cfg.mars.g0)[0]
-    u = np.array([ascent.direction(float(tk))[0] for tk in t])
-    return NominalTrack(t, x, ascent.thrust / x[:, 6:7] * u, float(ascent.mdot))

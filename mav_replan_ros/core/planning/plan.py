@@ -1,10 +1,10 @@
 """A replanned trajectory as the flight receives it: phases, decision, prediction, verification.
 
-:func:`replan` is the one call the CLI and the ROS nodes make: SJTR, then an independent
-re-integration of the plan, then the orbit-type decision on the verified terminal state. It
-plans from a state in any flight phase; a plan holds the phases still to fly only (from the
-coast: coast and orbit; from the stage-2 burn: orbit), those already flown are absent. The JSON
-form (:meth:`Plan.to_dict`) is the plan contract of the README.
+The plan contract: what a plan is, how an SCP result becomes one (:func:`result_to_plan`), its
+independent re-integration (:func:`verify`) and its latency split. :func:`.replan.replan` makes
+plans from these. A plan holds the phases still to fly only (from the coast: coast and orbit;
+from the stage-2 burn: orbit), those already flown are absent. The JSON form
+(:meth:`Plan.to_dict`) is the plan contract of the README.
 """
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ from ..config.params import Config
 from ..model.dynamics import Model
 from ..model.orbit import OrbitState, classify, classify_with_reason, orbit_state
 from ..model.propulsion import specific_impulse
-from ..scp.problem import FaultState, PhaseSetup, no_thrust_reason, validate_fault
-from ..scp.solver import SJTRResult, SJTRSolver
+from ..scp.problem import FaultState
+from ..scp.solver import SJTRResult
 from .reintegration import BurnPhase, fly, scaled_atol
 
 
@@ -57,7 +57,7 @@ class Plan:
     message: str = ""
     extra: dict = field(default_factory=dict)
     # s, wall time from the request to this verified plan: guess, SCP(s) and verification(s).
-    # :func:`replan` measures it; :func:`result_to_plan` alone gives the solve plus its verification.
+    # :func:`.replan.replan` measures it; :func:`result_to_plan` alone gives the solve plus its verification.
     latency: float = 0.0
     # the SJTR plan a P2 rescue replaced (:func:`.rescue.circularise`); not part of the contract
     rescued_from: Plan | None = field(default=None, repr=False)
@@ -163,7 +163,7 @@ def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: n
 def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr", verified: bool = True) -> Plan:
     """The plan of an SCP result, verified (:func:`verify`) and decided on its verified orbit; with
     ``verified`` False, not yet verified (:func:`complete_verification` does it later) and decided
-    on its predicted orbit: :func:`replan` verifies an SJTR plan only once it is not to be replaced
+    on its predicted orbit: :func:`.replan.replan` verifies an SJTR plan only once it is not to be replaced
     by its P2 rescue (a re-integration saved on every rescued C plan)."""
     t_entry = time.perf_counter()
     sc = res.setup.scale
@@ -194,7 +194,7 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr", verified:
         message=res.message,
         latency=latency,
         extra={
-            "timing": _timing(0.0, res.build_time, res.conic_time, 0.0, latency, res.solve_time, res.iterations),
+            "timing": latency_timing(0.0, res.build_time, res.conic_time, 0.0, latency, res.solve_time, res.iterations),
             "slacks": res.slacks.tolist(),
             "decision_reason": decision_reason,
             "max_thrust_direction_norm_error": max(float(np.max(np.abs(np.linalg.norm(u, axis=1) - 1))) for u in (res.u1, res.u3) if u is not None),
@@ -226,7 +226,7 @@ def no_thrust_plan(cfg: Config, fault: FaultState, reason: str) -> Plan:
     return Plan(
         method="sjtr", orbit_type="D", converged=False, verified=False, iterations=0, solve_time=0.0, fault=fault, phases=[],
         final=nan, final_orbit=None, verification=None, status="no_thrust", g0=cfg.mars.g0, message=reason,
-        extra={"timing": _timing(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0), "slacks": [], "max_thrust_direction_norm_error": 0.0},
+        extra={"timing": latency_timing(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0), "slacks": [], "max_thrust_direction_norm_error": 0.0},
     )
 
 
@@ -242,7 +242,7 @@ def latency_summary(latency, split: dict) -> dict:
         f"median_{k}": float(np.median(np.asarray(v, float))) for k, v in split.items()}
 
 
-def _timing(guess: float, build: float, conic: float, verification: float, latency: float, solve_time: float, iterations: int) -> dict:
+def latency_timing(guess: float, build: float, conic: float, verification: float, latency: float, solve_time: float, iterations: int) -> dict:
     """The plan contract's ``timing``: the latency's split [s] (``other_s``: the rest, i.e. set-up,
     the cold guess, the final propagation and decision) and ms/iteration."""
     return {
@@ -250,65 +250,3 @@ def _timing(guess: float, build: float, conic: float, verification: float, laten
         "other_s": max(latency - guess - build - conic - verification, 0.0),
         "per_iteration_ms": 1e3 * solve_time / max(iterations, 1),
     }
-
-
-def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, guess=None, warm_start=None) -> Plan:
-    """SJTR from ``fault`` (any flight phase), verified and classified. Raises InputError for
-    unusable input only; a state with no thrust left to plan with gives :func:`no_thrust_plan`.
-
-    ``warm_start`` (see :mod:`.warmstart`) supplies the initial guess from a stage-1 state (its
-    tables hold stage-1 faults); it falls back to the cold start, with the reason logged and
-    recorded in ``plan.extra['warm_start']``. From a coast or stage-2 state pass ``guess``
-    (:func:`.previous_plan.guess_from_plan`) or take the cold start. The time spent on the guess
-    counts in the solve time. A C decision whose orbit is not circular is rescued by a P2 solve
-    (:func:`.rescue.circularise`, from the warm start's guess when there is one), so C always
-    means a circular orbit above the safe altitude.
-
-    ``plan.latency`` is the wall time of this call (the request to the verified plan), and
-    ``plan.extra['timing']`` its split: the warm start's guess, the SCP build and conic time and
-    the verification, of the SJTR solve and its P2 rescue together.
-    """
-    t_request = time.perf_counter()
-    from .rescue import circularise, p2_for
-    from .warmstart import make_guess
-
-    validate_fault(cfg, fault)
-    why = no_thrust_reason(cfg, fault)
-    if why:
-        plan = no_thrust_plan(cfg, fault, why)
-        plan.extra["warm_start"] = {"method": "none", "used": False, "reason": why}
-        plan.latency = time.perf_counter() - t_request
-        plan.extra["timing"] = _timing(0.0, 0.0, 0.0, 0.0, plan.latency, 0.0, 0)
-        return plan
-    solver = solver or SJTRSolver(cfg)
-    t0 = time.perf_counter()
-    info = None
-    table_guess = None  # a warm start's guess, P2's start too should SJTR decide C (see circularise)
-    if guess is None and warm_start is not None:
-        if fault.phase == "ascent":
-            guess, info = make_guess(warm_start, PhaseSetup.build(cfg, fault), solver.ops)
-            table_guess = guess.rescue if guess is not None and guess.rescue is not None else guess
-        else:
-            info = {"method": warm_start.name, "used": False, "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones"}
-    t_guess = time.perf_counter() - t0
-    info = info or {"method": "given" if guess is not None else "cold", "used": guess is not None, "reason": ""}
-    plan = result_to_plan(cfg, solver.solve(fault, guess=guess), verified=False)
-    if guess is not None and plan.status == "propagation_failed" and plan.iterations == 0:
-        # the warm guess itself does not propagate (e.g. a network's times for a severe early
-        # fault): the cold start, whose guess is built to propagate, rather than no plan
-        first = plan
-        plan = result_to_plan(cfg, solver.solve(fault, guess=None), verified=False)
-        plan.solve_time += first.solve_time
-        table_guess = None
-        info = {"method": info["method"], "used": False, "reason": f"its guess did not propagate ({first.message}): cold start"}
-    plan.solve_time += t_guess
-    plan.extra["warm_start"] = info
-    out = circularise(cfg, plan, p2_for(solver), table_guess)
-    out.latency = time.perf_counter() - t_request
-    solved = [plan] if out is plan else [plan, out]  # a rescued plan: the SJTR solve, then P2
-    parts = [p.extra["timing"] | {"verification_s": p.verification.time if p.verification is not None else 0.0} for p in solved]
-    if out is plan and "timing" in plan.extra.get("circularise", {}):
-        parts.append(plan.extra["circularise"]["timing"])  # a P2 rescue that gave D: its time counts too
-    build, conic, verification = (sum(p[k] for p in parts) for k in ("build_s", "conic_s", "verification_s"))
-    out.extra["timing"] = _timing(t_guess, build, conic, verification, out.latency, out.solve_time, out.iterations)
-    return out

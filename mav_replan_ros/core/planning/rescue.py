@@ -117,7 +117,7 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, gu
         "sjtr_reason": sjtr_reason,
     }
     if orbit_type == "D":
-        # the attempt's time still counts in the replan's latency split (plan.replan)
+        # the attempt's time still counts in the replan's latency split (replan.replan)
         info["timing"] = {k: rescue.extra["timing"][k] for k in ("build_s", "conic_s")} | {"verification_s": ver.time if ver is not None else 0.0}
         plan.orbit_type = sjtr_type
         plan.extra["decision_reason"] = f"{sjtr_reason}; circularisation gave {orbit_type}: {reason}"
