@@ -12,6 +12,10 @@ Package layers, lowest first. A module may import its own layer and those below 
 Outside the core: ``runtime`` (the solver child process) and ``studies`` (datasets, training,
 Monte Carlo) may import the core but never ROS; ``ros`` may import the core and ``runtime``; only
 ``cli`` imports everything. No layer imports ``cli``.
+
+The core is numpy and scipy: it imports none of ``HEAVY`` (the studies' and the plots' packages).
+No two modules of the package import each other, directly or around a loop, counting the imports
+inside functions too: the module graph has no cycle.
 """
 from __future__ import annotations
 
@@ -33,6 +37,7 @@ ALLOWED = {
     "cli": {"core", "runtime", "studies", "ros", "cli"},
 }
 NO_ROS = ("core", "runtime", "studies")
+HEAVY = ("dask", "distributed", "torch", "matplotlib", "pyarrow", "tqdm")  # none under core
 
 
 def _module_name(path: Path, root: Path = PKG_DIR) -> str:
@@ -81,6 +86,8 @@ def violations(path: Path, root: Path = PKG_DIR) -> list[str]:
         first = name.split(".")[0]
         if top in NO_ROS and (first.startswith(ROS_PREFIXES) or first.endswith("_msgs")):
             bad.append(f"{mod} imports ROS ({name})")
+        if top == "core" and first in HEAVY:
+            bad.append(f"{mod} imports {first} (the core is numpy and scipy)")
         if not name.startswith(PKG + "."):
             continue
         inner = name[len(PKG) + 1 :]
@@ -104,8 +111,58 @@ def dynamic_imports(path: Path) -> list[str]:
     return bad
 
 
-def _sources() -> list[Path]:
-    return sorted(PKG_DIR.rglob("*.py"))
+def _sources(root: Path = PKG_DIR) -> list[Path]:
+    return sorted(root.rglob("*.py"))
+
+
+def module_graph(root: Path = PKG_DIR) -> dict[str, set[str]]:
+    """Each module of the package to the package's modules it imports (anywhere in it, functions
+    included): an imported name resolves to the longest module name it starts with."""
+    paths = {_module_name(p, root): p for p in _sources(root)}
+    graph: dict[str, set[str]] = {}
+    for mod, path in paths.items():
+        graph[mod] = set()
+        for name in imports_of(path, root):
+            parts = name.split(".")
+            target = next((t for t in (".".join(parts[:k]) for k in range(len(parts), 0, -1)) if t in paths), None)
+            if target is not None and target != mod:
+                graph[mod].add(target)
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
 
 
 def test_package_inits_import_nothing():
@@ -134,6 +191,30 @@ def test_imports_point_down():
     assert bad == []
 
 
+def test_no_import_cycles():
+    cycles = import_cycles(module_graph())
+    assert cycles == [], "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_check_catches_a_cycle_through_a_function(tmp_path):
+    pkg = tmp_path / PKG / "core/planning"
+    pkg.mkdir(parents=True)
+    (pkg / "a.py").write_text("from .b import f\n")
+    (pkg / "b.py").write_text("from . import c\n")
+    (pkg / "c.py").write_text("def g():\n    from .a import f\n")
+    (pkg / "d.py").write_text("from .a import f\n")
+    assert import_cycles(module_graph(tmp_path / PKG)) == [[f"{PKG}.core.planning.{m}" for m in "abc"]]
+
+
+def test_the_cycle_check_passes_imports_that_only_point_one_way(tmp_path):
+    pkg = tmp_path / PKG / "core/planning"
+    pkg.mkdir(parents=True)
+    (pkg / "a.py").write_text("from .b import f\nfrom . import c\n")
+    (pkg / "b.py").write_text("from .c import g\n")
+    (pkg / "c.py").write_text("import numpy\n")
+    assert import_cycles(module_graph(tmp_path / PKG)) == []
+
+
 @pytest.mark.parametrize(
     "where, source",
     [
@@ -149,6 +230,12 @@ def test_imports_point_down():
         ("studies/x.py", "import launch_ros\n"),
         ("runtime/x.py", "from ament_index_python.packages import get_package_share_directory\n"),
         ("core/flight/x.py", "import rosbag2_py\n"),
+        ("core/flight/x.py", "import matplotlib.pyplot as plt\n"),
+        ("core/scp/x.py", "def f():\n    import torch\n"),
+        ("core/planning/x.py", "from tqdm import tqdm\n"),
+        ("core/model/x.py", "import dask.array as da\n"),
+        ("core/flight/x.py", "from distributed import Client\n"),
+        ("core/config/x.py", "import pyarrow.parquet as pq\n"),
     ],
 )
 def test_the_check_catches_imports_across_layers(tmp_path, where, source):
