@@ -79,6 +79,18 @@ def specific_energy(mu: float, r: np.ndarray, v: np.ndarray) -> float:
     return 0.5 * float(np.dot(v, v)) - mu / float(np.linalg.norm(r))
 
 
+def eccentricity_vector(mu: float, r: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The eccentricity vector ((v^2 - mu/|r|) r - (r.v) v) / mu of (r, v) [m, m/s], pointing to periapsis."""
+    rn = float(np.linalg.norm(r))
+    return ((float(v @ v) - mu / rn) * r - float(r @ v) * v) / mu
+
+
+def semi_major_axis(mu: float, r: np.ndarray, v: np.ndarray) -> float:
+    """-mu / (2 energy) [m] of (r, v) on a closed orbit; inf when unbound (energy >= 0)."""
+    energy = specific_energy(mu, r, v)
+    return -mu / (2.0 * energy) if energy < 0 else math.inf
+
+
 def wrap_angle(x: float) -> float:
     """Wrap to [-pi, pi)."""
     return (x + math.pi) % (2.0 * math.pi) - math.pi
@@ -88,13 +100,10 @@ def orbit_state(cfg: Config, r: np.ndarray, v: np.ndarray) -> OrbitState:
     """Classical elements of (r, v) [m, m/s] and their deviations from the target orbit."""
     mu = cfg.mars.mu
     rn = float(np.linalg.norm(r))
-    vn2 = float(v @ v)
     hvec = np.cross(r, v)
     hn = float(np.linalg.norm(hvec))
-    evec = ((vn2 - mu / rn) * r - float(r @ v) * v) / mu
-    e = float(np.linalg.norm(evec))
-    energy = 0.5 * vn2 - mu / rn
-    a = -mu / (2.0 * energy) if energy < 0 else math.inf
+    e = float(np.linalg.norm(eccentricity_vector(mu, r, v)))
+    a = semi_major_axis(mu, r, v)
     inc = math.acos(max(-1.0, min(1.0, hvec[2] / hn)))
     raan = math.atan2(hvec[0], -hvec[1]) % (2.0 * math.pi)
     rp = a * (1.0 - e) if math.isfinite(a) else hn**2 / (mu * (1.0 + e))

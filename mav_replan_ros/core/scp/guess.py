@@ -18,7 +18,7 @@ import numpy as np
 from ..mcpi.chebyshev import ChebOps
 from ..mcpi.picard import propagate_phase
 from ..model.dynamics import relative_velocity
-from ..model.orbit import specific_energy
+from ..model.orbit import eccentricity_vector, semi_major_axis, specific_energy
 from .problem import PhaseSetup
 
 
@@ -60,9 +60,8 @@ def time_to_apoapsis(mu: float, r: np.ndarray, v: np.ndarray) -> float:
     energy = specific_energy(mu, r, v)
     if energy >= 0.0 or float(r @ v) <= 0.0:
         return 0.0
-    a = -mu / (2.0 * energy)
-    evec = ((float(v @ v) - mu / rn) * r - float(r @ v) * v) / mu
-    e = float(np.linalg.norm(evec))
+    a = semi_major_axis(mu, r, v)
+    e = float(np.linalg.norm(eccentricity_vector(mu, r, v)))
     if e < 1e-9:
         return 0.0
     cos_e = max(-1.0, min(1.0, (1.0 - rn / a) / e))
