@@ -17,7 +17,7 @@ from ..config.params import Config
 from ..errors import InputError
 from ..mcpi.chebyshev import cgl_nodes
 from ..model.dynamics import Model
-from ..model.propulsion import mass_flow, stage1_burn_time
+from ..model.propulsion import mass_flow, stage1_burn_time_left
 from ..planning.reintegration import BurnPhase, fly, node_times
 from ..scp.problem import FaultState, StageKnowledge
 
@@ -26,12 +26,12 @@ AS_CONFIGURED = StageKnowledge()  # vehicle.yaml's stage 2, no reserve
 
 def stage1_burnout(cfg: Config, t: float, m: float, eta: float) -> float:
     """When stage 1 burns out [s], burning from mass m at t at eta T1 (the planner's propellant)."""
-    return t + stage1_burn_time(cfg, max(m - cfg.vehicle.stage1_burnout_mass, 0.0), eta)
+    return t + stage1_burn_time_left(cfg, m, eta)
 
 
 def ascent_time_left(cfg: Config, m: float, eta: float, margin_kg: float) -> float:
     """Seconds of stage-1 burn at eta T1 from mass m until ``margin_kg`` before burn-out."""
-    return max(stage1_burn_time(cfg, m - cfg.vehicle.stage1_burnout_mass - margin_kg, eta), 0.0)
+    return stage1_burn_time_left(cfg, m, eta, margin_kg)
 
 
 def predict_state(cfg: Config, t: float, r, v, m: float, eta: float, t_fail: float, ascent: BurnPhase, lead_s: float) -> FaultState:

@@ -43,3 +43,9 @@ def stage1_burn_time(cfg: Config, propellant_kg: float, eta: float) -> float:
     the stage never burns out, and nothing divides by its zero flow)."""
     mdot = stage1_mass_flow(cfg, eta)
     return propellant_kg / mdot if mdot > 0.0 else math.inf
+
+
+def stage1_burn_time_left(cfg: Config, m: float, eta: float, margin_kg: float = 0.0) -> float:
+    """Seconds stage 1 burns at eta T1 from vehicle mass ``m`` [kg] until ``margin_kg`` before its
+    burn-out (the propellant left: m less the stage-1 burn-out mass; none below it)."""
+    return stage1_burn_time(cfg, max(m - cfg.vehicle.stage1_burnout_mass - margin_kg, 0.0), eta)

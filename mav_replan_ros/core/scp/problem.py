@@ -24,7 +24,7 @@ from ..config.params import Config
 from ..errors import InputError
 from ..model.dynamics import Model, Scaling
 from ..model.phases import FLIGHT_PHASES, remaining_from
-from ..model.propulsion import mass_flow, stage1_burn_time
+from ..model.propulsion import mass_flow, stage1_burn_time_left
 
 # The phases still to fly from a state in each flight phase, in flight order.
 PHASE_STRUCTURES: dict[str, tuple[str, ...]] = {p: remaining_from(p) for p in FLIGHT_PHASES}
@@ -195,7 +195,7 @@ class PhaseSetup:
         known = fault.stage2
         thrust3_si = fault.eta2 * s2.thrust * known.thrust_scale
         mdot3_si = mass_flow(thrust3_si, s2.isp * known.isp_scale, g0)
-        t1_si = stage1_burn_time(cfg, fault.m - veh.stage1_burnout_mass, fault.eta) if mdot1_si > 0.0 else 0.0
+        t1_si = stage1_burn_time_left(cfg, fault.m, fault.eta) if mdot1_si > 0.0 else 0.0
         m30 = stage2_ignition_mass(cfg, fault)
         return cls(
             cfg=cfg,
