@@ -8,13 +8,13 @@ from mav_replan_ros.core.planning.rescue import (
     circularise,
     decided_orbit,
     needs_circularising,
-    p2_solver,
 )
+from mav_replan_ros.core.planning.step_solvers import step_solver
 
 
 @pytest.fixture(scope="module")
 def solver_p2(cfg):
-    return p2_solver(cfg)
+    return step_solver(cfg, "P2")
 
 
 @pytest.fixture(scope="module")

@@ -142,11 +142,12 @@ def test_case3_rescue_resolves_its_altitude_to_the_objective_fraction(cfg, solve
     finds it) ends within 0.3 km of that at the default stationary.objective, in fewer P2
     iterations, and C either way: 284 km is 34 km above the safe altitude."""
     from mav_replan_ros.core.planning.plan import result_to_plan
-    from mav_replan_ros.core.planning.rescue import circularise, p2_solver
+    from mav_replan_ros.core.planning.rescue import circularise
+    from mav_replan_ros.core.planning.step_solvers import step_solver
 
     tight = cfg.with_solver(objective_stationary=cfg.solver.physical_stationary)
     sjtr = result_to_plan(cfg, solver.solve(case_fault(cfg, 3)))
-    plans = {name: circularise(c, sjtr, p2_solver(c)) for name, c in (("tight", tight), ("default", cfg))}
+    plans = {name: circularise(c, sjtr, step_solver(c, "P2")) for name, c in (("tight", tight), ("default", cfg))}
     h = {k: p.verification.orbit.altitude for k, p in plans.items()}
     assert all(p.orbit_type == "C" and p.verified for p in plans.values())
     assert h["tight"] == pytest.approx(284.0e3, abs=0.1e3)
@@ -160,9 +161,9 @@ def test_a_p2_step_whose_curvature_correction_gains_more_than_its_objective_is_w
     row's fraction of its tolerance at its cost, plus 0.1 s of burn at the time cost (merit
     units), else the step is not negligible (at a cap of 0.5 a rescue stopped so 2.4 km low); and
     no early exit there (an interior u step in P2 is the ball's doing)."""
-    from mav_replan_ros.core.planning.rescue import p2_solver
+    from mav_replan_ros.core.planning.step_solvers import step_solver
 
-    solver = p2_solver(cfg)
+    solver = step_solver(cfg, "P2")
     s, z, traj, ps = _search_at_cold_guess(cfg, solver, 3)
     spec, obj = solver.spec, solver.spec.objective_rows
     assert obj.sum() == 1

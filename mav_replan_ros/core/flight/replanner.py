@@ -20,10 +20,10 @@ from ..planning.plan import Plan, result_to_plan
 from ..planning.previous_plan import guess_from_phases, guess_from_plan
 from ..planning.reintegration import BurnPhase
 from ..planning.replan import replan
-from ..planning.rescue import p2_for, plan_guess
+from ..planning.rescue import plan_guess
+from ..planning.step_solvers import step_solver_for
 from ..scp.problem import FaultState, PhaseSetup
 from ..scp.solver import SJTRSolver
-from ..scp.terminal import p3_spec
 
 RANK = {t: k for k, t in enumerate(ORBIT_TYPES)}  # A < B < C < D: a larger rank is a worse type
 
@@ -40,7 +40,6 @@ class Replanner:
         self.cfg = cfg
         self.solver = SJTRSolver(cfg)
         self.warm_start = warm_start
-        self._p3: SJTRSolver | None = None  # the B check's P3 solver, built on first use
         self.last: Plan | None = None
         self._nominal: list[BurnPhase] | None = None  # the nominal ascent's phases, read once
 
@@ -71,7 +70,7 @@ class Replanner:
         ps = PhaseSetup.build(self.cfg, fault)
         guess = guess_from_plan(previous, ps, solver.ops)
         if previous.orbit_type == "C":
-            rescue = result_to_plan(self.cfg, p2_for(solver).solve(fault, guess=guess))
+            rescue = result_to_plan(self.cfg, step_solver_for(solver, "P2").solve(fault, guess=guess))
             if rescue.verified and rescue.orbit_type == "C":
                 rescue.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": "P2: rescue orbit II decided"}
                 return rescue
@@ -91,10 +90,7 @@ class Replanner:
         (300 km, plane 6 deg off) is reachable, and decisions never move back up. On 200 no-fault
         flights all 5 C decisions and the 2 D ones (each through C) were such flights: once C was
         decided, P2 reached circular orbits 4 to 13 km above the target altitude."""
-        if self._p3 is None:
-            b = self.cfg.baseline
-            self._p3 = SJTRSolver(self.cfg.with_solver(max_iterations=b.max_iterations), p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan))
-        p3 = result_to_plan(self.cfg, self._p3.solve(fault, guess=plan_guess(p, PhaseSetup.build(self.cfg, fault))))
+        p3 = result_to_plan(self.cfg, step_solver_for(self.solver, "P3").solve(fault, guess=plan_guess(p, PhaseSetup.build(self.cfg, fault))))
         if p3.verified and p3.orbit_type == "B":
             p3.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": f"P3: B reachable where P5 gave {p.orbit_type}"}
             return p3

@@ -30,9 +30,8 @@ import numpy as np
 from ..config.params import Config
 from ..model.orbit import classify
 from ..scp.problem import FaultState
-from ..scp.solver import SJTRSolver
-from ..scp.terminal import p2_spec_for, p3_spec, p4_spec
 from .plan import Plan, result_to_plan
+from .step_solvers import STEPS, step_solver
 
 
 @dataclass
@@ -67,11 +66,7 @@ class GeneralReplanner:
         b = cfg.baseline
         cfg = cfg.with_solver(max_iterations=b.max_iterations)
         self.cfg = cfg
-        self.solvers = {
-            "P4": SJTRSolver(cfg, p4_spec(b.hard_p4)),
-            "P3": SJTRSolver(cfg, p3_spec(b.hard_p3, b.lambda_i, b.lambda_raan)),
-            "P2": SJTRSolver(cfg, p2_spec_for(cfg)),
-        }
+        self.solvers = {step: step_solver(cfg, step) for step in STEPS}
 
     def _step(self, name: str, fault: FaultState) -> Plan:
         plan = result_to_plan(self.cfg, self.solvers[name].solve(fault), method=f"general-{name}")

@@ -11,7 +11,8 @@ from ..config.params import Config
 from ..scp.problem import FaultState, PhaseSetup, no_thrust_reason, validate_fault
 from ..scp.solver import SJTRSolver
 from .plan import Plan, latency_timing, no_thrust_plan, result_to_plan
-from .rescue import circularise, p2_for
+from .rescue import circularise
+from .step_solvers import step_solver_for
 from .warmstart import make_guess
 
 
@@ -63,7 +64,7 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
         info = {"method": info["method"], "used": False, "reason": f"its guess did not propagate ({first.message}): cold start"}
     plan.solve_time += t_guess
     plan.extra["warm_start"] = info
-    out = circularise(cfg, plan, p2_for(solver), table_guess)
+    out = circularise(cfg, plan, step_solver_for(solver, "P2"), table_guess)
     out.latency = time.perf_counter() - t_request
     solved = [plan] if out is plan else [plan, out]  # a rescued plan: the SJTR solve, then P2
     parts = [p.extra["timing"] | {"verification_s": p.verification.time if p.verification is not None else 0.0} for p in solved]

@@ -18,31 +18,14 @@ the plane free, so its orbit may reach the target altitude: then the rescue is B
 from __future__ import annotations
 
 import time
-import weakref
 
 from ..config.params import Config
 from ..model.orbit import OrbitState, classify_with_reason
 from ..scp.guess import Guess
 from ..scp.problem import PhaseSetup
 from ..scp.solver import SJTRSolver
-from ..scp.terminal import p2_spec_for
 from .plan import Plan, complete_verification, result_to_plan
-
-
-def p2_solver(cfg: Config) -> SJTRSolver:
-    """The P2 solver as the baseline builds it (baseline.yaml: its weights and iteration cap)."""
-    b = cfg.baseline
-    return SJTRSolver(cfg.with_solver(max_iterations=b.max_iterations), p2_spec_for(cfg))
-
-
-_P2_FOR: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def p2_for(solver: SJTRSolver) -> SJTRSolver:
-    """The P2 solver that goes with ``solver`` (same configuration), built once per solver."""
-    if solver not in _P2_FOR:
-        _P2_FOR[solver] = p2_solver(solver.cfg)
-    return _P2_FOR[solver]
+from .step_solvers import step_solver
 
 
 def decided_orbit(plan: Plan) -> OrbitState | None:
@@ -92,7 +75,7 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, gu
     if not needs_circularising(cfg, plan):
         return complete_verification(cfg, plan)
     t0 = time.perf_counter()
-    solver = solver_p2 or p2_solver(cfg)
+    solver = solver_p2 or step_solver(cfg, "P2")
     if guess is None or not guess.close:
         guess = plan_guess(plan, PhaseSetup.build(cfg, plan.fault))
     rescue = result_to_plan(cfg, solver.solve(plan.fault, guess=guess), method=plan.method)
