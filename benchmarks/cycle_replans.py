@@ -31,7 +31,7 @@ from mav_replan_ros.core.flight.dispersions import dispersion_settings
 from mav_replan_ros.core.flight.replanner import Replanner, faulted
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from mav_replan_ros.runtime.threads import pin_threads
-from mav_replan_ros.studies.montecarlo import STUDY_IMU_RATE_HZ, flight_draws
+from mav_replan_ros.studies.montecarlo import flight_draws
 
 
 class Recording(Replanner):
@@ -83,7 +83,7 @@ def main() -> int:
     t0 = time.perf_counter()
     for i in range(a.n):
         disp, fault, noise_seed = flight_draws(cfg, [a.seed, i], a.faults, settings)
-        run_scenario(cfg, Scenario(fault=fault, dispersion=disp, guidance="closed", seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ), rp)
+        run_scenario(cfg, Scenario(fault=fault, dispersion=disp, guidance="closed", seed=noise_seed), rp)
         print(f"flight {i + 1}/{a.n}: {len(rp.log)} replans so far", file=sys.stderr, end="\r")
     rows = table(rp.log)
     print(f"\n{'start':>16} {'phase':>7} {'replans':>7} {'it med/mean':>12} {'latency p50/p99 ms':>19} {'verified':>8}")

@@ -27,8 +27,8 @@ mass:
   liftoff_sigma_kg: 0.5
   prop1_load_sigma: 0.002    # engineering assumption: stage-1 propellant load known to 0.2 % by weighing (0.4 kg of 196 kg)
 imu:
-  # White noise per sample and axis: the value the closed loop and the simulator node used before
-  # dispersions; twice an industrial MEMS IMU's (Movella MTi-300 datasheet: 60 ug/sqrt(Hz) over a
+  # White noise per sample and axis, also the closed loop's and the simulator node's with the
+  # dispersions off (their one source); twice an industrial MEMS IMU's (Movella MTi-300 datasheet: 60 ug/sqrt(Hz) over a
   # 375 Hz bandwidth, 0.011 m/s^2).
   noise_m_s2: 0.02
   bias_sigma_m_s2: 0.005     # engineering assumption: turn-on bias left after calibration, 0.5 mg (the MTi-300's in-run bias stability is 15 ug)

@@ -261,10 +261,10 @@ def _monte_carlo_flight(cfg, index: int, **kw) -> Scenario:
     """Flight ``index`` of ``mav-replan montecarlo --seed 1 --faults none`` (default dispersions),
     at a fixed latency of 0.5 s."""
     from mav_replan_ros.core.flight.dispersions import dispersion_settings
-    from mav_replan_ros.studies.montecarlo import STUDY_IMU_RATE_HZ, flight_draws
+    from mav_replan_ros.studies.montecarlo import flight_draws
 
     disp, fault, noise_seed = flight_draws(cfg, [1, index], "none", dispersion_settings(cfg, "default"))
-    return Scenario(fault=fault, dispersion=disp, seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ, lead_s=0.5, **kw)
+    return Scenario(fault=fault, dispersion=disp, seed=noise_seed, lead_s=0.5, **kw)
 
 
 def test_no_c_decision_where_b_is_reachable(cfg, replanner):

@@ -1,13 +1,12 @@
 # mav_simulator's ROS 2 parameters (ros2 params-file format): the node's defaults, loaded by
 # `mav-replan launch` as --params-file. What each one is, its range and whether it is read-only:
-# mav_replan_ros/ros/node_parameters.py (rclpy enforces them).
+# mav_replan_ros/ros/node_parameters.py (rclpy enforces them). imu_rate_hz and imu_noise_mps2 are
+# declared there from the core's IMU_RATE_HZ and config/dispersions.yaml's imu.noise_m_s2.
 /**/mav_simulator:
   ros__parameters:
     use_sim_time: true  # it publishes /clock; its pacing is on a steady clock (mav_replan_ros/ros/sim_clock.py)
     autostart: false
     real_time_factor: 20.0
-    imu_rate_hz: 10.0
-    imu_noise_mps2: 0.02
     imu_bias_mps2: 0.0
     drag_scale: 1.0
     seed: 0

@@ -10,7 +10,9 @@ from ``-p``, a params file or the ``set_parameters`` service. A file key this mo
 declare, or a declared parameter the file lacks, is an error (:func:`defaults`).
 
 The detector's thresholds are the exception: their values and bounds are ``config/detector.yaml``
-and its schema (shared with the ROS-free closed loop), declared here from that schema.
+and its schema (shared with the ROS-free closed loop), declared here from that schema. So are the
+simulator's IMU rate and noise (:func:`imu_params`): the core's ``IMU_RATE_HZ`` and
+``config/dispersions.yaml``'s ``imu.noise_m_s2``, the values the ROS-free closed loop flies.
 
 Read-only: whatever the node reads once, at configure, is read-only (a change would be
 accepted and silently not take effect). The replanner's timing parameters (``lead_s``,
@@ -35,6 +37,7 @@ from rclpy.parameter import Parameter
 from ..core.config.declarations import DetectorSettings
 from ..core.config.loader import default_config_dir
 from ..core.errors import InputError
+from ..core.flight.dispersions import IMU_RATE_HZ
 
 INT_MAX = 2**31 - 1
 
@@ -70,8 +73,6 @@ MANAGED = {"autostart": Param("configure and activate at construction (a node us
 
 SIMULATOR = SHARED | MANAGED | {
     "real_time_factor": Param("sim seconds per wall second", (0.01, 1000.0)),
-    "imu_rate_hz": Param("IMU and state sample rate [Hz]", (1.0, 1000.0)),
-    "imu_noise_mps2": Param("IMU white noise, 1 sigma per axis [m/s^2], when the dispersions draw none", (0.0, 10.0)),
     "imu_bias_mps2": Param("IMU bias added on each axis [m/s^2]", (-10.0, 10.0)),
     "drag_scale": Param("truth air density / the planner's (1: the same)", (0.0, 10.0)),
     "seed": Param("seed of the dispersion draws, IMU noise and navigation error", (0, INT_MAX)),
@@ -88,6 +89,11 @@ SIMULATOR = SHARED | MANAGED | {
     "dispersions": Param("truth-model dispersions: none | default | a dispersions YAML file"),
     "freshness_s": Param("a signed plan or injection is taken only when stamped within this of the vehicle's time [s of sim time]", (0.1, 600.0)),
     "nav_bound_m": Param("a navigation state on /mav/nav_state further than this from the vehicle is refused and counted [m]", (1.0, 1e7)),
+}
+
+SIMULATOR_IMU = {  # plus SIMULATOR's: declared from the core (imu_params), not the params file
+    "imu_rate_hz": Param("IMU and state sample rate [Hz]", (1.0, 1000.0)),
+    "imu_noise_mps2": Param("IMU white noise, 1 sigma per axis [m/s^2], when the dispersions draw none", (0.0, 10.0)),
 }
 
 DETECTOR = SHARED | MANAGED | {  # plus DetectorSettings' fields (detector_params)
@@ -175,6 +181,13 @@ def detector_params(cfg_detector) -> dict[str, tuple[object, Param]]:
             lo, hi = math.ceil(lo), min(math.floor(hi), INT_MAX)
         out[f.name] = (value, Param(f"config/detector.yaml {spec.path[-1]}", (lo, hi)))
     return out
+
+
+def imu_params(cfg) -> dict[str, tuple[object, Param]]:
+    """The simulator's IMU rate and noise as parameters: ``IMU_RATE_HZ`` and dispersions.yaml's
+    ``imu.noise_m_s2`` (``cfg.dispersions``)."""
+    values = {"imu_rate_hz": IMU_RATE_HZ, "imu_noise_mps2": float(cfg.dispersions.imu_noise)}
+    return {k: (values[k], p) for k, p in SIMULATOR_IMU.items()}
 
 
 def declare(node, which: str, overrides: dict, extra: dict[str, tuple[object, Param]] | None = None) -> None:

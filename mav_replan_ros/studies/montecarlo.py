@@ -43,9 +43,6 @@ from .ceiling import ceiling_summary, context_for, with_ceiling
 from .dataset import MANIFEST, read_dataset, run_sharded
 
 FAULTS = ("random", "none")
-# The graph's sample rate (GraphScenario.sample_rate_hz): measured against 50 Hz, the no-fault
-# orbit moves by <= 1.5 m and detection comes 0.34 s later; a flight costs a fifth of the wall time.
-STUDY_IMU_RATE_HZ = 10.0
 MAX_COMPUTE_SCALE = 1000.0  # a flight computer 1000 x slower than this one is out of any study's scope
 GUIDANCE = ("closed", "open")
 NOMINAL_TYPE = "A"
@@ -78,7 +75,7 @@ def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersion
               compute_scale: float = 1.0) -> list[dict]:
     """Worker task: fly each flight of a shard (truth simulator, detector, guidance) and keep its
     record. One replanner per shard, with the onboard warm start (the node's); IMU and simulator
-    at STUDY_IMU_RATE_HZ; each replan takes effect ``compute_scale`` x its measured compute time
+    at the IMU rate (dispersions.IMU_RATE_HZ); each replan takes effect ``compute_scale`` x its measured compute time
     later (a flight computer that much slower). ``ceiling``: each record also gets its ceiling
     (:mod:`.ceiling`; its time is not in the row's ``wall_s``)."""
     pin_threads()
@@ -90,7 +87,7 @@ def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersion
     for i, s in zip(indices, seeds):
         t0 = time.perf_counter()
         disp, fault, noise_seed = flight_draws(cfg, s, faults, settings)
-        sc = Scenario(fault=fault, dispersion=disp, guidance=guidance, seed=noise_seed, imu_rate_hz=STUDY_IMU_RATE_HZ, compute_scale=compute_scale)
+        sc = Scenario(fault=fault, dispersion=disp, guidance=guidance, seed=noise_seed, compute_scale=compute_scale)
         res = run_scenario(cfg, sc, replanner)
         rec = flight_record(cfg, int(i), res) | {"peak_rss_mb": peak_rss_mb()}
         wall_s = time.perf_counter() - t0

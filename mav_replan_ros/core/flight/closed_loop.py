@@ -23,7 +23,7 @@ from ..planning.nominal import load_nominal_phases
 from ..planning.plan import Plan
 from .cycle import GuidanceCycle, Outcome, Request
 from .detection import DetectorParams, FaultDetector, FaultEstimate
-from .dispersions import Dispersion, nav_error
+from .dispersions import IMU_RATE_HZ, Dispersion, nav_error
 from .faults import FaultProfile
 from .latency import Solved, look_ahead
 from .prediction import predict_state
@@ -47,8 +47,8 @@ class Scenario:
     compute_scale: float = 1.0  # a replan takes effect this many times its measured compute time later
     dt: float = 0.1  # simulator step in the burns [s] (at most the IMU period)
     coast_dt: float = 1.0  # simulator step in the coast [s] (no thrust, nothing to detect)
-    imu_rate_hz: float = 50.0
-    imu_noise: float = 0.02  # m/s^2, 1 sigma per axis, when the dispersion draws none
+    imu_rate_hz: float = IMU_RATE_HZ
+    imu_noise: float | None = None  # m/s^2, 1 sigma per axis, when the dispersion draws none (None: dispersions.yaml's)
     imu_bias: float = 0.0  # m/s^2 on each axis, added to the dispersion's bias
     drag_scale: float = 1.0
     seed: int = 0
@@ -198,7 +198,7 @@ class _Flight:
         self.cfg, self.sc, self.sim, self.det, self.guide, self.rp, self.rng = cfg, sc, sim, det, guide, rp, rng
         disp = sc.dispersion
         self.period = 1.0 / sc.imu_rate_hz
-        noise = disp.imu_noise_mps2 if disp.imu_noise_mps2 > 0.0 else sc.imu_noise
+        noise = disp.imu_noise_mps2 if disp.imu_noise_mps2 > 0.0 else cfg.dispersions.imu_noise if sc.imu_noise is None else sc.imu_noise
         self.imu = replace(disp, imu_noise_mps2=noise, imu_bias_mps2=tuple(np.asarray(disp.imu_bias_mps2, float) + sc.imu_bias))
         self.nav_rng = np.random.default_rng([sc.seed, 1])  # its own stream: the IMU's is the seed's alone
         self.imu_nav_rng = np.random.default_rng([sc.seed, 2])  # the navigation states that go with the IMU samples

@@ -26,6 +26,13 @@ from ..config.params import (
     load_dispersion_settings,
 )
 
+# The IMU and state sample rate [Hz] the graph (GraphScenario.sample_rate_hz, the simulator node's
+# imu_rate_hz), the Monte Carlo and the ROS-free closed loop fly unless told another. Measured
+# against 50 Hz: the no-fault orbit moves by <= 1.5 m and detection comes 0.34 s later; a flight
+# costs a fifth of the wall time. The IMU's white noise when the dispersions draw none is
+# dispersions.yaml's ``imu.noise_m_s2``.
+IMU_RATE_HZ = 10.0
+
 # the order of the normal draws of one flight (the generator's first len(_NORMALS) + 3 numbers)
 _NORMALS = ("density_scale", "thrust1", "thrust2", "isp1", "isp2", "liftoff_mass", "prop1_load", "nav_mass")
 

@@ -15,8 +15,8 @@ def node_parameters(sc: GraphScenario, mcap: Path, key_path: Path | None = None)
     meta = json.dumps(asdict(sc))
     dispersions = sc.dispersions if sc.dispersions in ("none", "default") else str(Path(sc.dispersions).resolve())
     return {
-        "simulator": {"wait_for_injection": sc.t_fail_s is not None, "real_time_factor": float(sc.real_time_factor), "imu_rate_hz": float(sc.sample_rate_hz), "seed": int(sc.seed), "imu_noise_mps2": float(sc.imu_noise_mps2),
-                      "imu_bias_mps2": float(sc.imu_bias_mps2), "drag_scale": float(sc.drag_scale), "enable_fault_injection": sc.t_fail_s is not None,
+        "simulator": {"wait_for_injection": sc.t_fail_s is not None, "real_time_factor": float(sc.real_time_factor), "imu_rate_hz": float(sc.sample_rate_hz), "seed": int(sc.seed),
+                      **({"imu_noise_mps2": float(sc.imu_noise_mps2)} if sc.imu_noise_mps2 is not None else {}), "imu_bias_mps2": float(sc.imu_bias_mps2), "drag_scale": float(sc.drag_scale), "enable_fault_injection": sc.t_fail_s is not None,
                       "dispersions": dispersions, "lockstep": bool(sc.lockstep)} | keyed,
         "detector": {"lockstep": bool(sc.lockstep)} | keyed,
         "scene": dict(keyed),

@@ -24,6 +24,7 @@ from ...core.config.params import (
 )
 from ...core.config.schema import key, schema, validate_mapping
 from ...core.errors import InputError
+from ...core.flight.dispersions import IMU_RATE_HZ
 from ...core.flight.faults import KINDS, FaultProfile
 from ...core.planning.warmstart import WARM_STARTS
 
@@ -59,9 +60,9 @@ class GraphScenario:
     name: str = key("name", default="case2")
     fault: FaultSpec | None = key("fault", default=FaultSpec(36.78, 0.2412))
     real_time_factor: float = key("real_time_factor", gt=0.0, le=1000.0, default=20.0)
-    sample_rate_hz: float = key("sample_rate_hz", ge=1.0, le=1000.0, default=10.0)  # state/IMU/clock samples per sim second
+    sample_rate_hz: float = key("sample_rate_hz", ge=1.0, le=1000.0, default=IMU_RATE_HZ)  # state/IMU/clock samples per sim second
     seed: int = key("seed", ge=0, default=0)
-    imu_noise_mps2: float = key("imu_noise_mps2", "m/s^2", ge=0.0, le=10.0, default=0.02)
+    imu_noise_mps2: float | None = key("imu_noise_mps2", "m/s^2", ge=0.0, le=10.0, default=None)  # None: dispersions.yaml's imu.noise_m_s2
     imu_bias_mps2: float = key("imu_bias_mps2", "m/s^2", ge=-10.0, le=10.0, default=0.0)
     drag_scale: float = key("drag_scale", ge=0.0, le=10.0, default=1.0)
     dispersions: str = key("dispersions", default="none")  # none | default | a dispersions YAML file

@@ -65,6 +65,7 @@ from .. import topics as T
 from ..intake import Intake, Throttle
 from ..lockstep_link import SimulatorGate
 from ..managed import ManagedNode
+from ..node_parameters import imu_params
 from ..provenance import Signer
 from ..runner import spin_node
 from ..sim_clock import DIAGNOSTICS_PERIOD_S
@@ -78,7 +79,8 @@ class SimulatorNode(ManagedNode):
     periodic_report = False  # it reports from its tick, every second of its own sim time
 
     def __init__(self, context=None, **overrides):
-        super().__init__("mav_simulator", context, overrides)
+        cfg = load_config(overrides.get("config_dir") or None)  # the IMU parameters' defaults (imu_params)
+        super().__init__("mav_simulator", context, overrides, extra_params=imu_params(cfg))
 
     def setup(self) -> None:
         g = lambda k: self.get_parameter(k).value
