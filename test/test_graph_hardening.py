@@ -24,6 +24,7 @@ pytest.importorskip("mav_replan_msgs")
 
 from test_reliability import fresh_domain
 
+from mav_replan_ros.core.config.params import load_config
 from mav_replan_ros.ros.launch import launchers, monitor
 from mav_replan_ros.ros.launch.graph import run
 from mav_replan_ros.ros.launch.result import summary
@@ -172,10 +173,11 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     k = r.first_fault_plan()
     assert k is not None and r.plan_walls[k] > strike.wall, text
     # and the fault's plan was asked for by the retry: before the next periodic replan could be due,
-    # cadence_s after the lost request (without the retry, measured: it came from that periodic replan)
+    # the burns' cadence after the lost request (without the retry, measured: it came from that periodic replan)
     pid = r.plans[k]["plan_id"]
     asked = next((float(v["plan_from_t_s"]) for v, m in zip(_replanner_values(r), _replanner_messages(r)) if m.startswith(f"plan {pid} published")), None)
-    assert asked is not None and asked < r.fault_event["detection_time_s"] + sc.cadence_s, (asked, text)
+    cadence = sc.cadence_s or load_config().guidance.cadence.burn_s  # 0: guidance.yaml's
+    assert asked is not None and asked < r.fault_event["detection_time_s"] + cadence, (asked, text)
     if sig == signal.SIGKILL:  # the retry comes at once, from the spare: its plan starts within 10 s of an unattacked run's
         start, unattacked = r.plans[k]["initial_time_s"], _unattacked_fault_plan_start(tmp_path, rtf)
         assert start <= unattacked + 10.0, (start, unattacked, text)

@@ -4,6 +4,5 @@ fault: {t_fail_s: 36.78, eta: 0.2412}
 real_time_factor: 20.0
 seed: 0
 lead_s: 2.0          # least replanner look-ahead [s of sim time]; it grows with the measured sim rate
-cadence_s: 20.0      # the guidance cycle's periodic replans in the burns [s of sim time]
 dispersions: none    # the planner's own model: the paper's case as published
 warm_start: neighbour
