@@ -23,8 +23,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -188,6 +190,11 @@ def imu_params(cfg) -> dict[str, tuple[object, Param]]:
     ``imu.noise_m_s2`` (``cfg.dispersions``)."""
     values = {"imu_rate_hz": IMU_RATE_HZ, "imu_noise_mps2": float(cfg.dispersions.imu_noise)}
     return {k: (values[k], p) for k, p in SIMULATOR_IMU.items()}
+
+
+def parameter_reader(node) -> Callable[[str], Any]:
+    """``name`` -> the value of ``node``'s declared parameter ``name`` (the nodes' ``g``)."""
+    return lambda name: node.get_parameter(name).value
 
 
 def declare(node, which: str, overrides: dict, extra: dict[str, tuple[object, Param]] | None = None) -> None:

@@ -38,7 +38,7 @@ from .. import conversions as cv
 from .. import topics as T
 from ..lockstep_link import Sender
 from ..managed import ManagedNode
-from ..node_parameters import detector_params
+from ..node_parameters import detector_params, parameter_reader
 from ..provenance import sign
 from ..runner import spin_node
 
@@ -59,7 +59,7 @@ class DetectorNode(ManagedNode):
         super().__init__("mav_fault_detector", context, overrides, extra_params=detector_params(defaults))
 
     def setup(self) -> None:
-        g = lambda k: self.get_parameter(k).value
+        g = parameter_reader(self)
         self.cfg = load_config(g("config_dir") or None)
         if not self.key:
             self.get_logger().warning("no run key (parameter key_file): fault events go out unsigned and no replanner of a launch will act on them")

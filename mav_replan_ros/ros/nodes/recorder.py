@@ -36,6 +36,7 @@ from rclpy.serialization import deserialize_message
 from .. import topics as T
 from ..bag.msgdefs import full_text
 from ..managed import ManagedNode
+from ..node_parameters import parameter_reader
 from ..qos import rosbag2_profiles
 from ..runner import spin_node
 
@@ -57,7 +58,7 @@ class RecorderNode(ManagedNode):
         super().__init__("mav_recorder", context, overrides)
 
     def setup(self) -> None:
-        g = lambda k: self.get_parameter(k).value
+        g = parameter_reader(self)
         self.path = Path(g("output"))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # (an unbuffered file was measured to receive nothing from mcap's writer: buffered + flush)

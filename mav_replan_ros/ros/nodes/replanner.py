@@ -74,6 +74,7 @@ from ..commands import REPORT_PERIOD_S
 from ..intake import Intake, Throttle
 from ..lockstep_link import ReplannerPace
 from ..managed import ManagedNode
+from ..node_parameters import parameter_reader
 from ..provenance import Signer, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
@@ -96,7 +97,7 @@ class ReplannerNode(ManagedNode):
         super().__init__("mav_replanner", context, overrides)
 
     def setup(self) -> None:
-        g = lambda k: self.get_parameter(k).value
+        g = parameter_reader(self)
         cfg = load_config(g("config_dir") or None)
         self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:

@@ -34,7 +34,7 @@ from ...core.planning.scene_geometry import (
 )
 from .. import conversions as cv
 from .. import topics as T
-from ..node_parameters import declare
+from ..node_parameters import declare, parameter_reader
 from ..provenance import authentic, run_key
 from ..runner import spin_node
 from ..sim_clock import DIAGNOSTICS_PERIOD_S, JumpCounter
@@ -46,7 +46,7 @@ class SceneNode(Node):
     def __init__(self, context=None, **overrides):
         super().__init__("mav_scene", context=context)
         declare(self, "scene", overrides)
-        g = lambda k: self.get_parameter(k).value
+        g = parameter_reader(self)
         self.cfg = load_config(g("config_dir") or None)
         self.model = Model.from_mars(self.cfg.mars)
         self.samples = int(g("plan_samples"))

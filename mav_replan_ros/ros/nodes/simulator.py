@@ -65,7 +65,7 @@ from .. import topics as T
 from ..intake import Intake, Throttle
 from ..lockstep_link import SimulatorGate
 from ..managed import ManagedNode
-from ..node_parameters import imu_params
+from ..node_parameters import imu_params, parameter_reader
 from ..provenance import Signer
 from ..runner import spin_node
 from ..sim_clock import DIAGNOSTICS_PERIOD_S
@@ -83,7 +83,7 @@ class SimulatorNode(ManagedNode):
         super().__init__("mav_simulator", context, overrides, extra_params=imu_params(cfg))
 
     def setup(self) -> None:
-        g = lambda k: self.get_parameter(k).value
+        g = parameter_reader(self)
         self.cfg = load_config(g("config_dir") or None)
         self.rtf = float(g("real_time_factor"))
         self.imu_dt = 1.0 / float(g("imu_rate_hz"))
