@@ -17,7 +17,7 @@ from mav_replan_msgs.msg import (
 
 from ..core.errors import InputError
 from ..core.flight.faults import FaultProfile
-from ..core.model.orbit import ORBIT_TYPE_NAMES
+from ..core.model.orbit import ORBIT_TYPE_COLOURS, ORBIT_TYPE_NAMES
 from ..core.model.orbit import OrbitState as CoreOrbit
 from ..core.model.propulsion import specific_impulse
 from ..core.planning.plan import Plan as CorePlan
@@ -289,8 +289,6 @@ def odometry_msg(t_s: float, r_m, v_mps, body_axes_mci, child: str = BODY_FRAME,
 # --- the 3D view (ros/nodes/scene.py): paths and markers in the MCI frame, metres -------------
 
 VIEW_FRAME = INERTIAL_FRAME
-# decided-orbit colours by type (RGBA): A green, B yellow, C orange, D red
-ORBIT_TYPE_COLOURS = dict(zip(ORBIT_TYPES, ((0.2, 0.8, 0.2, 1.0), (0.95, 0.85, 0.1, 1.0), (1.0, 0.5, 0.0, 1.0), (0.9, 0.1, 0.1, 1.0))))
 
 
 def path_msg(t_s, r_m, stamp_s: float, frame_id: str = VIEW_FRAME):

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import InputError
+from ..core.model.orbit import ORBIT_TYPE_COLOURS
 from ..core.planning.plan import TIMING_SPLIT, latency_summary
 from ..core.planning.warmstart import DEFAULT_MODEL, DEFAULT_NEIGHBOURS
 from .dataset import MANIFEST, MANIFEST_DEFAULTS, read_dataset, run_sharded
 from .workers import evaluate_shard
 
 VARIANTS = ("cold", "network", "neighbour")
-TYPE_COLOURS = {"A": "tab:green", "B": "tab:blue", "C": "tab:orange", "D": "tab:red"}
 
 
 def evaluate(n, seed, out, variants=VARIANTS, model=DEFAULT_MODEL, neighbours=DEFAULT_NEIGHBOURS, baseline=0, workers=2, scheduler=None, shard_size=25, config_dir=None, progress=True,
@@ -129,9 +129,9 @@ def orbit_type_map(out, path, variants=VARIANTS) -> None:
         m = var == v
         tf, eta, ty = np.array(t["t_fail_s"])[m], np.array(t["eta"])[m], np.array(t["orbit_type"])[m]
         ok = np.array(t["converged"])[m] & np.array(t["verified"])[m]
-        for k, col in TYPE_COLOURS.items():
+        for k, col in ORBIT_TYPE_COLOURS.items():
             sel = (ty == k) & ok
-            ax.scatter(tf[sel], 100 * eta[sel], s=6, c=col, label=f"{k} ({sel.sum()})", linewidths=0)
+            ax.scatter(tf[sel], 100 * eta[sel], s=6, color=col, label=f"{k} ({sel.sum()})", linewidths=0)
         bad = ~ok
         if bad.any():
             ax.scatter(tf[bad], 100 * eta[bad], s=14, marker="x", c="k", label=f"not verified ({bad.sum()})", linewidths=0.8)

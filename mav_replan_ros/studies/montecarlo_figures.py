@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.config.params import load_config
-from .evaluate import TYPE_COLOURS
+from ..core.model.orbit import ORBIT_TYPE_COLOURS
 from .montecarlo import case_name, comparison_runs, run_name
 
 KIND_MARKERS = {"step": "o", "progressive": "^", "double": "s"}
@@ -81,10 +81,10 @@ def orbit_type_map(flights: list[dict], path, title: str) -> None:
     fig, axes = plt.subplots(1, panels, figsize=(4.4 * panels + 1.6, 4.0), squeeze=False, constrained_layout=True)
     for ax, stage in zip(axes[0], stages):
         sel = [f for f in flights if f["fault"] is not None and f["fault"]["stage"] == stage]
-        for (t, col), (kind, mk) in itertools.product(TYPE_COLOURS.items(), KIND_MARKERS.items()):
+        for (t, col), (kind, mk) in itertools.product(ORBIT_TYPE_COLOURS.items(), KIND_MARKERS.items()):
             pts = [(f["fault"]["t_fail_s"], 100 * f["fault"]["eta"]) for f in sel if f["orbit_type"] == t and f["fault"]["profile"] == kind]
             if pts:
-                ax.scatter(*zip(*pts), s=10, c=col, marker=mk, linewidths=0)
+                ax.scatter(*zip(*pts), s=10, color=col, marker=mk, linewidths=0)
         missed = [(f["fault"]["t_fail_s"], 100 * f["fault"]["eta"]) for f in sel if not f["reached"] and f["orbit_type"] != "D"]
         if missed:
             ax.scatter(*zip(*missed), s=45, facecolors="none", edgecolors="k", marker="o", linewidths=0.8)
@@ -93,14 +93,14 @@ def orbit_type_map(flights: list[dict], path, title: str) -> None:
         ax.set_ylabel("remaining thrust eta (first drop) [%]")
     if clean:
         ax = axes[0][len(stages)]
-        n = [sum(f["orbit_type"] == t for f in clean) for t in TYPE_COLOURS]
-        k = [sum(f["orbit_type"] == t and f["reached"] for f in clean) for t in TYPE_COLOURS]
-        ax.bar(list(TYPE_COLOURS), n, color=list(TYPE_COLOURS.values()), alpha=0.35)
-        ax.bar(list(TYPE_COLOURS), k, color=list(TYPE_COLOURS.values()))
+        n = [sum(f["orbit_type"] == t for f in clean) for t in ORBIT_TYPE_COLOURS]
+        k = [sum(f["orbit_type"] == t and f["reached"] for f in clean) for t in ORBIT_TYPE_COLOURS]
+        ax.bar(list(ORBIT_TYPE_COLOURS), n, color=list(ORBIT_TYPE_COLOURS.values()), alpha=0.35)
+        ax.bar(list(ORBIT_TYPE_COLOURS), k, color=list(ORBIT_TYPE_COLOURS.values()))
         ax.set_title(f"no fault: {len(clean)} flights, {sum(k)} reached")
         ax.set_ylabel("flights (pale: decided, dark: reached)")
-    counts = {t: sum(f["orbit_type"] == t for f in flights) for t in TYPE_COLOURS}
-    handles = [Line2D([], [], ls="", marker="o", color=c, label=f"{t} ({counts[t]})") for t, c in TYPE_COLOURS.items()]
+    counts = {t: sum(f["orbit_type"] == t for f in flights) for t in ORBIT_TYPE_COLOURS}
+    handles = [Line2D([], [], ls="", marker="o", color=c, label=f"{t} ({counts[t]})") for t, c in ORBIT_TYPE_COLOURS.items()]
     handles += [Line2D([], [], ls="", marker=m, color="grey", label=k) for k, m in KIND_MARKERS.items()]
     handles.append(Line2D([], [], ls="", marker="o", markersize=8, markerfacecolor="none", markeredgecolor="k", label="not reached"))
     fig.legend(handles=handles, loc="outside right center", fontsize=8)

@@ -24,6 +24,9 @@ ORBIT_TYPE_NAMES = {
     "C": "rescue orbit II (below target altitude, at or above the safe altitude)",
     "D": "mission failure",
 }
+# each orbit type's colour (RGBA, 0-1), one palette for the 3D scene and the study figures: A green,
+# B yellow, C orange, D red (best to worst)
+ORBIT_TYPE_COLOURS = dict(zip(ORBIT_TYPES, ((0.2, 0.8, 0.2, 1.0), (0.95, 0.85, 0.1, 1.0), (1.0, 0.5, 0.0, 1.0), (0.9, 0.1, 0.1, 1.0))))
 
 
 def terminal_constraints(r: np.ndarray, v: np.ndarray, a_star: float, v_star: float, normal: np.ndarray):
