@@ -37,7 +37,7 @@ from rclpy.exceptions import (
 from rclpy.parameter import Parameter
 
 from ..core.config.declarations import DetectorSettings
-from ..core.config.loader import default_config_dir
+from ..core.config.loader import default_config_dir, load_dispersion_settings
 from ..core.errors import InputError
 from ..core.flight.dispersions import IMU_RATE_HZ
 
@@ -185,10 +185,15 @@ def detector_params(cfg_detector) -> dict[str, tuple[object, Param]]:
     return out
 
 
-def imu_params(cfg) -> dict[str, tuple[object, Param]]:
-    """The simulator's IMU rate and noise as parameters: ``IMU_RATE_HZ`` and dispersions.yaml's
-    ``imu.noise_m_s2`` (``cfg.dispersions``)."""
-    values = {"imu_rate_hz": IMU_RATE_HZ, "imu_noise_mps2": float(cfg.dispersions.imu_noise)}
+def imu_params(config_dir: str | Path | None = None) -> dict[str, tuple[object, Param]]:
+    """The simulator's IMU rate and noise as parameters: ``IMU_RATE_HZ`` and ``config_dir``'s
+    dispersions.yaml ``imu.noise_m_s2`` (the package's where that file cannot be read: the
+    configure, which reads the configuration, then fails with the reason)."""
+    try:
+        noise = load_dispersion_settings(Path(config_dir or default_config_dir()) / "dispersions.yaml").imu_noise
+    except InputError:
+        noise = load_dispersion_settings(default_config_dir() / "dispersions.yaml").imu_noise
+    values = {"imu_rate_hz": IMU_RATE_HZ, "imu_noise_mps2": float(noise)}
     return {k: (values[k], p) for k, p in SIMULATOR_IMU.items()}
 
 

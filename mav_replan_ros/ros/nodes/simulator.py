@@ -79,8 +79,7 @@ class SimulatorNode(ManagedNode):
     periodic_report = False  # it reports from its tick, every second of its own sim time
 
     def __init__(self, context=None, **overrides):
-        cfg = load_config(overrides.get("config_dir") or None)  # the IMU parameters' defaults (imu_params)
-        super().__init__("mav_simulator", context, overrides, extra_params=imu_params(cfg))
+        super().__init__("mav_simulator", context, overrides, extra_params=imu_params(overrides.get("config_dir") or None))
 
     def setup(self) -> None:
         g = parameter_reader(self)
