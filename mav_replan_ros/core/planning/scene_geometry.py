@@ -17,6 +17,7 @@ import numpy as np
 from scipy.integrate import RK45
 
 from ..model.dynamics import Model, state_derivative
+from ..model.orbit import eccentricity_vector
 from .reintegration import BurnPhase, scaled_atol
 
 SAMPLE_RTOL = 1e-7  # metres-level on a 1000 km trajectory; the view needs no more
@@ -110,7 +111,7 @@ def conic_ring(mu: float, r: np.ndarray, v: np.ndarray, n: int = 181) -> np.ndar
     rn = float(np.linalg.norm(r))
     if hn <= 1e-9 * rn * float(np.linalg.norm(v)) or rn == 0.0:
         return None
-    evec = np.cross(v, h) / mu - r / rn
+    evec = eccentricity_vector(mu, r, v)
     e = float(np.linalg.norm(evec))
     if e >= 1.0:
         return None
