@@ -3,8 +3,9 @@
 A warm-start table solved on dispersed fault states (``dataset --state-dispersion``) knows each
 entry's deviation from the nominal at its t_fail. A query needs the same deviation for its own
 state, at any time of the stage-1 burn, in microseconds: the nominal is tabulated once
-(:func:`.nominal.nominal_track`, at ``train`` time, stored in the table) and interpolated linearly (0.5 s steps: under 1 m and
-0.02 m/s of interpolation error, against 300 m and 3 m/s of dispersion).
+(:func:`.nominal.nominal_track`, at ``train`` time, stored in the table) and interpolated
+linearly (0.5 s steps: under 1 m and 0.02 m/s of interpolation error, against 300 m and 3 m/s
+of dispersion).
 
 A replan from a state flown on after the fault (the closed loop's look-ahead) is compared with
 the nominal flown on with the fault's thrust: to first order in the time since the fault, the
