@@ -3,18 +3,18 @@ import pytest
 
 from mav_replan_ros.core.model.orbit import classify_with_reason
 from mav_replan_ros.core.planning.inputs import fault_from_nominal
-from mav_replan_ros.core.planning.plan import replan
+from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.planning.rescue import (
     circularise,
     decided_orbit,
     needs_circularising,
-    p2_solver,
 )
+from mav_replan_ros.core.planning.step_solvers import step_solver
 
 
 @pytest.fixture(scope="module")
 def solver_p2(cfg):
-    return p2_solver(cfg)
+    return step_solver(cfg, "P2")
 
 
 @pytest.fixture(scope="module")
