@@ -78,18 +78,12 @@ def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]
     """One request's answer on the replanner ``rp``: ``("plan", plan)`` or ``("error", exc)``.
     ``options``: ``progress`` (call ``report((iteration, merit, radius_u, radius_t_s))`` after each
     SCP iteration), ``warm_start`` (a :func:`make_warm_start` name for this request only)."""
-    default = rp.warm_start
     try:
-        if options.get("warm_start"):
-            rp.warm_start = _warm_start(options["warm_start"])
-        if options.get("progress"):
-            rp.solver.on_iteration = lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s)))
-        return ("plan", rp.plan(fault, previous))
+        warm_start = _warm_start(options["warm_start"]) if options.get("warm_start") else None
+        progress = (lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s)))) if options.get("progress") else None
+        return ("plan", rp.plan(fault, previous, warm_start=warm_start, on_iteration=progress))
     except Exception as exc:  # noqa: BLE001 - handed to the caller, which decides
         return ("error", exc)
-    finally:
-        rp.warm_start = default
-        rp.solver.on_iteration = None
 
 
 def _build(config_dir: str | None, changes: dict, warm_start: str):

@@ -43,14 +43,22 @@ class Replanner:
         self.last: Plan | None = None
         self._nominal: list[BurnPhase] | None = None  # the nominal ascent's phases, read once
 
-    def plan(self, fault: FaultState, previous: Plan | None = None) -> Plan:
-        """A verified-or-not plan from ``fault``, warm-started from ``previous`` when given."""
-        if previous is not None:
-            p = self._from_previous(fault, previous)
-        elif not faulted(fault):
-            p = self._from_nominal(fault)
-        else:
-            p = replan(self.cfg, fault, solver=self.solver, warm_start=self.warm_start)
+    def plan(self, fault: FaultState, previous: Plan | None = None, *, warm_start=None, on_iteration=None) -> Plan:
+        """A verified-or-not plan from ``fault``, warm-started from ``previous`` when given.
+
+        ``warm_start``: this request's warm start in place of the replanner's own (used where no
+        plan is in force); ``on_iteration``: called with (record, iterations so far) after each
+        iteration of the SCP solver, for this request only."""
+        self.solver.on_iteration = on_iteration
+        try:
+            if previous is not None:
+                p = self._from_previous(fault, previous)
+            elif not faulted(fault):
+                p = self._from_nominal(fault)
+            else:
+                p = replan(self.cfg, fault, solver=self.solver, warm_start=warm_start or self.warm_start)
+        finally:
+            self.solver.on_iteration = None
         self.last = p
         return p
 
