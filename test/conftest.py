@@ -1,4 +1,9 @@
-"""Shared fixtures: one configuration and one solver per session (solves are the slow part)."""
+"""Shared fixtures: one configuration and one solver per worker process (solves are the slow part).
+
+Each is built once by a cached builder and handed out by a module-scoped fixture, so that the
+modules' own module-scoped fixtures can use it."""
+import functools
+
 import numpy as np
 import pytest
 
@@ -8,14 +13,30 @@ from mav_replan_ros.core.scp.problem import FaultState
 from mav_replan_ros.core.scp.solver import SJTRSolver
 
 
-@pytest.fixture(scope="session")
-def cfg():
+@functools.cache
+def _config():
     return load_config()
 
 
-@pytest.fixture(scope="session")
-def solver(cfg):
-    return SJTRSolver(cfg)
+@functools.cache
+def _solver():
+    return SJTRSolver(_config())
+
+
+@functools.cache
+def _case_plans():
+    cfg, solver = _config(), _solver()
+    return {k: replan(cfg, case_fault(cfg, k), solver=solver) for k in sorted(cfg.cases)}
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return _config()
+
+
+@pytest.fixture(scope="module")
+def solver():
+    return _solver()
 
 
 def case_fault(cfg, k: int) -> FaultState:
@@ -23,10 +44,10 @@ def case_fault(cfg, k: int) -> FaultState:
     return FaultState(c.t_fail, c.r.copy(), c.v.copy(), c.m, c.eta, c.t_fail)
 
 
-@pytest.fixture(scope="session")
-def case_plans(cfg, solver):
+@pytest.fixture(scope="module")
+def case_plans():
     """The four reference cases, solved once for all tests that inspect them."""
-    return {k: replan(cfg, case_fault(cfg, k), solver=solver) for k in sorted(cfg.cases)}
+    return _case_plans()
 
 
 @pytest.fixture
