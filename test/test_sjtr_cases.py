@@ -53,7 +53,7 @@ def test_type_c_between_safe_and_target_altitude(cfg, case_plans):
 
 
 def test_type_d_is_below_safe_altitude(cfg, case_plans):
-    assert case_plans[4].verification.orbit.altitude < 250e3
+    assert case_plans[4].verification.orbit.altitude < cfg.mission.safe_altitude
 
 
 def test_redecision_order_follows_fault_severity(case_plans):
