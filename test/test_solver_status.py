@@ -21,19 +21,24 @@ def test_time_budget_ends_the_solve(cfg):
     assert res.iterations == 0
 
 
-def test_frozen_linearisation_is_selectable_and_still_classifies(cfg):
-    """Case 2 with dG/dX ignored in the sensitivities: more iterations, the same verified type B."""
+def test_frozen_linearisation_is_selectable_and_still_classifies(cfg, case_plans):
+    """Case 2 with dG/dX ignored in the sensitivities: more iterations than the exact
+    linearisation's replan of the same case, the same verified type B."""
     c1 = cfg.with_solver(linearisation="frozen")
     plan = replan(c1, case_fault(c1, 2), solver=SJTRSolver(c1))
     assert plan.converged and plan.verified, plan.message
     assert plan.orbit_type == cfg.cases[2].expected_orbit_type
-    assert plan.iterations >= 1
+    exact = case_plans[2]
+    assert exact.converged and plan.iterations > exact.iterations, (plan.iterations, exact.iterations)
 
 
 def test_history_records_each_subproblem(cfg, solver):
     res = solver.solve(case_fault(cfg, 4))
-    assert len(res.history) == res.iterations
-    assert all(h.status in ("Solved", "AlmostSolved", "InsufficientProgress", "MaxIterations") for h in res.history)
+    assert res.converged and len(res.history) == res.iterations
+    # each record holds its subproblem's Clarabel status; case 4's are all solved to full accuracy,
+    # none AlmostSolved and none of the inexact answers the ratio test would have to judge
+    # (subproblem.INEXACT_STATUSES: InsufficientProgress, MaxIterations)
+    assert [h.status for h in res.history] == ["Solved"] * res.iterations
     assert res.history[-1].merit <= res.history[0].merit
 
 
