@@ -91,7 +91,7 @@ proximal: {u: 3.0e-4, t: 0.0, min: 1.0e-6, grow: 10}
 # than the tolerances) would move the burn by less than the time tolerance and every terminal row
 # by less than this fraction of the verification tolerance of its kind, at full thrust to that
 # fraction of the velocity tolerance; a converged plan short of full thrust is restarted at it
-# (iteration.Search._negligible, solver.SJTRSolver._restart_at_full_thrust). 0: neither. The
+# (iteration.Search.negligible, solver.SJTRSolver.restart_at_full_thrust). 0: neither. The
 # merit's 1e7 weights otherwise keep a solve on millimetres.
 # objective: that fraction for an objective row (P2's terminal radius, which it maximises) while
 # the iterate lies at least decision_margin_km from every altitude where a circular orbit changes
@@ -127,7 +127,7 @@ radial_reward: 1.0e-4
 # end-of-burn degeneracy, which fail either way). Setting Clarabel up anew per solve
 # (re-equilibrating) helped case 1 and cost cases 2-4 more.
 late_radial_reward: 3.0e-3
-# Iterations the restart at full thrust may take (scp/solver.py, SJTRSolver._restart_at_full_thrust).
+# Iterations the restart at full thrust may take (scp/solver.py, SJTRSolver.restart_at_full_thrust).
 # Measured: of the 4 restarts in the replans of 20 Monte Carlo flights (benchmarks/cycle_replans.py),
 # the 3 that converged took 2-3 iterations, the fourth ran 25 without; case 1's burn replan from a
 # guess throttled to 0.8 took 3. 30, not 10: with the time curvature, fault 187 of

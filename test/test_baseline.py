@@ -7,7 +7,7 @@ from conftest import case_fault
 
 from mav_replan_ros.core.planning.baseline import GeneralReplanner
 from mav_replan_ros.core.scp.problem import PhaseSetup
-from mav_replan_ros.core.scp.terminal import _plane_elements, p2_spec
+from mav_replan_ros.core.scp.terminal import p2_spec, plane_elements
 
 
 @pytest.fixture(scope="module")
@@ -76,9 +76,9 @@ def test_plane_element_and_p2_jacobians(cfg):
     rng = np.random.default_rng(3)
     r = np.array([0.2, -0.9, 0.1]) + 0.01 * rng.standard_normal(3)
     v = np.array([0.7, 0.2, 0.5]) + 0.01 * rng.standard_normal(3)
-    for fn in (_plane_elements, p2_spec(1.0, 1.0, cfg.solver.tie_break).functions):
+    for fn in (plane_elements, p2_spec(1.0, 1.0, cfg.solver.tie_break).functions):
         J, fd = _fd_jac(fn, r, v, ps)
         np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-8)
-    pl, _ = _plane_elements(r, v, ps)
+    pl, _ = plane_elements(r, v, ps)
     h = np.cross(r, v)
     assert pl[0] == pytest.approx(math.acos(h[2] / np.linalg.norm(h)) - cfg.mission.target.inclination)

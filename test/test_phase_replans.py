@@ -173,11 +173,11 @@ def test_a_burn_replan_that_stops_throttled_is_restarted_at_full_thrust(cfg, cas
     traj = solver.propagate(ps, *lay.unpack(z))
     assert not full_thrust(cfg.solver, solver.ops, traj, ps.scale)
     t0 = time.perf_counter()
-    assert not result_to_plan(cfg, solver._result(ps, t0, z, traj, [], "converged", "")).verified
+    assert not result_to_plan(cfg, solver.make_result(ps, t0, z, traj, [], "converged", "")).verified
     history: list = []
-    zr, trr, status, _ = solver._restart_at_full_thrust(ps, z, traj, history, t0, (z, traj, "converged", ""))
+    zr, trr, status, _ = solver.restart_at_full_thrust(ps, z, traj, history, t0, (z, traj, "converged", ""))
     assert status == "converged" and 0 < len(history) <= cfg.solver.restart_iterations
     assert full_thrust(cfg.solver, solver.ops, trr, ps.scale)
-    res = solver._result(ps, t0, zr, trr, history, status, "")
+    res = solver.make_result(ps, t0, zr, trr, history, status, "")
     assert np.linalg.norm(res.u3, axis=1).min() > 0.9999
     assert result_to_plan(cfg, res).verified

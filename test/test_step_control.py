@@ -63,7 +63,7 @@ def test_curvature_alpha_follows_the_ratio_within_its_cap():
     assert c.alpha == pytest.approx(0.1)
     np.testing.assert_allclose(c.weights(), [0.2, 0.4])
     c.observe(np.array([1.8, 3.6]))  # the corrected subproblem's multipliers: lambda - c
-    np.testing.assert_allclose(c._lam, [2.0, 4.0])  # its own correction added back
+    np.testing.assert_allclose(c.multipliers, [2.0, 4.0])  # its own correction added back
     c.adapt(1.9, accepted=True, u_inside=True)
     assert c.alpha == pytest.approx(0.3)  # capped (uncapped: 1 - 0.9 * 0.1 = 0.91)
     c.adapt(1.9, accepted=True, u_inside=False)  # cut by the radius: says nothing
@@ -248,7 +248,7 @@ def test_the_time_curvature_takes_a_warm_start_to_a_far_coast_in_fewer_iteration
 def test_a_rescue_with_interior_time_steps_still_climbs_to_its_orbit(cfg):
     """Fault 117 of ``evaluate --seed 2``, cold: with the time curvature P2's steps are interior in
     the times too, and the early exit (an interior, well-predicted step) had stopped its rescue
-    after 5 of 17 iterations, 3.9 km low; P2 takes none (iteration.Search._early_exit)."""
+    after 5 of 17 iterations, 3.9 km low; P2 takes none (iteration.Search.early_exit)."""
     plans = [replan(c, _dispersed_fault(c, 117)) for c in (cfg.with_solver(time_curvature=False), cfg)]
     assert all(p.orbit_type == "C" and p.verified for p in plans)
     p2 = [p.extra["circularise"]["iterations"] for p in plans]

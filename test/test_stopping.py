@@ -1,5 +1,5 @@
 """When an SCP solve stops: a step that changes nothing the plan's accuracy can tell apart
-(iteration.Search._negligible) ends it, so that a met plan does not iterate on millimetres."""
+(iteration.Search.negligible) ends it, so that a met plan does not iterate on millimetres."""
 import math
 
 import numpy as np
@@ -48,42 +48,42 @@ def test_a_step_is_negligible_only_below_every_tolerance(search, cfg):
     s, z, traj, _ = search
     sc, frac = s.ps.scale, cfg.solver.physical_stationary
     assert frac > 0  # on by default (solver.yaml)
-    assert s._negligible(z, z, traj, traj.phi, (False, False), 0.0)  # no step at all, at full thrust
+    assert s.negligible(z, z, traj, traj.phi, (False, False), 0.0)  # no step at all, at full thrust
     # P5 has no objective row: its penalised rows' negligible changes outweigh any correction gain
-    assert s._gain_allowance(traj.phi) == math.inf
+    assert s.gain_allowance(traj.phi) == math.inf
     later = z.copy()
     later[s.lay.t3] += 1.5 * cfg.solver.tol.time / sc.time  # the burn 0.15 s longer
-    assert not s._negligible(z, later, traj, traj.phi, (False, False), 0.0)
+    assert not s.negligible(z, later, traj, traj.phi, (False, False), 0.0)
     for row in range(5):
         for factor, negligible in ((0.9, True), (1.1, False)):
             moved = traj.phi.copy()
             moved[row] += factor * frac * s.row_tol[row]
-            assert s._negligible(z, z, traj, moved, (False, False), 0.0) is negligible, (row, factor)
+            assert s.negligible(z, z, traj, moved, (False, False), 0.0) is negligible, (row, factor)
 
 
 def test_a_collapsed_region_or_a_throttled_iterate_shows_nothing(search, cfg):
     s, z, traj, solver = search
     for edge in ((True, False), (False, True), (True, True)):
-        assert s._negligible(z, z, traj, traj.phi, edge, 0.0)  # cut short by a region of its warm size
+        assert s.negligible(z, z, traj, traj.phi, edge, 0.0)  # cut short by a region of its warm size
     du, dt = s.region.du, s.region.dt
     try:
         s.region.du = 0.5 * cfg.solver.tol.control  # shrunk below the paper's control tolerance
-        assert not s._negligible(z, z, traj, traj.phi, (True, False), 0.0)
-        assert s._negligible(z, z, traj, traj.phi, (False, True), 0.0)  # the u part was not cut
+        assert not s.negligible(z, z, traj, traj.phi, (True, False), 0.0)
+        assert s.negligible(z, z, traj, traj.phi, (False, True), 0.0)  # the u part was not cut
         s.region.du = du
         s.region.dt = 0.5 * cfg.solver.tol.time / s.ps.scale.time  # below the time tolerance
-        assert not s._negligible(z, z, traj, traj.phi, (False, True), 0.0)
-        assert s._negligible(z, z, traj, traj.phi, (False, False), 0.0)  # an interior step still counts
+        assert not s.negligible(z, z, traj, traj.phi, (False, True), 0.0)
+        assert s.negligible(z, z, traj, traj.phi, (False, False), 0.0)  # an interior step still counts
     finally:
         s.region.du, s.region.dt = du, dt
     longer = z.copy()
     longer[s.lay.t3] += 0.5 * cfg.solver.tol.time / s.ps.scale.time  # the burn 0.05 s longer
-    assert s._negligible(z, longer, traj, traj.phi, (False, False), 0.0)
-    assert not s._negligible(z, longer, traj, traj.phi, (False, True), 0.0)  # still lengthening at the time edge
+    assert s.negligible(z, longer, traj, traj.phi, (False, False), 0.0)
+    assert not s.negligible(z, longer, traj, traj.phi, (False, True), 0.0)  # still lengthening at the time edge
     throttled = z.copy()
     throttled[s.lay.u] *= 0.999  # |u| = 0.999 everywhere: ~1 m/s short of full thrust
     traj_t = solver.propagate(s.ps, *s.lay.unpack(throttled))
-    assert not s._negligible(throttled, throttled, traj_t, traj_t.phi, (False, False), 0.0)
+    assert not s.negligible(throttled, throttled, traj_t, traj_t.phi, (False, False), 0.0)
 
 
 @pytest.mark.parametrize("k", [1, 2])
@@ -129,12 +129,12 @@ def test_an_objective_row_is_resolved_coarsely_only_far_from_where_the_type_chan
     m = sol.decision_margin
     for h, coarse in ((270e3, True), (240e3, True), (250e3 + 1.1 * m, True), (250e3 + 0.9 * m, False), (250e3 - 0.9 * m, False),
                       (299.5e3 - 0.9 * m, False), (299.5e3 - 1.1 * m, True), (305e3, True)):
-        frac = s._row_fractions(np.array([0.0, 0.0, (R + h) / a - 1.0]))
+        frac = s.row_fractions(np.array([0.0, 0.0, (R + h) / a - 1.0]))
         np.testing.assert_allclose(frac[:2], sol.physical_stationary)
         assert frac[2] == (sol.objective_stationary if coarse else sol.physical_stationary), h
     bare = SJTRSolver(cfg, p2_spec(cfg.baseline.hard_p2, cfg.baseline.altitude_gain, cfg.solver.tie_break))  # P2 without decision values
     s = Search(bare.model, bare.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, True), math.inf)
-    np.testing.assert_allclose(s._row_fractions(np.array([0.0, 0.0, (R + 270e3) / a - 1.0])), sol.physical_stationary)
+    np.testing.assert_allclose(s.row_fractions(np.array([0.0, 0.0, (R + 270e3) / a - 1.0])), sol.physical_stationary)
 
 
 def test_case3_rescue_resolves_its_altitude_to_the_objective_fraction(cfg, solver):
@@ -167,12 +167,12 @@ def test_a_p2_step_whose_curvature_correction_gains_more_than_its_objective_is_w
     s, z, traj, ps = _search_at_cold_guess(cfg, solver, 3)
     spec, obj = solver.spec, solver.spec.objective_rows
     assert obj.sum() == 1
-    expected = float(np.abs(spec.linear[obj]) @ (s._row_fractions(traj.phi)[obj] * s.row_tol[obj])) + spec.time_cost * cfg.solver.tol.time / ps.scale.time
-    allowance = s._gain_allowance(traj.phi)
+    expected = float(np.abs(spec.linear[obj]) @ (s.row_fractions(traj.phi)[obj] * s.row_tol[obj])) + spec.time_cost * cfg.solver.tol.time / ps.scale.time
+    allowance = s.gain_allowance(traj.phi)
     assert allowance == pytest.approx(expected) and 0 < allowance < 0.1
-    assert s._negligible(z, z, traj, traj.phi, (False, False), 0.9 * allowance)  # no step, at full thrust
-    assert not s._negligible(z, z, traj, traj.phi, (False, False), 1.1 * allowance)
-    assert not s._early_exit(traj.merit, 1.0, 1e-9, False)  # P2: never
+    assert s.negligible(z, z, traj, traj.phi, (False, False), 0.9 * allowance)  # no step, at full thrust
+    assert not s.negligible(z, z, traj, traj.phi, (False, False), 1.1 * allowance)
+    assert not s.early_exit(traj.merit, 1.0, 1e-9, False)  # P2: never
     p5 = SJTRSolver(cfg)
     s5 = Search(p5.model, p5.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf)
-    assert s5._early_exit(traj.merit, 1.0, 1e-9, False)  # P5: an interior, exactly predicted step
+    assert s5.early_exit(traj.merit, 1.0, 1e-9, False)  # P5: an interior, exactly predicted step

@@ -38,6 +38,11 @@ class CurvatureCorrection:
         self._lam: np.ndarray | None = None  # lambda_j of the last usable subproblem
         self._used: np.ndarray | None = None  # the weights c_j the last subproblem was given
 
+    @property
+    def multipliers(self) -> np.ndarray | None:
+        """lambda_j of the last usable subproblem, its own correction added back (None before the first)."""
+        return self._lam
+
     def weights(self) -> np.ndarray | None:
         """c_j for the next subproblem, or None (no correction: off, no multipliers yet, alpha 0)."""
         self._used = self.alpha * self._lam if (self.alpha > 0.0 and self._lam is not None) else None

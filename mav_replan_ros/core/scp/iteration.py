@@ -122,7 +122,7 @@ class Search:
         pred_red = traj.merit - predicted
         edge = self.region.at_edge(z_new - z, lay)
         tr_limited = any(edge)
-        done = self._stationary(traj.merit, pred_red, tr_limited) or self._negligible(z, z_new, traj, phi_model, edge, self.sub.correction_gain(ans.x))
+        done = self._stationary(traj.merit, pred_red, tr_limited) or self.negligible(z, z_new, traj, phi_model, edge, self.sub.correction_gain(ans.x))
         traj_new = None if done and self.moved else self._propagate(z_new, traj)
         if done and (self.moved or traj_new is not None):
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
@@ -142,7 +142,7 @@ class Search:
             return self._not_taken(record, "stalled", "trust region collapsed without an acceptable step")
         assert traj_new is not None  # an accepted step has a propagated trajectory
         self.time_curvature.step_accepted(z[lay.times], D[:, lay.times], ans.row_multipliers)
-        done = self._accept(z_new - z, traj, traj_new, ratio) or self._early_exit(traj_new.merit, ratio, pred_red, tr_limited)
+        done = self._accept(z_new - z, traj, traj_new, ratio) or self.early_exit(traj_new.merit, ratio, pred_red, tr_limited)
         return Outcome(record, z_new, traj_new, status="converged" if done else "")
 
     def _not_taken(self, record: IterationRecord, status: str, message: str) -> Outcome:
@@ -187,12 +187,12 @@ class Search:
         unresolvable = pred_red <= max(self.sol.conic_tol, 1e-12) * max(1.0, abs(merit))
         return pred_red <= self._threshold(merit) and (not tr_limited or unresolvable)
 
-    def _negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, edge: tuple[bool, bool], correction_gain: float) -> bool:
+    def negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, edge: tuple[bool, bool], correction_gain: float) -> bool:
         """The model's step changes nothing the plan's own accuracy can tell apart: the burn's
         length by less than the paper's time tolerance, every terminal row by less than
         ``physical`` (a tenth) of the verification tolerance of its kind; and the iterate flies at
         full thrust (:func:`full_thrust`). And the curvature correction's own term (:mod:`.curvature`)
-        gains no more than such changes of the objective are worth (:meth:`_gain_allowance`): it
+        gains no more than such changes of the objective are worth (:meth:`gain_allowance`): it
         gains along the thrust sphere where no terminal row shows it, and a P2 rescue whose
         correction was capped at 0.5 stopped 2.4 km below its orbit on a step whose rows moved by
         metres.
@@ -216,13 +216,13 @@ class Search:
         lay = self.lay
         t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
         burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
-        rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= self._row_fractions(traj.phi) * self.row_tol))
-        return (burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and correction_gain <= self._gain_allowance(traj.phi)
+        rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= self.row_fractions(traj.phi) * self.row_tol))
+        return (burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and correction_gain <= self.gain_allowance(traj.phi)
                 and full_thrust(self.sol, self.model.ops, traj, sc))
 
-    def _gain_allowance(self, phi: np.ndarray) -> float:
+    def gain_allowance(self, phi: np.ndarray) -> float:
         """What the objective's negligible changes are worth (nondimensional merit): each
-        objective row's fraction of its tolerance (:meth:`_row_fractions`) at its linear cost,
+        objective row's fraction of its tolerance (:meth:`row_fractions`) at its linear cost,
         and the time tolerance of burn at the time cost. Without an objective row (P3-P5) no
         bound: there the penalised rows' negligible changes are worth far more than the
         correction gains (1e7 per unit of row), and P3's time cost is a tie-break of 1e-3."""
@@ -230,11 +230,11 @@ class Search:
         obj = spec.objective_rows
         if not obj.any():
             return np.inf
-        worth = float(np.abs(spec.linear[obj]) @ (self._row_fractions(phi)[obj] * self.row_tol[obj]))
+        worth = float(np.abs(spec.linear[obj]) @ (self.row_fractions(phi)[obj] * self.row_tol[obj]))
         return worth + abs(spec.time_cost) * self.sol.tol.time / self.ps.scale.time
 
-    def _row_fractions(self, phi: np.ndarray) -> np.ndarray:
-        """Each terminal row's fraction of its tolerance in :meth:`_negligible`: ``stationary.physical``,
+    def row_fractions(self, phi: np.ndarray) -> np.ndarray:
+        """Each terminal row's fraction of its tolerance in :meth:`negligible`: ``stationary.physical``,
         and ``stationary.objective`` for an objective row while ``phi`` lies at least
         ``stationary.decision_margin_km`` from every decision value
         (:meth:`.terminal.TerminalSpec.decision_distance`; the radius row is over a*, so times
@@ -247,7 +247,7 @@ class Search:
             frac[spec.objective_rows] = sol.objective_stationary
         return frac
 
-    def _early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
+    def early_exit(self, merit_new: float, ratio: float, pred_red: float, tr_limited: bool) -> bool:
         """An interior step to the model's own minimiser, and the model was right about it to
         within the stationary threshold: what is left to gain is below that threshold too, and
         the next subproblem could only confirm stationarity.

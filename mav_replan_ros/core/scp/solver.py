@@ -128,19 +128,19 @@ class SJTRSolver:
         try:
             g = guess or cold_guess(ps, self.ops)
         except PicardDivergence as exc:  # the cold guess propagates its own ascent
-            return self._result(ps, t_start, np.zeros(lay.nc), None, [], "propagation_failed", f"cold guess: {exc}")
+            return self.make_result(ps, t_start, np.zeros(lay.nc), None, [], "propagation_failed", f"cold guess: {exc}")
         z = lay.pack(g.u1, g.u3, g.t2, g.t3)
         slew = Slew.build(lay, ps, self.ops, z)
         z = slew.clamp(z)  # the guess starts from the direction in force too
         try:
             traj = self.propagate(ps, *lay.unpack(z))
         except PicardDivergence as exc:
-            return self._result(ps, t_start, z, None, [], "propagation_failed", str(exc))
+            return self.make_result(ps, t_start, z, None, [], "propagation_failed", str(exc))
         history: list[IterationRecord] = []
         z, traj, status, message = self._iterate(ps, z, traj, g.close, history, t_start, slew=slew)
         if status == "converged" and not full_thrust(sol, self.ops, traj, ps.scale):
-            z, traj, status, message = self._restart_at_full_thrust(ps, z, traj, history, t_start, (z, traj, status, message), slew)
-        return self._result(ps, t_start, z, traj, history, status, message)
+            z, traj, status, message = self.restart_at_full_thrust(ps, z, traj, history, t_start, (z, traj, status, message), slew)
+        return self.make_result(ps, t_start, z, traj, history, status, message)
 
     def _iterate(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, close: bool, history: list[IterationRecord], t_start: float,
                  cap: int | None = None, slew: Slew | None = None) -> tuple[np.ndarray, Trajectory, str, str]:
@@ -166,8 +166,8 @@ class SJTRSolver:
                 break
         return z, traj, status, message
 
-    def _restart_at_full_thrust(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, history: list[IterationRecord], t_start: float, kept,
-                                slew: Slew | None = None):
+    def restart_at_full_thrust(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, history: list[IterationRecord], t_start: float, kept,
+                               slew: Slew | None = None):
         """A converged iterate that still flies |u| < 1 (:func:`.iteration.full_thrust`), set to
         |u| = 1 with its orbit burn shortened by the speed the throttle lost, then iterated again
         from there; the restart's answer if it converges at full thrust, else ``kept``.
@@ -191,7 +191,9 @@ class SJTRSolver:
         out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + self.cfg.solver.restart_iterations, slew)
         return out if out[2] == "converged" and full_thrust(self.cfg.solver, self.ops, out[1], ps.scale) else kept
 
-    def _result(self, ps: PhaseSetup, t_start: float, z: np.ndarray, traj: Trajectory | None, history: list[IterationRecord], status: str, message: str) -> SJTRResult:
+    def make_result(self, ps: PhaseSetup, t_start: float, z: np.ndarray, traj: Trajectory | None, history: list[IterationRecord], status: str, message: str) -> SJTRResult:
+        """The solve's answer at iterate ``z`` (its trajectory ``traj``, None if it never
+        propagated), with ``history``'s iterations and the solve's times since ``t_start``."""
         u1, u3, t2, t3 = self.layout_for(ps.phases).unpack(z)
         sc, t0 = ps.scale, ps.fault.t
         return SJTRResult(

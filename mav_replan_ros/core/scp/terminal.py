@@ -30,7 +30,7 @@ TerminalFn = Callable[[np.ndarray, np.ndarray, "object"], tuple[np.ndarray, np.n
 # What each row of phi (eq. 8-12) measures: |r| - a* over a*, |v| - v* over v*, and angles
 # (nearly, near the target orbit): r.v over a* v* the flight-path angle, r.1h over a* and v.1h
 # over v* the two components of the plane's tilt. A row's tolerance is the verification's for
-# its kind (see iteration.Search._negligible).
+# its kind (see iteration.Search.negligible).
 PHI_KINDS = ("length", "speed", "angle", "angle", "angle")
 
 
@@ -92,7 +92,7 @@ def p4_spec(hard: float) -> TerminalSpec:
     return TerminalSpec("P4", _phi, np.full(5, hard), np.zeros(5), PHI_KINDS, time_cost=1.0, mass_floor=False)
 
 
-def _plane_elements(r, v, ps):
+def plane_elements(r, v, ps):
     """[i - i*, wrap(W - W*)] (rad) and their Jacobian [2, 6], from h = r x v."""
     h = np.cross(r, v)
     hn = float(np.linalg.norm(h))
@@ -133,7 +133,7 @@ def p3_spec(hard: float, lam_i: float, lam_raan: float, tie_break: float) -> Ter
 
     def fn(r, v, ps):
         phi, J = _phi(r, v, ps)
-        pl, Jp = _plane_elements(r, v, ps)
+        pl, Jp = plane_elements(r, v, ps)
         return np.concatenate([phi[:3], pl]), np.vstack([J[:3], Jp])
 
     return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), PHI_KINDS[:3] + ("angle", "angle"), time_cost=tie_break)
