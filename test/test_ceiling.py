@@ -3,7 +3,7 @@ the undispersed pad, paper case 2, a hopeless fault; the summary's counts; the C
 import numpy as np
 import pytest
 from conftest import case_fault
-from test_montecarlo import _circular
+from test_montecarlo import circular_state
 
 from mav_replan_ros.cli.main import main
 from mav_replan_ros.cli.report import ceiling_lines
@@ -20,7 +20,7 @@ from mav_replan_ros.studies.ceiling import (
     flight_ceiling,
     true_fault_state,
 )
-from mav_replan_ros.studies.dataset import _manifest
+from mav_replan_ros.studies.dataset import ensure_manifest
 from mav_replan_ros.studies.montecarlo import manifest_extra, run_name, summarise
 
 
@@ -78,7 +78,7 @@ def test_undetected_fault_has_no_ceiling(ctx):
 def _final(cfg, dh_m: float = 0.0, suborbital: bool = False) -> dict:
     """A final state: circular in the target plane ``dh_m`` above the target radius, or at a fifth
     of that speed (falling)."""
-    r, v = _circular(cfg, dh_m)
+    r, v = circular_state(cfg, dh_m)
     return {"r_m": r.tolist(), "v_mps": ((0.2 if suborbital else 1.0) * v).tolist(), "m_kg": 75.4}
 
 
@@ -110,7 +110,7 @@ def test_summary_counts_the_ceiling_against_what_was_achieved(cfg):
 
 @pytest.mark.parametrize("have, want", [(False, ["--ceiling"]), (True, [])])
 def test_a_run_folder_never_mixes_records_with_and_without_the_ceiling(tmp_path, capsys, have, want):
-    _manifest(tmp_path / run_name("closed", "random", "default"), 2, 0, 10, default_config_dir(), manifest_extra("random", "closed", "default", have))
+    ensure_manifest(tmp_path / run_name("closed", "random", "default"), 2, 0, 10, default_config_dir(), manifest_extra("random", "closed", "default", have))
     assert main(["montecarlo", "--n", "2", "--shard-size", "10", "--out", str(tmp_path), *want]) == 2
     err = capsys.readouterr().err
     assert f"ceiling: {have} != {not have}" in err and len(err.strip().splitlines()) == 1
@@ -118,7 +118,7 @@ def test_a_run_folder_never_mixes_records_with_and_without_the_ceiling(tmp_path,
 
 def test_a_manifest_from_before_the_flag_is_a_run_without_it(tmp_path, capsys):
     extra = {k: v for k, v in manifest_extra("none", "closed", "none", False).items() if k != "ceiling"}
-    _manifest(tmp_path / run_name("closed", "none", "none"), 1, 0, 10, default_config_dir(), extra)
+    ensure_manifest(tmp_path / run_name("closed", "none", "none"), 1, 0, 10, default_config_dir(), extra)
     assert main(["montecarlo", "--n", "1", "--faults", "none", "--dispersions", "none", "--out", str(tmp_path), "--ceiling"]) == 2
     assert "ceiling: False != True" in capsys.readouterr().err
 

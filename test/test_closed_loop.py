@@ -174,7 +174,7 @@ def test_no_replan_in_the_final_hold_nor_in_the_last_of_stage_1(cfg, nominal):
     assert cyc.request(end - 10.0, np.zeros(3) + 4e6, np.zeros(3), 80.0, "orbit") is None and cyc.holding
     # a stage-2 drop in the hold lifts it: at eta2 0.2 the last 10 s of burn are 50 s
     cyc.on_estimate(FaultEstimate(end - 9.0, end - 9.2, 0.2, 1.0, 4, stage=2))
-    assert not cyc.holding and cyc._burn_end(end - 9.0) == pytest.approx(end - 9.0 + 9.0 / 0.2)
+    assert not cyc.holding and cyc.burn_end(end - 9.0) == pytest.approx(end - 9.0 + 9.0 / 0.2)
     from mav_replan_ros.core.flight.prediction import predict_ahead
 
     t = end - 8.5

@@ -73,7 +73,7 @@ def test_the_told_config_is_the_vehicle_the_truth_model_flies(cfg):
     g0 = cfg.mars.g0
     for phase, stage in (("ascent", told.vehicle.stage1), ("orbit", told.vehicle.stage2)):
         sim.phase = phase  # what the simulator burns in that phase, at full thrust
-        thrust, mdot, _ = sim._burn()
+        thrust, mdot, _ = sim.burn()
         assert (thrust, mdot) == pytest.approx((stage.thrust, mass_flow(stage.thrust, stage.isp, g0)), rel=1e-14)
     assert told.mars.rho0 == pytest.approx(1.2 * cfg.mars.rho0)
     assert told_config(cfg, d, density_factor=0.9).mars.rho0 == pytest.approx(0.9 * cfg.mars.rho0)

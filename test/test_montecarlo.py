@@ -32,7 +32,7 @@ FINAL_KEYS = {"r_m", "v_mps", "m_kg", "altitude_km", "perigee_altitude_km", "ecc
               "delta_h_km", "delta_i_deg", "delta_raan_deg"}
 
 
-def _circular(cfg, dh_m=0.0):
+def circular_state(cfg, dh_m=0.0):
     """A circular orbit in the target plane, dh_m above the target radius."""
     tgt = cfg.mission.target
     i, raan = tgt.inclination, tgt.raan
@@ -44,7 +44,7 @@ def _circular(cfg, dh_m=0.0):
 
 
 def _result(cfg, dh_m, decisions, fault=True):
-    r, v = _circular(cfg, dh_m)
+    r, v = circular_state(cfg, dh_m)
     return SimpleNamespace(
         final_state=(r, v, 75.4), decisions=decisions, replans=12, failed_replans=1, latencies_s=[0.2, 0.4, 0.3],
         fault=FaultProfile.step(20.0, 0.3) if fault else None, dispersion=Dispersion.none(),

@@ -44,7 +44,9 @@ def config_hash(config_dir: Path) -> str:
 MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0], "records": 1, "ceiling": False}
 
 
-def _manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: Path, extra: dict | None = None) -> dict:
+def ensure_manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: Path, extra: dict | None = None) -> dict:
+    """The manifest of the dataset in ``out``: written when there is none, else the one there,
+    InputError when it was made with other settings (``MANIFEST_DEFAULTS`` for older files)."""
     want = {"n": n, "seed": seed, "shard_size": shard_size, "config_hash": config_hash(config_dir), "format": 1} | (extra or {})
     path = out / MANIFEST
     if path.exists():
@@ -124,7 +126,7 @@ def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, s
     config_dir = Path(config_dir) if config_dir else default_config_dir()
     cfg = load_config(config_dir)
     out = Path(out)
-    _manifest(out, n, seed, shard_size, config_dir, manifest_extra)
+    ensure_manifest(out, n, seed, shard_size, config_dir, manifest_extra)
     items = sample_faults(cfg, n, seed).tolist() if inputs is None else list(inputs)
     n_shards = (n + shard_size - 1) // shard_size
     todo = [k for k in range(n_shards) if not shard_path(out, k).exists()]

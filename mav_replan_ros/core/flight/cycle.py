@@ -164,7 +164,7 @@ class GuidanceCycle:
         if not self.urgent and self.plan is not None and t < self.plan.fault.t:
             return None  # a periodic replan waits for the plan in force to start
         lead = self.look_ahead(rate)
-        if t + lead >= self._burn_end(t) - self.params.cadence.final_hold_s:
+        if t + lead >= self.burn_end(t) - self.params.cadence.final_hold_s:
             self.holding = True
             return None
         if phase == "ascent":
@@ -250,7 +250,7 @@ class GuidanceCycle:
         ignition = next(p.t0 for p in self.phases if p.name == "orbit")
         return min(self.next_due, ignition) if ignition > t else self.next_due
 
-    def _burn_end(self, t: float) -> float:
+    def burn_end(self, t: float) -> float:
         """When the orbit burn is expected to end [s], seen from time t: the plan in force's end,
         with what is left of the burn stretched by the plan's stage-2 thrust over the estimated
         one (the same propellant at a lower mass flow). Without the stretch a stage-2 drop inside

@@ -138,7 +138,7 @@ class VehicleSim:
         """Stage-2 thrust fraction in force now."""
         return self.fraction(2, self.t)
 
-    def _burn(self, at: float | None = None) -> tuple[float, float, np.ndarray]:
+    def burn(self, at: float | None = None) -> tuple[float, float, np.ndarray]:
         """(thrust N, mass flow kg/s, unit direction) in the current phase: the direction now, the
         thrust fraction at time ``at`` (default now; a step flies its midpoint's)."""
         cfg, disp = self.cfg, self.dispersion
@@ -189,7 +189,7 @@ class VehicleSim:
 
     def specific_force(self) -> np.ndarray:
         """What an accelerometer measures: total non-gravitational acceleration (MCI) [m/s^2]."""
-        T, _, d = self._burn()
+        T, _, d = self.burn()
         _, a = self._deriv(self.r, self.v, self.m, T, d)
         return a - _gravity(self._truth(), self.r)
 
@@ -263,7 +263,7 @@ class VehicleSim:
         if self.phase in ("done", "impact"):
             return
         h = self._step_limit(dt)
-        T, mdot, d = self._burn(self.t + 0.5 * h)
+        T, mdot, d = self.burn(self.t + 0.5 * h)
         # land exactly on burn-out and on the energy cut-off too
         if mdot > 0.0:
             prop = self.prop1 if self.phase == "ascent" else self.prop2
@@ -286,7 +286,7 @@ class VehicleSim:
         self.t += h
         self._events()
         # what is commanded now (the state reports the direction at its own time, not the step's start)
-        self.thrust, _, self.direction = self._burn()
+        self.thrust, _, self.direction = self.burn()
 
     @property
     def altitude(self) -> float:
