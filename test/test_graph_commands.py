@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from test_graph_hardening import _replanner_messages, _replanner_values
+from test_graph_hardening import replanner_messages, replanner_values
 from test_reliability import fresh_domain
 
 from mav_replan_ros.ros.launch.graph import run
@@ -127,16 +127,16 @@ def _reaches_b(r, text: str) -> None:
 def test_an_outsiders_set_parameters_in_flight_is_refused(tmp_path, monkeypatch):
     r, answer, text = _attacked_run(tmp_path, monkeypatch, "set_parameters")
     assert [res.successful for res in answer.results] == [False] * 3 and all("in flight" in res.reason for res in answer.results), answer
-    assert int(_replanner_values(r)[-1]["commands_refused"]) == 1, text
-    assert any(m.startswith("parameter change refused (stale_after_s, lead_s, cadence_s)") for m in _replanner_messages(r)), _replanner_messages(r)
+    assert int(replanner_values(r)[-1]["commands_refused"]) == 1, text
+    assert any(m.startswith("parameter change refused (stale_after_s, lead_s, cadence_s)") for m in replanner_messages(r)), replanner_messages(r)
     _reaches_b(r, text)
 
 
 def test_an_outsiders_change_state_in_flight_is_refused(tmp_path, monkeypatch):
     r, answer, text = _attacked_run(tmp_path, monkeypatch, "change_state")
     assert answer.success is False, answer
-    assert int(_replanner_values(r)[-1]["commands_refused"]) == 1, text
-    assert any(m.startswith("lifecycle transition 4 refused: no command token") for m in _replanner_messages(r)), _replanner_messages(r)
+    assert int(replanner_values(r)[-1]["commands_refused"]) == 1, text
+    assert any(m.startswith("lifecycle transition 4 refused: no command token") for m in replanner_messages(r)), replanner_messages(r)
     _reaches_b(r, text)
 
 
@@ -144,8 +144,8 @@ def test_an_outsiders_change_state_in_flight_is_refused(tmp_path, monkeypatch):
 def test_a_forged_clock_moves_no_plan_and_is_counted(tmp_path, monkeypatch, what):
     r, sent, text = _attacked_run(tmp_path, monkeypatch, what)
     text += f"\n(forged /clock sent {sent} times)"
-    values = _replanner_values(r)[-1]
+    values = replanner_values(r)[-1]
     assert int(values["clock_jumps"]) >= 1, values
     said = "jumped" if what == "clock_ahead" else "before zero"
-    assert any(m.startswith("implausible clock jump") and said in m for m in _replanner_messages(r)), _replanner_messages(r)
+    assert any(m.startswith("implausible clock jump") and said in m for m in replanner_messages(r)), replanner_messages(r)
     _reaches_b(r, text)

@@ -55,12 +55,12 @@ def _children(pid: int) -> list[int]:
     return [p for _, p in sorted(kids)]
 
 
-def _replanner_values(r) -> list[dict]:
+def replanner_values(r) -> list[dict]:
     """The replanner's diagnostics values, in order."""
     return [{kv["key"]: kv["value"] for kv in st["values"]} for d in r.diagnostics for st in d["status"] if st["name"] == "mav_replanner"]
 
 
-def _replanner_messages(r) -> list[str]:
+def replanner_messages(r) -> list[str]:
     return [st["message"] for d in r.diagnostics for st in d["status"] if st["name"] == "mav_replanner"]
 
 
@@ -75,7 +75,7 @@ class SolverStrike:
         self.struck: int | None = None  # pid of the child that got the signal
         self.wall: float | None = None  # perf_counter of the strike
         self.gone_after: float | None = None  # wall seconds from the strike until the node had reaped that child
-        real_node, real_on_fault = launchers._node_process, monitor.Monitor.on_fault
+        real_node, real_on_fault = launchers.node_process, monitor.Monitor.on_fault
 
         def node_process(name, params, env, *ns):
             proc = real_node(name, params, env, *ns)
@@ -87,7 +87,7 @@ class SolverStrike:
             real_on_fault(mon, m)
             self.fault_seen.set()
 
-        monkeypatch.setattr(launchers, "_node_process", node_process)
+        monkeypatch.setattr(launchers, "node_process", node_process)
         monkeypatch.setattr(monitor.Monitor, "on_fault", on_fault)
         self.thread = threading.Thread(target=self._watch, daemon=True)
         self.thread.start()
@@ -163,10 +163,10 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     text = summary(r)
     assert strike.struck is not None, "no solve was seen running after the fault event\n" + text
     assert r.ok, text
-    values = _replanner_values(r)[-1]
+    values = replanner_values(r)[-1]
     assert int(values["solves_lost"]) >= 1 and int(values["solver_restarts"]) >= 1, values
     lost = "solve lost" if sig == signal.SIGKILL else "gave no answer"
-    assert any("replan failed" in m and lost in m for m in _replanner_messages(r)), _replanner_messages(r)
+    assert any("replan failed" in m and lost in m for m in replanner_messages(r)), replanner_messages(r)
     # the child was replaced at once (killed) or within its solve's wall limit, the budget + 1 s (stopped)
     assert strike.gone_after is not None and strike.gone_after <= (2.0 if sig == signal.SIGKILL else 6.0 + 2.0), strike.gone_after
     # the strike hit the fault's solve: no plan on the fault estimate came before it
@@ -175,7 +175,7 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     # and the fault's plan was asked for by the retry: before the next periodic replan could be due,
     # the burns' cadence after the lost request (without the retry, measured: it came from that periodic replan)
     pid = r.plans[k]["plan_id"]
-    asked = next((float(v["plan_from_t_s"]) for v, m in zip(_replanner_values(r), _replanner_messages(r)) if m.startswith(f"plan {pid} published")), None)
+    asked = next((float(v["plan_from_t_s"]) for v, m in zip(replanner_values(r), replanner_messages(r)) if m.startswith(f"plan {pid} published")), None)
     cadence = sc.cadence_s or load_config().guidance.cadence.burn_s  # 0: guidance.yaml's
     assert asked is not None and asked < r.fault_event["detection_time_s"] + cadence, (asked, text)
     if sig == signal.SIGKILL:  # the retry comes at once, from the spare: its plan starts within 10 s of an unattacked run's
@@ -249,9 +249,9 @@ def test_outsider_fault_events_are_refused_and_the_flight_reaches_a(tmp_path, mo
     text = summary(r)
     assert len(sent) == 2, "the outsider never saw the flight"
     assert r.ok, text
-    values = _replanner_values(r)[-1]
+    values = replanner_values(r)[-1]
     assert int(values["fault_events_refused"]) == 2 and int(values["fault_events"]) == 0, values
-    refusals = [m for m in _replanner_messages(r) if m.startswith("fault event refused")]
+    refusals = [m for m in replanner_messages(r) if m.startswith("fault event refused")]
     assert len(refusals) == 2 and all("not signed with this run's key" in m for m in refusals), refusals
     # the launch's record keeps the outsider's apart; its reader may see only the second of the two
     # (a latched topic keeps one event per reader: a busy monitor can take the second's place first)

@@ -20,7 +20,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from test_graph_hardening import _replanner_values
+from test_graph_hardening import replanner_values
 from test_reliability import fresh_domain
 
 from mav_replan_ros.ros.launch import graph
@@ -176,7 +176,7 @@ def _run_attacked(tmp_path, monkeypatch, attack, name: str, node_name: str = "ou
 
 def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(tmp_path, monkeypatch):
     r, _, _ = _run_attacked(tmp_path, monkeypatch, fault_flood, "fault-flood")
-    values = _replanner_values(r)[-1]
+    values = replanner_values(r)[-1]
     # the reader keeps the newest 100 (qos.FAULT_INTAKE): the rest of the flood is dropped unread
     assert int(values["fault_events_refused"]) >= 100 and int(values["fault_events"]) == 1, values
     assert int(values["fault_repeats"]) >= 1, values
@@ -190,7 +190,7 @@ def test_an_unsigned_injection_is_refused(tmp_path, monkeypatch, capfd):
 
 def test_a_flood_of_forged_navigation_states_is_refused(tmp_path, monkeypatch, capfd):
     r, _, _ = _run_attacked(tmp_path, monkeypatch, nav_flood, "nav-flood")
-    values = _replanner_values(r)[-1]
+    values = replanner_values(r)[-1]
     # the replanner keeps only the newest state (qos.LATEST): most of the flood is overwritten unread
     assert int(values["nav_states_refused"]) >= 100, values
     assert "navigation state refused (/mav_simulator):" in capfd.readouterr().err

@@ -99,7 +99,7 @@ def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, mon
         seen[name] = (params, env, path, path is not None and stat.S_IMODE(os.stat(path).st_mode) == 0o600 and run_key(path) == KEY.encode())
         return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)
 
-    monkeypatch.setattr(launchers, "_node_process", stand_in)
+    monkeypatch.setattr(launchers, "node_process", stand_in)
     r = graph.run(GraphScenario(name="t-keyfile", fault=None, warm_start="none", max_wall_s=60.0), out_dir=tmp_path, record=False)
     assert r.node_failures and not r.ok
     assert set(seen) == {"detector", "scene", "replanner", "simulator"}

@@ -155,14 +155,14 @@ def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
     from mav_replan_ros.ros.launch import launchers
 
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(3))
-    real = launchers._node_process
+    real = launchers.node_process
 
     def dying_detector(name, params, env, *ns):
         if name == "detector":
             return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)
         return real(name, params, env, *ns)
 
-    monkeypatch.setattr(launchers, "_node_process", dying_detector)
+    monkeypatch.setattr(launchers, "node_process", dying_detector)
     sc = GraphScenario(name="t-dies", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
     t0 = time.perf_counter()
     r = run(sc, out_dir=tmp_path, single_process=False)
@@ -181,8 +181,8 @@ def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_
     from mav_replan_ros.ros.launch import launchers
 
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(4))
-    real = launchers._node_process
-    monkeypatch.setattr(launchers, "_node_process", lambda name, params, env, *ns: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env, *ns))
+    real = launchers.node_process
+    monkeypatch.setattr(launchers, "node_process", lambda name, params, env, *ns: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env, *ns))
     sc = GraphScenario(name="t-unconfigured", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
     r = run(sc, out_dir=tmp_path, single_process=False)
     assert len(r.node_failures) == 1 and r.node_failures[0].startswith("mav_replanner did not reach inactive: configure refused"), r.node_failures

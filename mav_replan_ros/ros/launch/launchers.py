@@ -101,7 +101,9 @@ def _bring_down(driver: LifecycleDriver, record: bool, result: RunResult) -> Non
             result.node_failures.append(why)
 
 
-def _node_process(name: str, params: dict, env: dict, ns: str = ROOT) -> subprocess.Popen:
+def node_process(name: str, params: dict, env: dict, ns: str = ROOT) -> subprocess.Popen:
+    """Start node ``name`` (``mav_replan_ros.ros.nodes.<name>``) as its own process, with ``params``
+    and under namespace ``ns``; the launch starts every node of a multi-process graph with it."""
     return subprocess.Popen([sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"] + ros_args(params, params_file(name)) + remap_args(ns), env=env)
 
 
@@ -160,8 +162,8 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
-            procs[name] = _node_process(name, params[name], env, ns)
-        procs["simulator"] = _node_process("simulator", dict(params["simulator"], **_listeners(record)), env, ns)
+            procs[name] = node_process(name, params[name], env, ns)
+        procs["simulator"] = node_process("simulator", dict(params["simulator"], **_listeners(record)), env, ns)
 
         def listening() -> str:
             """Activate the simulator once the others listen (state, navigation state, fault subscribers)."""
