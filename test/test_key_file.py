@@ -71,7 +71,7 @@ def test_no_parameter_of_any_node_holds_the_key(tmp_path):
                     cls(context=ctx, plan_key=KEY)
             nodes.append(RecorderNode(context=ctx, output=str(tmp_path / "r.mcap")))
         for node in nodes:
-            values = {name: p.value for name, p in node._parameters.items()}
+            values = {name: p.value for name, p in node.get_parameters_by_prefix("").items()}  # every parameter
             assert "key_file" in values or isinstance(node, RecorderNode)
             assert not any(KEY in str(v) for v in values.values()), (node.get_name(), values)
     finally:

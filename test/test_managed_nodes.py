@@ -41,10 +41,10 @@ def test_the_replanner_through_its_lifecycle(ctx):
         assert parts["build"] > 0 and parts["conic"] > 0 and parts["verification"] > 0 and sum(parts.values()) <= 1e3 * warm.compute_s * 1.01
         la = node.loop.cycle.params.look_ahead
         assert look_ahead(la, node.loop.cycle.solved, True, 10.0) >= min(la.margin_fault * 10.0 * warm.compute_s, la.max_s)  # sized on it
-        assert not node._timers
-        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active and node._timers
+        assert not list(node.timers)
+        assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active and list(node.timers)
         assert node.counters["decisions"] == 1  # the nominal decision, published on activation
-        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS and not node.active and not node._timers
+        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS and not node.active and not list(node.timers)
         assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.counters["decisions"] == 1  # once
         node.trigger_deactivate()
         assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS and not node.configured
@@ -77,7 +77,7 @@ def test_an_exception_in_a_transition_is_reported_on_diagnostics(ctx, monkeypatc
     try:
         monkeypatch.setattr(node, "setup", lambda: (_ for _ in ()).throw(RuntimeError("a defect in setup")))
         node.trigger_configure()
-        assert not node.configured and node._error_pub is not None
+        assert not node.configured and any(p.topic_name == T.DIAGNOSTICS for p in node.publishers)  # made to report it
         for _ in range(100):
             ex.spin_once(timeout_sec=0.05)
             if got:

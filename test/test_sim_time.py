@@ -59,7 +59,7 @@ def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypa
         real_tick = node.tick
         monkeypatch.setattr(node, "tick", lambda: (ticks.append(1), real_tick()))
         node.trigger_activate()
-        tick_timer = next(t for t in node._timers if t.timer_period_ns == 20_000_000)
+        tick_timer = next(t for t in node.timers if t.timer_period_ns == 20_000_000)
         assert tick_timer.clock.clock_type == ClockType.STEADY_TIME
         # no /clock at all: sim time stands at 0, the cycle ticks on
         assert spin_until(ex, lambda: len(ticks) >= 10, timeout=10.0), len(ticks)
