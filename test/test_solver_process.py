@@ -54,14 +54,14 @@ def test_dead_or_hung_child_is_reported_then_replaced_by_the_spare(cfg):
 
     sp = SolverProcess(None, {}, "none", wall_timeout=60.0, wait_ready_s=60.0)
     try:
-        assert sp._spare.wait_ready(60.0)
-        first = sp._active.proc
+        assert sp.spare.wait_ready(60.0)
+        first = sp.active.proc
         first.kill()  # died while idle: the next solve goes to the spare
         first.wait()
         assert sp.plan(case_fault(cfg, 4)).orbit_type == "D" and sp.restarts == 1
-        assert sp._spare is not None and sp._spare.proc.poll() is None  # and a new spare is on its way
-        assert sp._spare.wait_ready(60.0)
-        hung, spare = sp._active.proc, sp._spare.proc
+        assert sp.spare is not None and sp.spare.proc.poll() is None  # and a new spare is on its way
+        assert sp.spare.wait_ready(60.0)
+        hung, spare = sp.active.proc, sp.spare.proc
         os.kill(hung.pid, signal.SIGSTOP)  # hung: no answer within the wall limit
         sp.wall_timeout = 2.0
         t0 = time.monotonic()
@@ -69,10 +69,10 @@ def test_dead_or_hung_child_is_reported_then_replaced_by_the_spare(cfg):
             sp.plan(case_fault(cfg, 4))
         assert 2.0 <= time.monotonic() - t0 < 5.0  # within the solve's own limit, no start-up added
         assert sp.restarts == 2 and hung.poll() is not None  # the hung child was killed
-        assert sp._active.proc is spare and sp._active.ready_at is not None  # the ready spare took over: no start-up
+        assert sp.active.proc is spare and sp.active.ready_at is not None  # the ready spare took over: no start-up
         assert sp.plan(case_fault(cfg, 2)).orbit_type == "B"
     finally:
-        procs = [c.proc for c in (sp._active, sp._spare) if c is not None]
+        procs = [c.proc for c in (sp.active, sp.spare) if c is not None]
         sp.close()
     assert all(p.poll() is not None for p in procs)  # closed: both children have exited
 
@@ -84,7 +84,7 @@ def test_the_wall_limit_counts_from_the_childs_readiness(cfg):
     import threading
 
     sp = SolverProcess(None, {}, "neighbour", wall_timeout=2.0, spare=False)  # no wait: submitted during start-up
-    pid = sp._active.proc.pid
+    pid = sp.active.proc.pid
     os.kill(pid, signal.SIGSTOP)
     resume = threading.Timer(2.5, os.kill, (pid, signal.SIGCONT))
     try:
@@ -104,11 +104,11 @@ def test_the_wall_limit_counts_from_the_childs_readiness(cfg):
 def test_an_abandoned_solve_hands_over_to_the_spare(cfg):
     sp = SolverProcess(None, {}, "none", wall_timeout=60.0, wait_ready_s=60.0)
     try:
-        assert sp._spare.wait_ready(60.0)
-        old, spare = sp._active.proc, sp._spare.proc
+        assert sp.spare.wait_ready(60.0)
+        old, spare = sp.active.proc, sp.spare.proc
         sp.submit(case_fault(cfg, 3))
         sp.abandon()
-        assert not sp.busy and sp.restarts == 1 and sp._active.proc is spare and old.wait(timeout=5) is not None
+        assert not sp.busy and sp.restarts == 1 and sp.active.proc is spare and old.wait(timeout=5) is not None
         assert sp.plan(case_fault(cfg, 1)).orbit_type == "A"  # the new solve, not the abandoned one's answer
     finally:
         sp.close()
@@ -163,7 +163,7 @@ def test_a_message_in_pieces_never_blocks_the_reader():
 def test_poll_returns_at_once_while_an_answer_is_half_there(cfg):
     """The child's pipes swapped for the test's: a child stopped half-way through writing."""
     sp = SolverProcess(None, {}, "none", wall_timeout=60.0, spare=False)
-    child = sp._active
+    child = sp.active
     real = child.requests, child.answers
     req_r, req_w = os.pipe()
     ans_r, ans_w = os.pipe()
@@ -201,7 +201,7 @@ def test_a_solve_asked_for_progress_reports_its_iterations(cfg, in_process):
             if sp.progress is not None:
                 seen.add(sp.progress[0])
             time.sleep(0.002)
-        last = sp.progress if in_process else sp._active.progress
+        last = sp.progress if in_process else sp.active.progress
         assert last is not None and last[0] == plan.iterations and np.isfinite(last[1:]).all()
         assert plan.extra["warm_start"]["method"] == "neighbour"  # this request's, not the process's "none"
         if not in_process:

@@ -102,7 +102,7 @@ def _build(config_dir: str | None, changes: dict, warm_start: str):
     return Replanner(cfg, warm_start=make_warm_start(warm_start))
 
 
-class _Child:
+class SolverChild:
     """One solver child: its process, its two pipes, and when it said it was ready."""
 
     def __init__(self, args: dict):
@@ -190,15 +190,15 @@ class SolverProcess:
         self._pending: tuple[float, tuple[str, Any] | None] | None = None  # (submitted at, answer or None)
         self._local = _build(config_dir, changes, warm_start) if in_process else None
         self._local_progress: tuple | None = None
-        self._active: _Child | None = None
-        self._spare: _Child | None = None
+        self._active: SolverChild | None = None
+        self._spare: SolverChild | None = None
         self._use_spare = spare and not in_process
         if not in_process:
             make_warm_start(warm_start)  # a bad name fails here, in the caller, not in the child
-            self._active = _Child(self.args)
+            self._active = SolverChild(self.args)
             if wait_ready_s > 0:
                 self._active.wait_ready(wait_ready_s)  # first, alone: the spare does not slow it down
-            self._spare = _Child(self.args) if self._use_spare else None
+            self._spare = SolverChild(self.args) if self._use_spare else None
 
     # ------------------------------------------------------------------ children
     def _replace(self) -> None:
@@ -208,22 +208,33 @@ class SolverProcess:
         if self._active is not None:
             self._active.stop()
         spare, self._spare = self._spare, None
-        self._active = spare if spare is not None and spare.alive else _Child(self.args)
+        self._active = spare if spare is not None and spare.alive else SolverChild(self.args)
         if spare is not None and spare is not self._active:
             spare.stop()
 
     def _start_spare(self) -> None:
         """A spare, if there is none (after a replacement): called when the active child has answered."""
         if self._use_spare and self._spare is None:
-            self._spare = _Child(self.args)
+            self._spare = SolverChild(self.args)
 
     def _keep_spare(self) -> None:
         if self._spare is not None and not self._spare.alive:
             self.spare_restarts += 1
             self._spare.stop()
-            self._spare = _Child(self.args)
+            self._spare = SolverChild(self.args)
 
     # ------------------------------------------------------------------ API
+    @property
+    def active(self) -> SolverChild | None:
+        """The child that takes the next solve, or the one solving now (None in process or after :meth:`close`)."""
+        return self._active
+
+    @property
+    def spare(self) -> SolverChild | None:
+        """The warm spare beside the active child (None without one: ``spare=False``, in process,
+        after :meth:`close`, or between a replacement and the new active child's first answer)."""
+        return self._spare
+
     @property
     def progress(self) -> tuple | None:
         """(iteration, merit, radius_u, radius_t_s) of the solve in progress, when it was submitted
