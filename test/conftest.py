@@ -3,6 +3,8 @@
 Each is built once by a cached builder and handed out by a module-scoped fixture, so that the
 modules' own module-scoped fixtures can use it."""
 import functools
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -48,6 +50,18 @@ def case_fault(cfg, k: int) -> FaultState:
 def case_plans():
     """The four reference cases, solved once for all tests that inspect them."""
     return _case_plans()
+
+
+def wait_until(condition, timeout: float, what: str, interval: float = 0.01) -> None:
+    """Return once ``condition()`` holds, checking it every ``interval`` s; fail the test, naming
+    ``what`` it waited for, when ``timeout`` s pass first."""
+    deadline = time.monotonic() + timeout
+    pause = threading.Event()  # never set: its wait is the pause between checks
+    while not condition():
+        left = deadline - time.monotonic()
+        if left <= 0:
+            pytest.fail(f"timed out after {timeout:g} s waiting for {what}")
+        pause.wait(min(interval, left))
 
 
 @pytest.fixture

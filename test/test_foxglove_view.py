@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import wait_until
 
 from mav_replan_ros.core.model.dynamics import Model
 from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
@@ -248,7 +249,7 @@ def test_live_server_advertises_and_sends_messages():
         ch = c.channels["/stream"]
         assert (ch["encoding"], ch["schemaName"], ch["schemaEncoding"]) == ("cdr", "std_msgs/msg/String", "ros2msg")
         c.subscribe(["/latched", "/stream"])
-        time.sleep(0.3)
+        wait_until(lambda: {"/latched", "/stream"} <= s.pending, 5.0, "the server to take both subscriptions")
         s.log("/stream", b"abc", 7)
         assert c.pump(lambda: "/stream" in c.received and "/latched" in c.received, 5.0)
         assert c.received["/stream"] == [(7, b"abc")]
@@ -313,7 +314,7 @@ def live_run(tmp_path_factory):
             try:
                 client = WsClient(f"ws://127.0.0.1:{port}", timeout=2.0)
             except OSError:
-                time.sleep(0.2)
+                stop.wait(0.2)  # the server is not up yet: try again, unless the run is over
         if client is None:
             seen["error"] = "never connected"
             return

@@ -71,6 +71,7 @@ class SolverStrike:
     def __init__(self, monkeypatch, sig: int):
         self.sig = sig
         self.fault_seen = threading.Event()
+        self.stop = threading.Event()  # set by release: the watcher's pauses end, and so does it
         self.replanner_pid: int | None = None
         self.struck: int | None = None  # pid of the child that got the signal
         self.wall: float | None = None  # perf_counter of the strike
@@ -96,7 +97,7 @@ class SolverStrike:
         try:
             if _stat(pid)[0] != "R":
                 return False
-            time.sleep(0.002)
+            self.stop.wait(0.002)
             return _stat(pid)[0] == "R"
         except OSError:
             return False
@@ -111,19 +112,23 @@ class SolverStrike:
                 os.kill(kids[0], self.sig)
                 self.struck, self.wall = kids[0], time.perf_counter()
                 break
-            time.sleep(0.002)
+            if self.stop.wait(0.002):
+                return
         while self.struck is not None and time.perf_counter() < deadline + 30.0:
             try:
                 if _stat(self.struck)[1] != self.replanner_pid:  # the pid was reaped (and maybe reused)
                     break
             except (OSError, ValueError, IndexError):
                 break
-            time.sleep(0.01)
+            if self.stop.wait(0.01):
+                break
         if self.wall is not None:
             self.gone_after = time.perf_counter() - self.wall
 
     def release(self) -> None:
         """A stopped child that is somehow still there is continued (the node kills it when it finds it hung)."""
+        self.thread.join(timeout=1.0)
+        self.stop.set()
         self.thread.join(timeout=1.0)
         if self.struck is not None and self.sig == signal.SIGSTOP:
             try:

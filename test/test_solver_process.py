@@ -24,6 +24,20 @@ from mav_replan_ros.runtime.solver_process import (
 HERE = Path(__file__).resolve().parent
 
 
+def answer_of(sp: SolverProcess, timeout: float = 60.0, each=lambda: None):
+    """``sp.poll()`` until the submitted solve answers, calling ``each()`` after every empty poll
+    and waiting on the active child's answer pipe in between; fails after ``timeout`` s (a stuck child)."""
+    deadline = time.monotonic() + timeout
+    while (plan := sp.poll()) is None:
+        each()
+        left = deadline - time.monotonic()
+        if left <= 0:
+            pytest.fail(f"the solver process gave no answer in {timeout:g} s")
+        assert sp.active is not None  # only a child answers later than its submission
+        sp.active.wait_readable(min(left, 0.05))
+    return plan
+
+
 @pytest.fixture(scope="module")
 def child():
     with pytest.MonkeyPatch.context() as mp:  # the child unpickles solver_hooks' objects
@@ -197,18 +211,19 @@ def test_a_solve_asked_for_progress_reports_its_iterations(cfg, in_process):
         fs = case_fault(cfg, 2)
         sp.submit(fs, progress=True, warm_start="neighbour")
         seen = set()
-        while (plan := sp.poll()) is None:
+
+        def note_progress():
             if sp.progress is not None:
                 seen.add(sp.progress[0])
-            time.sleep(0.002)
+
+        plan = answer_of(sp, each=note_progress)
         last = sp.progress if in_process else sp.active.progress
         assert last is not None and last[0] == plan.iterations and np.isfinite(last[1:]).all()
         assert plan.extra["warm_start"]["method"] == "neighbour"  # this request's, not the process's "none"
         if not in_process:
             assert len(seen) >= 2  # reported while it ran, not only at the end
         sp.submit(fs)
-        while (plan2 := sp.poll()) is None:
-            time.sleep(0.002)
+        plan2 = answer_of(sp)
         assert sp.progress is None and plan2.extra["warm_start"]["method"] != "neighbour"
         with pytest.raises(InputError, match="unknown warm start"):
             sp.submit(fs, warm_start="magic")
