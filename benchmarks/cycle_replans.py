@@ -41,9 +41,9 @@ class Recording(Replanner):
         super().__init__(*args, **kwargs)
         self.log: list[dict] = []
 
-    def plan(self, fault, previous=None):
+    def plan(self, fault, previous=None, **kwargs):
         t0 = time.perf_counter()
-        p = super().plan(fault, previous)
+        p = super().plan(fault, previous, **kwargs)
         used = p.extra.get("warm_start", {}).get("used", False)
         if previous is not None:
             start = "plan in force"
