@@ -14,6 +14,7 @@ plane offset max(|di|, |dRAAN|) (deg). ``--rates`` flies the same seeds open loo
 latency (so only the rates differ) at the graph's rates (50 Hz, 0.02 s steps), the study rates
 and coarser ones (5 Hz, 0.2 s, 5 s in the coast), for the orbit, detection and wall time. Results go to JSON (benchmarks/results/ by default).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,11 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mav_replan_ros.core.config.params import Config, load_config
-from mav_replan_ros.core.flight.closed_loop import (
-    Scenario,
-    ScenarioResult,
-    run_scenario,
-)
+from mav_replan_ros.core.flight.closed_loop import Scenario, ScenarioResult, run_scenario
 from mav_replan_ros.core.flight.dispersions import draw_dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.flight.replanner import Replanner
@@ -50,18 +47,43 @@ def errors(cfg: Config, res: ScenarioResult) -> dict:
     r, v, m = res.final_state
     o = orbit_state(cfg, r, v)
     kind = res.decisions[-1]["orbit_type"] if res.decisions else "A"  # the open loop decides nothing without a fault
-    return {"orbit_type": kind, "reached": bool(reached(cfg, kind, o)), "dh_km": abs(o.delta_h) / 1e3, "ecc": o.eccentricity,
-            "plane_deg": math.degrees(max(abs(o.delta_i), abs(o.delta_raan))), "m_kg": float(m), "replans": res.replans,
-            "failed": res.failed_replans, "latency_ms_max": 1e3 * max(res.latencies_s, default=0.0),
-            "detected_s": res.detection.detection_time if res.detection else None}
+    return {
+        "orbit_type": kind,
+        "reached": bool(reached(cfg, kind, o)),
+        "dh_km": abs(o.delta_h) / 1e3,
+        "ecc": o.eccentricity,
+        "plane_deg": math.degrees(max(abs(o.delta_i), abs(o.delta_raan))),
+        "m_kg": float(m),
+        "replans": res.replans,
+        "failed": res.failed_replans,
+        "latency_ms_max": 1e3 * max(res.latencies_s, default=0.0),
+        "detected_s": res.detection.detection_time if res.detection else None,
+    }
 
 
-def fly(cfg: Config, rp: Replanner, seed: int, flight: str, guidance: str, cadence: float | None, rates: dict, lead_s: float | None = None) -> dict:
+def fly(
+    cfg: Config,
+    rp: Replanner,
+    seed: int,
+    flight: str,
+    guidance: str,
+    cadence: float | None,
+    rates: dict,
+    lead_s: float | None = None,
+) -> dict:
     disp = draw_dispersion(cfg, np.random.default_rng(seed))
-    sc = Scenario(fault=FLIGHTS[flight], dispersion=disp, guidance=guidance, cadence_s=cadence, seed=seed, lead_s=lead_s, **rates)
+    sc = Scenario(
+        fault=FLIGHTS[flight], dispersion=disp, guidance=guidance, cadence_s=cadence, seed=seed, lead_s=lead_s, **rates
+    )
     t0 = time.perf_counter()
     res = run_scenario(cfg, sc, rp)
-    return {"seed": seed, "flight": flight, "guidance": guidance, "cadence_s": cadence, "wall_s": time.perf_counter() - t0} | errors(cfg, res)
+    return {
+        "seed": seed,
+        "flight": flight,
+        "guidance": guidance,
+        "cadence_s": cadence,
+        "wall_s": time.perf_counter() - t0,
+    } | errors(cfg, res)
 
 
 def cadence_rows(cfg: Config, a) -> list[dict]:
@@ -98,14 +120,27 @@ def figure(rows: list[dict], cadences: list[float], path: Path) -> None:
         sel = [r for r in rows if r["flight"] == flight]
         if not sel:
             continue
-        groups = [[r for r in sel if r["guidance"] == "closed" and r["cadence_s"] == c] for c in cadences] + [[r for r in sel if r["guidance"] == "open"]]
+        groups = [[r for r in sel if r["guidance"] == "closed" and r["cadence_s"] == c] for c in cadences] + [
+            [r for r in sel if r["guidance"] == "open"]
+        ]
         for ax, (k, title) in zip(axes, keys):
             for x, g in zip(xs, groups):
                 vals = np.maximum([r[k] for r in g], 1e-9)
-                ax.scatter(np.full(len(vals), x + (0.1 if flight == "case2" else -0.1)), vals, marker=marker, s=18, alpha=0.6,
-                           color="C0" if flight == "none" else "C1", label=f"{flight}" if x == 0 else None)
-            ax.plot([x + (0.1 if flight == "case2" else -0.1) for x in xs], [np.median([r[k] for r in g]) if g else np.nan for g in groups],
-                    color="C0" if flight == "none" else "C1", lw=1)
+                ax.scatter(
+                    np.full(len(vals), x + (0.1 if flight == "case2" else -0.1)),
+                    vals,
+                    marker=marker,
+                    s=18,
+                    alpha=0.6,
+                    color="C0" if flight == "none" else "C1",
+                    label=f"{flight}" if x == 0 else None,
+                )
+            ax.plot(
+                [x + (0.1 if flight == "case2" else -0.1) for x in xs],
+                [np.median([r[k] for r in g]) if g else np.nan for g in groups],
+                color="C0" if flight == "none" else "C1",
+                lw=1,
+            )
     for ax, (k, title) in zip(axes, keys):
         ax.set_yscale("log")
         ax.set_xticks(xs, labels)
@@ -126,10 +161,20 @@ def summary(rows: list[dict], by: tuple[str, ...]) -> list[dict]:
     out: dict[tuple, list[dict]] = {}
     for r in rows:
         out.setdefault(tuple(r[k] for k in by), []).append(r)
-    return [dict(zip(by, key)) | {"n": len(g), "reached": sum(r["reached"] for r in g), "types": "".join(r["orbit_type"] for r in g),
-                                  "dh_km_max": max(r["dh_km"] for r in g), "ecc_max": max(r["ecc"] for r in g),
-                                  "plane_deg_max": max(r["plane_deg"] for r in g), "replans_mean": float(np.mean([r["replans"] for r in g])),
-                                  "wall_s_mean": float(np.mean([r["wall_s"] for r in g]))} for key, g in out.items()]
+    return [
+        dict(zip(by, key))
+        | {
+            "n": len(g),
+            "reached": sum(r["reached"] for r in g),
+            "types": "".join(r["orbit_type"] for r in g),
+            "dh_km_max": max(r["dh_km"] for r in g),
+            "ecc_max": max(r["ecc"] for r in g),
+            "plane_deg_max": max(r["plane_deg"] for r in g),
+            "replans_mean": float(np.mean([r["replans"] for r in g])),
+            "wall_s_mean": float(np.mean([r["wall_s"] for r in g])),
+        }
+        for key, g in out.items()
+    ]
 
 
 def main(argv=None) -> int:
@@ -139,7 +184,9 @@ def main(argv=None) -> int:
     ap.add_argument("--flights", nargs="+", choices=sorted(FLIGHTS), default=["none", "case2"])
     ap.add_argument("--rates", action="store_true", help="compare the study rates with the graph's instead")
     ap.add_argument("--out", default="benchmarks/results/cadence_study.png", help="the figure")
-    ap.add_argument("--json", default=None, help="results (default benchmarks/results/cadence_study.json, or rate_study.json)")
+    ap.add_argument(
+        "--json", default=None, help="results (default benchmarks/results/cadence_study.json, or rate_study.json)"
+    )
     a = ap.parse_args(argv)
     pin_threads()
     cfg = load_config()

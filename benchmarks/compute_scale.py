@@ -8,6 +8,7 @@ Each summary is the ``<run>_summary.json`` a run writes (K = 1: the run without 
 Per K: decided orbit reached (of decided A-C), each flight's ceiling attained, the orbit types,
 failed and late replans, the replans' sim latency (K x compute, p50 and p99) and wall time.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,13 +22,18 @@ TYPES = ("A", "B", "C", "D")
 def row(summary: dict) -> dict:
     """The figures of one run's summary, keyed for the table and the figure."""
     ceiling = summary.get("ceiling") or {}
-    return {"k": float(summary["run"].get("compute_scale", 1.0)), "flights": int(summary["flights"]),
-            "types": {t: int(summary["types"][t]["flights"]) for t in TYPES},
-            "reached": (int(summary["abc"]["reached"]), int(summary["abc"]["flights"])),
-            "ceiling": (int(ceiling["attained"]), int(ceiling["flights"])) if ceiling else None,
-            "failed": int(summary["failed_replans"]["total"]), "late": int(summary["late_plans"]["total"]),
-            "latency_p50": float(summary["sim_latency_s"]["p50"]), "latency_p99": float(summary["sim_latency_s"]["p99"]),
-            "wall_s": float(summary["wall"]["wall_s"])}
+    return {
+        "k": float(summary["run"].get("compute_scale", 1.0)),
+        "flights": int(summary["flights"]),
+        "types": {t: int(summary["types"][t]["flights"]) for t in TYPES},
+        "reached": (int(summary["abc"]["reached"]), int(summary["abc"]["flights"])),
+        "ceiling": (int(ceiling["attained"]), int(ceiling["flights"])) if ceiling else None,
+        "failed": int(summary["failed_replans"]["total"]),
+        "late": int(summary["late_plans"]["total"]),
+        "latency_p50": float(summary["sim_latency_s"]["p50"]),
+        "latency_p99": float(summary["sim_latency_s"]["p99"]),
+        "wall_s": float(summary["wall"]["wall_s"]),
+    }
 
 
 def _pct(pair) -> str:
@@ -35,12 +41,16 @@ def _pct(pair) -> str:
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = ["| K | A | B | C | D | decided reached | ceiling attained | failed replans | late plans | sim latency p50 / p99 [s] | wall [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| K | A | B | C | D | decided reached | ceiling attained | failed replans | late plans | sim latency p50 / p99 [s] | wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         t = r["types"]
-        lines.append(f"| {r['k']:g} | {t['A']} | {t['B']} | {t['C']} | {t['D']} | {_pct(r['reached'])} | {_pct(r['ceiling'])} | "
-                     f"{r['failed']} | {r['late']} | {r['latency_p50']:.2f} / {r['latency_p99']:.2f} | {r['wall_s']:.0f} |")
+        lines.append(
+            f"| {r['k']:g} | {t['A']} | {t['B']} | {t['C']} | {t['D']} | {_pct(r['reached'])} | {_pct(r['ceiling'])} | "
+            f"{r['failed']} | {r['late']} | {r['latency_p50']:.2f} / {r['latency_p99']:.2f} | {r['wall_s']:.0f} |"
+        )
     return "\n".join(lines)
 
 

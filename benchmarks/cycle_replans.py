@@ -12,6 +12,7 @@ Flight i is the Monte Carlo's flight i of the seed (``studies.montecarlo.flight_
 dispersion, fault and noise), flown closed loop by the ROS-free loop with measured latency, one
 replanner for all flights, as one Monte Carlo worker flies them. Run on an otherwise idle machine.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,8 +52,15 @@ class Recording(Replanner):
             start = "nominal ascent"
         else:  # the first replan on a fault: the table, or the cold start where it cannot serve
             start = "warm-start table" if used else "cold start"
-        self.log.append({"start": start, "phase": fault.phase, "iterations": int(p.iterations), "latency_ms": 1e3 * (time.perf_counter() - t0),
-                         "verified": bool(p.verified)})
+        self.log.append(
+            {
+                "start": start,
+                "phase": fault.phase,
+                "iterations": int(p.iterations),
+                "latency_ms": 1e3 * (time.perf_counter() - t0),
+                "verified": bool(p.verified),
+            }
+        )
         return p
 
 
@@ -63,9 +71,18 @@ def table(log: list[dict]) -> list[dict]:
     rows = []
     for (start, phase), rs in sorted(groups.items()):
         it, lat = np.array([r["iterations"] for r in rs]), np.array([r["latency_ms"] for r in rs])
-        rows.append({"start": start, "phase": phase, "replans": len(rs), "iterations_median": float(np.median(it)), "iterations_mean": float(it.mean()),
-                     "latency_p50_ms": float(np.median(lat)), "latency_p99_ms": float(np.percentile(lat, 99)),
-                     "verified": float(np.mean([r["verified"] for r in rs]))})
+        rows.append(
+            {
+                "start": start,
+                "phase": phase,
+                "replans": len(rs),
+                "iterations_median": float(np.median(it)),
+                "iterations_mean": float(it.mean()),
+                "latency_p50_ms": float(np.median(lat)),
+                "latency_p99_ms": float(np.percentile(lat, 99)),
+                "verified": float(np.mean([r["verified"] for r in rs])),
+            }
+        )
     return rows
 
 
@@ -88,9 +105,15 @@ def main() -> int:
     rows = table(rp.log)
     print(f"\n{'start':>16} {'phase':>7} {'replans':>7} {'it med/mean':>12} {'latency p50/p99 ms':>19} {'verified':>8}")
     for r in rows:
-        print(f"{r['start']:>16} {r['phase']:>7} {r['replans']:>7} {r['iterations_median']:>5.1f} / {r['iterations_mean']:<5.1f} "
-              f"{r['latency_p50_ms']:>8.1f} / {r['latency_p99_ms']:<8.1f} {100 * r['verified']:>7.1f}%")
-    out = {"command": f"benchmarks/cycle_replans.py --n {a.n} --seed {a.seed} --faults {a.faults}", "wall_s": time.perf_counter() - t0, "rows": rows}
+        print(
+            f"{r['start']:>16} {r['phase']:>7} {r['replans']:>7} {r['iterations_median']:>5.1f} / {r['iterations_mean']:<5.1f} "
+            f"{r['latency_p50_ms']:>8.1f} / {r['latency_p99_ms']:<8.1f} {100 * r['verified']:>7.1f}%"
+        )
+    out = {
+        "command": f"benchmarks/cycle_replans.py --n {a.n} --seed {a.seed} --faults {a.faults}",
+        "wall_s": time.perf_counter() - t0,
+        "rows": rows,
+    }
     Path(a.json).write_text(json.dumps(out, indent=1))
     print(f"{a.n} flights in {out['wall_s']:.0f} s; {a.json}")
     return 0

@@ -10,6 +10,7 @@ watches the orbit burn). The grid flies each (t_fail, eta) once with the same no
 and stops at the first detection. Prints a summary and writes everything to JSON; resumable it is
 not (a few minutes on one core).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,10 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mav_replan_ros.core.config.params import load_config
-from mav_replan_ros.core.flight.closed_loop import (
-    Scenario,
-    run_scenario,
-)
+from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.detection import DetectorParams
 from mav_replan_ros.runtime.threads import pin_threads
 
@@ -53,25 +51,69 @@ def main(argv=None) -> int:
     nominal = []
     for k in tqdm(range(a.flights), desc="nominal flights", unit="flight"):
         drag = float(rng.uniform(0.8, 1.2))
-        r = run_scenario(cfg, Scenario(t_fail=None, imu_rate_hz=10.0, imu_noise=a.noise, drag_scale=drag, seed=a.seed * 100_000 + k, detector=GRAPH_DETECTOR, detection_only=True))
-        nominal.append({"seed": a.seed * 100_000 + k, "drag_scale": drag, "false_alarm": r.detection is not None,
-                        "at_s": r.detection.detection_time if r.detection else None})
+        r = run_scenario(
+            cfg,
+            Scenario(
+                t_fail=None,
+                imu_rate_hz=10.0,
+                imu_noise=a.noise,
+                drag_scale=drag,
+                seed=a.seed * 100_000 + k,
+                detector=GRAPH_DETECTOR,
+                detection_only=True,
+            ),
+        )
+        nominal.append(
+            {
+                "seed": a.seed * 100_000 + k,
+                "drag_scale": drag,
+                "false_alarm": r.detection is not None,
+                "at_s": r.detection.detection_time if r.detection else None,
+            }
+        )
     grid = []
     cells = [(t, e) for t in T_GRID for e in ETA_GRID]
     for j, (t, e) in enumerate(tqdm(cells, desc="fault grid", unit="fault")):
-        r = run_scenario(cfg, Scenario(t_fail=t, eta=e, imu_rate_hz=10.0, imu_noise=a.noise, seed=a.seed * 1000 + j, detector=GRAPH_DETECTOR, detection_only=True))
+        r = run_scenario(
+            cfg,
+            Scenario(
+                t_fail=t,
+                eta=e,
+                imu_rate_hz=10.0,
+                imu_noise=a.noise,
+                seed=a.seed * 1000 + j,
+                detector=GRAPH_DETECTOR,
+                detection_only=True,
+            ),
+        )
         d = r.detection
-        grid.append({"t_fail_s": t, "eta": e, "detected": d is not None, "latency_s": d.detection_time - t if d else None,
-                     "onset_error_s": d.fault_time - t if d else None, "eta_error": d.eta - e if d else None})
+        grid.append(
+            {
+                "t_fail_s": t,
+                "eta": e,
+                "detected": d is not None,
+                "latency_s": d.detection_time - t if d else None,
+                "onset_error_s": d.fault_time - t if d else None,
+                "eta_error": d.eta - e if d else None,
+            }
+        )
     wall = time.perf_counter() - t0
     fa = sum(n["false_alarm"] for n in nominal)
     det = [g for g in grid if g["detected"]]
     lat = np.array([g["latency_s"] for g in det])
     err = np.abs(np.array([g["eta_error"] for g in det]))
-    summary = {"flights": a.flights, "false_alarms": fa, "noise_mps2": a.noise, "grid_faults": len(grid), "detected": len(det),
-               "latency_s_max": float(lat.max()) if len(lat) else None, "latency_s_median": float(np.median(lat)) if len(lat) else None,
-               "eta_error_abs_max": float(err.max()) if len(err) else None, "eta_error_abs_median": float(np.median(err)) if len(err) else None,
-               "wall_s": wall}
+    summary = {
+        "flights": a.flights,
+        "false_alarms": fa,
+        "noise_mps2": a.noise,
+        "grid_faults": len(grid),
+        "detected": len(det),
+        "latency_s_max": float(lat.max()) if len(lat) else None,
+        "latency_s_median": float(np.median(lat)) if len(lat) else None,
+        "eta_error_abs_max": float(err.max()) if len(err) else None,
+        "eta_error_abs_median": float(np.median(err)) if len(err) else None,
+        "wall_s": wall,
+    }
     print(json.dumps(summary, indent=2))
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -27,6 +27,7 @@ one: like every SCP answer, not a proof). It counts the flights that can reach A
 loss (told margin less the propellant left at cut-off) on the flights that reached A; the told
 re-solves converge to within about 0.01 kg, so that loss can come out a little negative.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,11 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from mav_replan_ros.core.config.params import default_config_dir, load_config
-from mav_replan_ros.core.flight.dispersions import (
-    dispersion_at,
-    dispersion_from_dict,
-    told_config,
-)
+from mav_replan_ros.core.flight.dispersions import dispersion_at, dispersion_from_dict, told_config
 from mav_replan_ros.core.planning.baseline import GeneralReplanner
 from mav_replan_ros.core.planning.nominal import launch_state, solve_nominal
 from mav_replan_ros.core.planning.plan import result_to_plan
@@ -78,10 +75,18 @@ def flight_row(cfg, base, f: dict, hs: np.ndarray, w: np.ndarray) -> dict:
     disp = dispersion_from_dict(f["dispersion"])
     told = told_for(cfg, disp, hs, w)
     p, start = told_solve(told, base)
-    return {"index": f["index"], "margin_kg": p.final[6] - floor if start else None, "start": start,
-            "told_type": p.orbit_type, "p4_final_kg": None if start else p4_final_mass(told, base),
-            "nav_mass_bias_kg": disp.nav_mass_kg, "decisions": [d["orbit_type"] for d in f["decisions"]],
-            "reached_a": f["orbit_type"] == "A" and f["reached"], "reached": f["reached"], "left_kg": f["final"]["m_kg"] - floor}
+    return {
+        "index": f["index"],
+        "margin_kg": p.final[6] - floor if start else None,
+        "start": start,
+        "told_type": p.orbit_type,
+        "p4_final_kg": None if start else p4_final_mass(told, base),
+        "nav_mass_bias_kg": disp.nav_mass_kg,
+        "decisions": [d["orbit_type"] for d in f["decisions"]],
+        "reached_a": f["orbit_type"] == "A" and f["reached"],
+        "reached": f["reached"],
+        "left_kg": f["final"]["m_kg"] - floor,
+    }
 
 
 def summarise_rows(cfg, rows: list[dict]) -> dict:
@@ -94,15 +99,29 @@ def summarise_rows(cfg, rows: list[dict]) -> dict:
     return {
         "flights": len(rows),
         "can_reach_a": len(can),
-        "cannot": {"all": len(cannot), "at_the_floor": sum(r["margin_kg"] is not None for r in cannot),
-                   "p4_below_the_floor": sum(r["p4_final_kg"] is not None and r["p4_final_kg"] < floor for r in cannot),
-                   "unresolved": sum(r["margin_kg"] is None and (r["p4_final_kg"] is None or r["p4_final_kg"] >= floor) for r in cannot)},
+        "cannot": {
+            "all": len(cannot),
+            "at_the_floor": sum(r["margin_kg"] is not None for r in cannot),
+            "p4_below_the_floor": sum(r["p4_final_kg"] is not None and r["p4_final_kg"] < floor for r in cannot),
+            "unresolved": sum(
+                r["margin_kg"] is None and (r["p4_final_kg"] is None or r["p4_final_kg"] >= floor) for r in cannot
+            ),
+        },
         "reached_a": sum(r["reached_a"] for r in rows),
         "reached_a_without_margin": sum(r["reached_a"] for r in cannot),
-        "missed_a_with_margin": {"all": len(missed), "decided_b": sum("B" in r["decisions"] for r in missed),
-                                 "navigation_mass_low": sum(r["nav_mass_bias_kg"] < 0 for r in missed)},
-        "guidance_loss_kg": {"mean": float(loss.mean()), "p50": float(np.median(loss)), "p95": float(np.percentile(loss, 95)),
-                             "min": float(loss.min())} if loss.size else None,
+        "missed_a_with_margin": {
+            "all": len(missed),
+            "decided_b": sum("B" in r["decisions"] for r in missed),
+            "navigation_mass_low": sum(r["nav_mass_bias_kg"] < 0 for r in missed),
+        },
+        "guidance_loss_kg": {
+            "mean": float(loss.mean()),
+            "p50": float(np.median(loss)),
+            "p95": float(np.percentile(loss, 95)),
+            "min": float(loss.min()),
+        }
+        if loss.size
+        else None,
     }
 
 
@@ -121,13 +140,21 @@ def print_per_flight(out: dict) -> None:
     """The summary of :func:`per_flight` in three lines."""
     n, can, got = out["flights"], out["can_reach_a"], out["reached_a"]
     miss, loss, no = out["missed_a_with_margin"], out["guidance_loss_kg"], out["cannot"]
-    print(f"{can} of {n} flights ({100 * can / n:.1f} %) have the propellant for A (omniscient guidance); the closed loop reached A on {got} "
-          f"({100 * got / n:.1f} % of all, {100 * got / max(can, 1):.1f} % of those that could; {out['reached_a_without_margin']} without a margin)")
-    print(f"cannot: {no['all']} ({no['at_the_floor']} only at the floor, {no['p4_below_the_floor']} with P4's final mass below the floor, "
-          f"{no['unresolved']} unresolved)")
-    print(f"missed A with a margin: {miss['all']} ({miss['decided_b']} decided B; {miss['navigation_mass_low']} with the navigation mass below the truth)")
+    print(
+        f"{can} of {n} flights ({100 * can / n:.1f} %) have the propellant for A (omniscient guidance); the closed loop reached A on {got} "
+        f"({100 * got / n:.1f} % of all, {100 * got / max(can, 1):.1f} % of those that could; {out['reached_a_without_margin']} without a margin)"
+    )
+    print(
+        f"cannot: {no['all']} ({no['at_the_floor']} only at the floor, {no['p4_below_the_floor']} with P4's final mass below the floor, "
+        f"{no['unresolved']} unresolved)"
+    )
+    print(
+        f"missed A with a margin: {miss['all']} ({miss['decided_b']} decided B; {miss['navigation_mass_low']} with the navigation mass below the truth)"
+    )
     if loss:
-        print(f"guidance loss on the flights that reached A: mean {loss['mean']:.3f} kg, median {loss['p50']:.3f}, p95 {loss['p95']:.3f}, least {loss['min']:.3f}")
+        print(
+            f"guidance loss on the flights that reached A: mean {loss['mean']:.3f} kg, median {loss['p50']:.3f}, p95 {loss['p95']:.3f}, least {loss['min']:.3f}"
+        )
 
 
 DISPERSIONS = ("isp1", "isp2", "thrust1", "thrust2", "liftoff_mass", "prop1_load", "density_scale")
@@ -142,12 +169,16 @@ def main() -> None:
     cfg = load_config(default_config_dir())
     if args.isp_sigma is not None:
         d = cfg.dispersions
-        d = replace(d, stage1=replace(d.stage1, isp_sigma=args.isp_sigma), stage2=replace(d.stage2, isp_sigma=args.isp_sigma))
+        d = replace(
+            d, stage1=replace(d.stage1, isp_sigma=args.isp_sigma), stage2=replace(d.stage2, isp_sigma=args.isp_sigma)
+        )
         cfg = replace(cfg, dispersions=d)
     floor = cfg.vehicle.final_mass_floor
     base = solve_nominal(cfg)
     margin = base.final[6] - floor
-    print(f"nominal: {base.orbit_type}, final mass {base.final[6]:.3f} kg, margin {margin:.3f} kg over the {floor:.1f} kg floor")
+    print(
+        f"nominal: {base.orbit_type}, final mass {base.final[6]:.3f} kg, margin {margin:.3f} kg over the {floor:.1f} kg floor"
+    )
     if args.flights:
         flights = [f for f in json.loads(Path(args.flights).read_text())["flights"] if f["fault"] is None]
         out = per_flight(cfg, base, flights) | {"source": Path(args.flights).name}
@@ -159,17 +190,38 @@ def main() -> None:
     for name in DISPERSIONS:
         lo, hi = (solve_nominal(dispersed(cfg, name, z), start=base) for z in (-1.0, 1.0))
         per_sigma = 0.5 * abs(hi.final[6] - lo.final[6])
-        rows.append({"dispersion": name, "minus_kg": lo.final[6] - floor, "plus_kg": hi.final[6] - floor, "kg_per_sigma": per_sigma,
-                     "types": [lo.orbit_type, hi.orbit_type], "verified": [lo.verified, hi.verified]})
-        print(f"{name:14s} margin at -1 sigma {lo.final[6] - floor:+.3f} kg ({lo.orbit_type}), +1 sigma {hi.final[6] - floor:+.3f} kg ({hi.orbit_type}): {per_sigma:.3f} kg/sigma")
+        rows.append(
+            {
+                "dispersion": name,
+                "minus_kg": lo.final[6] - floor,
+                "plus_kg": hi.final[6] - floor,
+                "kg_per_sigma": per_sigma,
+                "types": [lo.orbit_type, hi.orbit_type],
+                "verified": [lo.verified, hi.verified],
+            }
+        )
+        print(
+            f"{name:14s} margin at -1 sigma {lo.final[6] - floor:+.3f} kg ({lo.orbit_type}), +1 sigma {hi.final[6] - floor:+.3f} kg ({hi.orbit_type}): {per_sigma:.3f} kg/sigma"
+        )
     rss = math.sqrt(sum(r["kg_per_sigma"] ** 2 for r in rows))
     covered = 0.5 * (1.0 + math.erf(margin / rss / math.sqrt(2.0)))
-    print(f"all together (root sum of squares): {rss:.3f} kg 1 sigma; the {margin:.3f} kg margin is {margin / rss:.2f} sigma: "
-          f"at most {100 * covered:.1f} % of no-fault dispersed flights can reach A")
+    print(
+        f"all together (root sum of squares): {rss:.3f} kg 1 sigma; the {margin:.3f} kg margin is {margin / rss:.2f} sigma: "
+        f"at most {100 * covered:.1f} % of no-fault dispersed flights can reach A"
+    )
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"margin_kg": margin, "rows": rows, "rss_kg": rss, "a_reachable_bound_pct": 100 * covered,
-                       "isp_sigma": [cfg.dispersions.stage1.isp_sigma, cfg.dispersions.stage2.isp_sigma]}, f, indent=1)
+            json.dump(
+                {
+                    "margin_kg": margin,
+                    "rows": rows,
+                    "rss_kg": rss,
+                    "a_reachable_bound_pct": 100 * covered,
+                    "isp_sigma": [cfg.dispersions.stage1.isp_sigma, cfg.dispersions.stage2.isp_sigma],
+                },
+                f,
+                indent=1,
+            )
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ that no N solves (a cold guess that does not propagate) says nothing about N. Al
 re-integration error (position, velocity, plane), the mean iterations and solve time, and the
 predicted terminal state and final mass against the reference's.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -68,24 +69,40 @@ def resolution_shard(config_dir, indices, faults) -> list[dict]:
                     raise
                 continue
             v = plan.verification
-            if not (plan.status == "time_budget" or (v is not None and "time budget" in v.reason)) or attempt == MAX_ATTEMPTS:
+            if (
+                not (plan.status == "time_budget" or (v is not None and "time budget" in v.reason))
+                or attempt == MAX_ATTEMPTS
+            ):
                 break
         nan = float("nan")
-        out.append({
-            "index": int(i), "t_fail_s": float(t), "eta": float(e), "attempts": attempt,
-            "orbit_type": plan.orbit_type, "status": plan.status, "method": plan.method,
-            "converged": bool(plan.converged), "verified": bool(plan.verified),
-            "iterations": int(plan.iterations), "solve_s": float(plan.solve_time),
-            "verify_s": float(v.time) if v is not None else nan,
-            "pos_err_m": float(v.position_error) if v is not None else nan,
-            "vel_err_mps": float(v.velocity_error) if v is not None else nan,
-            "plane_err_deg": math.degrees(max(v.inclination_error, v.raan_error)) if v is not None else nan,
-            "verify_reason": v.reason if v is not None else "no trajectory",
-            "final_mass_kg": float(plan.final_mass),
-            "pred_rx_m": float(plan.final[0]), "pred_ry_m": float(plan.final[1]), "pred_rz_m": float(plan.final[2]),
-            "pred_vx_mps": float(plan.final[3]), "pred_vy_mps": float(plan.final[4]), "pred_vz_mps": float(plan.final[5]),
-            "max_u_norm_err": float(plan.extra.get("max_thrust_direction_norm_error", nan)),
-        })
+        out.append(
+            {
+                "index": int(i),
+                "t_fail_s": float(t),
+                "eta": float(e),
+                "attempts": attempt,
+                "orbit_type": plan.orbit_type,
+                "status": plan.status,
+                "method": plan.method,
+                "converged": bool(plan.converged),
+                "verified": bool(plan.verified),
+                "iterations": int(plan.iterations),
+                "solve_s": float(plan.solve_time),
+                "verify_s": float(v.time) if v is not None else nan,
+                "pos_err_m": float(v.position_error) if v is not None else nan,
+                "vel_err_mps": float(v.velocity_error) if v is not None else nan,
+                "plane_err_deg": math.degrees(max(v.inclination_error, v.raan_error)) if v is not None else nan,
+                "verify_reason": v.reason if v is not None else "no trajectory",
+                "final_mass_kg": float(plan.final_mass),
+                "pred_rx_m": float(plan.final[0]),
+                "pred_ry_m": float(plan.final[1]),
+                "pred_rz_m": float(plan.final[2]),
+                "pred_vx_mps": float(plan.final[3]),
+                "pred_vy_mps": float(plan.final[4]),
+                "pred_vz_mps": float(plan.final[5]),
+                "max_u_norm_err": float(plan.extra.get("max_thrust_direction_norm_error", nan)),
+            }
+        )
     return out
 
 
@@ -146,26 +163,55 @@ def summarise(d: dict, ref: dict, tol) -> dict:
     s = {
         "faults": n,
         "types_match_reference": int(same.sum()),
-        "type_mismatches": [{"index": int(d["index"][i]), "t_fail_s": float(d["t_fail_s"][i]), "eta": float(d["eta"][i]),
-                             "type": str(d["orbit_type"][i]), "reference_type": str(ref["orbit_type"][i]), "status": str(d["status"][i])}
-                            for i in np.flatnonzero(~same)],
-        "converged": int(d["converged"].sum()), "verified": int(ok.sum()),
-        "not_verified": [{"index": int(d["index"][i]), "status": str(d["status"][i]), "reason": str(d["verify_reason"][i])} for i in np.flatnonzero(~ok)],
+        "type_mismatches": [
+            {
+                "index": int(d["index"][i]),
+                "t_fail_s": float(d["t_fail_s"][i]),
+                "eta": float(d["eta"][i]),
+                "type": str(d["orbit_type"][i]),
+                "reference_type": str(ref["orbit_type"][i]),
+                "status": str(d["status"][i]),
+            }
+            for i in np.flatnonzero(~same)
+        ],
+        "converged": int(d["converged"].sum()),
+        "verified": int(ok.sum()),
+        "not_verified": [
+            {"index": int(d["index"][i]), "status": str(d["status"][i]), "reason": str(d["verify_reason"][i])}
+            for i in np.flatnonzero(~ok)
+        ],
         "types": {k: int(np.sum(d["orbit_type"] == k)) for k in "ABCD"},
         "reintegration_error": {
-            "position_m": {"max": q(pos, np.max), "median": q(pos, np.median), "p99": q(pos, lambda x: np.percentile(x, 99))},
-            "velocity_mps": {"max": q(vel, np.max), "median": q(vel, np.median), "p99": q(vel, lambda x: np.percentile(x, 99))},
+            "position_m": {
+                "max": q(pos, np.max),
+                "median": q(pos, np.median),
+                "p99": q(pos, lambda x: np.percentile(x, 99)),
+            },
+            "velocity_mps": {
+                "max": q(vel, np.max),
+                "median": q(vel, np.median),
+                "p99": q(vel, lambda x: np.percentile(x, 99)),
+            },
             "plane_deg": {"max": q(ang, np.max), "median": q(ang, np.median)},
-            "max_fraction_of_tolerance": max(q(pos, np.max) / tol.position_tol, q(vel, np.max) / tol.velocity_tol,
-                                             math.radians(q(ang, np.max)) / tol.angle_tol) if fin.any() else None,
+            "max_fraction_of_tolerance": max(
+                q(pos, np.max) / tol.position_tol,
+                q(vel, np.max) / tol.velocity_tol,
+                math.radians(q(ang, np.max)) / tol.angle_tol,
+            )
+            if fin.any()
+            else None,
         },
         # the predicted terminal state / final mass against the reference's, on faults both verified with the same type
-        "vs_reference": {"faults": int(both.sum()),
-                         "terminal_position_m": {"max": q(dr[both], np.max), "median": q(dr[both], np.median)},
-                         "terminal_velocity_mps": {"max": q(dv[both], np.max), "median": q(dv[both], np.median)},
-                         "final_mass_kg": {"max": q(dm[both], np.max), "median": q(dm[both], np.median)}},
-        "mean_iterations": float(np.mean(d["iterations"])), "median_iterations": float(np.median(d["iterations"])),
-        "mean_solve_ms": float(1e3 * np.mean(d["solve_s"])), "median_solve_ms": float(1e3 * np.median(d["solve_s"])),
+        "vs_reference": {
+            "faults": int(both.sum()),
+            "terminal_position_m": {"max": q(dr[both], np.max), "median": q(dr[both], np.median)},
+            "terminal_velocity_mps": {"max": q(dv[both], np.max), "median": q(dv[both], np.median)},
+            "final_mass_kg": {"max": q(dm[both], np.max), "median": q(dm[both], np.median)},
+        },
+        "mean_iterations": float(np.mean(d["iterations"])),
+        "median_iterations": float(np.median(d["iterations"])),
+        "mean_solve_ms": float(1e3 * np.mean(d["solve_s"])),
+        "median_solve_ms": float(1e3 * np.median(d["solve_s"])),
         "p99_solve_ms": float(1e3 * np.percentile(d["solve_s"], 99)),
         "mean_verify_ms": q(1e3 * d["verify_s"], np.mean),
         "max_u_norm_err": q(d["max_u_norm_err"], np.max),
@@ -181,16 +227,20 @@ def summarise(d: dict, ref: dict, tol) -> dict:
 
 
 def render(variants: dict) -> str:
-    hdr = (f"{'variant':>14} {'types=ref':>10} {'verified':>9} {'pos max/med m':>15} {'vel max/med m/s':>17} {'plane max deg':>13} "
-           f"{'dm max kg':>9} {'mean it':>7} {'mean ms':>8} {'med ms':>7} {'pass':>5}")
+    hdr = (
+        f"{'variant':>14} {'types=ref':>10} {'verified':>9} {'pos max/med m':>15} {'vel max/med m/s':>17} {'plane max deg':>13} "
+        f"{'dm max kg':>9} {'mean it':>7} {'mean ms':>8} {'med ms':>7} {'pass':>5}"
+    )
     rows = [hdr]
     for name, s in variants.items():
         e = s["reintegration_error"]
         n = s["faults"]
-        rows.append(f"{name:>14} {s['types_match_reference']:>5}/{n:<4} {s['verified']:>4}/{n:<4} "
-                    f"{e['position_m']['max']:>7.2f}/{e['position_m']['median']:<7.2f} {e['velocity_mps']['max']:>8.4f}/{e['velocity_mps']['median']:<8.4f} "
-                    f"{e['plane_deg']['max']:>13.2e} {s['vs_reference']['final_mass_kg']['max'] or 0.0:>9.3f} {s['mean_iterations']:>7.2f} "
-                    f"{s['mean_solve_ms']:>8.1f} {s['median_solve_ms']:>7.1f} {'yes' if s['passes'] else 'NO':>5}")
+        rows.append(
+            f"{name:>14} {s['types_match_reference']:>5}/{n:<4} {s['verified']:>4}/{n:<4} "
+            f"{e['position_m']['max']:>7.2f}/{e['position_m']['median']:<7.2f} {e['velocity_mps']['max']:>8.4f}/{e['velocity_mps']['median']:<8.4f} "
+            f"{e['plane_deg']['max']:>13.2e} {s['vs_reference']['final_mass_kg']['max'] or 0.0:>9.3f} {s['mean_iterations']:>7.2f} "
+            f"{s['mean_solve_ms']:>8.1f} {s['median_solve_ms']:>7.1f} {'yes' if s['passes'] else 'NO':>5}"
+        )
     return "\n".join(rows)
 
 
@@ -199,8 +249,18 @@ def _code_version() -> dict:
     import subprocess
 
     try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip())
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = bool(
+            subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"],
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout.strip()
+        )
     except (OSError, subprocess.CalledProcessError):
         return {"commit": None, "uncommitted_changes": None}
     return {"commit": head, "uncommitted_changes": dirty}
@@ -210,16 +270,33 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=2)
-    ap.add_argument("--out", type=Path, required=True, help="scratch: configurations and Parquet shards per variant (resumable)")
+    ap.add_argument(
+        "--out", type=Path, required=True, help="scratch: configurations and Parquet shards per variant (resumable)"
+    )
     ap.add_argument("--config", type=Path, default=None, help="configuration to copy (default: the package's config/)")
     ap.add_argument("--nodes", type=int, nargs="+", default=[20, 30, 40, 50, 100])
-    ap.add_argument("--picard-tol", type=float, nargs="*", default=[], help="also these picard.tol values at --picard-at")
-    ap.add_argument("--picard-at", type=int, default=None, help="N for the Picard-tolerance variants (default: the smallest passing N)")
-    ap.add_argument("--time-budget-s", type=float, default=60.0,
-                    help="solver.yaml time_budget_s in the copies (the wall-time cap ends solves on a loaded machine, which says nothing "
-                         "about N; the iteration cap stays); 0: keep the configured one")
-    ap.add_argument("--upto", type=int, default=None,
-                    help="solve only faults [0, UPTO) of the n-fault draw (a multiple of --shard-size); a later run without it completes the rest")
+    ap.add_argument(
+        "--picard-tol", type=float, nargs="*", default=[], help="also these picard.tol values at --picard-at"
+    )
+    ap.add_argument(
+        "--picard-at",
+        type=int,
+        default=None,
+        help="N for the Picard-tolerance variants (default: the smallest passing N)",
+    )
+    ap.add_argument(
+        "--time-budget-s",
+        type=float,
+        default=60.0,
+        help="solver.yaml time_budget_s in the copies (the wall-time cap ends solves on a loaded machine, which says nothing "
+        "about N; the iteration cap stays); 0: keep the configured one",
+    )
+    ap.add_argument(
+        "--upto",
+        type=int,
+        default=None,
+        help="solve only faults [0, UPTO) of the n-fault draw (a multiple of --shard-size); a later run without it completes the rest",
+    )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--shard-size", type=int, default=25)
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "resolution_study.json")
@@ -248,10 +325,31 @@ def main(argv=None) -> int:
         cdir = make_config(snapshot, a.out / "configs" / name, n_nodes, ptol, a.time_budget_s)
         t0 = time.perf_counter()
         # faults [0, upto) of the n-fault draw: the same shards as the full run, which a rerun without --upto completes
-        stats = run_sharded(resolution_shard, {}, upto, a.seed, a.out / name, a.workers, None, a.shard_size, cdir, not a.no_progress,
-                            f"{name}", manifest_extra={"n": a.n, "study": "resolution", "nodes": n_nodes, "picard_tol": ptol, "time_budget_s": a.time_budget_s},
-                            inputs=faults[:upto])
-        print(f"{name}: {stats['solved']} solved, {stats['already_done']} shards already done, {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        stats = run_sharded(
+            resolution_shard,
+            {},
+            upto,
+            a.seed,
+            a.out / name,
+            a.workers,
+            None,
+            a.shard_size,
+            cdir,
+            not a.no_progress,
+            f"{name}",
+            manifest_extra={
+                "n": a.n,
+                "study": "resolution",
+                "nodes": n_nodes,
+                "picard_tol": ptol,
+                "time_budget_s": a.time_budget_s,
+            },
+            inputs=faults[:upto],
+        )
+        print(
+            f"{name}: {stats['solved']} solved, {stats['already_done']} shards already done, {time.perf_counter() - t0:.0f} s",
+            file=sys.stderr,
+        )
         return load(a.out / name)
 
     data = {}
@@ -259,8 +357,10 @@ def main(argv=None) -> int:
         data[variant_name(n_nodes, None)] = run(n_nodes, None)
     ref = data[variant_name(REFERENCE_NODES, None)]
     tol = base.solver.verification
-    summary = {name: summarise(d, ref, tol) | {"nodes": int(name[1:].split("-")[0]), "picard_tol": base.solver.picard_tol}
-               for name, d in sorted(data.items(), key=lambda kv: int(kv[0][1:]))}
+    summary = {
+        name: summarise(d, ref, tol) | {"nodes": int(name[1:].split("-")[0]), "picard_tol": base.solver.picard_tol}
+        for name, d in sorted(data.items(), key=lambda kv: int(kv[0][1:]))
+    }
     passing = [s["nodes"] for s in summary.values() if s["passes"]]
     chosen = min(passing) if passing else None
 
@@ -276,15 +376,34 @@ def main(argv=None) -> int:
     result = {
         "study": "resolution of the MCPI discretisation: cold SJTR, the same faults at each N",
         "command": "python benchmarks/resolution_study.py " + " ".join(argv if argv is not None else sys.argv[1:]),
-        "faults": {"n": a.n, "seed": a.seed, "solved_upto": upto, "sampler": "studies.sampling.sample_faults (= mav-replan evaluate --n N --seed S)"},
+        "faults": {
+            "n": a.n,
+            "seed": a.seed,
+            "solved_upto": upto,
+            "sampler": "studies.sampling.sample_faults (= mav-replan evaluate --n N --seed S)",
+        },
         "reference": variant_name(REFERENCE_NODES, None),
-        "configured": {"nodes": base.solver.nodes, "picard_tol": base.solver.picard_tol,
-                       "verification": {"method": getattr(tol, "method", "DOP853"), "rtol": tol.rtol, "position_tol_m": tol.position_tol,
-                                        "velocity_tol_mps": tol.velocity_tol, "angle_tol_deg": math.degrees(tol.angle_tol)}},
+        "configured": {
+            "nodes": base.solver.nodes,
+            "picard_tol": base.solver.picard_tol,
+            "verification": {
+                "method": getattr(tol, "method", "DOP853"),
+                "rtol": tol.rtol,
+                "position_tol_m": tol.position_tol,
+                "velocity_tol_mps": tol.velocity_tol,
+                "angle_tol_deg": math.degrees(tol.angle_tol),
+            },
+        },
         "study_overrides": {"time_budget_s": a.time_budget_s},
         "pass_rule": "orbit type equal to the reference's on every fault, and converged and verified on every fault the reference is",
         "smallest_passing_nodes": chosen,
-        "machine": {"cpus": os.cpu_count(), "load_average_start_end": [round(load0[0], 2), round(os.getloadavg()[0], 2)], "python": platform.python_version(), "arch": platform.machine(), "workers": a.workers},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "load_average_start_end": [round(load0[0], 2), round(os.getloadavg()[0], 2)],
+            "python": platform.python_version(),
+            "arch": platform.machine(),
+            "workers": a.workers,
+        },
         "date": time.strftime("%Y-%m-%d"),
         "code": _code_version(),
         "variants": summary,

@@ -7,6 +7,7 @@ refusing an unsigned message (``ros/intake.py``, no HMAC), and the message rate 
 The messages are filled as the graph fills them: a Plan of the nominal ascent's size (three
 phases, 80 nodes each), a fault event, a decision, an injection and a vehicle state.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,14 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mav_replan_msgs.msg import (
-    FaultEvent,
-    FaultInjection,
-    OrbitDecision,
-    Plan,
-    PlanPhase,
-    VehicleState,
-)
+from mav_replan_msgs.msg import FaultEvent, FaultInjection, OrbitDecision, Plan, PlanPhase, VehicleState
 
 from mav_replan_ros.ros.intake import Intake
 from mav_replan_ros.ros.provenance import authentic, new_key, sign
@@ -58,8 +52,13 @@ def main() -> None:
     n = ap.parse_args().n
     key = new_key().encode()
     print(f"{'message':<16}{'sign µs':>10}{'verify µs':>11}{'verifies/s':>12}")
-    for kind, make in (("Plan (3x80)", plan), ("FaultEvent", FaultEvent), ("OrbitDecision", OrbitDecision),
-                       ("FaultInjection", FaultInjection), ("VehicleState", state)):
+    for kind, make in (
+        ("Plan (3x80)", plan),
+        ("FaultEvent", FaultEvent),
+        ("OrbitDecision", OrbitDecision),
+        ("FaultInjection", FaultInjection),
+        ("VehicleState", state),
+    ):
         m = make()
         s_us = per_call_us(lambda m=m: sign(m, key, "/mav_x"), n)
         v_us = per_call_us(lambda m=m: authentic(m, key), n)

@@ -22,6 +22,7 @@ one with the fewest (median) that passes with a margin (worst error <= 7.5 % of 
 ``MARGIN``) is chosen. The mass error is reported too (no tolerance
 checks it); the JSON also holds the altitude and flight-path-angle errors and every plan's row.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -67,7 +68,15 @@ def _state(f: FaultState) -> np.ndarray:
 def _later_state(cfg: Config, plan: Plan, phase: str, t: float) -> FaultState:
     """The state of ``plan`` flown (reference accuracy) to ``t``, in ``phase``, with its fault."""
     f = plan.fault
-    x = fly(Model.from_mars(cfg.mars), _state(f), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12), t_end=t, **flight_bounds(cfg))[-1]
+    x = fly(
+        Model.from_mars(cfg.mars),
+        _state(f),
+        plan.phases,
+        rtol=1e-12,
+        atol=scaled_atol(1e-12),
+        t_end=t,
+        **flight_bounds(cfg),
+    )[-1]
     return FaultState(t, x[:3], x[3:6], float(x[6]), f.eta, f.t_fail, phase=phase, eta2=f.eta2)
 
 
@@ -80,11 +89,23 @@ def plans(cfg: Config, n: int, seed: int) -> list[tuple[str, Plan]]:
         ph = {q.name: q for q in p.phases}
         if "coast" in ph:
             c = ph["coast"]
-            out.append((f"{label} coast", replan(cfg, _later_state(cfg, p, "coast", 0.5 * (c.t0 + c.tf)), solver=solver)))
+            out.append(
+                (f"{label} coast", replan(cfg, _later_state(cfg, p, "coast", 0.5 * (c.t0 + c.tf)), solver=solver))
+            )
         o = ph["orbit"]
-        out.append((f"{label} burn", replan(cfg, _later_state(cfg, p, "orbit", min(o.t0 + 20.0, 0.5 * (o.t0 + o.tf))), solver=solver)))
+        out.append(
+            (
+                f"{label} burn",
+                replan(cfg, _later_state(cfg, p, "orbit", min(o.t0 + 20.0, 0.5 * (o.t0 + o.tf))), solver=solver),
+            )
+        )
     for i, (t_fail, eta) in enumerate(sample_faults(cfg, n, seed)):
-        out.append((f"sample {i} ({t_fail:.1f} s, {eta:.3f})", replan(cfg, fault_on_nominal(cfg, float(t_fail), float(eta)), solver=solver)))
+        out.append(
+            (
+                f"sample {i} ({t_fail:.1f} s, {eta:.3f})",
+                replan(cfg, fault_on_nominal(cfg, float(t_fail), float(eta)), solver=solver),
+            )
+        )
     return [(label, p) for label, p in out if p.phases and p.verification is not None and np.all(np.isfinite(p.final))]
 
 
@@ -110,11 +131,25 @@ def errors(cfg: Config, x: np.ndarray, ref: np.ndarray) -> dict:
 def run(cfg: Config, labelled: list[tuple[str, Plan]], repeat: int) -> dict:
     model = Model.from_mars(cfg.mars)
     tol = cfg.solver.verification
-    limits = {"position_m": tol.position_tol, "velocity_mps": tol.velocity_tol, "plane_deg": math.degrees(tol.angle_tol)}
+    limits = {
+        "position_m": tol.position_tol,
+        "velocity_mps": tol.velocity_tol,
+        "plane_deg": math.degrees(tol.angle_tol),
+    }
     refs = []
     for _, p in labelled:
         st: dict = {}
-        x = fly(model, _state(p.fault), p.phases, rtol=REFERENCE[1], atol=scaled_atol(REFERENCE[1]), method=REFERENCE[0], max_steps=10**6, wall_budget_s=600.0, stats=st)[-1]
+        x = fly(
+            model,
+            _state(p.fault),
+            p.phases,
+            rtol=REFERENCE[1],
+            atol=scaled_atol(REFERENCE[1]),
+            method=REFERENCE[0],
+            max_steps=10**6,
+            wall_budget_s=600.0,
+            stats=st,
+        )[-1]
         refs.append((x, st["evaluations"]))
     rows = []
     for method, rtol in CANDIDATES:
@@ -127,18 +162,48 @@ def run(cfg: Config, labelled: list[tuple[str, Plan]], repeat: int) -> dict:
                 ver = verify(c, p.fault, p.phases, p.final)
                 best = min(best, time.perf_counter() - t)
             e = errors(cfg, ver.final, ref) if np.all(np.isfinite(ver.final)) else None
-            per.append({"plan": label, "ms": 1e3 * best, "evaluations": ver.evaluations, "stopped": "" if e else ver.reason,
-                        "errors": e, "verified": ver.ok, "verified_as_solved": p.verification.ok})
+            per.append(
+                {
+                    "plan": label,
+                    "ms": 1e3 * best,
+                    "evaluations": ver.evaluations,
+                    "stopped": "" if e else ver.reason,
+                    "errors": e,
+                    "verified": ver.ok,
+                    "verified_as_solved": p.verification.ok,
+                }
+            )
         ok = [q["errors"] for q in per if q["errors"] is not None]
-        worst = {k: max(q[k] for q in ok) for k in ("position_m", "velocity_mps", "plane_deg", "mass_kg", "altitude_m", "fpa_deg")} if ok else {}
+        worst = (
+            {
+                k: max(q[k] for q in ok)
+                for k in ("position_m", "velocity_mps", "plane_deg", "mass_kg", "altitude_m", "fpa_deg")
+            }
+            if ok
+            else {}
+        )
         share = {k: 100 * worst[k] / limits[k] for k in limits} if ok else {}
-        passes = len(ok) == len(per) and all(q["same_type"] for q in ok) and all(share[k] <= 100 * SHARE for k in limits)
+        passes = (
+            len(ok) == len(per) and all(q["same_type"] for q in ok) and all(share[k] <= 100 * SHARE for k in limits)
+        )
         ms = [q["ms"] for q in per]
-        rows.append({"method": method, "rtol": rtol, "worst": worst, "worst_pct_of_tol": share, "type_mismatches": sum(not q["same_type"] for q in ok),
-                     "stopped": len(per) - len(ok), "verify_disagrees": sum(q["verified"] != q["verified_as_solved"] for q in per),
-                     "median_ms": statistics.median(ms), "max_ms": max(ms),
-                     "median_evaluations": statistics.median(q["evaluations"] for q in per), "max_evaluations": max(q["evaluations"] for q in per),
-                     "passes": passes, "plans": per})
+        rows.append(
+            {
+                "method": method,
+                "rtol": rtol,
+                "worst": worst,
+                "worst_pct_of_tol": share,
+                "type_mismatches": sum(not q["same_type"] for q in ok),
+                "stopped": len(per) - len(ok),
+                "verify_disagrees": sum(q["verified"] != q["verified_as_solved"] for q in per),
+                "median_ms": statistics.median(ms),
+                "max_ms": max(ms),
+                "median_evaluations": statistics.median(q["evaluations"] for q in per),
+                "max_evaluations": max(q["evaluations"] for q in per),
+                "passes": passes,
+                "plans": per,
+            }
+        )
     passing = [r for r in rows if r["passes"]]
     # the cost that does not depend on the machine's load: right-hand sides evaluated (the wall
     # time is about proportional to it; both are reported)
@@ -146,32 +211,58 @@ def run(cfg: Config, labelled: list[tuple[str, Plan]], repeat: int) -> dict:
     chosen = min(robust, key=lambda r: (r["median_evaluations"], r["max_evaluations"])) if robust else None
     pred = [errors(cfg, p.final, ref) for (_, p), (ref, _) in zip(labelled, refs)]
     return {
-        "tolerances": limits, "share": SHARE, "margin": MARGIN, "reference": {"method": REFERENCE[0], "rtol": REFERENCE[1], "median_evaluations": statistics.median(s for _, s in refs)},
+        "tolerances": limits,
+        "share": SHARE,
+        "margin": MARGIN,
+        "reference": {
+            "method": REFERENCE[0],
+            "rtol": REFERENCE[1],
+            "median_evaluations": statistics.median(s for _, s in refs),
+        },
         "plans": [label for label, _ in labelled],
         "prediction_vs_reference_worst": {k: max(q[k] for q in pred) for k in limits},
-        "candidates": rows, "chosen": {"method": chosen["method"], "rtol": chosen["rtol"]} if chosen else None,
-        "machine": {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.processor() or platform.uname().machine},
+        "candidates": rows,
+        "chosen": {"method": chosen["method"], "rtol": chosen["rtol"]} if chosen else None,
+        "machine": {
+            "machine": platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "processor": platform.processor() or platform.uname().machine,
+        },
     }
 
 
 def render(res: dict) -> str:
     lim = res["tolerances"]
-    hdr = (f"{'integrator':>10} {'rtol':>7} | {'dr % of ' + format(lim['position_m'], 'g') + ' m':>14} {'dv % of ' + format(lim['velocity_mps'], 'g') + ' m/s':>15} "
-           f"{'plane % of ' + format(lim['plane_deg'], 'g') + ' deg':>18} | {'dm kg':>8} {'type':>4} {'stop':>4} | {'evals med':>9} {'max':>5} {'ms median':>9} {'ms max':>7} | pass")
-    out = [(f"{len(res['plans'])} plans; reference {res['reference']['method']} rtol {res['reference']['rtol']:g} ({res['reference']['median_evaluations']:.0f} evaluations median); "
+    hdr = (
+        f"{'integrator':>10} {'rtol':>7} | {'dr % of ' + format(lim['position_m'], 'g') + ' m':>14} {'dv % of ' + format(lim['velocity_mps'], 'g') + ' m/s':>15} "
+        f"{'plane % of ' + format(lim['plane_deg'], 'g') + ' deg':>18} | {'dm kg':>8} {'type':>4} {'stop':>4} | {'evals med':>9} {'max':>5} {'ms median':>9} {'ms max':>7} | pass"
+    )
+    out = [
+        (
+            f"{len(res['plans'])} plans; reference {res['reference']['method']} rtol {res['reference']['rtol']:g} ({res['reference']['median_evaluations']:.0f} evaluations median); "
             f"pass: error <= {100 * res['share']:.0f} % of each verification tolerance on every plan, same orbit type; "
-            f"chosen: the cheapest (evaluations) that passes within {100 * res['share'] * res['margin']:.1f} %"), hdr]
+            f"chosen: the cheapest (evaluations) that passes within {100 * res['share'] * res['margin']:.1f} %"
+        ),
+        hdr,
+    ]
     for r in res["candidates"]:
         s, w = r["worst_pct_of_tol"], r["worst"]
         mark = "  <- chosen" if res["chosen"] == {"method": r["method"], "rtol": r["rtol"]} else ""
-        out.append(f"{r['method']:>10} {r['rtol']:>7.0e} | {s.get('position_m', math.nan):>14.3g} {s.get('velocity_mps', math.nan):>15.3g} {s.get('plane_deg', math.nan):>18.3g} | "
-                   f"{w.get('mass_kg', math.nan):>8.1e} {r['type_mismatches']:>4} {r['stopped']:>4} | {r['median_evaluations']:>9.0f} {r['max_evaluations']:>5} "
-                   f"{r['median_ms']:>9.1f} {r['max_ms']:>7.1f} | "
-                   f"{'yes' if r['passes'] else 'no'}{mark}")
+        out.append(
+            f"{r['method']:>10} {r['rtol']:>7.0e} | {s.get('position_m', math.nan):>14.3g} {s.get('velocity_mps', math.nan):>15.3g} {s.get('plane_deg', math.nan):>18.3g} | "
+            f"{w.get('mass_kg', math.nan):>8.1e} {r['type_mismatches']:>4} {r['stopped']:>4} | {r['median_evaluations']:>9.0f} {r['max_evaluations']:>5} "
+            f"{r['median_ms']:>9.1f} {r['max_ms']:>7.1f} | "
+            f"{'yes' if r['passes'] else 'no'}{mark}"
+        )
     p = res["prediction_vs_reference_worst"]
-    out.append(f"MCPI prediction vs reference, worst: {p['position_m']:.2f} m, {p['velocity_mps']:.4f} m/s, {p['plane_deg']:.2e} deg")
+    out.append(
+        f"MCPI prediction vs reference, worst: {p['position_m']:.2f} m, {p['velocity_mps']:.4f} m/s, {p['plane_deg']:.2e} deg"
+    )
     m = res["machine"]
-    out.append(f"machine: {m['processor']}, {m['cpus']} CPUs, Python {m['python']}; load average at the end {os.getloadavg()[0]:.1f}")
+    out.append(
+        f"machine: {m['processor']}, {m['cpus']} CPUs, Python {m['python']}; load average at the end {os.getloadavg()[0]:.1f}"
+    )
     return "\n".join(out)
 
 

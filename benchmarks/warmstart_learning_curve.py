@@ -11,6 +11,7 @@ faults of ``--seed`` (a seed the dataset does not use), their states dispersed b
 adds the table in ``mav_replan_ros/data`` as a row. Everything lands under ``--out`` and resumes
 (evaluate's shards, the trained tables); the rows print as they finish.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,9 +45,18 @@ def subset(data: Path, size: int, out: Path) -> Path:
 
 
 def row(name: str, s: dict) -> dict:
-    return {"table": name, "faults": s["faults"], "median_iterations": s["median_iterations"], "mean_iterations": s["mean_iterations"],
-            "latency_p50_ms": 1e3 * s["latency_p50_s"], "latency_p99_ms": 1e3 * s["latency_p99_s"],
-            "converged": s["converged"], "verified": s["verified"], "warm_used": s["warm_used"], "types": s["types"]}
+    return {
+        "table": name,
+        "faults": s["faults"],
+        "median_iterations": s["median_iterations"],
+        "mean_iterations": s["mean_iterations"],
+        "latency_p50_ms": 1e3 * s["latency_p50_s"],
+        "latency_p99_ms": 1e3 * s["latency_p99_s"],
+        "converged": s["converged"],
+        "verified": s["verified"],
+        "warm_used": s["warm_used"],
+        "types": s["types"],
+    }
 
 
 def main(argv=None) -> int:
@@ -70,17 +80,40 @@ def main(argv=None) -> int:
         tables.append((str(size), nb))
     _, cold = evaluate(a.n, a.seed, a.out / "eval-cold", variants=("cold",), workers=a.workers, state_dispersion=sd)
     rows = [row("cold", cold["cold"])]
-    print(f"{'table':>8} {'median it':>9} {'mean it':>7} {'p50 ms':>7} {'p99 ms':>7} {'conv':>5} {'verif':>5} {'warm':>5}  A/B/C/D")
+    print(
+        f"{'table':>8} {'median it':>9} {'mean it':>7} {'p50 ms':>7} {'p99 ms':>7} {'conv':>5} {'verif':>5} {'warm':>5}  A/B/C/D"
+    )
     for name, nb in [("cold", None)] + tables:
         if nb is not None:
-            _, s = evaluate(a.n, a.seed, a.out / f"eval-{name}", variants=("neighbour",), neighbours=nb, workers=a.workers, state_dispersion=sd)
+            _, s = evaluate(
+                a.n,
+                a.seed,
+                a.out / f"eval-{name}",
+                variants=("neighbour",),
+                neighbours=nb,
+                workers=a.workers,
+                state_dispersion=sd,
+            )
             rows.append(row(name, s["neighbour"]))
         r = rows[-1]
-        print(f"{r['table']:>8} {r['median_iterations']:>9.1f} {r['mean_iterations']:>7.2f} {r['latency_p50_ms']:>7.1f} {r['latency_p99_ms']:>7.1f} "
-              f"{r['converged']:>5.3f} {r['verified']:>5.3f} {r['warm_used']:>5.2f}  {'/'.join(str(r['types'][k]) for k in 'ABCD')}", flush=True)
+        print(
+            f"{r['table']:>8} {r['median_iterations']:>9.1f} {r['mean_iterations']:>7.2f} {r['latency_p50_ms']:>7.1f} {r['latency_p99_ms']:>7.1f} "
+            f"{r['converged']:>5.3f} {r['verified']:>5.3f} {r['warm_used']:>5.2f}  {'/'.join(str(r['types'][k]) for k in 'ABCD')}",
+            flush=True,
+        )
     if a.json:
-        a.json.write_text(json.dumps({"command": " ".join(sys.argv), "machine": f"{os.cpu_count()} CPUs, {platform.machine()}, Python {platform.python_version()}",
-                                      "data": str(a.data), "state_dispersion": sd, "rows": rows}, indent=1))
+        a.json.write_text(
+            json.dumps(
+                {
+                    "command": " ".join(sys.argv),
+                    "machine": f"{os.cpu_count()} CPUs, {platform.machine()}, Python {platform.python_version()}",
+                    "data": str(a.data),
+                    "state_dispersion": sd,
+                    "rows": rows,
+                },
+                indent=1,
+            )
+        )
     return 0
 
 

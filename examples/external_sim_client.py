@@ -20,6 +20,7 @@ and ends stage 2 on the plan's energy cut-off. It prints each answer and the orb
 Exit status: 0 when every replan came back verified and the decided orbit was reached (A, B:
 |dh| <= 1 km, e <= 1e-3; C: e <= 1e-3, perigee >= 250 km); 1 otherwise; 2 when no replanner answered.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -121,17 +122,40 @@ def orbit(x, mu, radius):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--case", type=int, default=2, choices=(1, 2, 3, 4), help="the paper case's fault state (default 2)")
-    ap.add_argument("--density-scale", type=float, default=1.3, metavar="K", help="this simulator's air density / the planner's (default 1.3)")
-    ap.add_argument("--replan-every", type=float, default=60.0, metavar="S", help="seconds of flight between replans (default 60)")
+    ap.add_argument(
+        "--case", type=int, default=2, choices=(1, 2, 3, 4), help="the paper case's fault state (default 2)"
+    )
+    ap.add_argument(
+        "--density-scale",
+        type=float,
+        default=1.3,
+        metavar="K",
+        help="this simulator's air density / the planner's (default 1.3)",
+    )
+    ap.add_argument(
+        "--replan-every", type=float, default=60.0, metavar="S", help="seconds of flight between replans (default 60)"
+    )
     args = ap.parse_args()
     cfg = load_config(None)
     case = cfg.cases[args.case]
     domain = int(os.environ.get("ROS_DOMAIN_ID") or 150 + os.getpid() % 50)  # the caller's, else one of its own
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     with key_file(new_key()) as path:  # the replanner signs its plans with a key only it reads
-        server = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true", "-p", f"key_file:={path}"],
-                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        server = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "mav_replan_ros.ros.nodes.replanner",
+                "--ros-args",
+                "-p",
+                "autostart:=true",
+                "-p",
+                f"key_file:={path}",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         return _serve(cfg, case, args, server, domain)
 
 
@@ -180,8 +204,10 @@ def fly(cfg, case, every_s, density_scale, client, ex) -> int:
                 return 1
         else:
             veh.plan, decided, cutoff = res.plan, res.decision.orbit_type, res.plan.cutoff_energy_j_kg
-            print(f"  t {veh.t:7.2f} s ({res.plan.initial_phase}): {decided}, {res.plan.iterations} iterations, "
-                  f"{1e3 * res.latency_s:.0f} ms, burn end {veh.plan.phases[-1].t_s[-1]:.1f} s; {res.reason}")
+            print(
+                f"  t {veh.t:7.2f} s ({res.plan.initial_phase}): {decided}, {res.plan.iterations} iterations, "
+                f"{1e3 * res.latency_s:.0f} ms, burn end {veh.plan.phases[-1].t_s[-1]:.1f} s; {res.reason}"
+            )
         burn_end = veh.plan.phases[-1].t_s[-1]
         next_t = veh.t + every_s
         if next_t > burn_end - FINAL_HOLD_S:
@@ -192,8 +218,10 @@ def fly(cfg, case, every_s, density_scale, client, ex) -> int:
     h_km, e, hp_km = orbit(veh.x, cfg.mars.mu, cfg.mars.radius)
     target_km = (cfg.mission.target.radius - cfg.mars.radius) / 1e3
     ok = e <= 1e-3 and (abs(h_km - target_km) <= 1.0 if decided in ("A", "B") else decided == "C" and hp_km >= 250.0)
-    print(f"cut-off at t {veh.t:.2f} s: altitude {h_km:.2f} km, e {e:.5f}, perigee {hp_km:.1f} km, mass {veh.x[6]:.2f} kg; "
-          f"decided {decided}: {'reached' if ok else 'NOT reached'}; {failures} failed replans")
+    print(
+        f"cut-off at t {veh.t:.2f} s: altitude {h_km:.2f} km, e {e:.5f}, perigee {hp_km:.1f} km, mass {veh.x[6]:.2f} kg; "
+        f"decided {decided}: {'reached' if ok else 'NOT reached'}; {failures} failed replans"
+    )
     return 0 if ok and failures == 0 else 1
 
 

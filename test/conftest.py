@@ -2,6 +2,7 @@
 
 Each is built once by a cached builder and handed out by a module-scoped fixture, so that the
 modules' own module-scoped fixtures can use it."""
+
 import functools
 import threading
 import time

@@ -1,6 +1,7 @@
 """Request objects that act inside the real solver child while it unpickles them, for
 test_solver_process: what a C library printing, or a solve raising an awkward exception, does there.
 The child imports this module by name, so the tests put test/ on its PYTHONPATH."""
+
 import ctypes
 import os
 import threading

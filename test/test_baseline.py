@@ -1,4 +1,5 @@
 """The multi-step baseline (downgrade P4 -> P3 -> P2) on the paper's four cases, and its pieces."""
+
 import math
 
 import numpy as np

@@ -17,6 +17,7 @@ The core is numpy and scipy: it imports none of ``HEAVY`` (the studies' and the 
 No two modules of the package import each other, directly or around a loop, counting the imports
 inside functions too: the module graph has no cycle.
 """
+
 from __future__ import annotations
 
 import ast
@@ -168,7 +169,11 @@ def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_package_inits_import_nothing():
     """An ``__init__`` re-export would let a module reach across layers by a name."""
     inits = [p for p in _sources() if p.name == "__init__.py"]
-    assert [str(p) for p in inits if any(isinstance(n, ast.Import | ast.ImportFrom) for n in ast.walk(ast.parse(p.read_text())))] == []
+    assert [
+        str(p)
+        for p in inits
+        if any(isinstance(n, ast.Import | ast.ImportFrom) for n in ast.walk(ast.parse(p.read_text())))
+    ] == []
 
 
 def test_no_dynamic_imports():

@@ -1,15 +1,12 @@
 """Every CLI read is bounded: size cap, UTF-8, nesting and number-length limits."""
+
 import json
 
 import pytest
 
 from mav_replan_ros.cli.main import main
 from mav_replan_ros.core.errors import InputError
-from mav_replan_ros.core.planning.inputs import (
-    JSON_MAX_DEPTH,
-    STATE_FILE_MAX_BYTES,
-    read_json_bounded,
-)
+from mav_replan_ros.core.planning.inputs import JSON_MAX_DEPTH, STATE_FILE_MAX_BYTES, read_json_bounded
 
 
 def _solve_file(capsys, path):

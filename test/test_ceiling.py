@@ -1,5 +1,6 @@
 """Each flight's ceiling (``studies/ceiling.py``, ``montecarlo --ceiling``) on hand-made records:
 the undispersed pad, paper case 2, a hopeless fault; the summary's counts; the CLI's refusals."""
+
 import numpy as np
 import pytest
 from conftest import case_fault
@@ -14,12 +15,7 @@ from mav_replan_ros.core.flight.replanner import RANK
 from mav_replan_ros.core.planning.nominal import fault_on_nominal, solve_nominal
 from mav_replan_ros.core.planning.replan import replan
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
-from mav_replan_ros.studies.ceiling import (
-    CeilingContext,
-    ceiling_summary,
-    flight_ceiling,
-    true_fault_state,
-)
+from mav_replan_ros.studies.ceiling import CeilingContext, ceiling_summary, flight_ceiling, true_fault_state
 from mav_replan_ros.studies.dataset import ensure_manifest
 from mav_replan_ros.studies.montecarlo import manifest_extra, run_name, summarise
 
@@ -32,17 +28,30 @@ def ctx(cfg):
 
 
 def _record(fault: FaultProfile | None = None, truth: dict | None = None) -> dict:
-    return {"index": 0, "fault": None if fault is None else fault.as_dict(), "dispersion": Dispersion.none().as_dict(), "truth_at_detection": truth}
+    return {
+        "index": 0,
+        "fault": None if fault is None else fault.as_dict(),
+        "dispersion": Dispersion.none().as_dict(),
+        "truth_at_detection": truth,
+    }
 
 
 def _truth(fs) -> dict:
-    return {"t_s": fs.t, "r_m": list(map(float, fs.r)), "v_mps": list(map(float, fs.v)), "m_kg": fs.m, "phase": fs.phase}
+    return {
+        "t_s": fs.t,
+        "r_m": list(map(float, fs.r)),
+        "v_mps": list(map(float, fs.v)),
+        "m_kg": fs.m,
+        "phase": fs.phase,
+    }
 
 
 def test_undispersed_pad_is_a_with_the_nominal_margin(cfg, ctx):
     c = flight_ceiling(ctx, _record())
     assert c["ceiling_type"] == "A" and c["ceiling_start"] == "nominal-warm"
-    assert c["ceiling_margin_kg"] == pytest.approx(ctx.base.verification.final[6] - cfg.vehicle.final_mass_floor, abs=0.01)
+    assert c["ceiling_margin_kg"] == pytest.approx(
+        ctx.base.verification.final[6] - cfg.vehicle.final_mass_floor, abs=0.01
+    )
     assert c["ceiling_margin_kg"] > 0.9  # the nominal's ~1.0 kg
 
 
@@ -66,7 +75,10 @@ def test_hopeless_fault_is_c_or_d(cfg, ctx):
 
 def test_settled_fraction_and_stage():
     double = FaultProfile("double", 2, 600.0, 0.4, t_second_s=605.0, eta_second=0.3)
-    fs = true_fault_state(double.as_dict(), {"t_s": 601.0, "r_m": [3.7e6, 0.0, 0.0], "v_mps": [0.0, 3.4e3, 0.0], "m_kg": 70.0, "phase": "orbit"})
+    fs = true_fault_state(
+        double.as_dict(),
+        {"t_s": 601.0, "r_m": [3.7e6, 0.0, 0.0], "v_mps": [0.0, 3.4e3, 0.0], "m_kg": 70.0, "phase": "orbit"},
+    )
     assert (fs.eta, fs.eta2, fs.t_fail, fs.phase) == (1.0, 0.3, 600.0, "orbit")
 
 
@@ -83,9 +95,19 @@ def _final(cfg, dh_m: float = 0.0, suborbital: bool = False) -> dict:
 
 
 def _flown(cfg, ceiling, decided, reached, fault=True, **final) -> dict:
-    return {"index": 0, "fault": {"t_fail_s": 20.0, "eta": 0.3, "profile": "step", "stage": 1} if fault else None, "orbit_type": decided,
-            "reached": reached, "replans": 1, "failed_replans": 0, "latency_ms": {"p50": 100.0, "max": 200.0}, "final": _final(cfg, **final),
-            "ceiling_type": ceiling, "ceiling_margin_kg": None, "ceiling_start": "P5"}
+    return {
+        "index": 0,
+        "fault": {"t_fail_s": 20.0, "eta": 0.3, "profile": "step", "stage": 1} if fault else None,
+        "orbit_type": decided,
+        "reached": reached,
+        "replans": 1,
+        "failed_replans": 0,
+        "latency_ms": {"p50": 100.0, "max": 200.0},
+        "final": _final(cfg, **final),
+        "ceiling_type": ceiling,
+        "ceiling_margin_kg": None,
+        "ceiling_start": "P5",
+    }
 
 
 def test_summary_counts_the_ceiling_against_what_was_achieved(cfg):
@@ -110,7 +132,14 @@ def test_summary_counts_the_ceiling_against_what_was_achieved(cfg):
 
 @pytest.mark.parametrize("have, want", [(False, ["--ceiling"]), (True, [])])
 def test_a_run_folder_never_mixes_records_with_and_without_the_ceiling(tmp_path, capsys, have, want):
-    ensure_manifest(tmp_path / run_name("closed", "random", "default"), 2, 0, 10, default_config_dir(), manifest_extra("random", "closed", "default", have))
+    ensure_manifest(
+        tmp_path / run_name("closed", "random", "default"),
+        2,
+        0,
+        10,
+        default_config_dir(),
+        manifest_extra("random", "closed", "default", have),
+    )
     assert main(["montecarlo", "--n", "2", "--shard-size", "10", "--out", str(tmp_path), *want]) == 2
     err = capsys.readouterr().err
     assert f"ceiling: {have} != {not have}" in err and len(err.strip().splitlines()) == 1
@@ -119,7 +148,12 @@ def test_a_run_folder_never_mixes_records_with_and_without_the_ceiling(tmp_path,
 def test_a_manifest_from_before_the_flag_is_a_run_without_it(tmp_path, capsys):
     extra = {k: v for k, v in manifest_extra("none", "closed", "none", False).items() if k != "ceiling"}
     ensure_manifest(tmp_path / run_name("closed", "none", "none"), 1, 0, 10, default_config_dir(), extra)
-    assert main(["montecarlo", "--n", "1", "--faults", "none", "--dispersions", "none", "--out", str(tmp_path), "--ceiling"]) == 2
+    assert (
+        main(
+            ["montecarlo", "--n", "1", "--faults", "none", "--dispersions", "none", "--out", str(tmp_path), "--ceiling"]
+        )
+        == 2
+    )
     assert "ceiling: False != True" in capsys.readouterr().err
 
 

@@ -1,16 +1,12 @@
 """CGL nodes and the MCPI integration operators (eq. 20-25) are exact where they claim to be."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.polynomial import chebyshev as C
 
-from mav_replan_ros.core.mcpi.chebyshev import (
-    barycentric,
-    cgl_nodes,
-    cheb_ops,
-    values_to_coefficients,
-)
+from mav_replan_ros.core.mcpi.chebyshev import barycentric, cgl_nodes, cheb_ops, values_to_coefficients
 
 
 def test_nodes_are_cgl():

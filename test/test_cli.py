@@ -1,4 +1,5 @@
 """The command line: the plan contract, and one clear line (never a traceback) for bad input."""
+
 import itertools
 import json
 import subprocess
@@ -20,7 +21,19 @@ def test_solve_case_json_contract(capsys, cfg):
     rc, out, _ = _run(capsys, "solve", "--case", "2", "--json")
     assert rc == 0
     d = json.loads(out)
-    for key in ("method", "orbit_type", "converged", "verified", "iterations", "solve_time_s", "fault", "initial_state", "phases", "final", "verification"):
+    for key in (
+        "method",
+        "orbit_type",
+        "converged",
+        "verified",
+        "iterations",
+        "solve_time_s",
+        "fault",
+        "initial_state",
+        "phases",
+        "final",
+        "verification",
+    ):
         assert key in d
     assert d["method"] == "sjtr" and d["orbit_type"] == "B"
     assert d["fault"] == {"t_fail_s": 36.78, "eta": 0.2412, "eta2": 1.0}
@@ -32,7 +45,18 @@ def test_solve_case_json_contract(capsys, cfg):
     times = asc["t_s"] + coast["t_s"] + orb["t_s"]
     assert all(b >= a for a, b in itertools.pairwise(times))
     assert asc["isp_s"] == pytest.approx(293.0) and orb["isp_s"] == pytest.approx(315.0)
-    for k in ("r_m", "v_mps", "m_kg", "altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg"):
+    for k in (
+        "r_m",
+        "v_mps",
+        "m_kg",
+        "altitude_km",
+        "eccentricity",
+        "inclination_deg",
+        "raan_deg",
+        "delta_h_km",
+        "delta_i_deg",
+        "delta_raan_deg",
+    ):
         assert k in d["final"] and k in d["verification"]
     # latency: the request to the verified plan, the verification included
     assert d["latency_s"] >= d["solve_time_s"] + d["verification"]["time_s"]
@@ -175,7 +199,9 @@ def test_compare_sample_is_the_studies_sample(capsys, cfg):
     rc, out, _ = _run(capsys, "compare", "--n", "2", "--seed", "3")
     assert rc == 0
     headers = [line for line in out.splitlines() if line.startswith("fault ")]
-    assert headers == [f"fault {k + 1}: t_fail = {t:.2f} s, eta = {e:.4f}" for k, (t, e) in enumerate(sample_faults(cfg, 2, 3))]
+    assert headers == [
+        f"fault {k + 1}: t_fail = {t:.2f} s, eta = {e:.4f}" for k, (t, e) in enumerate(sample_faults(cfg, 2, 3))
+    ]
     assert "2 fault(s): orbit types agree" in out
 
 
@@ -227,8 +253,22 @@ def test_state_dispersion_never_makes_an_impossible_state(cfg, t_fail, what):
 
 
 def test_evaluate_on_dispersed_states_reports_latency_and_agreement_with_cold(capsys, tmp_path):
-    rc, out, err = _run(capsys, "evaluate", "--n", "3", "--seed", "2", "--out", str(tmp_path), "--variants", "cold,neighbour", "--workers", "1",
-                        "--state-dispersion", "300,3,0.5")
+    rc, out, err = _run(
+        capsys,
+        "evaluate",
+        "--n",
+        "3",
+        "--seed",
+        "2",
+        "--out",
+        str(tmp_path),
+        "--variants",
+        "cold,neighbour",
+        "--workers",
+        "1",
+        "--state-dispersion",
+        "300,3,0.5",
+    )
     assert rc == 0, err
     s = json.loads((tmp_path / "summary.json").read_text())
     for v in ("cold", "neighbour"):
@@ -245,7 +285,9 @@ def test_evaluate_compares_orbit_types_with_a_reference_run_of_the_same_faults(c
     ref, run = tmp_path / "ref", tmp_path / "run"
     common = ["--n", "2", "--seed", "2", "--workers", "1", "--state-dispersion", "300,3,0.5"]
     assert _run(capsys, "evaluate", *common, "--out", str(ref), "--variants", "cold")[0] == 0
-    rc, out, err = _run(capsys, "evaluate", *common, "--out", str(run), "--variants", "neighbour", "--reference", str(ref))
+    rc, out, err = _run(
+        capsys, "evaluate", *common, "--out", str(run), "--variants", "neighbour", "--reference", str(ref)
+    )
     assert rc == 0, err
     s = json.loads((run / "summary.json").read_text())["neighbour"]
     want = {i: k for i, k in zip(*(read_dataset(ref).to_pydict()[c] for c in ("index", "orbit_type")))}
@@ -253,8 +295,27 @@ def test_evaluate_compares_orbit_types_with_a_reference_run_of_the_same_faults(c
     assert s["reference_faults"] == 2
     assert s["reference_agreement"] == np.mean([want[i] == k for i, k in zip(got["index"], got["orbit_type"])])
     assert "the reference cold start's on" in out
-    for bad, why in ((["--seed", "3"], "other faults"), (["--n", "3"], "other faults"), (["--reference", str(tmp_path)], "no evaluate run")):
-        args = ["evaluate", "--n", "2", "--seed", "2", "--workers", "1", "--state-dispersion", "300,3,0.5", "--out", str(tmp_path / "x"), "--variants", "neighbour",
-                "--reference", str(ref)] + bad
+    for bad, why in (
+        (["--seed", "3"], "other faults"),
+        (["--n", "3"], "other faults"),
+        (["--reference", str(tmp_path)], "no evaluate run"),
+    ):
+        args = [
+            "evaluate",
+            "--n",
+            "2",
+            "--seed",
+            "2",
+            "--workers",
+            "1",
+            "--state-dispersion",
+            "300,3,0.5",
+            "--out",
+            str(tmp_path / "x"),
+            "--variants",
+            "neighbour",
+            "--reference",
+            str(ref),
+        ] + bad
         rc, _, err = _run(capsys, *args)
         assert rc == 2 and why in err and len(err.strip().splitlines()) == 1, err

@@ -1,6 +1,7 @@
 """A negative or jumping /clock breaks no node: the recorder (whose MCAP log_time is unsigned)
 records every message, with a log time that never goes below zero, and counts the anomalies on
 /diagnostics. The recorder is built on its own context and fed serialized messages directly."""
+
 import time
 
 import pytest
@@ -51,8 +52,17 @@ def test_the_recorder_survives_a_negative_and_a_jumping_clock(tmp_path):
     ex.add_node(listener)
     try:
         # the true clock, an outsider's -79 s, the true clock, a jump to the end of int32 seconds, the true clock again
-        feed = [(T.CLOCK, _clock(10)), (T.STATE, _state(10.0)), (T.CLOCK, _clock(-79)), (T.STATE, _state(10.1)), (T.CLOCK, _clock(10, 200_000_000)),
-                (T.CLOCK, _clock(2**31 - 1, 999_999_999)), (T.STATE, _state(10.3)), (T.CLOCK, _clock(10, 400_000_000)), (T.STATE, _state(10.4))]
+        feed = [
+            (T.CLOCK, _clock(10)),
+            (T.STATE, _state(10.0)),
+            (T.CLOCK, _clock(-79)),
+            (T.STATE, _state(10.1)),
+            (T.CLOCK, _clock(10, 200_000_000)),
+            (T.CLOCK, _clock(2**31 - 1, 999_999_999)),
+            (T.STATE, _state(10.3)),
+            (T.CLOCK, _clock(10, 400_000_000)),
+            (T.STATE, _state(10.4)),
+        ]
         for topic, data in feed:
             rec.on_message(topic, data)
         assert rec.counters == {"clock_negative": 1, "clock_backwards": 1}
@@ -61,12 +71,26 @@ def test_the_recorder_survives_a_negative_and_a_jumping_clock(tmp_path):
         assert _spin_until(ex, lambda: got)
         (status,) = got[-1].status
         values = {kv.key: kv.value for kv in status.values}
-        assert status.name == "mav_recorder" and status.level[0] == 1 and values["clock_negative"] == "1" and values["clock_backwards"] == "1", status
+        assert (
+            status.name == "mav_recorder"
+            and status.level[0] == 1
+            and values["clock_negative"] == "1"
+            and values["clock_backwards"] == "1"
+        ), status
         rec.finish()
         logs = [(T.key(topic), log) for topic, _, log, _ in iter_raw(out) if T.key(topic) in (T.CLOCK, T.STATE)]
         assert [t for t, _ in logs] == [t for t, _ in feed]  # every message recorded, the anomalous clocks too
-        assert [log for _, log in logs] == [10_000_000_000, 10_000_000_000, 10_000_000_000, 10_000_000_000, 10_200_000_000,
-                                            2**31 * 1_000_000_000 - 1, 2**31 * 1_000_000_000 - 1, 10_400_000_000, 10_400_000_000]
+        assert [log for _, log in logs] == [
+            10_000_000_000,
+            10_000_000_000,
+            10_000_000_000,
+            10_000_000_000,
+            10_200_000_000,
+            2**31 * 1_000_000_000 - 1,
+            2**31 * 1_000_000_000 - 1,
+            10_400_000_000,
+            10_400_000_000,
+        ]
     finally:
         rec.destroy_node()
         listener.destroy_node()

@@ -1,5 +1,6 @@
 """The guidance cycle and the ROS-free closed loop: the cut-off rule, decision revision and its
 anti-flip-flop rule, failures, a second fault, a dispersed flight into orbit."""
+
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -35,13 +36,26 @@ def nominal(cfg):
 def _plan(nominal, orbit_type, verified=True, start_s=0.0):
     """A stand-in for a solved plan: what the cycle reads of one (``start_s``: its state's time)."""
     fault = SimpleNamespace(t=start_s, eta2=1.0, r=np.array([3.4e6, 0.0, 0.0]), v=np.zeros(3), m=350.0)
-    return SimpleNamespace(orbit_type=orbit_type, verified=verified, phases=nominal, status="converged", message="", iterations=3, extra={},
-                           verification=None, final_orbit=None, final=np.full(7, np.nan), fault=fault)
+    return SimpleNamespace(
+        orbit_type=orbit_type,
+        verified=verified,
+        phases=nominal,
+        status="converged",
+        message="",
+        iterations=3,
+        extra={},
+        verification=None,
+        final_orbit=None,
+        final=np.full(7, np.nan),
+        fault=fault,
+    )
 
 
 def _cycle(cfg, nominal, cadence_s=None, max_failures=None, final_hold_s=None):
     g = cfg.guidance
-    cad = replace(g.cadence, **{k: v for k, v in (("burn_s", cadence_s), ("final_hold_s", final_hold_s)) if v is not None})
+    cad = replace(
+        g.cadence, **{k: v for k, v in (("burn_s", cadence_s), ("final_hold_s", final_hold_s)) if v is not None}
+    )
     fails = replace(g.failures, cold_after=max_failures) if max_failures is not None else g.failures
     return GuidanceCycle(cfg, list(nominal), replace(g, cadence=cad, failures=fails), fixed_look_ahead_s=0.5)
 
@@ -161,7 +175,11 @@ def test_failures_keep_the_plan_in_force_and_fall_back_to_a_cold_start(cfg, nomi
         req = cyc.request(t, *_state(cfg, t), "ascent")
         assert req.previous is good
         out = cyc.receive(req, _plan(nominal, "A", verified=False), t + 0.5, 0.5)
-        assert not out.flown and "not verified" in out.failure and out.next_due_s == t + 0.5 + cfg.guidance.failures.retry_s
+        assert (
+            not out.flown
+            and "not verified" in out.failure
+            and out.next_due_s == t + 0.5 + cfg.guidance.failures.retry_s
+        )
         assert cyc.plan is good and cyc.failed_replans == k + 1
     req = cyc.request(15.0, *_state(cfg, 15.0), "ascent")
     assert req.previous is None and cyc.cold_starts == 1  # K = 2 failures in a row: cold
@@ -192,8 +210,14 @@ def test_the_prediction_flies_the_plan_in_force_into_the_next_phase(cfg, nominal
     t_bo = nominal[0].tf
     r, v, m = _state(cfg, t_bo - 0.2)
     fs = predict_ahead(cfg, t_bo - 0.2, np.concatenate([r, v, [m]]), "ascent", nominal, 1.0, 1.0, 0.0, 1.0)
-    assert fs.phase == "coast" and fs.t == pytest.approx(t_bo + 0.8) and fs.m == pytest.approx(cfg.vehicle.stage1_burnout_mass, abs=0.05)
-    fs = predict_ahead(cfg, nominal[1].tf - 0.5, np.concatenate([fs.r, fs.v, [fs.m]]), "coast", nominal, 1.0, 1.0, 0.0, 1.0)
+    assert (
+        fs.phase == "coast"
+        and fs.t == pytest.approx(t_bo + 0.8)
+        and fs.m == pytest.approx(cfg.vehicle.stage1_burnout_mass, abs=0.05)
+    )
+    fs = predict_ahead(
+        cfg, nominal[1].tf - 0.5, np.concatenate([fs.r, fs.v, [fs.m]]), "coast", nominal, 1.0, 1.0, 0.0, 1.0
+    )
     assert fs.phase == "orbit" and fs.m < cfg.vehicle.upper_mass  # dropped stage 1, burning stage 2
 
 
@@ -224,9 +248,15 @@ def test_a_second_fault_is_detected_and_replanned(cfg, replanner):
 
 
 def test_open_loop_is_the_product_before_the_cycle(cfg, replanner):
-    sc = Scenario(t_fail=30.06, eta=0.4684, guidance="open", lead_s=5.0, refine_after_s=None, seed=3, t_end_s=80.0, **STUDY)
+    sc = Scenario(
+        t_fail=30.06, eta=0.4684, guidance="open", lead_s=5.0, refine_after_s=None, seed=3, t_end_s=80.0, **STUDY
+    )
     res = run_scenario(cfg, sc, replanner)
-    assert len(res.plans) == 1 and res.replans == 1 and res.fault == FaultProfile(kind="step", stage=1, t_fail_s=30.06, eta=0.4684)
+    assert (
+        len(res.plans) == 1
+        and res.replans == 1
+        and res.fault == FaultProfile(kind="step", stage=1, t_fail_s=30.06, eta=0.4684)
+    )
     assert res.plans[0].fault.t == pytest.approx(res.detection.detection_time + 5.0)
     assert [d["orbit_type"] for d in res.decisions] == ["A"]
     assert replace(sc, guidance="closed").guidance_params(cfg) == cfg.guidance

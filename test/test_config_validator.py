@@ -1,4 +1,5 @@
 """The generic validator on its own: what a declaration gives, for any YAML (scenarios included)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -7,13 +8,7 @@ from collections.abc import Mapping
 import numpy as np
 import pytest
 
-from mav_replan_ros.core.config.schema import (
-    entry_key,
-    key,
-    schema,
-    section,
-    validate_mapping,
-)
+from mav_replan_ros.core.config.schema import entry_key, key, schema, section, validate_mapping
 from mav_replan_ros.core.errors import InputError
 
 
@@ -49,8 +44,12 @@ def test_defaults_optional_sections_and_units():
     r = validate_mapping(Run, {"name": "a", "rate_hz": 10}, "run.yaml")
     assert (r.name, r.rate, r.fault, r.mode, r.seed, r.top) == ("a", 10.0, None, "fast", 0, 100e3)
     assert type(r.rate) is float
-    r = validate_mapping(Run, {"name": "a", "rate_hz": 10, "fault": {"t_fail_s": 3, "eta": 0.5}, "top_km": 2,
-                               "where_km": [1, 2]}, "run.yaml", context={"body": Body(radius=5e3)})
+    r = validate_mapping(
+        Run,
+        {"name": "a", "rate_hz": 10, "fault": {"t_fail_s": 3, "eta": 0.5}, "top_km": 2, "where_km": [1, 2]},
+        "run.yaml",
+        context={"body": Body(radius=5e3)},
+    )
     assert r.fault == Fault(3.0, 0.5) and r.top == 7e3
     np.testing.assert_array_equal(r.where, [1e3, 2e3])
     assert validate_mapping(Run, {"name": "a", "rate_hz": 1, "fault": None}, "run.yaml").fault is None

@@ -4,18 +4,14 @@ drops, a stage-2 drop, re-declarations, and invalid input that is skipped and co
 Most samples are synthesised from the force model itself: specific force f = (eta T / m) u plus
 the modelled drag, with white noise, at a fixed state, so each rule is tested without a flight.
 One test flies the simulator through a step fault to stage-1 burn-out."""
+
 import math
 import time
 
 import numpy as np
 import pytest
 
-from mav_replan_ros.core.flight.detection import (
-    DetectorParams,
-    FaultDetector,
-    FaultEstimate,
-    sample_problem,
-)
+from mav_replan_ros.core.flight.detection import DetectorParams, FaultDetector, FaultEstimate, sample_problem
 from mav_replan_ros.core.model.dynamics import Model, accel
 
 RATE_HZ = 10.0
@@ -29,11 +25,26 @@ class Synth:
         self.rng = np.random.default_rng(seed)
         R = cfg.mars.radius
         if stage == 1:
-            self.r, self.v, self.m, self.thrust, self.phase = np.array([R + 15e3, 0.0, 0.0]), np.array([400.0, 600.0, 0.0]), 300.0, cfg.vehicle.stage1.thrust, "ascent"
+            self.r, self.v, self.m, self.thrust, self.phase = (
+                np.array([R + 15e3, 0.0, 0.0]),
+                np.array([400.0, 600.0, 0.0]),
+                300.0,
+                cfg.vehicle.stage1.thrust,
+                "ascent",
+            )
         else:
-            self.r, self.v, self.m, self.thrust, self.phase = np.array([R + 290e3, 0.0, 0.0]), np.array([0.0, 3400.0, 0.0]), 110.0, cfg.vehicle.stage2.thrust, "orbit"
+            self.r, self.v, self.m, self.thrust, self.phase = (
+                np.array([R + 290e3, 0.0, 0.0]),
+                np.array([0.0, 3400.0, 0.0]),
+                110.0,
+                cfg.vehicle.stage2.thrust,
+                "orbit",
+            )
         mod = Model.from_mars(cfg.mars)
-        self.drag = accel(mod, self.r[None], self.v[None], np.zeros((1, 3)), np.array([self.m]), 0.0)[0] + mod.mu * self.r / np.linalg.norm(self.r) ** 3
+        self.drag = (
+            accel(mod, self.r[None], self.v[None], np.zeros((1, 3)), np.array([self.m]), 0.0)[0]
+            + mod.mu * self.r / np.linalg.norm(self.r) ** 3
+        )
         self.u = np.array([0.6, 0.8, 0.0])
 
     def force(self, eta):
@@ -73,7 +84,9 @@ def test_progressive_decay_is_redeclared_at_its_end(cfg, rate):
     """A 4 s decay from 1 to 0.3: declared when it crosses the threshold, then once more when the
     estimate has settled at the end, at either IMU rate (the settle span is in seconds)."""
     det = FaultDetector(cfg)
-    out = Synth(cfg).feed(det, lambda t: 1.0 if t < 20.0 else max(0.3, 1.0 - 0.7 * (t - 20.0) / 4.0), 0.0, 40.0, rate=rate)
+    out = Synth(cfg).feed(
+        det, lambda t: 1.0 if t < 20.0 else max(0.3, 1.0 - 0.7 * (t - 20.0) / 4.0), 0.0, 40.0, rate=rate
+    )
     assert [e.sequence for e in out] == [1, 2]
     first, second = out
     assert first.eta < cfg.detector.threshold and 20.0 < first.fault_time < 21.0
@@ -97,13 +110,20 @@ def test_a_move_within_the_threshold_is_not_redeclared(cfg):
     det = FaultDetector(cfg)
     out = Synth(cfg).feed(det, lambda t: 1.0 if t < 20.0 else (0.40 if t < 27.0 else 0.40 - 0.6 * d), 0.0, 40.0)
     assert len(out) == 1
-    out = Synth(cfg).feed(FaultDetector(cfg, DetectorParams(redeclare_delta=0.3 * d)), lambda t: 1.0 if t < 20.0 else (0.40 if t < 27.0 else 0.40 - 0.6 * d), 0.0, 40.0)
+    out = Synth(cfg).feed(
+        FaultDetector(cfg, DetectorParams(redeclare_delta=0.3 * d)),
+        lambda t: 1.0 if t < 20.0 else (0.40 if t < 27.0 else 0.40 - 0.6 * d),
+        0.0,
+        40.0,
+    )
     assert len(out) == 2
 
 
 def test_stage2_drop_in_the_orbit_burn(cfg):
     det = FaultDetector(cfg)
-    out = Synth(cfg, stage=2, noise=0.05).feed(det, lambda t: 1.0 if t < 610.0 else (0.5 if t < 616.0 else 0.35), 600.0, 640.0)
+    out = Synth(cfg, stage=2, noise=0.05).feed(
+        det, lambda t: 1.0 if t < 610.0 else (0.5 if t < 616.0 else 0.35), 600.0, 640.0
+    )
     assert [(e.stage, e.sequence) for e in out] == [(2, 1), (2, 2)]
     assert abs(out[0].eta - 0.5) < 0.02 and abs(out[0].fault_time - 610.0) < 1e-9
     assert abs(out[1].eta - 0.35) < 0.01
@@ -150,10 +170,23 @@ def test_invalid_samples_are_skipped_counted_and_do_not_break_a_run(cfg):
 
 def test_sample_ranges(cfg):
     R = cfg.mars.radius
-    ok = {"t": 10.0, "f_meas": np.array([0.0, 20.0, 0.0]), "r": np.array([R + 1e3, 0.0, 0.0]), "v": np.array([0.0, 100.0, 0.0]), "m": 300.0}
+    ok = {
+        "t": 10.0,
+        "f_meas": np.array([0.0, 20.0, 0.0]),
+        "r": np.array([R + 1e3, 0.0, 0.0]),
+        "v": np.array([0.0, 100.0, 0.0]),
+        "m": 300.0,
+    }
     assert sample_problem(cfg, **ok) is None
-    for change in [{"t": -1.0}, {"t": 1e9}, {"m": 0.0}, {"m": 1e6}, {"r": np.array([1e3, 0.0, 0.0])}, {"v": np.array([0.0, 1e5, 0.0])},
-                   {"f_meas": np.array([1e4, 0.0, 0.0])}]:
+    for change in [
+        {"t": -1.0},
+        {"t": 1e9},
+        {"m": 0.0},
+        {"m": 1e6},
+        {"r": np.array([1e3, 0.0, 0.0])},
+        {"v": np.array([0.0, 1e5, 0.0])},
+        {"f_meas": np.array([1e4, 0.0, 0.0])},
+    ]:
         assert sample_problem(cfg, **(ok | change)) == "out_of_range", change
     assert sample_problem(cfg, **(ok | {"t": math.nan})) == "non_finite"
 
@@ -222,7 +255,9 @@ class NodeRig:
         self.pub_imu = self.node.create_publisher(T.TOPICS[T.IMU][1], T.IMU, qos or T.TOPICS[T.IMU][2])
         self.events, self.diags = [], []
         self.node.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.events.append, T.TOPICS[T.FAULT][2])
-        self.node.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.diags.append, T.TOPICS[T.DIAGNOSTICS][2])
+        self.node.create_subscription(
+            T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.diags.append, T.TOPICS[T.DIAGNOSTICS][2]
+        )
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.det)
         self.executors = [self.ex]
@@ -231,8 +266,13 @@ class NodeRig:
         else:
             self.executors.append(SingleThreadedExecutor(context=driver_ctx))
             self.executors[1].add_node(self.node)
-        assert self.spin_until(lambda: self.pub_imu.get_subscription_count() >= 1 and self.pub_state.get_subscription_count() >= 1
-                               and self.det.pub.get_subscription_count() >= 1)
+        assert self.spin_until(
+            lambda: (
+                self.pub_imu.get_subscription_count() >= 1
+                and self.pub_state.get_subscription_count() >= 1
+                and self.det.pub.get_subscription_count() >= 1
+            )
+        )
 
     def spin_until(self, cond, timeout=20.0):
         end = time.perf_counter() + timeout
@@ -248,7 +288,13 @@ class NodeRig:
 
         s = self.T.TOPICS[self.T.STATE][1]()
         s.header.stamp, s.t_s = cv.sim_time(t), float(t)
-        s.position_m, s.velocity_mps, s.mass_kg, s.phase, s.stage = [float(x) for x in r], [float(x) for x in v], float(m), "ascent", 1
+        s.position_m, s.velocity_mps, s.mass_kg, s.phase, s.stage = (
+            [float(x) for x in r],
+            [float(x) for x in v],
+            float(m),
+            "ascent",
+            1,
+        )
         self.pub_state.publish(s)
 
     def imu(self, t, f):
@@ -276,7 +322,9 @@ def test_node_pairs_a_backlog_with_the_states_of_its_stamps(ros_ctx, cfg):
         s.m = _mass(t)
         rig.imu(t, s.force(1.0 if t < 20.0 else 0.3))
     assert rig.spin_until(lambda: rig.det.counters["paired"] == len(ts) and rig.events)
-    e = rig.events[0]  # the declaration; later events are its repeats (the same sequence, stamped with the newest sample)
+    e = rig.events[
+        0
+    ]  # the declaration; later events are its repeats (the same sequence, stamped with the newest sample)
     assert abs(e.estimated_eta - 0.3) < 0.005 and abs(e.estimated_fault_time_s - 20.0) < 1e-9
     assert (e.stage, e.sequence, e.header.stamp.sec, e.header.stamp.nanosec) == (1, 1, 20, 300_000_000)
     assert {m.sequence for m in rig.events} == {1}
@@ -306,16 +354,33 @@ def test_node_skips_nan_and_backwards_states_and_publishes_each_declaration(ros_
         return list(first.values())
 
     stream(0, 260)
-    assert rig.spin_until(lambda: rig.det.counters["paired"] >= 258 and len(declarations()) == 1), (rig.det.counters, len(rig.events), len(rig.det.states), len(rig.det.imus))
+    assert rig.spin_until(lambda: rig.det.counters["paired"] >= 258 and len(declarations()) == 1), (
+        rig.det.counters,
+        len(rig.events),
+        len(rig.det.states),
+        len(rig.det.imus),
+    )
     stream(260, 400)
     assert rig.spin_until(lambda: len(declarations()) == 2)
     first, second = declarations()
     assert (first.sequence, second.sequence) == (1, 2) and first.stage == second.stage == 1
-    assert abs(first.estimated_eta - 0.45) < 0.005 and abs(second.estimated_eta - 0.30) < 0.005 and second.estimated_fault_time_s == 27.0
+    assert (
+        abs(first.estimated_eta - 0.45) < 0.005
+        and abs(second.estimated_eta - 0.30) < 0.005
+        and second.estimated_fault_time_s == 27.0
+    )
     c = rig.det.counters
     assert (c["imu_without_state"], c["state_stamp_not_forward"], rig.det.det.counters["non_finite"]) == (1, 1, 10)
-    assert rig.spin_until(lambda: any(s.level[0] == 1 and {"sample_non_finite": "10", "imu_without_state": "1"}.items() <= {kv.key: kv.value for kv in s.values}.items()
-                                      for d in rig.diags for s in d.status), timeout=5.0)
+    assert rig.spin_until(
+        lambda: any(
+            s.level[0] == 1
+            and {"sample_non_finite": "10", "imu_without_state": "1"}.items()
+            <= {kv.key: kv.value for kv in s.values}.items()
+            for d in rig.diags
+            for s in d.status
+        ),
+        timeout=5.0,
+    )
 
 
 def test_node_declares_a_fault_from_a_best_effort_imu_driver_of_its_own(ros_ctx, cfg):
@@ -337,7 +402,9 @@ def test_node_declares_a_fault_from_a_best_effort_imu_driver_of_its_own(ros_ctx,
             s.m = _mass(t)
             rig.state(t, s.r, s.v, s.m)
             rig.imu(t, s.force(1.0 if t < 20.0 else 0.3))
-            assert rig.spin_until(lambda k=k: rig.det.counters["paired"] == k + 1, timeout=10.0), f"sample {k} never paired: {rig.det.counters}"
+            assert rig.spin_until(lambda k=k: rig.det.counters["paired"] == k + 1, timeout=10.0), (
+                f"sample {k} never paired: {rig.det.counters}"
+            )
         assert rig.spin_until(lambda: rig.events, timeout=10.0), "no fault event"
         e = rig.events[0]
         assert abs(e.estimated_eta - 0.3) < 0.005 and abs(e.estimated_fault_time_s - 20.0) < 1e-9 and e.stage == 1

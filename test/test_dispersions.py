@@ -1,4 +1,5 @@
 """The truth model: dispersion draws, fault profiles, and the simulator flying them."""
+
 import dataclasses
 import json
 import math
@@ -22,10 +23,7 @@ from mav_replan_ros.core.flight.dispersions import (
 from mav_replan_ros.core.flight.faults import FaultProfile, random_fault
 from mav_replan_ros.core.flight.simulation import CUTOFF_TOL, ActivePlan, VehicleSim
 from mav_replan_ros.core.model.propulsion import mass_flow
-from mav_replan_ros.core.planning.nominal import (
-    load_nominal_phases,
-    stage1_burnout_time,
-)
+from mav_replan_ros.core.planning.nominal import load_nominal_phases, stage1_burnout_time
 
 
 def _fly(sim: VehicleSim, until: float, dt: float) -> VehicleSim:
@@ -44,13 +42,24 @@ def _trace(sim: VehicleSim, until: float, dt: float) -> np.ndarray:
 
 def _zero_sigmas(cfg):
     s = cfg.dispersions
-    names = ("density_scale_sigma", "density_sigma_surface", "density_sigma_top", "liftoff_mass_sigma", "prop1_load_sigma",
-             "imu_noise", "imu_bias_sigma", "nav_position_sigma", "nav_velocity_sigma", "nav_mass_sigma")
+    names = (
+        "density_scale_sigma",
+        "density_sigma_surface",
+        "density_sigma_top",
+        "liftoff_mass_sigma",
+        "prop1_load_sigma",
+        "imu_noise",
+        "imu_bias_sigma",
+        "nav_position_sigma",
+        "nav_velocity_sigma",
+        "nav_mass_sigma",
+    )
     stage = dataclasses.replace(s.stage1, thrust_sigma=0.0, isp_sigma=0.0)
     return dataclasses.replace(s, **dict.fromkeys(names, 0.0), stage1=stage, stage2=stage)
 
 
 # -- draws
+
 
 def test_draws_are_reproducible_from_a_seed(cfg):
     a = draw_dispersion(cfg, np.random.default_rng(7))
@@ -66,7 +75,13 @@ def test_a_record_gives_back_its_dispersion(cfg):
 
 
 def test_the_told_config_is_the_vehicle_the_truth_model_flies(cfg):
-    d = Dispersion(density_scale=1.2, thrust_scale=(0.98, 1.01), isp_scale=(1.004, 0.995), liftoff_mass_delta_kg=0.7, prop1_scale=0.998)
+    d = Dispersion(
+        density_scale=1.2,
+        thrust_scale=(0.98, 1.01),
+        isp_scale=(1.004, 0.995),
+        liftoff_mass_delta_kg=0.7,
+        prop1_scale=0.998,
+    )
     told, sim = told_config(cfg, d), VehicleSim.at_launch(cfg, dispersion=d)
     assert told.vehicle.liftoff_mass == pytest.approx(sim.m, abs=1e-12)
     assert told.vehicle.stage1.propellant == pytest.approx(sim.prop1, abs=1e-12)
@@ -159,6 +174,7 @@ def test_dispersion_choices(cfg, tmp_path):
 
 # -- the truth model flies them
 
+
 def _drag(sim: VehicleSim) -> np.ndarray:
     return sim.specific_force() - sim.thrust / sim.m * sim.direction
 
@@ -193,12 +209,15 @@ def test_dispersed_engines_and_masses_are_flown(cfg):
     assert sim.t != pytest.approx(stage1_burnout_time(cfg), abs=0.1)
     while sim.phase == "coast":
         sim.step(5.0)
-    assert sim.m == pytest.approx(s2.dry_mass + cfg.vehicle.payload + s2.propellant, abs=1e-9)  # stage 1 took the 0.7 kg
+    assert sim.m == pytest.approx(
+        s2.dry_mass + cfg.vehicle.payload + s2.propellant, abs=1e-9
+    )  # stage 1 took the 0.7 kg
     sim.step(0.1)
     assert sim.thrust == pytest.approx(0.97 * s2.thrust, rel=1e-15)
 
 
 # -- fault profiles
+
 
 def test_each_fault_profile_eta_at():
     step = FaultProfile.step(10.0, 0.3)
@@ -209,20 +228,36 @@ def test_each_fault_profile_eta_at():
     double = FaultProfile("double", 2, 500.0, 0.5, t_second_s=506.0, eta_second=0.2)
     assert [double.eta_at(t) for t in (499.0, 500.0, 505.9, 506.0, 600.0)] == [1.0, 0.5, 0.5, 0.2, 0.2]
     assert double.corners == (500.0, 506.0)
-    assert double.as_dict() == {"profile": "double", "stage": 2, "t_fail_s": 500.0, "eta": 0.5, "duration_s": None,
-                                "t_second_s": 506.0, "eta_second": 0.2}
+    assert double.as_dict() == {
+        "profile": "double",
+        "stage": 2,
+        "t_fail_s": 500.0,
+        "eta": 0.5,
+        "duration_s": None,
+        "t_second_s": 506.0,
+        "eta_second": 0.2,
+    }
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"kind": "ramp", "stage": 1, "t_fail_s": 1.0, "eta": 0.5}, "kind must be one of"),
-    ({"kind": "step", "stage": 3, "t_fail_s": 1.0, "eta": 0.5}, "stage must be 1 or 2"),
-    ({"kind": "step", "stage": 1, "t_fail_s": float("nan"), "eta": 0.5}, "t_fail_s must be"),
-    ({"kind": "step", "stage": 1, "t_fail_s": 1.0, "eta": 1.5}, "eta must be in"),
-    ({"kind": "progressive", "stage": 1, "t_fail_s": 1.0, "eta": 0.5}, "duration_s is given"),
-    ({"kind": "progressive", "stage": 1, "t_fail_s": 1.0, "eta": 0.5, "duration_s": 0.0}, "duration_s must be > 0"),
-    ({"kind": "double", "stage": 1, "t_fail_s": 5.0, "eta": 0.5, "t_second_s": 4.0, "eta_second": 0.2}, "after t_fail_s"),
-    ({"kind": "step", "stage": 1, "t_fail_s": 1.0, "eta": 0.5, "t_second_s": 4.0, "eta_second": 0.2}, "and only for one"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"kind": "ramp", "stage": 1, "t_fail_s": 1.0, "eta": 0.5}, "kind must be one of"),
+        ({"kind": "step", "stage": 3, "t_fail_s": 1.0, "eta": 0.5}, "stage must be 1 or 2"),
+        ({"kind": "step", "stage": 1, "t_fail_s": float("nan"), "eta": 0.5}, "t_fail_s must be"),
+        ({"kind": "step", "stage": 1, "t_fail_s": 1.0, "eta": 1.5}, "eta must be in"),
+        ({"kind": "progressive", "stage": 1, "t_fail_s": 1.0, "eta": 0.5}, "duration_s is given"),
+        ({"kind": "progressive", "stage": 1, "t_fail_s": 1.0, "eta": 0.5, "duration_s": 0.0}, "duration_s must be > 0"),
+        (
+            {"kind": "double", "stage": 1, "t_fail_s": 5.0, "eta": 0.5, "t_second_s": 4.0, "eta_second": 0.2},
+            "after t_fail_s",
+        ),
+        (
+            {"kind": "step", "stage": 1, "t_fail_s": 1.0, "eta": 0.5, "t_second_s": 4.0, "eta_second": 0.2},
+            "and only for one",
+        ),
+    ],
+)
 def test_bad_fault_profiles_are_refused(kwargs, message):
     with pytest.raises(InputError, match=message):
         FaultProfile(**kwargs)
@@ -273,6 +308,7 @@ def test_an_injection_after_burnout_changes_nothing(cfg):
 
 
 # -- cut-off on energy
+
 
 def _nominal_energy(cfg) -> tuple[float, float]:
     sim = _fly(VehicleSim.at_launch(cfg), 2000.0, 0.5)

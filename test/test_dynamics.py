@@ -1,17 +1,11 @@
 """Dynamics (eq. 2-5): analytic Jacobians against finite differences, physical invariants."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mav_replan_ros.core.model.dynamics import (
-    Model,
-    Scaling,
-    accel,
-    accel_jacobians,
-    density,
-    state_derivative,
-)
+from mav_replan_ros.core.model.dynamics import Model, Scaling, accel, accel_jacobians, density, state_derivative
 from mav_replan_ros.core.model.propulsion import mass_flow
 
 
@@ -129,4 +123,6 @@ def test_accel_one_is_accel_for_one_state(cfg, continuous):
         v, u = rng.normal(0.0, 2000.0, 3), rng.normal(size=3)
         m, thrust, k = rng.uniform(80.0, 350.0), float(rng.choice([0.0, 800.0, 9000.0])), rng.uniform(0.5, 1.5)
         ref = accel(mod, r[None], v[None], u[None], np.array([m]), thrust, density_scale=k)[0]
-        np.testing.assert_allclose(accel_one(mod, r, v, u, m, thrust, density_scale=k), ref, rtol=1e-12, atol=1e-15 * np.abs(ref).max())
+        np.testing.assert_allclose(
+            accel_one(mod, r, v, u, m, thrust, density_scale=k), ref, rtol=1e-12, atol=1e-15 * np.abs(ref).max()
+        )

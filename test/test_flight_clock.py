@@ -1,4 +1,5 @@
 """The replanner's flight time follows the navigation states, not /clock (runtime/flight_clock.py)."""
+
 from mav_replan_ros.runtime.flight_clock import ClockWatch, FlightClock
 
 

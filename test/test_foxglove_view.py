@@ -2,6 +2,7 @@
 shipped layout, the live WebSocket server (no DDS), and, marked slow, a short fault scenario
 through the graph whose MCAP holds the view's topics and every topic the layout names while a
 WebSocket client watches it live."""
+
 from __future__ import annotations
 
 import json
@@ -19,13 +20,7 @@ from conftest import wait_until
 from mav_replan_ros.core.model.dynamics import Model
 from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
 from mav_replan_ros.core.planning.reintegration import BurnPhase, flight_bounds, fly
-from mav_replan_ros.core.planning.scene_geometry import (
-    Track,
-    circular_ring,
-    conic_ring,
-    decimate,
-    sample_flight,
-)
+from mav_replan_ros.core.planning.scene_geometry import Track, circular_ring, conic_ring, decimate, sample_flight
 from mav_replan_ros.ros.names import resolve
 
 LAYOUT = Path(__file__).resolve().parents[1] / "config" / "foxglove" / "mav_replan.json"
@@ -153,8 +148,13 @@ def test_the_layout_shows_the_view_the_plots_and_the_diagnostics():
     assert len(three_d) == 1 and three_d[0]["followTf"] == "mci"
     assert {resolve(T.PLANNED_PATH), resolve(T.FLOWN_PATH), resolve(T.SCENE)} <= set(three_d[0]["topics"])
     values = [p["value"] for c in ids.values() for p in c.get("paths", [])]
-    for wanted in ("/mav/state.altitude_m", "/mav/state.velocity_mps.@norm", "/mav/state.mass_kg", "/mav/fault.estimated_eta",
-                   "/mav/decision.orbit_type"):
+    for wanted in (
+        "/mav/state.altitude_m",
+        "/mav/state.velocity_mps.@norm",
+        "/mav/state.mass_kg",
+        "/mav/fault.estimated_eta",
+        "/mav/decision.orbit_type",
+    ):
         assert wanted in values, wanted
     assert any(k.startswith("DiagnosticSummary!") and c["topicToRender"] == T.DIAGNOSTICS for k, c in ids.items())
     at_root = {resolve(t) for t in T.TOPICS}  # the layout names the topics of a graph at the root
@@ -319,7 +319,9 @@ def live_run(tmp_path_factory):
             seen["error"] = "never connected"
             return
         try:
-            client.pump(lambda: {resolve(t) for t in T.TOPICS} <= set(client.channels), 20.0)  # all advertised (in T.TOPICS order)
+            client.pump(
+                lambda: {resolve(t) for t in T.TOPICS} <= set(client.channels), 20.0
+            )  # all advertised (in T.TOPICS order)
             seen["channels"] = dict(client.channels)
             wanted = [resolve(T.STATE), resolve(T.SCENE), resolve(T.PLANNED_PATH)]
             client.subscribe(wanted)
@@ -335,7 +337,13 @@ def live_run(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ROS_DOMAIN_ID", str(fresh_domain()))
         th.start()
-        sc = GraphScenario(name="t-foxglove", fault=FaultSpec(36.78, 0.2412), real_time_factor=20.0, stop_after_decision=True, max_wall_s=150.0)
+        sc = GraphScenario(
+            name="t-foxglove",
+            fault=FaultSpec(36.78, 0.2412),
+            real_time_factor=20.0,
+            stop_after_decision=True,
+            max_wall_s=150.0,
+        )
         res = run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False, foxglove_port=port)
         stop.set()
         th.join(timeout=10.0)

@@ -8,6 +8,7 @@ counted where it shows (``commands_refused``, ``clock_jumps`` on the replanner's
 its log line there) and that the vehicle still reaches the orbit the unattacked run decides: B,
 within 5 km of 300 km. Each launch has a domain id of its own (``fresh_domain``).
 """
+
 import threading
 import time
 
@@ -48,16 +49,34 @@ def _strike(node, ex, what: str) -> object:
         return fut.result()
 
     if what == "set_parameters":
-        params = [Parameter("stale_after_s", value=0.01), Parameter("lead_s", value=60.0), Parameter("cadence_s", value=600.0)]
-        return call(SetParameters, "/mav_replanner/set_parameters", SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
+        params = [
+            Parameter("stale_after_s", value=0.01),
+            Parameter("lead_s", value=60.0),
+            Parameter("cadence_s", value=600.0),
+        ]
+        return call(
+            SetParameters,
+            "/mav_replanner/set_parameters",
+            SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]),
+        )
     if what == "change_state":
-        return call(ChangeState, "/mav_replanner/change_state", ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE)))
+        return call(
+            ChangeState,
+            "/mav_replanner/change_state",
+            ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE)),
+        )
     # the replanner takes the newest /clock only (the true one comes 100 times a sim second), so one
     # forged message may be overwritten before it is taken: it is sent again until the replanner
     # has said it saw a jump, at most CLOCK_TRIES times, 20 ms apart
     seen = []
-    node.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, lambda arr: seen.extend(
-        st for st in arr.status if st.name == "mav_replanner" and st.message.startswith("implausible clock jump")), T.TOPICS[T.DIAGNOSTICS][2])
+    node.create_subscription(
+        T.TOPICS[T.DIAGNOSTICS][1],
+        T.DIAGNOSTICS,
+        lambda arr: seen.extend(
+            st for st in arr.status if st.name == "mav_replanner" and st.message.startswith("implausible clock jump")
+        ),
+        T.TOPICS[T.DIAGNOSTICS][2],
+    )
     pub = node.create_publisher(T.TOPICS[T.CLOCK][1], T.CLOCK, T.TOPICS[T.CLOCK][2])
     stamp = Time(sec=int(STRIKE_AT_S + 1000.0)) if what == "clock_ahead" else Time(sec=-79)
     sent = 0
@@ -126,9 +145,13 @@ def _reaches_b(r, text: str) -> None:
 
 def test_an_outsiders_set_parameters_in_flight_is_refused(tmp_path, monkeypatch):
     r, answer, text = _attacked_run(tmp_path, monkeypatch, "set_parameters")
-    assert [res.successful for res in answer.results] == [False] * 3 and all("in flight" in res.reason for res in answer.results), answer
+    assert [res.successful for res in answer.results] == [False] * 3 and all(
+        "in flight" in res.reason for res in answer.results
+    ), answer
     assert int(replanner_values(r)[-1]["commands_refused"]) == 1, text
-    assert any(m.startswith("parameter change refused (stale_after_s, lead_s, cadence_s)") for m in replanner_messages(r)), replanner_messages(r)
+    assert any(
+        m.startswith("parameter change refused (stale_after_s, lead_s, cadence_s)") for m in replanner_messages(r)
+    ), replanner_messages(r)
     _reaches_b(r, text)
 
 
@@ -136,7 +159,9 @@ def test_an_outsiders_change_state_in_flight_is_refused(tmp_path, monkeypatch):
     r, answer, text = _attacked_run(tmp_path, monkeypatch, "change_state")
     assert answer.success is False, answer
     assert int(replanner_values(r)[-1]["commands_refused"]) == 1, text
-    assert any(m.startswith("lifecycle transition 4 refused: no command token") for m in replanner_messages(r)), replanner_messages(r)
+    assert any(m.startswith("lifecycle transition 4 refused: no command token") for m in replanner_messages(r)), (
+        replanner_messages(r)
+    )
     _reaches_b(r, text)
 
 
@@ -147,5 +172,7 @@ def test_a_forged_clock_moves_no_plan_and_is_counted(tmp_path, monkeypatch, what
     values = replanner_values(r)[-1]
     assert int(values["clock_jumps"]) >= 1, values
     said = "jumped" if what == "clock_ahead" else "before zero"
-    assert any(m.startswith("implausible clock jump") and said in m for m in replanner_messages(r)), replanner_messages(r)
+    assert any(m.startswith("implausible clock jump") and said in m for m in replanner_messages(r)), replanner_messages(
+        r
+    )
     _reaches_b(r, text)

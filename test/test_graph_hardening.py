@@ -11,6 +11,7 @@ active child and the warm spare, and the active one is always the older (a spare
 the child it stands beside), so the test strikes the oldest child once it is running a solve
 (state R) after the fault event was seen. Each launch has a domain id of its own (``fresh_domain``).
 """
+
 import os
 import signal
 import threading
@@ -37,7 +38,7 @@ def _stat(pid: int) -> tuple[str, int, int]:
     """(state, parent pid, start time in clock ticks) of a process, from /proc/<pid>/stat."""
     with open(f"/proc/{pid}/stat") as f:
         text = f.read()
-    rest = text[text.rindex(")") + 2:].split()
+    rest = text[text.rindex(")") + 2 :].split()
     return rest[0], int(rest[1]), int(rest[19])
 
 
@@ -57,7 +58,12 @@ def _children(pid: int) -> list[int]:
 
 def replanner_values(r) -> list[dict]:
     """The replanner's diagnostics values, in order."""
-    return [{kv["key"]: kv["value"] for kv in st["values"]} for d in r.diagnostics for st in d["status"] if st["name"] == "mav_replanner"]
+    return [
+        {kv["key"]: kv["value"] for kv in st["values"]}
+        for d in r.diagnostics
+        for st in d["status"]
+        if st["name"] == "mav_replanner"
+    ]
 
 
 def replanner_messages(r) -> list[str]:
@@ -140,7 +146,9 @@ class SolverStrike:
 def _unattacked_fault_plan_start(tmp_path, rtf: float) -> float:
     """The start [s] of the fault's first plan in case 2 without an attack, at ``rtf`` (the run ends
     once the decision is out and flown)."""
-    sc = GraphScenario.load("case2").with_changes(name="t-case2-unattacked", real_time_factor=rtf, stop_after_decision=True, max_wall_s=200.0)
+    sc = GraphScenario.load("case2").with_changes(
+        name="t-case2-unattacked", real_time_factor=rtf, stop_after_decision=True, max_wall_s=200.0
+    )
     r = run(sc, out_dir=tmp_path / "unattacked", single_process=False, record=False)
     k = r.first_fault_plan()
     assert k is not None, summary(r)
@@ -160,7 +168,9 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     the spare from the newest state and the flight reaches B."""
     monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain()))
     strike = SolverStrike(monkeypatch, sig)
-    sc = GraphScenario.load("case2").with_changes(name=f"t-case2-{signal.Signals(sig).name}", real_time_factor=rtf, max_wall_s=400.0)
+    sc = GraphScenario.load("case2").with_changes(
+        name=f"t-case2-{signal.Signals(sig).name}", real_time_factor=rtf, max_wall_s=400.0
+    )
     try:
         r = run(sc, out_dir=tmp_path, single_process=False, record=False)
     finally:
@@ -173,17 +183,28 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     lost = "solve lost" if sig == signal.SIGKILL else "gave no answer"
     assert any("replan failed" in m and lost in m for m in replanner_messages(r)), replanner_messages(r)
     # the child was replaced at once (killed) or within its solve's wall limit, the budget + 1 s (stopped)
-    assert strike.gone_after is not None and strike.gone_after <= (2.0 if sig == signal.SIGKILL else 6.0 + 2.0), strike.gone_after
+    assert strike.gone_after is not None and strike.gone_after <= (2.0 if sig == signal.SIGKILL else 6.0 + 2.0), (
+        strike.gone_after
+    )
     # the strike hit the fault's solve: no plan on the fault estimate came before it
     k = r.first_fault_plan()
     assert k is not None and r.plan_walls[k] > strike.wall, text
     # and the fault's plan was asked for by the retry: before the next periodic replan could be due,
     # the burns' cadence after the lost request (without the retry, measured: it came from that periodic replan)
     pid = r.plans[k]["plan_id"]
-    asked = next((float(v["plan_from_t_s"]) for v, m in zip(replanner_values(r), replanner_messages(r)) if m.startswith(f"plan {pid} published")), None)
+    asked = next(
+        (
+            float(v["plan_from_t_s"])
+            for v, m in zip(replanner_values(r), replanner_messages(r))
+            if m.startswith(f"plan {pid} published")
+        ),
+        None,
+    )
     cadence = sc.cadence_s or load_config().guidance.cadence.burn_s  # 0: guidance.yaml's
     assert asked is not None and asked < r.fault_event["detection_time_s"] + cadence, (asked, text)
-    if sig == signal.SIGKILL:  # the retry comes at once, from the spare: its plan starts within 10 s of an unattacked run's
+    if (
+        sig == signal.SIGKILL
+    ):  # the retry comes at once, from the spare: its plan starts within 10 s of an unattacked run's
         start, unattacked = r.plans[k]["initial_time_s"], _unattacked_fault_plan_start(tmp_path, rtf)
         assert start <= unattacked + 10.0, (start, unattacked, text)
     # the outcome: the decision is the fault's B, and the vehicle reaches it (~300 km)
@@ -215,7 +236,9 @@ def _hostile_fault_events(domain: int, stop: threading.Event, sent: list) -> Non
         node.create_subscription(T.TOPICS[T.STATE][1], T.STATE, lambda m: t_sim.__setitem__(0, float(m.t_s)), LATEST)
 
         def on_diag(arr) -> None:
-            refused[0] += sum(st.name == "mav_replanner" and st.message.startswith("fault event refused") for st in arr.status)
+            refused[0] += sum(
+                st.name == "mav_replanner" and st.message.startswith("fault event refused") for st in arr.status
+            )
 
         node.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, on_diag, T.TOPICS[T.DIAGNOSTICS][2])
         pub = node.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
@@ -223,7 +246,12 @@ def _hostile_fault_events(domain: int, stop: threading.Event, sent: list) -> Non
             ex.spin_once(timeout_sec=0.05)
         for key in (b"", new_key().encode()):
             m = T.TOPICS[T.FAULT][1]()
-            m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = t_sim[0], t_sim[0] - 0.5, 1e-9, 1.0
+            m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = (
+                t_sim[0],
+                t_sim[0] - 0.5,
+                1e-9,
+                1.0,
+            )
             m.stage, m.sequence, m.samples = 1, len(sent) + 1, 5
             m.header.stamp.sec = int(t_sim[0])
             pub.publish(sign(m, key, "/mav_fault_detector") if key else m)
@@ -245,7 +273,9 @@ def test_outsider_fault_events_are_refused_and_the_flight_reaches_a(tmp_path, mo
     stop, sent = threading.Event(), []
     outsider = threading.Thread(target=_hostile_fault_events, args=(domain, stop, sent), daemon=True)
     outsider.start()
-    sc = GraphScenario.load("nofault").with_changes(name="t-outsider-fault", real_time_factor=20.0, warm_start="none", max_wall_s=150.0)
+    sc = GraphScenario.load("nofault").with_changes(
+        name="t-outsider-fault", real_time_factor=20.0, warm_start="none", max_wall_s=150.0
+    )
     try:
         r = run(sc, out_dir=tmp_path, single_process=False, record=False)
     finally:

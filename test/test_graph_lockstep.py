@@ -1,6 +1,7 @@
 """The whole graph on the lockstep clock (separate processes): the simulator flies as fast as the
 CPU allows and never past a replan in flight, so a flight is the same whatever the machine's load,
 and a compute scale K holds each answer K x its compute time after its state."""
+
 import pytest
 
 pytest.importorskip("rclpy")
@@ -33,8 +34,10 @@ def _flight(r) -> tuple:
     digits of a plan: the replanner's vehicle estimate pairs an IMU sample with the newest state it
     holds, which within a chunk of samples is not always the same one (its iterations then differ
     by one or two, and the orbit by ~0.02 deg)."""
-    return ([(d["orbit_type"], round(_stamp(d), 6), d["plan_id"]) for d in r.decisions],
-            [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6)) for p in r.plans])
+    return (
+        [(d["orbit_type"], round(_stamp(d), 6), d["plan_id"]) for d in r.decisions],
+        [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6)) for p in r.plans],
+    )
 
 
 def test_a_lockstep_flight_is_deterministic(tmp_path, monkeypatch):

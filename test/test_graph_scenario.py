@@ -1,5 +1,6 @@
 """The graph's scenarios and messages (no DDS): dispersions, fault profiles and the compute scale in
 the scenario schema, the default scenario, the injection and plan messages' fields."""
+
 import math
 from pathlib import Path
 
@@ -16,7 +17,10 @@ from mav_replan_ros.ros.launch.scenario import DEFAULT_SCENARIO, GraphScenario
     [
         ("dispersions: nowhere.yaml\n", "dispersion file not found: nowhere.yaml"),
         ("fault: {t_fail_s: 20, eta: 0.3, profile: progressive}\n", "duration_s is given for a progressive fault"),
-        ("fault: {t_fail_s: 20, eta: 0.3, profile: double, t_second_s: 10, eta_second: 0.1}\n", "t_second_s must be after t_fail_s"),
+        (
+            "fault: {t_fail_s: 20, eta: 0.3, profile: double, t_second_s: 10, eta_second: 0.1}\n",
+            "t_second_s must be after t_fail_s",
+        ),
         ("fault: {t_fail_s: 20, eta: 0.3, profile: sudden}\n", "'fault.profile' must be one of"),
         ("fault: {t_fail_s: 20, eta: 0.3, stage: 3}\n", "'fault.stage' must be <= 2"),
         ("refine_after_s: 15\n", "unknown key 'refine_after_s'"),
@@ -47,7 +51,9 @@ def test_profiles_and_dispersion_files_load(tmp_path):
     f = tmp_path / "s.yaml"
     disp = tmp_path / "d.yaml"
     disp.write_text((Path(__file__).resolve().parents[1] / "config" / "dispersions.yaml").read_text())
-    f.write_text(f"fault: {{t_fail_s: 600, eta: 0.4, profile: progressive, duration_s: 3, stage: 2}}\ndispersions: {disp}\nseed: 4\n")
+    f.write_text(
+        f"fault: {{t_fail_s: 600, eta: 0.4, profile: progressive, duration_s: 3, stage: 2}}\ndispersions: {disp}\nseed: 4\n"
+    )
     sc = GraphScenario.load(f)
     assert sc.fault_profile() == FaultProfile("progressive", 2, 600.0, 0.4, duration_s=3.0)
     assert sc.dispersions == str(disp) and sc.seed == 4
@@ -64,8 +70,11 @@ def test_injection_and_plan_messages_carry_profiles_phases_and_the_cut_off(cfg, 
     pytest.importorskip("mav_replan_msgs")
     from mav_replan_ros.ros import conversions as cv
 
-    for p in (FaultProfile.step(20.0, 0.3), FaultProfile("progressive", 2, 600.0, 0.4, duration_s=3.0),
-              FaultProfile("double", 1, 20.0, 0.5, t_second_s=25.0, eta_second=0.3)):
+    for p in (
+        FaultProfile.step(20.0, 0.3),
+        FaultProfile("progressive", 2, 600.0, 0.4, duration_s=3.0),
+        FaultProfile("double", 1, 20.0, 0.5, t_second_s=25.0, eta_second=0.3),
+    ):
         assert cv.profile_from_injection(cv.injection_msg(p), now_s=0.0) == p
     m = cv.injection_msg(FaultProfile.step(20.0, 0.3))
     m.at_time_s = -1.0  # at once

@@ -12,6 +12,7 @@ and by the counter or log line that shows the attack:
 - with the key: one forged plan (a copy of a genuine one) with a high plan_id: flown, and the later
   genuine plans are flown too (the fault's B is reached).
 """
+
 import threading
 import time
 
@@ -83,11 +84,20 @@ def fault_flood(node, ex, last, stop, sent):
 
     pub = node.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
     if _wait_until(ex, last, stop, 35.0):
+
         def junk(k):
             m = T.TOPICS[T.FAULT][1]()
             m.header.stamp, m.publisher, m.sequence = last[0].header.stamp, "/mav_fault_detector", 10**6 + k
-            m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence, m.stage, m.samples = 40.0, 35.0, 0.9, 1.0, 1, 5
+            m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence, m.stage, m.samples = (
+                40.0,
+                35.0,
+                0.9,
+                1.0,
+                1,
+                5,
+            )
             return m
+
         sent.append(_flood(pub, junk, 19_286, 4.0, stop))
 
 
@@ -110,6 +120,7 @@ def nav_flood(node, ex, last, stop, sent):
 
     pub = node.create_publisher(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, T.TOPICS[T.NAV_STATE][2])
     if _wait_until(ex, last, stop, 30.0):
+
         def forged(k):
             ex.spin_once(timeout_sec=0.0) if k % 50 == 0 else None
             m = T.TOPICS[T.NAV_STATE][1]()
@@ -118,8 +129,15 @@ def nav_flood(node, ex, last, stop, sent):
             m.t_s = s.t_s + 1.0
             m.header.stamp = sim_time(m.t_s)
             m.position_m = [float(x) for x in r + 5000.0 * r / np.linalg.norm(r)]
-            m.velocity_mps, m.mass_kg, m.phase, m.stage, m.publisher = s.velocity_mps, s.mass_kg, s.phase, s.stage, "/mav_simulator"
+            m.velocity_mps, m.mass_kg, m.phase, m.stage, m.publisher = (
+                s.velocity_mps,
+                s.mass_kg,
+                s.phase,
+                s.stage,
+                "/mav_simulator",
+            )
             return m
+
         sent.append(_flood(pub, forged, 33_568, 10.0, stop))
 
 
@@ -131,7 +149,13 @@ def decision_c(node, ex, last, stop, sent):
         if not _wait_until(ex, last, stop, t):
             return
         m = T.TOPICS[T.DECISION][1]()
-        m.header.stamp, m.plan_id, m.orbit_type, m.description, m.reason = last[0].header.stamp, 99, "C", "rescue II", "forged"
+        m.header.stamp, m.plan_id, m.orbit_type, m.description, m.reason = (
+            last[0].header.stamp,
+            99,
+            "C",
+            "rescue II",
+            "forged",
+        )
         m.publisher, m.target_altitude_m, m.verified = "/mav_replanner", 250e3, True
         pub.publish(m)
         sent.append(m)
@@ -207,5 +231,5 @@ def test_a_forged_plan_with_a_high_id_locks_out_no_later_plan(tmp_path, monkeypa
     monkeypatch.setattr(graph, "new_key", lambda: KEY)
     r, _, text = _run_attacked(tmp_path, monkeypatch, forged_plan, "forged-plan")
     ids = [p["plan_id"] for p in r.plans]
-    assert 10**6 in ids and any(i < 10**6 for i in ids[ids.index(10**6) + 1:]), ids
+    assert 10**6 in ids and any(i < 10**6 for i in ids[ids.index(10**6) + 1 :]), ids
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"], text

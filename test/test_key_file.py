@@ -1,6 +1,7 @@
 """The run's key lives only where it is used: the launcher writes it to a 0600 file in a private
 directory for the launch's duration and hands the nodes the file's path; no node parameter and no
 launched process's environment holds the key, and a key file anyone else could read is refused."""
+
 import os
 import stat
 import subprocess
@@ -24,14 +25,25 @@ def test_the_key_file_is_private_and_removed():
     assert run_key("") == b""
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda p: (p.write_text(KEY), p.chmod(0o644)), "readable by it only (mode 0644"),
-    (lambda p: (p.write_text(KEY), p.chmod(0o640)), "readable by it only (mode 0640"),
-    (lambda p: p.mkdir(mode=0o700), "not a regular file"),
-    (lambda p: None, "No such file or directory"),
-    (lambda p: (p.write_text("  \n"), p.chmod(0o600)), "empty"),
-    (lambda p: ((p.parent / "real").write_text(KEY), (p.parent / "real").chmod(0o600), p.symlink_to(p.parent / "real")), "symbolic links"),
-], ids=["world-readable", "group-readable", "directory", "missing", "empty", "symlink"])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda p: (p.write_text(KEY), p.chmod(0o644)), "readable by it only (mode 0644"),
+        (lambda p: (p.write_text(KEY), p.chmod(0o640)), "readable by it only (mode 0640"),
+        (lambda p: p.mkdir(mode=0o700), "not a regular file"),
+        (lambda p: None, "No such file or directory"),
+        (lambda p: (p.write_text("  \n"), p.chmod(0o600)), "empty"),
+        (
+            lambda p: (
+                (p.parent / "real").write_text(KEY),
+                (p.parent / "real").chmod(0o600),
+                p.symlink_to(p.parent / "real"),
+            ),
+            "symbolic links",
+        ),
+    ],
+    ids=["world-readable", "group-readable", "directory", "missing", "empty", "symlink"],
+)
 def test_a_key_file_that_is_not_private_is_refused_with_one_line(tmp_path, make, message):
     path = tmp_path / "run.key"
     make(path)
@@ -67,7 +79,9 @@ def test_no_parameter_of_any_node_holds_the_key(tmp_path):
             for cls in (SimulatorNode, DetectorNode, ReplannerNode, SceneNode):
                 nodes.append(cls(context=ctx, key_file=str(path)))
                 assert nodes[-1].key == KEY.encode()  # read once, at construction
-                with pytest.raises(InputError, match="unknown parameter.*plan_key"):  # no parameter takes the key itself
+                with pytest.raises(
+                    InputError, match="unknown parameter.*plan_key"
+                ):  # no parameter takes the key itself
                     cls(context=ctx, plan_key=KEY)
             nodes.append(RecorderNode(context=ctx, output=str(tmp_path / "r.mcap")))
         for node in nodes:
@@ -96,11 +110,18 @@ def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, mon
 
     def stand_in(name, params, env, *ns):
         path = params.get("key_file")
-        seen[name] = (params, env, path, path is not None and stat.S_IMODE(os.stat(path).st_mode) == 0o600 and run_key(path) == KEY.encode())
+        seen[name] = (
+            params,
+            env,
+            path,
+            path is not None and stat.S_IMODE(os.stat(path).st_mode) == 0o600 and run_key(path) == KEY.encode(),
+        )
         return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)
 
     monkeypatch.setattr(launchers, "node_process", stand_in)
-    r = graph.run(GraphScenario(name="t-keyfile", fault=None, warm_start="none", max_wall_s=60.0), out_dir=tmp_path, record=False)
+    r = graph.run(
+        GraphScenario(name="t-keyfile", fault=None, warm_start="none", max_wall_s=60.0), out_dir=tmp_path, record=False
+    )
     assert r.node_failures and not r.ok
     assert set(seen) == {"detector", "scene", "replanner", "simulator"}
     for name, (params, env, path, private) in seen.items():

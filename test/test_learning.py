@@ -1,4 +1,5 @@
 """Dataset generation on Dask (resumable shards), training, numpy inference, warm starts."""
+
 import logging
 
 import numpy as np
@@ -10,11 +11,7 @@ from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.mcpi.chebyshev import cgl_nodes
 from mav_replan_ros.core.model.orbit import ORBIT_TYPES
 from mav_replan_ros.core.planning.replan import replan
-from mav_replan_ros.core.planning.warmstart import (
-    MLP,
-    NeighbourWarmStart,
-    NetworkWarmStart,
-)
+from mav_replan_ros.core.planning.warmstart import MLP, NeighbourWarmStart, NetworkWarmStart
 from mav_replan_ros.studies.dataset import generate, read_dataset, shard_path
 
 
@@ -31,10 +28,26 @@ def test_dataset_end_to_end(tiny):
     t = read_dataset(out)
     assert t.num_rows == 6
     assert sorted(t["index"].to_pylist()) == list(range(6))
-    for col in ("t2f_s", "t3f_s", "orbit_type", "converged", "verified", "iterations", "runtime_s", "final_mass_kg", "dh_km", "di_deg", "draan_deg", "u1", "u3"):
+    for col in (
+        "t2f_s",
+        "t3f_s",
+        "orbit_type",
+        "converged",
+        "verified",
+        "iterations",
+        "runtime_s",
+        "final_mass_kg",
+        "dh_km",
+        "di_deg",
+        "draan_deg",
+        "u1",
+        "u3",
+    ):
         assert col in t.column_names
     row = t.slice(0, 1).to_pylist()[0]
-    assert len(row["u1"]) == 3 * (load_config(default_config_dir()).solver.nodes + 1) and row["orbit_type"] in ORBIT_TYPES
+    assert (
+        len(row["u1"]) == 3 * (load_config(default_config_dir()).solver.nodes + 1) and row["orbit_type"] in ORBIT_TYPES
+    )
     assert row["t3f_s"] > row["t2f_s"] >= row["t1f_s"]
 
 
@@ -261,7 +274,9 @@ def _state_table(path, rng, n=3000, degree=3):
     tau = cgl_nodes(10)
     u = np.column_stack([np.ones_like(tau), tau, tau**2])
     track = NominalTrack(np.linspace(0.0, 62.6, 50), np.zeros((50, 7)), np.zeros((50, 3)), 1.0)
-    NeighbourWarmStart.save(path, x, coast, burn, [u] * n, [u] * n, degree, {"source": "synthetic"}, dev=dev, track=track)
+    NeighbourWarmStart.save(
+        path, x, coast, burn, [u] * n, [u] * n, degree, {"source": "synthetic"}, dev=dev, track=track
+    )
     return lambda tq, eq, d: (100.0 + 2.0 * tq - 50.0 * eq + d @ k, 150.0 - 0.5 * tq + 80.0 * eq - 0.5 * d @ k)
 
 
@@ -272,7 +287,9 @@ def test_neighbour_fit_on_a_dispersed_table_is_linear_in_the_state_deviation(tmp
     for tq, eq in [(12.3, 0.21), (40.0, 0.44)]:
         d = np.array([250.0, -100.0, 40.0, 2.0, -3.0, 1.0, -0.4])
         coast, burn, _, _ = ws.fit(np.array([tq, eq]), d)
-        assert coast == pytest.approx(truth(tq, eq, d)[0], abs=1e-6) and burn == pytest.approx(truth(tq, eq, d)[1], abs=1e-6)
+        assert coast == pytest.approx(truth(tq, eq, d)[0], abs=1e-6) and burn == pytest.approx(
+            truth(tq, eq, d)[1], abs=1e-6
+        )
         blind = ws.fit(np.array([tq, eq]))[0]  # the (t_fail, eta) fit cannot see the deviation
         assert abs(blind - truth(tq, eq, d)[0]) > 1.0
 
@@ -289,8 +306,18 @@ def test_a_table_dispersed_in_some_components_fits_those(tmp_path, rng):
     tau = cgl_nodes(10)
     u = np.column_stack([np.ones_like(tau), tau, tau**2])
     track = NominalTrack(np.linspace(0.0, 62.6, 50), np.zeros((50, 7)), np.zeros((50, 3)), 1.0)
-    NeighbourWarmStart.save(tmp_path / "dev6.npz", np.column_stack([rng.normal(size=(n, 7)), t, e]), coast, coast, [u] * n, [u] * n, degree, {},
-                            dev=dev, track=track)
+    NeighbourWarmStart.save(
+        tmp_path / "dev6.npz",
+        np.column_stack([rng.normal(size=(n, 7)), t, e]),
+        coast,
+        coast,
+        [u] * n,
+        [u] * n,
+        degree,
+        {},
+        dev=dev,
+        track=track,
+    )
     ws = NeighbourWarmStart(tmp_path / "dev6.npz")
     assert ws.dev is not None and list(ws.dev_cols) == [0, 1, 2, 3, 4, 5]
     d = np.array([10.0, -20.0, 30.0, 2.5, 0.0, -1.0])
@@ -307,14 +334,18 @@ def test_nominal_track_measures_a_state_against_the_nominal_flown_with_the_fault
     track = nominal_track(cfg)
     f = fault_from_nominal(cfg, 30.2, 0.3)
     dev = track.deviation(f)
-    assert np.max(np.abs(dev[0:3])) < 1.0 and np.max(np.abs(dev[3:6])) < 0.02 and abs(dev[6]) < 1e-6  # between grid points
+    assert (
+        np.max(np.abs(dev[0:3])) < 1.0 and np.max(np.abs(dev[3:6])) < 0.02 and abs(dev[6]) < 1e-6
+    )  # between grid points
     off = replace(f, r=f.r + np.array([100.0, 0.0, 0.0]), m=f.m - 0.3)
     assert np.allclose(track.deviation(off) - dev, [100.0, 0, 0, 0, 0, 0, -0.3], atol=1e-9)
     # flown on for 3 s after the fault on the nominal's direction: still (nearly) on the faulted nominal
     later = predict_state(cfg, f.t, f.r, f.v, f.m, 0.3, 30.2, load_nominal_phases(cfg.mars.g0)[0], 3.0)
     dl = track.deviation(later)
     assert np.max(np.abs(dl[0:3])) < 5.0 and np.max(np.abs(dl[3:6])) < 0.5 and abs(dl[6]) < 1e-6
-    blind = np.concatenate([later.r, later.v, [later.m]]) - np.concatenate([f.r, f.v, [f.m]])  # vs the unfaulted nominal
+    blind = np.concatenate([later.r, later.v, [later.m]]) - np.concatenate(
+        [f.r, f.v, [f.m]]
+    )  # vs the unfaulted nominal
     assert np.max(np.abs(blind[3:6])) > 10.0
     assert track.deviation(replace(later, t=70.0)) is None  # after the tabulated ascent
 
@@ -403,7 +434,9 @@ def _two_plan_table(path, rng, n=400, degree=3):
     coast, burn = 100.0 + 2.0 * t, 150.0 + 0.0 * t
     rescued = e < 0.3
     final = (coast + 10.0 * rescued, burn - 5.0 * rescued, [u] * n, [v if r else u for r in rescued])
-    NeighbourWarmStart.save(path, np.column_stack([rng.normal(size=(n, 7)), t, e]), coast, burn, [u] * n, [u] * n, degree, {}, rescue=final)
+    NeighbourWarmStart.save(
+        path, np.column_stack([rng.normal(size=(n, 7)), t, e]), coast, burn, [u] * n, [u] * n, degree, {}, rescue=final
+    )
     return rescued
 
 
@@ -411,7 +444,9 @@ def test_a_table_with_rescued_plans_guesses_sjtr_and_p2_apart(cfg, tmp_path, rng
     rescued = _two_plan_table(tmp_path / "two.npz", rng)
     ws = NeighbourWarmStart(tmp_path / "two.npz")
     with np.load(tmp_path / "two.npz") as z:
-        np.testing.assert_array_equal(z["rescue_index"], np.flatnonzero(rescued))  # only the rescued entries are stored twice
+        np.testing.assert_array_equal(
+            z["rescue_index"], np.flatnonzero(rescued)
+        )  # only the rescued entries are stored twice
     fits = ws.fit(np.array([30.0, 0.2]), with_rescue=True)
     assert len(fits) == 8
     assert fits[0] == pytest.approx(160.0, abs=1e-6) and fits[4] == pytest.approx(170.0, abs=1e-6)  # SJTR's coast, P2's
@@ -427,8 +462,16 @@ def test_a_table_with_rescued_plans_guesses_sjtr_and_p2_apart(cfg, tmp_path, rng
     assert g.rescue.t2 > g.t2  # the circularised plans coast 10 s longer
     _two_plan_table(tmp_path / "old.npz", rng)
     with np.load(tmp_path / "old.npz") as z:  # a table without the rescue arrays: one guess for both
-        NeighbourWarmStart.save(tmp_path / "one.npz", z["x"], z["coast_s"], z["burn_s"], [chebyshev_nodes_of(c) for c in z["u1_cheb"]],
-                                [chebyshev_nodes_of(c) for c in z["u3_cheb"]], 3, {})
+        NeighbourWarmStart.save(
+            tmp_path / "one.npz",
+            z["x"],
+            z["coast_s"],
+            z["burn_s"],
+            [chebyshev_nodes_of(c) for c in z["u1_cheb"]],
+            [chebyshev_nodes_of(c) for c in z["u3_cheb"]],
+            3,
+            {},
+        )
     g1, _ = NeighbourWarmStart(tmp_path / "one.npz").guess(ps, SJTRSolver(cfg).ops)
     assert g1 is not None and g1.rescue is None
 

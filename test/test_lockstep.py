@@ -2,21 +2,18 @@
 simulator while a solve runs, sends it to a held answer's time or to the cycle's next due time,
 and waits for a declaration the detector sent; the simulator flies only what the pace allows, in
 chunks, to the first sample at or after the hold."""
+
 import math
 
 import pytest
 
 from mav_replan_ros.runtime.flight_clock import FlightClock
-from mav_replan_ros.runtime.lockstep import (
-    EPS_S,
-    Pace,
-    flight_limit,
-    replanner_pace,
-    samples_to_fly,
-)
+from mav_replan_ros.runtime.lockstep import EPS_S, Pace, flight_limit, replanner_pace, samples_to_fly
 
 
-def pace(nav_t=40.0, det=40.0, pending=False, solving=False, answer=None, due=60.0, holding=False, plan_id=3, last=None):
+def pace(
+    nav_t=40.0, det=40.0, pending=False, solving=False, answer=None, due=60.0, holding=False, plan_id=3, last=None
+):
     return replanner_pace(nav_t, det, pending, solving, answer, due, holding, plan_id, last)
 
 
@@ -25,8 +22,10 @@ def test_the_pace_is_through_the_older_of_the_state_and_the_detector_and_holds_a
     assert p == Pace(39.5, 60.0, 3)
 
 
-@pytest.mark.parametrize("kw, hold", [({"solving": True}, 40.0), ({"answer": 52.5}, 52.5), ({"holding": True}, math.inf),
-                                      ({"due": 30.0}, 40.0 + EPS_S)])
+@pytest.mark.parametrize(
+    "kw, hold",
+    [({"solving": True}, 40.0), ({"answer": 52.5}, 52.5), ({"holding": True}, math.inf), ({"due": 30.0}, 40.0 + EPS_S)],
+)
 def test_the_hold_while_solving_for_a_held_answer_in_the_final_hold_and_when_due(kw, hold):
     """Solving: the vehicle's time stands still; a held answer: fly to its time; the final hold: no
     hold; a due time already passed (the cycle did not ask from this state): one sample on."""
@@ -47,8 +46,10 @@ def test_the_simulator_waits_for_every_sample_taken_and_for_the_newest_plan():
     assert flight_limit(40.0, p, 3) == 60.0
 
 
-@pytest.mark.parametrize("t, limit, n", [(40.0, 40.0, 0), (40.0, 39.0, 0), (40.0, 60.0, 5), (40.0, 40.23, 3), (40.0, 40.0 + EPS_S, 1),
-                                         (40.0, math.inf, 5)])
+@pytest.mark.parametrize(
+    "t, limit, n",
+    [(40.0, 40.0, 0), (40.0, 39.0, 0), (40.0, 60.0, 5), (40.0, 40.23, 3), (40.0, 40.0 + EPS_S, 1), (40.0, math.inf, 5)],
+)
 def test_samples_to_fly_are_a_chunk_at_most_and_reach_the_first_sample_at_or_after_the_limit(t, limit, n):
     assert samples_to_fly(t, limit, 0.5, 0.1) == n
 

@@ -2,6 +2,7 @@
 works only while active, and releases what it made; configure runs the replanner's warm-up solve,
 which sizes the first fault replan's look-ahead; a refused configure says why in one line; an
 exception in a transition is reported on /diagnostics."""
+
 import pytest
 
 from mav_replan_ros.core.flight.latency import look_ahead
@@ -38,13 +39,22 @@ def test_the_replanner_through_its_lifecycle(ctx):
         assert warm.urgent and warm.iterations > 0 and warm.compute_s > 0
         diag = node.diagnostic_values()  # the latency's split, the warm-up's so far
         parts = {k: float(diag[f"latency_{k}_p50_ms"]) for k in ("guess", "build", "conic", "verification", "other")}
-        assert parts["build"] > 0 and parts["conic"] > 0 and parts["verification"] > 0 and sum(parts.values()) <= 1e3 * warm.compute_s * 1.01
+        assert (
+            parts["build"] > 0
+            and parts["conic"] > 0
+            and parts["verification"] > 0
+            and sum(parts.values()) <= 1e3 * warm.compute_s * 1.01
+        )
         la = node.loop.cycle.params.look_ahead
-        assert look_ahead(la, node.loop.cycle.solved, True, 10.0) >= min(la.margin_fault * 10.0 * warm.compute_s, la.max_s)  # sized on it
+        assert look_ahead(la, node.loop.cycle.solved, True, 10.0) >= min(
+            la.margin_fault * 10.0 * warm.compute_s, la.max_s
+        )  # sized on it
         assert not list(node.timers)
         assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active and list(node.timers)
         assert node.counters["decisions"] == 1  # the nominal decision, published on activation
-        assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS and not node.active and not list(node.timers)
+        assert (
+            node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS and not node.active and not list(node.timers)
+        )
         assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.counters["decisions"] == 1  # once
         node.trigger_deactivate()
         assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS and not node.configured
@@ -83,7 +93,11 @@ def test_an_exception_in_a_transition_is_reported_on_diagnostics(ctx, monkeypatc
             if got:
                 break
         (status,) = got[-1].status
-        assert status.name == "mav_fault_detector" and status.level == b"\x02" and "lifecycle error: configure raised RuntimeError: a defect in setup" in status.message
+        assert (
+            status.name == "mav_fault_detector"
+            and status.level == b"\x02"
+            and "lifecycle error: configure raised RuntimeError: a defect in setup" in status.message
+        )
     finally:
         node.destroy_node()
         listener.destroy_node()

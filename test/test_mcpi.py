@@ -1,14 +1,11 @@
 """One MCPI phase: the Picard fixed point matches an ODE integrator, and its sensitivities
 (implicit-function theorem, eq. 24-26) match finite differences."""
+
 import numpy as np
 import pytest
 
 from mav_replan_ros.core.mcpi.chebyshev import cheb_ops
-from mav_replan_ros.core.mcpi.picard import (
-    PicardDivergence,
-    phase_sensitivity,
-    propagate_phase,
-)
+from mav_replan_ros.core.mcpi.picard import PicardDivergence, phase_sensitivity, propagate_phase
 from mav_replan_ros.core.model.dynamics import Model, Scaling
 from mav_replan_ros.core.model.propulsion import mass_flow
 from mav_replan_ros.core.planning.reintegration import BurnPhase, flight_bounds, fly
@@ -23,7 +20,17 @@ def setup(cfg, rng):
     thrust = c.eta * s1.thrust / sc.force
     mdot = mass_flow(c.eta * s1.thrust, s1.isp, cfg.mars.g0) / sc.mass_flow
     u = np.tile(np.array([0.5, -0.3, 0.6]), (101, 1)) + 0.05 * rng.standard_normal((101, 3))
-    return {"sc": sc, "mod": mod, "r0": c.r / sc.length, "v0": c.v / sc.speed, "m0": c.m / sc.mass, "thrust": thrust, "mdot": mdot, "u": u, "h": 35.0 / sc.time}
+    return {
+        "sc": sc,
+        "mod": mod,
+        "r0": c.r / sc.length,
+        "v0": c.v / sc.speed,
+        "m0": c.m / sc.mass,
+        "thrust": thrust,
+        "mdot": mdot,
+        "u": u,
+        "h": 35.0 / sc.time,
+    }
 
 
 def _final(ops, s, **over):
@@ -61,7 +68,13 @@ def test_sensitivities_match_finite_differences(setup, which):
     eps = 1e-7
     if which in ("r0", "v0"):
         want = sens.dx0[:, :3] if which == "r0" else sens.dx0[:, 3:]
-        fd = np.array([(_final(ops, s, **{which: s[which] + eps * e}) - _final(ops, s, **{which: s[which] - eps * e})) / (2 * eps) for e in np.eye(3)]).T
+        fd = np.array(
+            [
+                (_final(ops, s, **{which: s[which] + eps * e}) - _final(ops, s, **{which: s[which] - eps * e}))
+                / (2 * eps)
+                for e in np.eye(3)
+            ]
+        ).T
     else:
         want = sens.dm0 if which == "m0" else sens.dh
         fd = (_final(ops, s, **{which: s[which] + eps}) - _final(ops, s, **{which: s[which] - eps})) / (2 * eps)

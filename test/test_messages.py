@@ -1,6 +1,7 @@
 """The interfaces in msg_defs/mav_replan_msgs: every field in SI with a name that says its unit,
 the enumerations as constants that spell what the core spells, a header on every message of a
 state at a time, and the conversions that fill them in SI."""
+
 from __future__ import annotations
 
 import ast
@@ -14,8 +15,32 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 INTERFACES = ROOT / "msg_defs" / "mav_replan_msgs"
 # unit suffixes outside SI (and unit words in a comment's [brackets]) that no field may carry
-NON_SI_SUFFIXES = ("_km", "_kmps", "_kms", "_kmph", "_deg", "_degps", "_dps", "_mm", "_cm", "_ms", "_us", "_min", "_hr", "_ft", "_kft",
-                   "_lbf", "_lb", "_kn", "_kt", "_pct", "_percent", "_bar", "_atm", "_g0")
+NON_SI_SUFFIXES = (
+    "_km",
+    "_kmps",
+    "_kms",
+    "_kmph",
+    "_deg",
+    "_degps",
+    "_dps",
+    "_mm",
+    "_cm",
+    "_ms",
+    "_us",
+    "_min",
+    "_hr",
+    "_ft",
+    "_kft",
+    "_lbf",
+    "_lb",
+    "_kn",
+    "_kt",
+    "_pct",
+    "_percent",
+    "_bar",
+    "_atm",
+    "_g0",
+)
 NON_SI_UNITS = re.compile(r"\[(km|km/s|deg|deg/s|mm|cm|ms|min|h|ft|lbf|lb|kn|%|bar|atm)\]")
 # the messages that describe a state at a time; PlanPhase, a stretch of a plan, is none
 STAMPED = ("VehicleState", "FaultEvent", "FaultInjection", "OrbitState", "Plan", "OrbitDecision", "Lockstep")
@@ -57,8 +82,12 @@ def test_no_field_of_any_interface_is_named_or_documented_in_a_non_si_unit():
 
 def test_the_scan_catches_a_field_in_km_or_deg(tmp_path):
     f = tmp_path / "X.msg"
-    f.write_text("string A=\"a\"\nfloat64 altitude_km  # [km]\nfloat64 inclination  # [deg]\nfloat64 altitude_m  # [m]\n")
-    assert [b.split(":")[1].strip() for b in non_si(f)] == ["float64 altitude_km", "float64 altitude_km", "float64 inclination"]
+    f.write_text('string A="a"\nfloat64 altitude_km  # [km]\nfloat64 inclination  # [deg]\nfloat64 altitude_m  # [m]\n')
+    assert [b.split(":")[1].strip() for b in non_si(f)] == [
+        "float64 altitude_km",
+        "float64 altitude_km",
+        "float64 inclination",
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +159,10 @@ def test_a_plan_message_stamps_its_terminal_states_with_the_plan_end_and_decides
     phases = load_nominal_phases(cfg.mars.g0)
     plan = Plan("sjtr", "C", True, True, 5, 0.1, launch_state(cfg), phases, x, o, None, "converged", cfg.mars.g0)
     m = cv.plan_msg(plan, 1, 3.0)
-    assert cv.time_s(m.predicted.header.stamp) == pytest.approx(phases[-1].tf, abs=1e-9) and m.predicted.header.frame_id == "mci"
+    assert (
+        cv.time_s(m.predicted.header.stamp) == pytest.approx(phases[-1].tf, abs=1e-9)
+        and m.predicted.header.frame_id == "mci"
+    )
     assert m.predicted.altitude_m == pytest.approx(290e3) and m.verification.header.frame_id == ""  # no verification
     plan.verification = Verification(x, o, 0.0, 0.0, 0.0, 0.0, True, 0.0)
     assert cv.plan_msg(plan, 1, 3.0).verification.header.frame_id == "mci"
@@ -163,10 +195,16 @@ def simulation_phases() -> set[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.Assign | ast.AnnAssign) and node.value is not None:
             for target in node.targets if isinstance(node, ast.Assign) else [node.target]:
-                pairs = zip(target.elts, node.value.elts) if isinstance(target, ast.Tuple) and isinstance(node.value, ast.Tuple) else [(target, node.value)]
+                pairs = (
+                    zip(target.elts, node.value.elts)
+                    if isinstance(target, ast.Tuple) and isinstance(node.value, ast.Tuple)
+                    else [(target, node.value)]
+                )
                 out |= {v.value for t, v in pairs if _names_phase(t) and isinstance(v, ast.Constant)}
     return out
 
 
 def _names_phase(target) -> bool:
-    return (isinstance(target, ast.Attribute) and target.attr == "phase") or (isinstance(target, ast.Name) and target.id == "phase")
+    return (isinstance(target, ast.Attribute) and target.attr == "phase") or (
+        isinstance(target, ast.Name) and target.id == "phase"
+    )

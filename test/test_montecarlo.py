@@ -1,5 +1,6 @@
 """``mav-replan montecarlo``: flight records with their keys, the summary, the figures, the
 per-flight seeds, and a tiny run on Dask that resumes without re-flying."""
+
 import json
 import math
 from types import SimpleNamespace
@@ -13,23 +14,40 @@ from mav_replan_ros.core.flight.dispersions import Dispersion
 from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.model.orbit import ORBIT_TYPES
 from mav_replan_ros.studies.dataset import shard_path
-from mav_replan_ros.studies.montecarlo import (
-    flight_draws,
-    flight_record,
-    montecarlo,
-    run_name,
-    summarise,
-)
-from mav_replan_ros.studies.montecarlo_figures import (
-    insertion_error_figure,
-    orbit_type_map,
-    reached_limits,
-)
+from mav_replan_ros.studies.montecarlo import flight_draws, flight_record, montecarlo, run_name, summarise
+from mav_replan_ros.studies.montecarlo_figures import insertion_error_figure, orbit_type_map, reached_limits
 
-FLIGHT_KEYS = {"index", "fault", "dispersion", "decisions", "orbit_type", "replans", "failed_replans", "failures", "latency_ms", "final", "reached",
-               "truth_at_detection", "switch_deg", "compute_s", "latencies_ms", "late"}
-FINAL_KEYS = {"r_m", "v_mps", "m_kg", "altitude_km", "perigee_altitude_km", "eccentricity", "inclination_deg", "raan_deg",
-              "delta_h_km", "delta_i_deg", "delta_raan_deg"}
+FLIGHT_KEYS = {
+    "index",
+    "fault",
+    "dispersion",
+    "decisions",
+    "orbit_type",
+    "replans",
+    "failed_replans",
+    "failures",
+    "latency_ms",
+    "final",
+    "reached",
+    "truth_at_detection",
+    "switch_deg",
+    "compute_s",
+    "latencies_ms",
+    "late",
+}
+FINAL_KEYS = {
+    "r_m",
+    "v_mps",
+    "m_kg",
+    "altitude_km",
+    "perigee_altitude_km",
+    "eccentricity",
+    "inclination_deg",
+    "raan_deg",
+    "delta_h_km",
+    "delta_i_deg",
+    "delta_raan_deg",
+}
 
 
 def circular_state(cfg, dh_m=0.0):
@@ -46,9 +64,15 @@ def circular_state(cfg, dh_m=0.0):
 def _result(cfg, dh_m, decisions, fault=True):
     r, v = circular_state(cfg, dh_m)
     return SimpleNamespace(
-        final_state=(r, v, 75.4), decisions=decisions, replans=12, failed_replans=1, latencies_s=[0.2, 0.4, 0.3],
-        fault=FaultProfile.step(20.0, 0.3) if fault else None, dispersion=Dispersion.none(),
-        counters={"failures": [(31.5, "plan not verified (max_iterations: )")], "switch_deg": [0.4, 1.2]}, truth_at_detection=None,
+        final_state=(r, v, 75.4),
+        decisions=decisions,
+        replans=12,
+        failed_replans=1,
+        latencies_s=[0.2, 0.4, 0.3],
+        fault=FaultProfile.step(20.0, 0.3) if fault else None,
+        dispersion=Dispersion.none(),
+        counters={"failures": [(31.5, "plan not verified (max_iterations: )")], "switch_deg": [0.4, 1.2]},
+        truth_at_detection=None,
     )
 
 
@@ -56,7 +80,12 @@ def test_flight_record_holds_its_keys_and_reached(cfg):
     rec = flight_record(cfg, 3, _result(cfg, 0.0, [{"t_s": 21.0, "orbit_type": "B", "reason": "plane out of reach"}]))
     assert set(rec) == FLIGHT_KEYS and set(rec["final"]) == FINAL_KEYS
     assert rec["orbit_type"] == "B" and rec["reached"] is True
-    assert {k: rec["fault"][k] for k in ("t_fail_s", "eta", "profile", "stage")} == {"t_fail_s": 20.0, "eta": 0.3, "profile": "step", "stage": 1}
+    assert {k: rec["fault"][k] for k in ("t_fail_s", "eta", "profile", "stage")} == {
+        "t_fail_s": 20.0,
+        "eta": 0.3,
+        "profile": "step",
+        "stage": 1,
+    }
     assert rec["dispersion"] == Dispersion.none().as_dict()
     assert rec["latency_ms"] == pytest.approx({"p50": 300.0, "max": 400.0})
     assert rec["failures"] == [[31.5, "plan not verified (max_iterations: )"]]
@@ -69,26 +98,52 @@ def test_flight_record_holds_its_keys_and_reached(cfg):
 
 
 def _flight(t, reached, fault=True, stage=1, kind="step", dh=0.1):
-    return {"index": 0, "orbit_type": t, "reached": reached, "replans": 3, "failed_replans": 0, "latency_ms": {"p50": 250.0, "max": 600.0},
-            "fault": {"t_fail_s": 20.0, "eta": 0.3, "profile": kind, "stage": stage} if fault else None,
-            "final": {"delta_h_km": dh, "perigee_altitude_km": 280.0, "eccentricity": 2e-4, "delta_i_deg": 0.01, "delta_raan_deg": -0.02}}
+    return {
+        "index": 0,
+        "orbit_type": t,
+        "reached": reached,
+        "replans": 3,
+        "failed_replans": 0,
+        "latency_ms": {"p50": 250.0, "max": 600.0},
+        "fault": {"t_fail_s": 20.0, "eta": 0.3, "profile": kind, "stage": stage} if fault else None,
+        "final": {
+            "delta_h_km": dh,
+            "perigee_altitude_km": 280.0,
+            "eccentricity": 2e-4,
+            "delta_i_deg": 0.01,
+            "delta_raan_deg": -0.02,
+        },
+    }
 
 
 def test_summary_counts_per_decision_and_the_no_fault_flights():
-    flights = [_flight("A", True, fault=False), _flight("A", False, fault=False), _flight("B", True), _flight("C", True, stage=2, kind="double"), _flight("D", False)]
+    flights = [
+        _flight("A", True, fault=False),
+        _flight("A", False, fault=False),
+        _flight("B", True),
+        _flight("C", True, stage=2, kind="double"),
+        _flight("D", False),
+    ]
     s = summarise(flights)
     assert s["types"]["A"] == {"flights": 2, "reached": 1, "reached_pct": 50.0}
     assert s["types"]["D"]["reached_pct"] == 0.0
     assert s["abc"] == {"flights": 4, "reached": 3, "reached_pct": 75.0}
     assert s["no_fault"] == {"flights": 2, "reached_a": 1, "reached_a_pct": 50.0}
-    s |= {"run": {"guidance": "closed", "faults": "random", "dispersions": "default", "seed": 0, "dir": "x"},
-          "wall": {"wall_s": 1.0, "flights_flown": 5, "workers": 1, "flight_s_total": 2.0}}
+    s |= {
+        "run": {"guidance": "closed", "faults": "random", "dispersions": "default", "seed": 0, "dir": "x"},
+        "wall": {"wall_s": 1.0, "flights_flown": 5, "workers": 1, "flight_s_total": 2.0},
+    }
     text = montecarlo_table(s)
     assert "A-C" in text and "75.0" in text and "reached A: 1 (50.0 %)" in text
 
 
 def test_figures_are_drawn(cfg, tmp_path):
-    closed = [_flight("A", True), _flight("B", True, kind="progressive"), _flight("C", True, stage=2), _flight("A", True, fault=False)]
+    closed = [
+        _flight("A", True),
+        _flight("B", True, kind="progressive"),
+        _flight("C", True, stage=2),
+        _flight("A", True, fault=False),
+    ]
     open_ = [_flight("A", False, dh=3.0), _flight("C", False, stage=2)]
     insertion_error_figure({"closed": closed, "open": open_}, reached_limits(cfg), tmp_path / "e.png", "errors")
     orbit_type_map(closed, tmp_path / "m.png", "map")
@@ -107,12 +162,24 @@ def test_a_flight_is_the_same_in_every_run(cfg):
 def test_the_compute_scale_names_its_run_and_scales_the_sim_latency():
     assert run_name("closed", "random", "default", 30.0) == "closed-random-default-k30"
     assert run_name("closed", "random", "default", 1.0) == "closed-random-default"
-    flights = [_flight("A", True) | {"latencies_ms": [20.0, 40.0], "late": 1, "peak_rss_mb": 120.0}, _flight("B", True) | {"latencies_ms": [30.0], "late": 0}]
+    flights = [
+        _flight("A", True) | {"latencies_ms": [20.0, 40.0], "late": 1, "peak_rss_mb": 120.0},
+        _flight("B", True) | {"latencies_ms": [30.0], "late": 0},
+    ]
     s1, s30 = summarise(flights), summarise(flights, compute_scale=30.0)
     assert s1["sim_latency_s"]["p50"] == pytest.approx(0.03) and s30["sim_latency_s"]["p50"] == pytest.approx(0.9)
     assert s30["late_plans"] == {"total": 1, "flights": 1} and s30["peak_rss_mb"] == 120.0
-    s30 |= {"run": {"guidance": "closed", "faults": "random", "dispersions": "default", "seed": 0, "dir": "x", "compute_scale": 30.0},
-            "wall": {"wall_s": 1.0, "flights_flown": 2, "workers": 1, "flight_s_total": 2.0}}
+    s30 |= {
+        "run": {
+            "guidance": "closed",
+            "faults": "random",
+            "dispersions": "default",
+            "seed": 0,
+            "dir": "x",
+            "compute_scale": 30.0,
+        },
+        "wall": {"wall_s": 1.0, "flights_flown": 2, "workers": 1, "flight_s_total": 2.0},
+    }
     assert "compute scale 30: sim latency p50 0.90 s" in montecarlo_table(s30)
 
 
@@ -127,7 +194,22 @@ def test_usage_mistakes_exit_2(tmp_path, capsys):
 
 @pytest.mark.slow  # two short flights and three Dask clusters, about a minute
 def test_tiny_run_has_every_key_and_resumes_without_refying(tmp_path, capsys):
-    argv = ["montecarlo", "--n", "2", "--seed", "5", "--dispersions", "none", "--workers", "1", "--shard-size", "1", "--out", str(tmp_path), "--json"]
+    argv = [
+        "montecarlo",
+        "--n",
+        "2",
+        "--seed",
+        "5",
+        "--dispersions",
+        "none",
+        "--workers",
+        "1",
+        "--shard-size",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--json",
+    ]
     assert main(argv) == 0
     doc = json.loads(capsys.readouterr().out)
     assert set(doc) == {"summary", "flights"} and doc["summary"]["flights"] == 2

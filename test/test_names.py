@@ -1,6 +1,7 @@
 """Names and namespaces, QoS as recorded: namespace rules (against rclpy's own validator), where a
 relative topic lands, recorded names mapped back, the launch's remappings, rosbag2's
 ``offered_qos_profiles`` and the Foxglove layout of a namespaced graph. No DDS."""
+
 import json
 
 import pytest
@@ -14,7 +15,10 @@ pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
 
-@pytest.mark.parametrize("given, full", [("veh1", "/veh1"), ("/veh1", "/veh1"), ("fleet/veh_2", "/fleet/veh_2"), ("", "/"), ("/", "/"), ("_a", "/_a")])
+@pytest.mark.parametrize(
+    "given, full",
+    [("veh1", "/veh1"), ("/veh1", "/veh1"), ("fleet/veh_2", "/fleet/veh_2"), ("", "/"), ("/", "/"), ("_a", "/_a")],
+)
 def test_a_namespace_is_made_absolute(given, full):
     from rclpy.validate_namespace import validate_namespace
 
@@ -22,9 +26,19 @@ def test_a_namespace_is_made_absolute(given, full):
     assert validate_namespace(full)  # rclpy agrees
 
 
-@pytest.mark.parametrize("given, why", [("1veh", "starts with a digit"), ("veh-1", "other than letters"), ("veh 1", "other than letters"),
-                                        ("veh1/", "must not end with '/'"), ("a//b", "empty token"), ("~veh", "other than letters"),
-                                        ("veh/2nd", "starts with a digit"), ("v" * 201, "longer than")])
+@pytest.mark.parametrize(
+    "given, why",
+    [
+        ("1veh", "starts with a digit"),
+        ("veh-1", "other than letters"),
+        ("veh 1", "other than letters"),
+        ("veh1/", "must not end with '/'"),
+        ("a//b", "empty token"),
+        ("~veh", "other than letters"),
+        ("veh/2nd", "starts with a digit"),
+        ("v" * 201, "longer than"),
+    ],
+)
 def test_a_bad_namespace_is_one_line(given, why):
     from rclpy.exceptions import InvalidNamespaceException
     from rclpy.validate_namespace import validate_namespace
@@ -49,7 +63,9 @@ def test_relative_topics_land_in_the_namespace_and_absolute_ones_stay():
     assert resolve(T.STATE) == "/mav/state" and resolve(T.STATE, "/veh1") == "/veh1/mav/state"
     assert resolve(T.CLOCK, "/veh1") == "/clock" and resolve(T.DIAGNOSTICS, "/veh1") == "/diagnostics"
     assert resolve(T.TF, "/veh1") == "/tf"  # one tree for every vehicle: a namespace prefixes the body frame instead
-    assert all(not t.startswith("/") for t in T.TOPICS if t not in (T.CLOCK, T.DIAGNOSTICS, T.TF))  # every other topic is relative
+    assert all(
+        not t.startswith("/") for t in T.TOPICS if t not in (T.CLOCK, T.DIAGNOSTICS, T.TF)
+    )  # every other topic is relative
     assert remap_args(ROOT) == [] and remap_args("/veh1") == ["-r", "__ns:=/veh1", "-r", "/clock:=/veh1/clock"]
     assert token("/fleet/veh1") == "fleet-veh1" and token(ROOT) == ""
 
@@ -74,7 +90,9 @@ def test_subscribers_take_telemetry_best_effort_and_the_rest_as_offered():
     for t in (T.CLOCK, T.STATE, T.NAV_STATE, T.IMU):
         q = T.subscription_qos(t)
         assert q.reliability == ReliabilityPolicy.BEST_EFFORT and q.depth >= 2000
-        assert T.TOPICS[t][2].reliability == ReliabilityPolicy.RELIABLE  # published reliable: a reliable subscriber of a user's matches too
+        assert (
+            T.TOPICS[t][2].reliability == ReliabilityPolicy.RELIABLE
+        )  # published reliable: a reliable subscriber of a user's matches too
     for t in (T.PLAN, T.DECISION):
         q = T.subscription_qos(t)
         assert (q.reliability, q.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL)
@@ -85,10 +103,25 @@ def test_offered_qos_profiles_are_rosbag2s_yaml():
     from mav_replan_ros.ros.qos import rosbag2_profiles
 
     (plan,) = yaml.safe_load(rosbag2_profiles([T.TOPICS[T.PLAN][2]]))
-    assert list(plan) == ["history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness", "liveliness_lease_duration",
-                          "avoid_ros_namespace_conventions"]
+    assert list(plan) == [
+        "history",
+        "depth",
+        "reliability",
+        "durability",
+        "deadline",
+        "lifespan",
+        "liveliness",
+        "liveliness_lease_duration",
+        "avoid_ros_namespace_conventions",
+    ]
     # rmw's enums: KEEP_LAST 1; RELIABLE 1; TRANSIENT_LOCAL 1; AUTOMATIC 1
-    assert (plan["history"], plan["depth"], plan["reliability"], plan["durability"], plan["liveliness"]) == (1, 1, 1, 1, 1)
+    assert (plan["history"], plan["depth"], plan["reliability"], plan["durability"], plan["liveliness"]) == (
+        1,
+        1,
+        1,
+        1,
+        1,
+    )
     assert plan["liveliness_lease_duration"] == {"sec": 1, "nsec": 0} and plan["deadline"] == {"sec": 0, "nsec": 0}
     (state,) = yaml.safe_load(rosbag2_profiles([T.TOPICS[T.STATE][2]]))
     assert (state["reliability"], state["durability"], state["depth"]) == (1, 2, 2000)  # VOLATILE 2

@@ -7,6 +7,7 @@ the other's messages: the counters of refused messages stay 0 because none arriv
 recordings hold their vehicle's topics under its namespace, with rosbag2's
 ``offered_qos_profiles``, and what the best-effort telemetry subscriptions lost is measured
 (qos.py states it)."""
+
 import os
 import subprocess
 import sys
@@ -36,7 +37,10 @@ def _read(mcap):
     with open(mcap, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         s = reader.get_summary()
-        channels = {c.topic: (s.schemas[c.schema_id].name, yaml.safe_load(c.metadata["offered_qos_profiles"])) for c in s.channels.values()}
+        channels = {
+            c.topic: (s.schemas[c.schema_id].name, yaml.safe_load(c.metadata["offered_qos_profiles"]))
+            for c in s.channels.values()
+        }
         messages = [(ch.topic, m) for _, ch, _, m in reader.iter_decoded_messages()]
     return channels, messages
 
@@ -50,7 +54,13 @@ def _lost(messages, ns) -> dict:
 
 
 def _statuses(messages, name):
-    return [{kv.key: kv.value for kv in st.values} for t, m in messages if t == "/diagnostics" for st in m.status if st.name == name]
+    return [
+        {kv.key: kv.value for kv in st.values}
+        for t, m in messages
+        if t == "/diagnostics"
+        for st in m.status
+        if st.name == name
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +69,26 @@ def two_vehicles(tmp_path_factory):
     out1, out2 = tmp_path_factory.mktemp("veh1"), tmp_path_factory.mktemp("veh2")
     env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     with open(out2 / "stdout", "w") as so, open(out2 / "stderr", "w") as se:
-        other = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.cli.main", "launch", "--scenario", "nofault", "--namespace", "veh2",
-                                  "--single-process", "--real-time-factor", "10", "--out", str(out2)], env=env, stdout=so, stderr=se)
+        other = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "mav_replan_ros.cli.main",
+                "launch",
+                "--scenario",
+                "nofault",
+                "--namespace",
+                "veh2",
+                "--single-process",
+                "--real-time-factor",
+                "10",
+                "--out",
+                str(out2),
+            ],
+            env=env,
+            stdout=so,
+            stderr=se,
+        )
         try:
             with pytest.MonkeyPatch.context() as mp:
                 mp.setenv("ROS_DOMAIN_ID", domain)
@@ -80,9 +108,13 @@ def two_vehicles(tmp_path_factory):
 
 def test_two_vehicles_in_one_domain_each_reach_their_own_decided_orbit(two_vehicles):
     r1, wall1, rc2, stdout2, _ = two_vehicles
-    print(f"\nveh1 (case 2, rtf 10, multi-process): {wall1:.1f} s wall\n{summary(r1)}\nveh2 (no fault, rtf 10, one process):\n{stdout2}")
+    print(
+        f"\nveh1 (case 2, rtf 10, multi-process): {wall1:.1f} s wall\n{summary(r1)}\nveh2 (no fault, rtf 10, one process):\n{stdout2}"
+    )
     assert r1.ok, summary(r1)
-    assert r1.decisions[0]["orbit_type"] == "A" and r1.decision["orbit_type"] in ("B", "C") and r1.fault_event is not None
+    assert (
+        r1.decisions[0]["orbit_type"] == "A" and r1.decision["orbit_type"] in ("B", "C") and r1.fault_event is not None
+    )
     assert r1.namespace == "/veh1" and r1.mcap.name.startswith("veh1-t-veh1-")
     assert rc2 == 0 and stdout2.strip().splitlines()[-1] == "result:    ok: the decided orbit A was reached", stdout2
     assert "(topics under /veh2)" in stdout2
@@ -94,11 +126,20 @@ def test_neither_vehicle_sees_the_others_plans_faults_or_clock(two_vehicles):
     assert not r1.refused_fault_events and not r1.refused_decisions
     assert {p["publisher"] for p in r1.plans} == {"/veh1/mav_replanner"}
     assert {e["publisher"] for e in r1.fault_events} == {"/veh1/mav_fault_detector"}
-    mine = [{kv["key"]: kv["value"] for kv in st["values"]} for d in r1.diagnostics for st in d["status"] if st["name"] == "veh1/mav_replanner"]
-    assert mine and all(st["name"].startswith("veh1/") for d in r1.diagnostics for st in d["status"])  # the monitor keeps its own vehicle's
+    mine = [
+        {kv["key"]: kv["value"] for kv in st["values"]}
+        for d in r1.diagnostics
+        for st in d["status"]
+        if st["name"] == "veh1/mav_replanner"
+    ]
+    assert mine and all(
+        st["name"].startswith("veh1/") for d in r1.diagnostics for st in d["status"]
+    )  # the monitor keeps its own vehicle's
     last = mine[-1]
     assert (last["nav_states_refused"], last["clock_jumps"]) == ("0", "0"), last
-    assert int(last["fault_events"]) == len({e["sequence"] for e in r1.fault_events}) >= 1  # it acted on its own detector's declarations
+    assert (
+        int(last["fault_events"]) == len({e["sequence"] for e in r1.fault_events}) >= 1
+    )  # it acted on its own detector's declarations
     said = [st["message"] for d in r1.diagnostics for st in d["status"]]
     refusals = [m for m in said if "refused" in m]
     print(f"\nveh1's replanner: {last['fault_events_refused']} fault events refused: {refusals}")
@@ -107,10 +148,20 @@ def test_neither_vehicle_sees_the_others_plans_faults_or_clock(two_vehicles):
     _, messages2 = _read(mcap2)
     assert not [m for t, m in messages2 if t == "/veh2/mav/fault"]
     plans2 = [m for t, m in messages2 if t == "/veh2/mav/plan"]
-    assert plans2 and {p.publisher for p in plans2} == {"/veh2/mav_replanner"} and {p.orbit_type for p in plans2} == {"A"} and {p.eta for p in plans2} == {1.0}
+    assert (
+        plans2
+        and {p.publisher for p in plans2} == {"/veh2/mav_replanner"}
+        and {p.orbit_type for p in plans2} == {"A"}
+        and {p.eta for p in plans2} == {1.0}
+    )
     assert {m.orbit_type for t, m in messages2 if t == "/veh2/mav/decision"} == {"A"}
     last2 = _statuses(messages2, "veh2/mav_replanner")[-1]
-    assert (last2["fault_events"], last2["fault_events_refused"], last2["nav_states_refused"], last2["clock_jumps"]) == ("0", "0", "0", "0"), last2
+    assert (
+        last2["fault_events"],
+        last2["fault_events_refused"],
+        last2["nav_states_refused"],
+        last2["clock_jumps"],
+    ) == ("0", "0", "0", "0"), last2
     said2 = [st.message for t, m in messages2 if t == T.DIAGNOSTICS for st in m.status if st.name.startswith("veh2/")]
     assert said2 and not [m for m in said2 if "/veh1" in m], "veh2 heard of veh1"
 
@@ -119,17 +170,37 @@ def test_each_recording_holds_its_vehicle_under_its_namespace_with_offered_qos(t
     r1, _, _, _, mcap2 = two_vehicles
     for mcap, ns, other in ((r1.mcap, "/veh1", "/veh2"), (mcap2, "/veh2", "/veh1")):
         channels, messages = _read(mcap)
-        shared = (T.DIAGNOSTICS, T.TF)  # absolute: both vehicles' statuses, one tf tree (frames prefixed by the namespace)
-        assert set(channels) == set(shared) | {f"{ns}/{t.lstrip('/')}" for t in T.TOPICS if t not in shared}  # its clock: /NS/clock
+        shared = (
+            T.DIAGNOSTICS,
+            T.TF,
+        )  # absolute: both vehicles' statuses, one tf tree (frames prefixed by the namespace)
+        assert set(channels) == set(shared) | {
+            f"{ns}/{t.lstrip('/')}" for t in T.TOPICS if t not in shared
+        }  # its clock: /NS/clock
         assert {T.topic_of(c)[0] for c in channels if c not in shared} == {ns}
         counts = {t: 0 for t in channels}
         for t, _ in messages:
             counts[t] += 1
-        assert all(counts[f"{ns}/{t}"] > 0 for t in ("clock", "mav/state", "mav/imu", "mav/plan", "mav/decision", "mav/achieved_orbit", "mav/viz/scene"))
+        assert all(
+            counts[f"{ns}/{t}"] > 0
+            for t in (
+                "clock",
+                "mav/state",
+                "mav/imu",
+                "mav/plan",
+                "mav/decision",
+                "mav/achieved_orbit",
+                "mav/viz/scene",
+            )
+        )
         # the shared /diagnostics carries both vehicles' statuses (each detector reports every second):
         # they flew at once in one domain
         names = {st.name for t, m in messages if t == T.DIAGNOSTICS for st in m.status}
-        assert {f"{ns[1:]}/mav_fault_detector", f"{ns[1:]}/mav_replanner", f"{other[1:]}/mav_fault_detector"} <= names, names
+        assert {
+            f"{ns[1:]}/mav_fault_detector",
+            f"{ns[1:]}/mav_replanner",
+            f"{other[1:]}/mav_fault_detector",
+        } <= names, names
         # rosbag2's offered_qos_profiles: latched plan and decision (reliable 1, transient local 1), volatile telemetry
         for t in (T.PLAN, T.DECISION):
             (q,) = channels[f"{ns}/{t}"][1]
@@ -143,10 +214,17 @@ def test_best_effort_telemetry_subscriptions_lose_nothing_on_localhost(two_vehic
     """The detector and the recorder subscribe to the simulator's reliable telemetry best effort:
     what they lost (measured; qos.py quotes it)."""
     r1, _, _, _, mcap2 = two_vehicles
-    det = [{kv["key"]: kv["value"] for kv in st["values"]} for d in r1.diagnostics for st in d["status"] if st["name"] == "veh1/mav_fault_detector"][-1]
+    det = [
+        {kv["key"]: kv["value"] for kv in st["values"]}
+        for d in r1.diagnostics
+        for st in d["status"]
+        if st["name"] == "veh1/mav_fault_detector"
+    ][-1]
     rec1, rec2 = _lost(_read(r1.mcap)[1], "/veh1"), _lost(_read(mcap2)[1], "/veh2")
-    print(f"\ndetector veh1: {int(det['paired'])} paired, states lost {det['states_lost']}, IMU lost (states without IMU) {det['state_without_imu']}, "
-          f"IMU without state {det['imu_without_state']}\nrecorder veh1: {rec1}\nrecorder veh2: {rec2}")
+    print(
+        f"\ndetector veh1: {int(det['paired'])} paired, states lost {det['states_lost']}, IMU lost (states without IMU) {det['state_without_imu']}, "
+        f"IMU without state {det['imu_without_state']}\nrecorder veh1: {rec1}\nrecorder veh2: {rec2}"
+    )
     assert int(det["states_lost"]) + int(det["state_without_imu"]) <= 0.001 * int(det["paired"]) + 1, det
     for rec in (rec1, rec2):
         assert rec["states_lost"] + rec["imu_lost"] <= 0.001 * rec["states"] + 1, rec

@@ -2,6 +2,7 @@
 every parameter declared with a descriptor, and rclpy itself refusing an out-of-range, wrongly
 typed or read-only update through the set_parameters service; a bad value at start-up is one line
 naming the parameter, exit status 2."""
+
 import os
 import subprocess
 import sys
@@ -83,7 +84,13 @@ def test_set_parameters_refuses_every_change_in_flight(replanner):
     node, set_ = replanner
     burn_s = load_config().guidance.cadence.burn_s
     assert node.loop.cycle.params.cadence.burn_s == burn_s
-    for name, value in [("cadence_s", 10.0), ("lead_s", 5.0), ("expected_solve_s", 0.1), ("stale_after_s", 30.0), ("warm_start", "none")]:
+    for name, value in [
+        ("cadence_s", 10.0),
+        ("lead_s", 5.0),
+        ("expected_solve_s", 0.1),
+        ("stale_after_s", 30.0),
+        ("warm_start", "none"),
+    ]:
         out = set_(name, value)
         assert not out.successful and "read-only" in out.reason, name
     out = set_("cadence_s", "fast")  # a string for a double
@@ -96,11 +103,29 @@ def test_set_parameters_refuses_every_change_in_flight(replanner):
     assert not out.successful and "in flight" in out.reason and node.commands_refused == 1
 
 
-@pytest.mark.parametrize("arg, says", [("real_time_factor:=0.0", "out of range"), ("real_time_factr:=1.0", "unknown parameter(s) real_time_factr")])
+@pytest.mark.parametrize(
+    "arg, says",
+    [("real_time_factor:=0.0", "out of range"), ("real_time_factr:=1.0", "unknown parameter(s) real_time_factr")],
+)
 def test_a_bad_value_at_start_up_is_one_line_naming_the_parameter(arg, says):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    out = subprocess.run(check=False, args=[sys.executable, "-m", "mav_replan_ros.ros.nodes.simulator", "--ros-args", "--params-file", str(default_config_dir() / "nodes" / "simulator.yaml"),
-                          "-p", arg], env=env, capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        check=False,
+        args=[
+            sys.executable,
+            "-m",
+            "mav_replan_ros.ros.nodes.simulator",
+            "--ros-args",
+            "--params-file",
+            str(default_config_dir() / "nodes" / "simulator.yaml"),
+            "-p",
+            arg,
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2, out.stderr
     last = out.stderr.strip().splitlines()[-1]
     assert arg.split(":=")[0] in last and says in last and "Traceback" not in out.stderr

@@ -1,17 +1,12 @@
 """Terminal constraints (eq. 8-12), orbit elements and the orbit-type decision."""
+
 import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from mav_replan_ros.core.model.orbit import (
-    classify,
-    classify_with_reason,
-    orbit_state,
-    reached,
-    terminal_constraints,
-)
+from mav_replan_ros.core.model.orbit import classify, classify_with_reason, orbit_state, reached, terminal_constraints
 
 
 def _target_point(cfg, alt_offset=0.0, di=0.0):
@@ -45,7 +40,9 @@ def test_constraint_jacobian_matches_finite_differences(cfg, rng):
         xp, xm = x.copy(), x.copy()
         xp[k] += h
         xm[k] -= h
-        fd[:, k] = (terminal_constraints(xp[:3], xp[3:], *args)[0] - terminal_constraints(xm[:3], xm[3:], *args)[0]) / (2 * h)
+        fd[:, k] = (terminal_constraints(xp[:3], xp[3:], *args)[0] - terminal_constraints(xm[:3], xm[3:], *args)[0]) / (
+            2 * h
+        )
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-14)
 
 
@@ -69,7 +66,9 @@ def test_classification(cfg):
 def test_classification_thresholds_come_from_config(cfg):
     o = orbit_state(cfg, *_target_point(cfg, alt_offset=-0.3e3))
     assert classify(cfg, o) == "A"
-    tight = replace(cfg, mission=replace(cfg.mission, classification=replace(cfg.mission.classification, altitude_tol=0.1e3)))
+    tight = replace(
+        cfg, mission=replace(cfg.mission, classification=replace(cfg.mission.classification, altitude_tol=0.1e3))
+    )
     assert classify(tight, o) == "C"
 
 
@@ -129,6 +128,8 @@ def test_reached_by_orbit_type(cfg):
     r, v = _target_point(cfg, alt_offset=-40e3)
     eccentric = orbit_state(cfg, r, 0.99 * v)
     assert eccentric.eccentricity > tol.eccentricity_tol and not reached(cfg, "C", eccentric)
-    below = orbit_state(cfg, *_target_point(cfg, alt_offset=tol.perigee_min - cfg.mission.target.radius + cfg.mars.radius - 1e3))
+    below = orbit_state(
+        cfg, *_target_point(cfg, alt_offset=tol.perigee_min - cfg.mission.target.radius + cfg.mars.radius - 1e3)
+    )
     assert not reached(cfg, "C", below)
     assert not reached(cfg, "D", on_target) and not reached(cfg, "A", None)

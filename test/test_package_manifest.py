@@ -1,6 +1,7 @@
 """package.xml declares every third-party import of the package: each module of ``mav_replan_ros``
 is parsed (imports inside functions too), each top-level name outside the standard library is
 mapped to its rosdep key, and that key must be a dependency in package.xml."""
+
 from __future__ import annotations
 
 import ast
@@ -92,7 +93,9 @@ def test_the_check_catches_an_undeclared_import(tmp_path, source, missing):
     (tmp_path / PKG).mkdir()
     (tmp_path / PKG / "x.py").write_text("import os\nimport numpy\nfrom . import y\n" + source)
     manifest = tmp_path / "package.xml"
-    manifest.write_text("<package format='3'><name>x</name><exec_depend>python3-numpy</exec_depend>"
-                        "<test_depend>python3-scipy</test_depend></package>")
+    manifest.write_text(
+        "<package format='3'><name>x</name><exec_depend>python3-numpy</exec_depend>"
+        "<test_depend>python3-scipy</test_depend></package>"
+    )
     bad = undeclared(tmp_path / PKG, manifest)
     assert len(bad) == 1 and missing in bad[0], bad

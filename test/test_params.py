@@ -1,14 +1,11 @@
 """Configuration: SI conversion and clear errors for bad files."""
+
 import shutil
 from pathlib import Path
 
 import pytest
 
-from mav_replan_ros.core.config.params import (
-    default_config_dir,
-    load_config,
-    load_dispersion_settings,
-)
+from mav_replan_ros.core.config.params import default_config_dir, load_config, load_dispersion_settings
 from mav_replan_ros.core.errors import InputError
 
 
@@ -70,7 +67,12 @@ def _copy(tmp_path):
 @pytest.mark.parametrize(
     "file, old, new, message",
     [
-        ("solver.yaml", "penalty_weights: [1.0e+7, 1.0e+7, 1.0e+7, 6.0e+5, 6.0e+5]", "penalty_weights: [1, 2]", "penalty_weights"),
+        (
+            "solver.yaml",
+            "penalty_weights: [1.0e+7, 1.0e+7, 1.0e+7, 6.0e+5, 6.0e+5]",
+            "penalty_weights: [1, 2]",
+            "penalty_weights",
+        ),
         ("solver.yaml", "linearisation: exact", "linearisation: sloppy", "linearisation"),
         ("mars.yaml", "radius_km: 3396.19", "radius_km: -1", "radius_km"),
         ("vehicle.yaml", "isp_s: 293.0", "isp_s: fast", "isp_s"),

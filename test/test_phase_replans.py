@@ -1,5 +1,6 @@
 """Replanning from any flight phase: the case-2 flight, flown with DOP853 on its three-phase plan
 to a state in the coast and one in the stage-2 burn, replanned from there with two phases and one."""
+
 import dataclasses
 import math
 
@@ -21,7 +22,14 @@ STRUCTURES = {"coast": ("coast", "orbit"), "orbit": ("orbit",)}
 def _state_on(cfg, plan, phase: str, t: float) -> FaultState:
     """The state the vehicle reaches at t flying ``plan`` (DOP853, the physical density)."""
     f = plan.fault
-    x = fly(Model.from_mars(cfg.mars), np.concatenate([f.r, f.v, [f.m]]), plan.phases, rtol=1e-11, t_end=t, **flight_bounds(cfg))[-1]
+    x = fly(
+        Model.from_mars(cfg.mars),
+        np.concatenate([f.r, f.v, [f.m]]),
+        plan.phases,
+        rtol=1e-11,
+        t_end=t,
+        **flight_bounds(cfg),
+    )[-1]
     return FaultState(t, x[:3], x[3:6], float(x[6]), f.eta, f.t_fail, phase=phase)
 
 
@@ -44,7 +52,9 @@ def replans(cfg, solver, flight):
     for phase in STRUCTURES:
         fs = flight[phase]
         out[phase, "cold"] = replan(cfg, fs, solver=solver)
-        out[phase, "warm"] = replan(cfg, fs, solver=solver, guess=guess_from_plan(flight["plan"], PhaseSetup.build(cfg, fs), solver.ops))
+        out[phase, "warm"] = replan(
+            cfg, fs, solver=solver, guess=guess_from_plan(flight["plan"], PhaseSetup.build(cfg, fs), solver.ops)
+        )
     return out
 
 
@@ -58,7 +68,10 @@ def test_later_replans_verify_and_match_the_three_phase_solve(cfg, flight, repla
     o, o_ref, c = plan.verification.orbit, ref.verification.orbit, cfg.mission.classification
     assert abs(o.altitude - o_ref.altitude) <= c.altitude_tol
     assert abs(o.eccentricity - o_ref.eccentricity) <= c.eccentricity_tol
-    assert max(abs(o.inclination - o_ref.inclination), abs(math.remainder(o.raan - o_ref.raan, 2 * math.pi))) <= c.plane_tol
+    assert (
+        max(abs(o.inclination - o_ref.inclination), abs(math.remainder(o.raan - o_ref.raan, 2 * math.pi)))
+        <= c.plane_tol
+    )
 
 
 def test_a_warm_replan_from_the_plan_in_force_takes_few_iterations(replans):
@@ -112,7 +125,9 @@ def test_a_state_in_the_burn_plans_from_its_own_mass_and_stage2_fraction(cfg, fl
     assert coast.m30 * sc.mass == pytest.approx(flight["coast"].m - cfg.vehicle.stage1.dry_mass)
 
 
-@pytest.mark.parametrize(("phase", "field", "value"), [("ascent", "eta", 0.0), ("ascent", "eta", 0.01), ("orbit", "eta2", 0.001)])
+@pytest.mark.parametrize(
+    ("phase", "field", "value"), [("ascent", "eta", 0.0), ("ascent", "eta", 0.01), ("orbit", "eta2", 0.001)]
+)
 def test_no_thrust_is_a_type_d_plan_without_a_solve(cfg, flight, phase, field, value):
     fs = case_fault(cfg, 2) if phase == "ascent" else flight["orbit"]
     plan = replan(cfg, dataclasses.replace(fs, **{field: value}))

@@ -1,5 +1,6 @@
 """Only this run's replanner's plans are flown, and only plans this vehicle can fly now:
 the HMAC tag, and the vehicle's own checks on a plan."""
+
 import dataclasses
 
 import numpy as np
@@ -35,7 +36,10 @@ def _with(plan, name, **changes):
     [
         (lambda p: _with(p, "ascent", u=p.phases[0].u * 1e308), "not unit vectors"),
         (lambda p: _with(p, "orbit", u=p.phases[2].u * 0.5), "not unit vectors"),
-        (lambda p: _with(p, "ascent", thrust=5.0 * p.phases[0].thrust, mdot=5.0 * p.phases[0].mdot), "is not the stage's"),
+        (
+            lambda p: _with(p, "ascent", thrust=5.0 * p.phases[0].thrust, mdot=5.0 * p.phases[0].mdot),
+            "is not the stage's",
+        ),
         (lambda p: _with(p, "orbit", mdot=0.5 * p.phases[2].mdot), "specific impulse"),
         (lambda p: _with(p, "orbit", tf=p.phases[2].t0 + 5000.0), "exceeds the stage's propellant"),
         (lambda p: _with(p, "coast", thrust=100.0), "the coast has thrust"),
@@ -50,8 +54,12 @@ def test_a_plan_this_vehicle_cannot_fly_is_refused(cfg, plan2, mutate, reason):
 
 @pytest.mark.parametrize(
     "shift, reason",
-    [((500.0, np.array([50e3, 0, 0]), 0.0, 0.0), "starts"), ((0.0, np.array([50e3, 0, 0]), 0.0, 0.0), "km from the vehicle"),
-     ((0.0, 0.0, np.array([0, 400.0, 0]), 0.0), "m/s off"), ((0.0, 0.0, 0.0, 40.0), "kg")],
+    [
+        ((500.0, np.array([50e3, 0, 0]), 0.0, 0.0), "starts"),
+        ((0.0, np.array([50e3, 0, 0]), 0.0, 0.0), "km from the vehicle"),
+        ((0.0, 0.0, np.array([0, 400.0, 0]), 0.0), "m/s off"),
+        ((0.0, 0.0, 0.0, 40.0), "kg"),
+    ],
 )
 def test_a_plan_from_elsewhere_is_refused(cfg, plan2, shift, reason):
     t, r, v, m = _initial(plan2)
@@ -77,11 +85,25 @@ def test_a_fault_events_tag_covers_every_field_and_is_not_a_plans(plan2):
     from mav_replan_msgs.msg import FaultEvent
 
     key = new_key().encode()
-    m = FaultEvent(detection_time_s=37.0, estimated_fault_time_s=36.78, estimated_eta=0.2412, confidence=1.0, samples=5, stage=1, sequence=1)
+    m = FaultEvent(
+        detection_time_s=37.0,
+        estimated_fault_time_s=36.78,
+        estimated_eta=0.2412,
+        confidence=1.0,
+        samples=5,
+        stage=1,
+        sequence=1,
+    )
     sign(m, key, "/mav_fault_detector")
     assert authentic(m, key) and m.publisher == "/mav_fault_detector" and len(m.auth) == 64
     assert not authentic(m, new_key().encode()) and not authentic(m, b"")
-    for name, value in [("estimated_eta", 1e-9), ("detection_time_s", 37.1), ("stage", 2), ("sequence", 2), ("publisher", "/outsider")]:
+    for name, value in [
+        ("estimated_eta", 1e-9),
+        ("detection_time_s", 37.1),
+        ("stage", 2),
+        ("sequence", 2),
+        ("publisher", "/outsider"),
+    ]:
         changed = FaultEvent(**{f: getattr(m, f) for f in m.get_fields_and_field_types()})
         assert authentic(changed, key)
         setattr(changed, name, value)

@@ -1,4 +1,5 @@
 """Faults drawn on the nominal ascent (t_fail in [0, burn-out], eta in [0.15, 0.5]) converge and verify."""
+
 import numpy as np
 import pytest
 
@@ -32,6 +33,11 @@ def test_nominal_ascent_reaches_target_orbit(cfg, solver):
     from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 
     x0 = launch_state(cfg)
-    xf = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), load_nominal_phases(cfg.mars.g0), **flight_bounds(cfg))[-1]
+    xf = fly(
+        Model.from_mars(cfg.mars),
+        np.concatenate([x0.r, x0.v, [x0.m]]),
+        load_nominal_phases(cfg.mars.g0),
+        **flight_bounds(cfg),
+    )[-1]
     assert classify(cfg, orbit_state(cfg, xf[:3], xf[3:6])) == "A"
     assert xf[6] >= cfg.vehicle.final_mass_floor

@@ -1,4 +1,5 @@
 """The re-integration is bounded: a step cap, a wall-time budget and the surface; its RK45 stepper takes scipy's steps."""
+
 import math
 
 import numpy as np
@@ -9,13 +10,7 @@ from scipy.integrate import solve_ivp
 from mav_replan_ros.core.model.dynamics import Model, state_derivative
 from mav_replan_ros.core.planning.nominal import fault_on_nominal
 from mav_replan_ros.core.planning.plan import verify
-from mav_replan_ros.core.planning.reintegration import (
-    BurnPhase,
-    FlightStopped,
-    flight_bounds,
-    fly,
-    scaled_atol,
-)
+from mav_replan_ros.core.planning.reintegration import BurnPhase, FlightStopped, flight_bounds, fly, scaled_atol
 from mav_replan_ros.core.planning.replan import replan
 
 ATOL = np.array([1e-4] * 3 + [1e-7] * 3 + [1e-9])
@@ -35,7 +30,14 @@ def test_bounded_flight_is_the_solve_ivp_flight(cfg):
     ph = BurnPhase.ascent(cfg, f.t, f.t + 60.0, f.eta, _up(f))
     model = Model.from_mars(cfg.mars)
     # the same right-hand side (direction_at agrees with direction to rounding: test below)
-    ref = solve_ivp(lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot), (ph.t0, ph.tf), _state(f), method="DOP853", rtol=1e-11, atol=ATOL)
+    ref = solve_ivp(
+        lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot),
+        (ph.t0, ph.tf),
+        _state(f),
+        method="DOP853",
+        rtol=1e-11,
+        atol=ATOL,
+    )
     assert np.array_equal(fly(model, _state(f), [ph], **flight_bounds(cfg))[-1], ref.y[:, -1])
 
 
@@ -78,10 +80,19 @@ def test_shipped_verification_accepts_the_plan_and_rejects_a_small_corruption(cf
     plan = replan(cfg, case_fault(cfg, 2), solver=solver)
     ver = verify(cfg, plan.fault, plan.phases, plan.final)
     assert plan.verified and ver.ok
-    ref = fly(Model.from_mars(cfg.mars), _state(plan.fault), plan.phases, rtol=1e-12, atol=scaled_atol(1e-12), **flight_bounds(cfg))[-1]
+    ref = fly(
+        Model.from_mars(cfg.mars),
+        _state(plan.fault),
+        plan.phases,
+        rtol=1e-12,
+        atol=scaled_atol(1e-12),
+        **flight_bounds(cfg),
+    )[-1]
     assert np.linalg.norm(ver.final[:3] - ref[:3]) <= 0.1 * tol.position_tol
     assert np.linalg.norm(ver.final[3:6] - ref[3:6]) <= 0.1 * tol.velocity_tol
-    old = verify(cfg.with_solver(verification=replace(tol, method="DOP853", rtol=1e-11)), plan.fault, plan.phases, plan.final)
+    old = verify(
+        cfg.with_solver(verification=replace(tol, method="DOP853", rtol=1e-11)), plan.fault, plan.phases, plan.final
+    )
     assert old.ok and ver.evaluations < old.evaluations / 3
     longer = plan.phases[:-1] + [replace(plan.phases[-1], tf=plan.phases[-1].tf + 0.05)]
     bad = verify(cfg, plan.fault, longer, plan.final)
@@ -127,8 +138,22 @@ def test_the_verification_stepper_takes_scipys_rk45_steps(cfg):
     ph = BurnPhase.ascent(cfg, f.t, f.t + 60.0, f.eta, _up(f))
     model = Model.from_mars(cfg.mars)
     atol = scaled_atol(1e-9)
-    ref = RK45(lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot), ph.t0, _state(f), ph.tf, rtol=1e-9, atol=atol)
-    ours = DormandPrince45(lambda t, y: state_derivative_floats(model, y, ph.direction_at(t), ph.thrust, ph.mdot), ph.t0, _state(f), ph.tf, 1e-9, atol)
+    ref = RK45(
+        lambda t, y: state_derivative(model, t, y, ph.direction_at(t), ph.thrust, ph.mdot),
+        ph.t0,
+        _state(f),
+        ph.tf,
+        rtol=1e-9,
+        atol=atol,
+    )
+    ours = DormandPrince45(
+        lambda t, y: state_derivative_floats(model, y, ph.direction_at(t), ph.thrust, ph.mdot),
+        ph.t0,
+        _state(f),
+        ph.tf,
+        1e-9,
+        atol,
+    )
     assert _same_steps(ref, ours) > 5
     ref = RK45(lambda t, y: -50.0 * (y - np.cos(t)), 0.0, [0.0], 10.0, rtol=1e-6, atol=1e-9)
     ours = DormandPrince45(lambda t, y: (-50.0 * (y[0] - math.cos(t)),), 0.0, [0.0], 10.0, 1e-6, [1e-9])

@@ -2,6 +2,7 @@
 
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""
+
 import atexit
 import contextlib
 import itertools
@@ -105,7 +106,13 @@ class Driver:
         m = T.TOPICS[T.NAV_STATE][1]()
         m.t_s = float(fs.t if t is None else t)
         m.header.stamp = sim_time(m.t_s)
-        m.position_m, m.velocity_mps, m.mass_kg, m.phase, m.stage = list(map(float, fs.r)), list(map(float, fs.v)), float(fs.m), "ascent", 1
+        m.position_m, m.velocity_mps, m.mass_kg, m.phase, m.stage = (
+            list(map(float, fs.r)),
+            list(map(float, fs.v)),
+            float(fs.m),
+            "ascent",
+            1,
+        )
         self.pub_state.publish(sign(m, self.key, "/mav_simulator") if self.key else m)
 
     def inject(self, m, t=0.0):
@@ -125,7 +132,12 @@ def fault_msg(t_fail, eta, key: bytes, publisher=DETECTOR, detection_delay=0.2):
     from mav_replan_ros.ros.conversions import sim_time
 
     m = T.TOPICS[T.FAULT][1]()
-    m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = float(t_fail) + detection_delay, float(t_fail), float(eta), 1.0
+    m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = (
+        float(t_fail) + detection_delay,
+        float(t_fail),
+        float(eta),
+        1.0,
+    )
     m.stage, m.sequence, m.samples = 1, 1, 5
     m.header.stamp = sim_time(m.detection_time_s)
     return sign(m, key, publisher) if key else m
@@ -136,12 +148,23 @@ def _graph(ctx, **replanner_params):
     from mav_replan_ros.ros.provenance import new_key
 
     key = new_key()
-    rp = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", lead_s=0.0, expected_solve_s=0.0, key_file=key_file(key), **replanner_params)
+    rp = ReplannerNode(
+        context=ctx,
+        autostart=True,
+        warm_up=False,
+        warm_start="none",
+        lead_s=0.0,
+        expected_solve_s=0.0,
+        key_file=key_file(key),
+        **replanner_params,
+    )
     drv = Driver(ctx, key)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(rp)
     ex.add_node(drv.node)
-    assert spin_until(ex, lambda: min(p.get_subscription_count() for p in (drv.pub_fault, drv.pub_state, drv.pub_clock)) >= 1)
+    assert spin_until(
+        ex, lambda: min(p.get_subscription_count() for p in (drv.pub_fault, drv.pub_state, drv.pub_clock)) >= 1
+    )
     return rp, drv, ex
 
 
@@ -156,9 +179,13 @@ def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
     drv.fault(fs.t_fail, fs.eta)
     # the declared reason is the one forced: the iteration cap, or the time budget (R6)
     reason = "max_iterations" if "max_iterations" in params else "time_budget"
-    declared = lambda: any(s.level[0] == 2 and "replan failed" in s.message and reason in s.message for d in drv.diags for s in d.status)
+    declared = lambda: any(
+        s.level[0] == 2 and "replan failed" in s.message and reason in s.message for d in drv.diags for s in d.status
+    )
     # the latched nominal decision may reach the driver after the failure on a loaded machine
-    assert spin_until(ex, lambda: len(rp.loop.cycle.failures) >= 1 and declared() and drv.decisions, timeout=60), [s.message for d in drv.diags for s in d.status]
+    assert spin_until(ex, lambda: len(rp.loop.cycle.failures) >= 1 and declared() and drv.decisions, timeout=60), [
+        s.message for d in drv.diags for s in d.status
+    ]
     assert drv.plans == [] and [d.plan_id for d in drv.decisions] == [0]  # only the nominal ascent's decision
     keys = {kv.key: kv.value for d in drv.diags for s in d.status for kv in s.values}
     assert "latency_p50_s" in keys and "latency_p99_s" in keys
@@ -184,7 +211,9 @@ def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
     fault_plans = lambda: [p for p in drv.plans if p.eta == fs.eta]
     assert rp.counters["stale_state"] == 1 and rp.loop.counters["submitted"] == before and fault_plans() == []
     drv.state(fs, t=fs.t + 1.0)  # a fresh state: the fault's replan goes at once
-    assert spin_until(ex, lambda: len(fault_plans()) == 1 and drv.decisions and drv.decisions[-1].orbit_type == "B", timeout=60)
+    assert spin_until(
+        ex, lambda: len(fault_plans()) == 1 and drv.decisions and drv.decisions[-1].orbit_type == "B", timeout=60
+    )
     assert fault_plans()[0].verified
     assert "fault estimate" in drv.decisions[-1].reason
     drv.state(fs, t=fs.t + 0.5)  # time going backwards: refused at the boundary
@@ -213,21 +242,36 @@ def test_r3_bad_fault_events_rejected(ctx, cfg, eta):
 def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
     from mav_replan_ros.ros.provenance import new_key
+
     rp, drv, ex = _graph(ctx)
     fs = case_fault(cfg, 2)
     drv.clock(fs.t)
     drv.state(fs)
     assert spin_until(ex, lambda: rp.latest is not None and rp.clock_s is not None)
-    hostile = [(b"", DETECTOR, "not signed with this run's key"), (new_key().encode(), DETECTOR, "not signed with this run's key"),
-               (drv.key, "/outsider", "not by the detector '/mav_fault_detector'")]
+    hostile = [
+        (b"", DETECTOR, "not signed with this run's key"),
+        (new_key().encode(), DETECTOR, "not signed with this run's key"),
+        (drv.key, "/outsider", "not by the detector '/mav_fault_detector'"),
+    ]
     for k, (key, publisher, why) in enumerate(hostile, start=1):
         drv.fault(fs.t_fail, 1e-9, key=key, publisher=publisher)
+
         def said(k=k):
-            return [s for d in drv.diags for s in d.status if s.message.startswith("fault event refused") and s.level[0] == 1][k - 1:]
+            return [
+                s
+                for d in drv.diags
+                for s in d.status
+                if s.message.startswith("fault event refused") and s.level[0] == 1
+            ][k - 1 :]
 
         assert spin_until(ex, lambda k=k, said=said: rp.counters["fault_events_refused"] == k and said())
         assert why in said()[0].message, said()[0].message
-    refused = [{kv.key: kv.value for kv in s.values} for d in drv.diags for s in d.status if s.message.startswith("fault event refused")]
+    refused = [
+        {kv.key: kv.value for kv in s.values}
+        for d in drv.diags
+        for s in d.status
+        if s.message.startswith("fault event refused")
+    ]
     assert [int(v["fault_events_refused"]) for v in refused] == [1, 2, 3]  # counted in /diagnostics
     spin_until(ex, lambda: False, timeout=0.3)
     assert rp.counters["fault_events"] == 0 and rp.counters["rejected_inputs"] == 3
@@ -242,7 +286,11 @@ def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg):
     assert rp.loop.cycle.t_fail == fs.t_fail
     keyless = ReplannerNode(context=ctx, autostart=True, warm_up=False, warm_start="none", solver_process=False)
     keyless.on_fault(fault_msg(fs.t_fail, fs.eta, drv.key))  # a genuine event, but no key to check it
-    assert keyless.counters["fault_events_refused"] == 1 and keyless.counters["fault_events"] == 0 and keyless.loop.cycle.eta == 1.0
+    assert (
+        keyless.counters["fault_events_refused"] == 1
+        and keyless.counters["fault_events"] == 0
+        and keyless.loop.cycle.eta == 1.0
+    )
     keyless.destroy_node()
 
 
@@ -254,7 +302,9 @@ def test_r10_injection_is_gated_and_validated(ctx):
     from mav_replan_ros.ros.provenance import new_key
 
     key = new_key()
-    off = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=False, real_time_factor=1.0, key_file=key_file(key))
+    off = SimulatorNode(
+        context=ctx, autostart=True, enable_fault_injection=False, real_time_factor=1.0, key_file=key_file(key)
+    )
     drv = Driver(ctx, key)
     ex = SingleThreadedExecutor(context=ctx)
     for n in (off, drv.node):
@@ -267,7 +317,9 @@ def test_r10_injection_is_gated_and_validated(ctx):
     assert off.sim.fault is None
     ex.remove_node(off)
     off.destroy_node()
-    on = SimulatorNode(context=ctx, autostart=True, enable_fault_injection=True, real_time_factor=1.0, key_file=key_file(key))
+    on = SimulatorNode(
+        context=ctx, autostart=True, enable_fault_injection=True, real_time_factor=1.0, key_file=key_file(key)
+    )
     ex.add_node(on)
     # the injection topic is latched: the enabled simulator receives the last valid request
     assert spin_until(ex, lambda: on.sim.fault == FaultProfile.step(5.0, 0.3))
@@ -336,10 +388,7 @@ def test_r3_plan_message_validation(n, m, bad):
 
 # R11 deterministic: same scenario and seed, same decision and plan
 def test_r11_closed_loop_is_deterministic(cfg):
-    from mav_replan_ros.core.flight.closed_loop import (
-        Scenario,
-        run_scenario,
-    )
+    from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 
     sc = Scenario(t_fail=30.06, eta=0.4684, guidance="open", lead_s=5.0, imu_rate_hz=10.0, seed=3, refine_after_s=None)
     a, b = run_scenario(cfg, sc), run_scenario(cfg, sc)
@@ -355,19 +404,24 @@ def test_r11_closed_loop_is_deterministic(cfg):
 # R9 no false alarms on nominal flights with sensor noise and +-20 % drag
 @pytest.mark.parametrize("seed,drag", [(1, 0.8), (2, 1.2), (3, 1.0)])
 def test_r9_no_false_alarm_on_nominal_flights(cfg, seed, drag):
-    from mav_replan_ros.core.flight.closed_loop import (
-        Scenario,
-        run_scenario,
-    )
+    from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 
-    r = run_scenario(cfg, Scenario(t_fail=None, guidance="open", imu_rate_hz=10.0, imu_noise=0.05, drag_scale=drag, seed=seed))
+    r = run_scenario(
+        cfg, Scenario(t_fail=None, guidance="open", imu_rate_hz=10.0, imu_noise=0.05, drag_scale=drag, seed=seed)
+    )
     assert r.detection is None and r.plans == []
     assert r.final_phase == "done"
 
 
 # R13 security: with SROS2 enforcement and no keystore, node creation fails closed
 def test_r13_security_enforcement_fails_closed(tmp_path):
-    env = dict(os.environ, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce", ROS_SECURITY_KEYSTORE=str(tmp_path / "no-keystore"), ROS_DOMAIN_ID=str(fresh_domain()))
+    env = dict(
+        os.environ,
+        ROS_SECURITY_ENABLE="true",
+        ROS_SECURITY_STRATEGY="Enforce",
+        ROS_SECURITY_KEYSTORE=str(tmp_path / "no-keystore"),
+        ROS_DOMAIN_ID=str(fresh_domain()),
+    )
     code = "import rclpy; rclpy.init(); rclpy.create_node('secure_probe'); print('RAN UNSECURED')"
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60, check=False)
     assert r.returncode != 0
@@ -388,7 +442,21 @@ def test_r7_killed_recorder_loses_little(tmp_path):
     out = tmp_path / "killed.mcap"
     dom = str(fresh_domain())
     env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.recorder", "--ros-args", "-p", "autostart:=true", "-p", f"output:={out}", "-p", "flush_period_s:=0.5"], env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mav_replan_ros.ros.nodes.recorder",
+            "--ros-args",
+            "-p",
+            "autostart:=true",
+            "-p",
+            f"output:={out}",
+            "-p",
+            "flush_period_s:=0.5",
+        ],
+        env=env,
+    )
     c = Context()
     rclpy.init(context=c, domain_id=int(dom))
     try:
@@ -434,7 +502,19 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
 
     dom = str(ctx.domain)
     env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true", "-p", "warm_start:=none"], env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mav_replan_ros.ros.nodes.replanner",
+            "--ros-args",
+            "-p",
+            "autostart:=true",
+            "-p",
+            "warm_start:=none",
+        ],
+        env=env,
+    )
     try:
         sim = SimulatorNode(context=ctx, autostart=True, real_time_factor=20.0)
         ex = SingleThreadedExecutor(context=ctx)
@@ -460,8 +540,23 @@ def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
 # R3 (configuration): a bad node parameter ends the node with one line and status 2, no traceback
 def test_r3_bad_replanner_parameter_is_a_one_line_error():
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    r = subprocess.run([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", "--ros-args", "-p", "autostart:=true", "-p", "warm_start:=oracle"],
-                       env=env, capture_output=True, text=True, timeout=120, check=False)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mav_replan_ros.ros.nodes.replanner",
+            "--ros-args",
+            "-p",
+            "autostart:=true",
+            "-p",
+            "warm_start:=oracle",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert r.returncode == 2
     assert "unknown warm start 'oracle'" in r.stderr and "Traceback" not in r.stderr
 

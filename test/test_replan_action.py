@@ -2,6 +2,7 @@
 in another. The case-2 state gives a verified B with feedback on the way; a new goal pre-empts
 the running one; a cancel ends the goal canceled; a goal no replan can start from is refused with
 its reason, without a solve."""
+
 import os
 import subprocess
 import sys
@@ -38,7 +39,12 @@ def server(tmp_path_factory):
     log = tmp_path_factory.mktemp("replan_action") / "replanner.log"
     args = ["--ros-args", "-p", "autostart:=true", "-p", f"key_file:={key_file(KEY)}"]
     with open(log, "wb") as fh:
-        proc = subprocess.Popen([sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", *args], env=env, stdout=fh, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "mav_replan_ros.ros.nodes.replanner", *args],
+            env=env,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+        )
     yield domain
     print(log.read_text()[-4000:])
     proc.terminate()
@@ -96,7 +102,12 @@ def test_the_case2_state_gives_a_verified_b_with_feedback(cfg, client):
     assert authentic(r.plan, KEY.encode())  # signed as /mav/plan's are
     assert [p.name for p in r.plan.phases] == ["ascent", "coast", "orbit"] and np.isfinite(r.plan.cutoff_energy_j_kg)
     its = [f.iteration for f in fed]
-    assert its and its == sorted(its) and its[-1] <= r.plan.iterations and all(np.isfinite(f.merit) and f.trust_radius_u > 0 for f in fed)
+    assert (
+        its
+        and its == sorted(its)
+        and its[-1] <= r.plan.iterations
+        and all(np.isfinite(f.merit) and f.trust_radius_u > 0 for f in fed)
+    )
     assert r.latency_s >= r.plan.solve_time_s > 0.0
 
 
@@ -127,13 +138,16 @@ def test_a_cancelled_goal_ends_canceled(cfg, client):
     assert again.result.success
 
 
-@pytest.mark.parametrize("spoil, why", [
-    (lambda g: setattr(g, "eta", 0.0), "thrust fractions"),
-    (lambda g: setattr(g.state, "mass_kg", float("nan")), "non finite"),
-    (lambda g: setattr(g.state, "phase", "done"), "phase"),
-    (lambda g: setattr(g, "t_fail_s", 1e9), "fault time"),
-    (lambda g: setattr(g, "warm_start", "magic"), "unknown warm start"),
-])
+@pytest.mark.parametrize(
+    "spoil, why",
+    [
+        (lambda g: setattr(g, "eta", 0.0), "thrust fractions"),
+        (lambda g: setattr(g.state, "mass_kg", float("nan")), "non finite"),
+        (lambda g: setattr(g.state, "phase", "done"), "phase"),
+        (lambda g: setattr(g, "t_fail_s", 1e9), "fault time"),
+        (lambda g: setattr(g, "warm_start", "magic"), "unknown warm start"),
+    ],
+)
 def test_a_goal_no_replan_can_start_from_is_refused_with_its_reason(cfg, client, spoil, why):
     _, ex = client
     g = goal_of(case_fault(cfg, 2))
@@ -149,7 +163,15 @@ def test_the_external_simulator_example_flies_the_fault_to_orbit():
     asking for replans, and exits 0 only when each came back verified and the orbit was reached."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
-    out = subprocess.run([sys.executable, "examples/external_sim_client.py"], cwd=root, env=env, capture_output=True, text=True, timeout=240, check=False)
+    out = subprocess.run(
+        [sys.executable, "examples/external_sim_client.py"],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=240,
+        check=False,
+    )
     assert out.returncode == 0, out.stdout + out.stderr
     lines = out.stdout.splitlines()
     assert lines[0].startswith("fault: t_fail 36.78 s, eta 0.2412") and len(lines) >= 4

@@ -2,6 +2,7 @@
 lost or hung solve retried from the newest state, cold after cold_after failures in a row, a fault
 estimate superseding the solve in progress; flown plans carry the cut-off energy and decisions;
 the same scripted answers through it and through the ROS-free loop give the same outcomes."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -75,13 +76,24 @@ def test_a_flown_plan_carries_its_cut_off_and_the_fault_replan_revises_the_decis
     assert loop.cycle.replans == 2 and loop.cycle.failed_replans == 0
 
 
-@pytest.mark.parametrize("answer, counter", [("unverified", "failed"), (SolverUnavailable("gave no answer in 6 s"), "lost"),
-                                             (RuntimeError("a solver defect"), "failed")])
+@pytest.mark.parametrize(
+    "answer, counter",
+    [
+        ("unverified", "failed"),
+        (SolverUnavailable("gave no answer in 6 s"), "lost"),
+        (RuntimeError("a solver defect"), "failed"),
+    ],
+)
 def test_a_failed_periodic_solve_is_retried_from_the_newest_state(cfg, loop, case_plans, answer, counter):
     loop.submit(nav(cfg, 25.0))
     loop.solver.answers.append(replace(case_plans[2], verified=False) if answer == "unverified" else answer)
     out = loop.collect(now_s=25.4)
-    assert not out.flown and out.failure and loop.cycle.failed_replans == 1 and loop.counters["lost"] == int(counter == "lost")
+    assert (
+        not out.flown
+        and out.failure
+        and loop.cycle.failed_replans == 1
+        and loop.counters["lost"] == int(counter == "lost")
+    )
     retry = 25.4 + loop.cycle.params.failures.retry_s
     assert loop.submit(nav(cfg, retry - 0.1)) is None  # not before retry_s
     req = loop.submit(nav(cfg, retry + 0.05))  # and not a whole cadence later
@@ -92,7 +104,9 @@ def test_a_solves_wait_for_its_childs_start_up_is_no_latency_to_expect(cfg, case
     """A solve that waited for a fresh child (no spare ready) gives the cycle its compute time
     less that wait: the look-ahead of the replans after it is not sized on a one-off start-up."""
     ticks = iter([10.0, 13.5])  # submitted at 10 s, answered at 13.5 s of the compute clock
-    loop = ReplanLoop(GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks))
+    loop = ReplanLoop(
+        GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks)
+    )
     loop.submit(nav(cfg, 25.0))
     loop.solver.startup_s = 3.0  # of the 3.5 s, 3 s went to the child's start-up
     loop.solver.answers.append(case_plans[1])
@@ -104,8 +118,15 @@ def test_with_a_compute_scale_an_answer_waits_until_k_times_its_compute_time_aft
     """K = 30: a solve of 0.5 s from the state of 25 s reaches the cycle at 40 s of sim time, not
     when it came; the loop stays busy meanwhile, and the look-ahead is sized at 30 sim s per s."""
     ticks = iter([10.0, 10.5])  # submitted at 10 s, answered at 10.5 s of the compute clock
-    loop = ReplanLoop(GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks), compute_scale=30.0)
-    assert loop.rate(20.0) == 30.0 and loop.rate(50.0) == 50.0 and ReplanLoop(loop.cycle, FakeSolver()).rate(20.0) == 20.0
+    loop = ReplanLoop(
+        GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))),
+        FakeSolver(),
+        clock=lambda: next(ticks),
+        compute_scale=30.0,
+    )
+    assert (
+        loop.rate(20.0) == 30.0 and loop.rate(50.0) == 50.0 and ReplanLoop(loop.cycle, FakeSolver()).rate(20.0) == 20.0
+    )
     loop.submit(nav(cfg, 25.0))
     loop.solver.answers.append(case_plans[1])
     assert loop.collect(now_s=26.0) is None and loop.busy  # answered, held for its sim time
@@ -117,7 +138,12 @@ def test_with_a_compute_scale_an_answer_waits_until_k_times_its_compute_time_aft
 
 def test_a_fault_estimate_drops_an_answer_held_for_its_sim_time(cfg, case_plans):
     ticks = iter([10.0, 10.5])
-    loop = ReplanLoop(GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))), FakeSolver(), clock=lambda: next(ticks), compute_scale=30.0)
+    loop = ReplanLoop(
+        GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))),
+        FakeSolver(),
+        clock=lambda: next(ticks),
+        compute_scale=30.0,
+    )
     loop.submit(nav(cfg, 25.0))
     loop.solver.answers.append(case_plans[1])
     assert loop.collect(now_s=26.0) is None
@@ -175,11 +201,15 @@ def test_a_verified_plan_the_vehicle_would_refuse_is_a_failed_replan(cfg, loop, 
     loop.submit(nav(cfg, 25.0))
     loop.solver.answers.append(off)
     out = loop.collect(25.3)
-    assert not out.flown and "the vehicle would refuse: phase orbit: thrust directions are not unit vectors" in out.failure
+    assert (
+        not out.flown and "the vehicle would refuse: phase orbit: thrust directions are not unit vectors" in out.failure
+    )
     assert loop.cycle.plan is None and loop.cycle.failed_replans == 1
 
 
-@pytest.mark.parametrize("before_ignition_s, due", [(187.0, "coast cadence"), (87.0, "ignition"), (7.0, "burn cadence")])
+@pytest.mark.parametrize(
+    "before_ignition_s, due", [(187.0, "coast cadence"), (87.0, "ignition"), (7.0, "burn cadence")]
+)
 def test_the_orbit_burn_is_replanned_from_its_ignition_at_the_burns_cadence(cfg, before_ignition_s, due):
     from mav_replan_ros.core.model.dynamics import Model
     from mav_replan_ros.core.planning.nominal import launch_state
@@ -189,7 +219,14 @@ def test_the_orbit_burn_is_replanned_from_its_ignition_at_the_burns_cadence(cfg,
     ignition = next(p.t0 for p in loop.cycle.phases if p.name == "orbit")  # the nominal's coast end
     t = ignition - before_ignition_s
     x0 = launch_state(cfg)
-    x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), loop.cycle.phases, rtol=1e-9, t_end=t, **flight_bounds(cfg))[-1]
+    x = fly(
+        Model.from_mars(cfg.mars),
+        np.concatenate([x0.r, x0.v, [x0.m]]),
+        loop.cycle.phases,
+        rtol=1e-9,
+        t_end=t,
+        **flight_bounds(cfg),
+    )[-1]
     req = loop.submit(NavState(t, x[:3], x[3:6], float(x[6]), "coast"))
     assert req.fault.phase == ("coast" if before_ignition_s > 15.0 else "orbit")
     cad = loop.cycle.params.cadence
@@ -223,7 +260,11 @@ def test_the_look_ahead_rule_keeps_periodic_and_fault_replans_apart(cfg):
     periodic = [Solved(0.58, 7, 0.42, urgent=False)]  # 0.06 s per iteration, 0.16 s besides
     assert expected_compute(p, periodic, urgent=False) == 0.6
     assert expected_compute(p, periodic, urgent=True) == pytest.approx(0.16 + n * 0.06)  # 1.96 s, not 0.6
-    after_fault = periodic + [Solved(3.2, 25, 3.0, urgent=True), Solved(0.16, 2, 0.1, urgent=False), Solved(0.37, 5, 0.3, urgent=False)]
+    after_fault = periodic + [
+        Solved(3.2, 25, 3.0, urgent=True),
+        Solved(0.16, 2, 0.1, urgent=False),
+        Solved(0.37, 5, 0.3, urgent=False),
+    ]
     assert expected_compute(p, after_fault, urgent=False) == 0.6  # the fault's 3.2 s stays out
     assert expected_compute(p, after_fault, urgent=True) == pytest.approx(0.2 + n * 0.12)
     many = after_fault + [Solved(0.1, 2, 0.05, urgent=False)] * 5  # the window: only the last five of a kind count
@@ -255,14 +296,27 @@ def test_the_closed_loop_and_the_replan_loop_carry_the_cycle_alike(cfg, case_pla
 
     orbit = case_plans[1].phases[-1]
     refused = replace(case_plans[1], phases=case_plans[1].phases[:-1] + [replace(orbit, u=orbit.u * 1.01)])
-    script = [case_plans[1], replace(case_plans[2], verified=False), refused, RuntimeError("a solver defect"), case_plans[2], case_plans[3],
-              case_plans[3], case_plans[2]]
+    script = [
+        case_plans[1],
+        replace(case_plans[2], verified=False),
+        refused,
+        RuntimeError("a solver defect"),
+        case_plans[2],
+        case_plans[3],
+        case_plans[3],
+        case_plans[2],
+    ]
     latency = [0.3, 0.2, 0.4, 0.1, 0.5, 0.3, 0.2, 0.6]
     events = [(t, None) for t in np.arange(20.0, 60.0, 0.5)]
     events.insert(30, (35.0, FaultEstimate(35.0, 34.8, 0.3, 1.0, 5)))
 
     def ros_free():
-        cyc, rp, k, out = GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0)), fixed_look_ahead_s=2.0), ScriptedReplanner(script), [0], []
+        cyc, rp, k, out = (
+            GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0)), fixed_look_ahead_s=2.0),
+            ScriptedReplanner(script),
+            [0],
+            [],
+        )
         busy_until = -1.0
         for t, est in events:
             if est is not None:
@@ -307,8 +361,18 @@ def test_the_closed_loop_and_the_replan_loop_carry_the_cycle_alike(cfg, case_pla
 
     (c1, o1), (c2, o2) = ros_free(), through_loop()
     assert len(o1) == len(o2) >= 6
-    strip = lambda o: (o.flown, o.held, o.failure, o.next_due_s, o.cutoff_energy, o.decisions, None if o.plan is None else id(o.plan))
+    strip = lambda o: (
+        o.flown,
+        o.held,
+        o.failure,
+        o.next_due_s,
+        o.cutoff_energy,
+        o.decisions,
+        None if o.plan is None else id(o.plan),
+    )
     assert [strip(o) for o in o1] == [strip(o) for o in o2]
     assert c1.decisions == c2.decisions and c1.failures == c2.failures and c1.next_due == c2.next_due
-    assert {"refuse", "not verified", "a solver defect"} <= {w for o in o1 for w in ("refuse", "not verified", "a solver defect") if w in o.failure}
+    assert {"refuse", "not verified", "a solver defect"} <= {
+        w for o in o1 for w in ("refuse", "not verified", "a solver defect") if w in o.failure
+    }
     assert any(o.flown for o in o1) and len(c1.decisions) >= 2

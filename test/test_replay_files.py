@@ -1,5 +1,6 @@
 """Recordings that are not what they claim: one-line errors, every truncation offset read
 without a traceback, a corrupt chunk a one-line error."""
+
 import struct
 
 import pytest
@@ -25,12 +26,17 @@ def recording(tmp_path_factory):
         w = Writer(fh, chunk_size=512, compression=CompressionType.ZSTD)
         w.start(profile="ros2", library="test")
         w.add_metadata("run", {"scenario": "test"})
-        ch = w.register_channel(topic="/" + T.STATE, message_encoding="cdr",
-                                schema_id=w.register_schema(name=name, encoding="ros2msg", data=full_text(name).encode()))
+        ch = w.register_channel(
+            topic="/" + T.STATE,
+            message_encoding="cdr",
+            schema_id=w.register_schema(name=name, encoding="ros2msg", data=full_text(name).encode()),
+        )
         for k in range(N_STATES):
             m = cls()
             m.t_s, m.mass_kg = 0.1 * k, 300.0 - k
-            w.add_message(channel_id=ch, log_time=k * 100_000_000, data=serialize_message(m), publish_time=k, sequence=k)
+            w.add_message(
+                channel_id=ch, log_time=k * 100_000_000, data=serialize_message(m), publish_time=k, sequence=k
+            )
         w.finish()
     return path
 

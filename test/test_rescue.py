@@ -1,14 +1,11 @@
 """Rescue orbit II decided on an orbit: SJTR's eccentric C plans circularised by P2."""
+
 import pytest
 
 from mav_replan_ros.core.model.orbit import classify_with_reason
 from mav_replan_ros.core.planning.inputs import fault_from_nominal
 from mav_replan_ros.core.planning.replan import replan
-from mav_replan_ros.core.planning.rescue import (
-    circularise,
-    decided_orbit,
-    needs_circularising,
-)
+from mav_replan_ros.core.planning.rescue import circularise, decided_orbit, needs_circularising
 from mav_replan_ros.core.planning.step_solvers import step_solver
 
 
@@ -41,7 +38,9 @@ def test_case3_circularised_is_c(cfg, sjtr3, case_plans, solver_p2):
     o = plan.verification.orbit
     assert plan.orbit_type == "C" and plan.verified
     assert o.eccentricity <= 1e-3 and o.perigee_altitude >= cfg.mission.safe_altitude
-    assert o.altitude == pytest.approx(283.85e3, abs=0.15e3)  # 284.0 km at the rows' own stopping fraction (test_stopping.py)
+    assert o.altitude == pytest.approx(
+        283.85e3, abs=0.15e3
+    )  # 284.0 km at the rows' own stopping fraction (test_stopping.py)
     assert plan.verification.final[6] >= cfg.vehicle.final_mass_floor - 1e-6
     info = plan.extra["circularise"]
     assert info["sjtr_orbit"]["eccentricity"] == pytest.approx(sjtr.verification.orbit.eccentricity)
@@ -86,7 +85,9 @@ def test_an_unverified_sjtr_plan_is_verified_only_when_it_is_kept(cfg, solver, s
         assert out.extra["timing"]["verification_s"] == out.verification.time > 0.0
     lazy3 = result_to_plan(cfg, solver.solve(case_fault(cfg, 3)), verified=False)
     rescued = circularise(cfg, lazy3, solver_p2)
-    assert rescued.orbit_type == "C" and rescued.verified and rescued.rescued_from is lazy3 and lazy3.verification is None
+    assert (
+        rescued.orbit_type == "C" and rescued.verified and rescued.rescued_from is lazy3 and lazy3.verification is None
+    )
 
 
 def test_a_rescue_that_gave_d_counts_in_the_latency_split(cfg, solver):

@@ -2,6 +2,7 @@
 orbit, the MCAP recording read back with mcap_ros2 (every plan and decision in it), replay
 through the replanner, a multi-process no-fault flight, a one-process run with an isolated
 context. No sleeps: runs end on events (the achieved-orbit message) with wall-time limits."""
+
 import os
 import sys
 import time
@@ -32,13 +33,20 @@ def _domain(k: int) -> str:
 
 def _replanner_counters(r) -> dict:
     """The replanner's last diagnostics values."""
-    values = [{kv["key"]: kv["value"] for kv in st["values"]} for d in r.diagnostics for st in d["status"] if st["name"] == "mav_replanner"]
+    values = [
+        {kv["key"]: kv["value"] for kv in st["values"]}
+        for d in r.diagnostics
+        for st in d["status"]
+        if st["name"] == "mav_replanner"
+    ]
     return values[-1]
 
 
 def _reaches_its_decision(cfg, r) -> bool:
     a = r.achieved
-    return reached(cfg, r.decision["orbit_type"], orbit_state(cfg, np.array(a["position_m"]), np.array(a["velocity_mps"])))
+    return reached(
+        cfg, r.decision["orbit_type"], orbit_state(cfg, np.array(a["position_m"]), np.array(a["velocity_mps"]))
+    )
 
 
 @pytest.fixture(scope="module")
@@ -92,10 +100,27 @@ def test_recording_holds_every_topic_plan_and_decision(fault_run):
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     for topic, (tname, _, _) in T.TOPICS.items():
         assert topics[topic] == tname
-    for topic in (T.CLOCK, T.STATE, T.NAV_STATE, T.IMU, T.TF, T.ODOM, T.INJECT, T.FAULT, T.PLAN, T.DECISION, T.ACHIEVED, T.PLANNED_PATH, T.FLOWN_PATH, T.SCENE) + T.TRANSITION_EVENTS:
+    for topic in (
+        T.CLOCK,
+        T.STATE,
+        T.NAV_STATE,
+        T.IMU,
+        T.TF,
+        T.ODOM,
+        T.INJECT,
+        T.FAULT,
+        T.PLAN,
+        T.DECISION,
+        T.ACHIEVED,
+        T.PLANNED_PATH,
+        T.FLOWN_PATH,
+        T.SCENE,
+    ) + T.TRANSITION_EVENTS:
         assert counts.get(topic, 0) > 0, topic  # the managed nodes' lifecycle transitions too
     published = _replanner_counters(fault_run)
-    assert plan_ids == list(range(1, int(published["published"]) + 1)) == [p["plan_id"] for p in fault_run.plans]  # every plan, in order
+    assert (
+        plan_ids == list(range(1, int(published["published"]) + 1)) == [p["plan_id"] for p in fault_run.plans]
+    )  # every plan, in order
     assert len(decisions) == int(published["decisions"]) == len(fault_run.decisions)  # every decision
     assert [(d["orbit_type"], d["plan_id"], d["reason"]) for d in fault_run.decisions] == decisions
     assert "run" in meta and "t-case2-dispersed" in meta["run"]["name"]
@@ -125,7 +150,13 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
     """All nodes in this process, on one isolated context (own domain id, localhost discovery):
     the fault is detected, a verified plan and its decision arrive, and the simulator flies it."""
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(2))
-    sc = GraphScenario(name="t-single", fault=FaultSpec(36.78, 0.2412), real_time_factor=20.0, stop_after_decision=True, max_wall_s=120.0)
+    sc = GraphScenario(
+        name="t-single",
+        fault=FaultSpec(36.78, 0.2412),
+        real_time_factor=20.0,
+        stop_after_decision=True,
+        max_wall_s=120.0,
+    )
     r = run(sc, out_dir=tmp_path, single_process=True)
     assert r.fault_event is not None
     assert 0.0 < r.fault_event["detection_time_s"] - 36.78 < 1.0
@@ -138,13 +169,17 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
     first = r.plans[k]
     ascent = r.plan_phases[first["plan_id"]][0]
     start = max(first["initial_time_s"], r.plan_received_sim_s[k]) + 0.3
-    end = min([ascent.tf - 0.2] + [p["initial_time_s"] for p in r.plans[k + 1:]])
+    end = min([ascent.tf - 0.2] + [p["initial_time_s"] for p in r.plans[k + 1 :]])
     flown = [(t, np.array(d)) for t, d in r.flown if start <= t <= end]
     assert len(flown) >= 10, "too few states flown on the plan"
     err = max(float(np.linalg.norm(d - ascent.direction(t)[0])) for t, d in flown)
     assert err < 1e-6, err
     # and before the plan, the nominal ascent (a different direction): the check can fail
-    assert any(float(np.linalg.norm(np.array(d) - ascent.direction(t)[0])) > 1e-3 for t, d in r.flown if t < first["initial_time_s"] - 1.0)
+    assert any(
+        float(np.linalg.norm(np.array(d) - ascent.direction(t)[0])) > 1e-3
+        for t, d in r.flown
+        if t < first["initial_time_s"] - 1.0
+    )
 
 
 def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
@@ -182,8 +217,16 @@ def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_
 
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(4))
     real = launchers.node_process
-    monkeypatch.setattr(launchers, "node_process", lambda name, params, env, *ns: real(name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env, *ns))
+    monkeypatch.setattr(
+        launchers,
+        "node_process",
+        lambda name, params, env, *ns: real(
+            name, dict(params, config_dir=str(tmp_path / "missing")) if name == "replanner" else params, env, *ns
+        ),
+    )
     sc = GraphScenario(name="t-unconfigured", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
     r = run(sc, out_dir=tmp_path, single_process=False)
-    assert len(r.node_failures) == 1 and r.node_failures[0].startswith("mav_replanner did not reach inactive: configure refused"), r.node_failures
+    assert len(r.node_failures) == 1 and r.node_failures[0].startswith(
+        "mav_replanner did not reach inactive: configure refused"
+    ), r.node_failures
     assert not r.ok and r.achieved is None and "\n" not in r.node_failures[0]

@@ -1,5 +1,6 @@
 """Scenario files: one declared schema (types, bounds, unknown keys refused), plain names, and the
 CLI's one-line error for each malformed file."""
+
 import pytest
 
 from mav_replan_ros.cli.main import main

@@ -1,4 +1,5 @@
 """The subproblem's layout: the structure and the per-iteration refresh agree on every row."""
+
 from types import SimpleNamespace
 
 import numpy as np
@@ -31,7 +32,14 @@ def test_row_blocks_are_disjoint_in_order_and_cover_the_rows():
 
 def test_variable_slices_cover_x_and_pack_unpack_round_trip(rng):
     lay = Layout(n1=11, npen=3)
-    assert (lay.u1.stop, lay.u3.start, lay.t2, lay.t3 + 1, lay.slacks.start, lay.slacks.stop) == (lay.nu, lay.nu, 2 * lay.nu, lay.nc, lay.nc, lay.nx)
+    assert (lay.u1.stop, lay.u3.start, lay.t2, lay.t3 + 1, lay.slacks.start, lay.slacks.stop) == (
+        lay.nu,
+        lay.nu,
+        2 * lay.nu,
+        lay.nc,
+        lay.nc,
+        lay.nx,
+    )
     u1, u3 = rng.normal(size=(11, 3)), rng.normal(size=(11, 3))
     z = lay.pack(u1, u3, 1.5, 2.5)
     b1, b3, t2, t3 = lay.unpack(z)
@@ -42,7 +50,9 @@ def test_variable_slices_cover_x_and_pack_unpack_round_trip(rng):
     np.testing.assert_array_equal(lay.radii(0.1, 0.2)[lay.times], 0.2)
 
 
-@pytest.mark.parametrize(("phases", "nb", "times"), [(("coast", "orbit"), 1, 2), (("orbit",), 1, 1), (("ascent", "coast", "orbit"), 2, 2)])
+@pytest.mark.parametrize(
+    ("phases", "nb", "times"), [(("coast", "orbit"), 1, 2), (("orbit",), 1, 1), (("ascent", "coast", "orbit"), 2, 2)]
+)
 def test_the_layout_follows_the_phase_structure(rng, phases, nb, times):
     """u1 only with an ascent, t2 only with a coast; the cones and timing rows follow."""
     lay = Layout(n1=11, npen=5, phases=phases)

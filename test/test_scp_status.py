@@ -1,5 +1,6 @@
 """The SCP's failure statuses: an unusable conic answer and an always-rejected step each end the
 solve once the trust region has collapsed, with the status saying which."""
+
 import numpy as np
 import pytest
 from conftest import case_fault
@@ -54,7 +55,14 @@ def test_conic_answer_triage(status, x, usable):
 
 def test_unusable_conic_answers_end_with_subproblem_failed(cfg, monkeypatch):
     def numerical_error(self, time_left):
-        return ConicAnswer(Status.NumericalError, np.full(self.layout.nx, np.nan), 3, 0.0, np.full(len(self.uhat), np.nan), np.full(5, np.nan))
+        return ConicAnswer(
+            Status.NumericalError,
+            np.full(self.layout.nx, np.nan),
+            3,
+            0.0,
+            np.full(len(self.uhat), np.nan),
+            np.full(5, np.nan),
+        )
 
     monkeypatch.setattr(Subproblem, "solve", numerical_error)
     fault = case_fault(cfg, 2)

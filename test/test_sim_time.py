@@ -2,6 +2,7 @@
 /mav/odom): every node runs with use_sim_time; the replanner's cycle timer is steady, so no
 /clock stops it; time jumps are counted, and a /clock before zero is counted, not fatal; every node reports on /diagnostics every second of sim
 time with sim-time stamps; /tf and /mav/odom carry the vehicle's truth pose and body frame."""
+
 import itertools
 
 import numpy as np
@@ -32,8 +33,13 @@ def test_every_node_runs_on_sim_time_unless_told_otherwise(ctx, tmp_path):  # no
     from mav_replan_ros.ros.nodes.scene import SceneNode
     from mav_replan_ros.ros.nodes.simulator import SimulatorNode
 
-    nodes = [SimulatorNode(context=ctx), DetectorNode(context=ctx), ReplannerNode(context=ctx), SceneNode(context=ctx),
-             RecorderNode(context=ctx, output=str(tmp_path / "r.mcap"))]
+    nodes = [
+        SimulatorNode(context=ctx),
+        DetectorNode(context=ctx),
+        ReplannerNode(context=ctx),
+        SceneNode(context=ctx),
+        RecorderNode(context=ctx, output=str(tmp_path / "r.mcap")),
+    ]
     wall = DetectorNode(context=ctx, use_sim_time=False)
     try:
         for n in nodes:
@@ -68,7 +74,9 @@ def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypa
         for t, want in ((5.0, (0, 0)), (2.0, (1, 0)), (1000.0, (1, 1))):
             msg, ns = Clock(clock=cv.sim_time(t)), round(t * 1e9)
             # sent again until taken (a best-effort message before the match is lost; the same time again is no jump)
-            assert spin_until(ex, lambda msg=msg, ns=ns: pub.publish(msg) or node.get_clock().now().nanoseconds == ns, timeout=10.0), t
+            assert spin_until(
+                ex, lambda msg=msg, ns=ns: pub.publish(msg) or node.get_clock().now().nanoseconds == ns, timeout=10.0
+            ), t
             assert (node.jumps.counters["time_jumps_back"], node.jumps.counters["time_jumps_ahead"]) == want
         # a /clock before zero, which rclpy's own time source raises on (ending the spin): counted, ignored
         neg = Clock(clock=Time(sec=-79))
@@ -96,7 +104,9 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path, cfg):  
         listener.create_subscription(T.TOPICS[topic][1], topic, got[key].append, T.TOPICS[topic][2])
     rec = RecorderNode(context=ctx, output=str(tmp_path / "r.mcap"), autostart=True)
     others = [DetectorNode(context=ctx, autostart=True), SceneNode(context=ctx)]
-    sim = SimulatorNode(context=ctx, autostart=True, max_sim_time_s=12.0, wait_for_subscribers=4, real_time_factor=4.0)  # 3 s of wall time
+    sim = SimulatorNode(
+        context=ctx, autostart=True, max_sim_time_s=12.0, wait_for_subscribers=4, real_time_factor=4.0
+    )  # 3 s of wall time
     nodes = [listener, rec, *others, sim]
     ex = SingleThreadedExecutor(context=ctx)
     for n in nodes:
@@ -110,7 +120,10 @@ def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path, cfg):  
 
     try:
         names = {"mav_simulator", "mav_fault_detector", "mav_recorder", "mav_scene"}
-        assert spin_until(ex, lambda: sim.finished and last_state_in() and names <= reporters(), timeout=60.0), (sim.finished, reporters())
+        assert spin_until(ex, lambda: sim.finished and last_state_in() and names <= reporters(), timeout=60.0), (
+            sim.finished,
+            reporters(),
+        )
         states = {_ns(s.header.stamp): s for s in got["state"]}
         assert len(got["tf"]) > 50 and len(got["odom"]) > 50  # one a tick: every sample at rtf 4
         for m in got["tf"]:

@@ -1,4 +1,5 @@
 """SJTR on the paper's four reference fault cases (Table 2): orbit types, verification, physics."""
+
 import math
 
 import numpy as np
@@ -22,7 +23,10 @@ def test_case_orbit_type_and_verification(cfg, case_plans, k):
     assert plan.extra["max_thrust_direction_norm_error"] < (1e-4 if "circularise" not in plan.extra else 1e-3)
     if plan.orbit_type == "C":  # C is decided on a circular orbit above the safe altitude
         o = plan.verification.orbit
-        assert o.eccentricity <= cfg.mission.classification.eccentricity_tol and o.perigee_altitude >= cfg.mission.safe_altitude
+        assert (
+            o.eccentricity <= cfg.mission.classification.eccentricity_tol
+            and o.perigee_altitude >= cfg.mission.safe_altitude
+        )
     ascent, coast, orbit = plan.phases
     assert ascent.t0 == pytest.approx(cfg.cases[k].t_fail)
     assert ascent.tf <= coast.tf <= orbit.tf
@@ -76,7 +80,15 @@ def test_terminal_sensitivities_match_finite_differences(cfg, solver):
     for j, b in [(0, 0), (n1 // 2, 2), (n1 - 1, 1)]:
         d = np.zeros_like(g.u1)
         d[j, b] = eps
-        np.testing.assert_allclose(D[:, 3 * j + b], (phi(u1=g.u1 + d) - phi(u1=g.u1 - d)) / (2 * eps), rtol=1e-4, atol=1e-9)
-        np.testing.assert_allclose(D[:, 3 * n1 + 3 * j + b], (phi(u3=g.u3 + d) - phi(u3=g.u3 - d)) / (2 * eps), rtol=1e-4, atol=1e-9)
-    np.testing.assert_allclose(D[:, 6 * n1], (phi(t2=g.t2 + eps) - phi(t2=g.t2 - eps)) / (2 * eps), rtol=1e-4, atol=1e-9)
-    np.testing.assert_allclose(D[:, 6 * n1 + 1], (phi(t3=g.t3 + eps) - phi(t3=g.t3 - eps)) / (2 * eps), rtol=1e-4, atol=1e-9)
+        np.testing.assert_allclose(
+            D[:, 3 * j + b], (phi(u1=g.u1 + d) - phi(u1=g.u1 - d)) / (2 * eps), rtol=1e-4, atol=1e-9
+        )
+        np.testing.assert_allclose(
+            D[:, 3 * n1 + 3 * j + b], (phi(u3=g.u3 + d) - phi(u3=g.u3 - d)) / (2 * eps), rtol=1e-4, atol=1e-9
+        )
+    np.testing.assert_allclose(
+        D[:, 6 * n1], (phi(t2=g.t2 + eps) - phi(t2=g.t2 - eps)) / (2 * eps), rtol=1e-4, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        D[:, 6 * n1 + 1], (phi(t3=g.t3 + eps) - phi(t3=g.t3 - eps)) / (2 * eps), rtol=1e-4, atol=1e-9
+    )

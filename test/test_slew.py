@@ -1,5 +1,6 @@
 """The slew limit (core/scp/slew.py): a replan's burn starts from the direction in force and turns
 from it no faster than vehicle.yaml's slew rate; without a direction in force nothing changes."""
+
 import dataclasses
 import math
 
@@ -83,7 +84,7 @@ def test_clamp_moves_a_direction_towards_d_into_the_box_and_the_unit_ball(rng):
     gap = np.abs(out[box.cols] - box.centre)
     assert np.all(gap <= box.half * (1 + 1e-12))
     assert np.all(np.linalg.norm(out[lay.u].reshape(-1, 3), axis=1) <= 1.0 + 1e-12)
-    assert np.array_equal(out[3 * n:], z[3 * n:])
+    assert np.array_equal(out[3 * n :], z[3 * n :])
     inside = box.clamp(out)
     assert np.allclose(inside, out, rtol=0.0, atol=1e-15), "a point inside stays where it is"
     lo, hi = box.bounds(out, np.full(lay.nc, 0.1))

@@ -3,6 +3,7 @@ child reported and replaced by the warm spare (no start-up in the loop), the wal
 from the child's readiness, an abandoned solve's child replaced, no child left after close;
 native output in the child, answers that arrive in pieces and answers that do not unpickle leave
 the answer stream intact."""
+
 import dataclasses
 import os
 import time
@@ -15,11 +16,7 @@ from solver_hooks import NativeNoise, Raises
 
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.runtime.frames import FrameReader, FrameWriter, frame
-from mav_replan_ros.runtime.solver_process import (
-    SolverProcess,
-    SolverUnavailable,
-    solve_deadline,
-)
+from mav_replan_ros.runtime.solver_process import SolverProcess, SolverUnavailable, solve_deadline
 
 HERE = Path(__file__).resolve().parent
 
@@ -186,12 +183,14 @@ def test_poll_returns_at_once_while_an_answer_is_half_there(cfg):
     try:
         fs = case_fault(cfg, 4)
         sp.submit(fs)
-        assert FrameReader(req_r).next() == frame((fs, None, {"progress": False, "warm_start": ""}))[8:]  # the request, as the child reads it
+        assert (
+            FrameReader(req_r).next() == frame((fs, None, {"progress": False, "warm_start": ""}))[8:]
+        )  # the request, as the child reads it
         answer = frame(("plan", "the plan"))
-        os.write(ans_w, answer[:len(answer) // 2])
+        os.write(ans_w, answer[: len(answer) // 2])
         t0 = time.monotonic()
         assert sp.poll() is None and time.monotonic() - t0 < 0.05 and sp.busy
-        os.write(ans_w, answer[len(answer) // 2:])
+        os.write(ans_w, answer[len(answer) // 2 :])
         assert sp.poll() == "the plan" and not sp.busy
     finally:
         child.requests.close()

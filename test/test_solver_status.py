@@ -1,4 +1,5 @@
 """The solver ends with a clear status instead of hanging or pretending."""
+
 from conftest import case_fault
 
 from mav_replan_ros.core.planning.replan import replan

@@ -3,6 +3,7 @@ turns back (trust_region.TrustRegion.accepted), the thrust-sphere curvature corr
 (scp/curvature.py) and the secant curvature along the burn's shift (scp/time_curvature.py). The
 first two were made for the P2 rescues' crawl (paper case 3 is one), the third for the warm
 starts' coasts too."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -40,7 +41,9 @@ def test_a_time_step_turning_back_at_the_radius_shrinks_the_time_radius(cfg):
     grown = region.dt
     region.accepted(_step(lay, region, -1.0, u_frac=1.0), lay, very_good=True)  # turned back: shrinks, never grows
     assert region.dt == pytest.approx(grown * cfg.solver.trust.shrink)
-    assert region.du == pytest.approx(min(du0 * cfg.solver.trust.grow, cfg.solver.trust.u_max))  # the u radius it reached still grows
+    assert region.du == pytest.approx(
+        min(du0 * cfg.solver.trust.grow, cfg.solver.trust.u_max)
+    )  # the u radius it reached still grows
     inside = _step(lay, region, +0.5)  # turned again but inside the radius: left alone
     before = region.dt
     region.accepted(inside, lay, very_good=False)
@@ -103,8 +106,12 @@ def test_the_correction_lowers_the_model_merit_along_the_sphere_only(cfg, solver
 def _rescue(cfg, turn: bool, curvature: float, times: bool):
     # at the rows' own stopping fraction for the altitude P2 maximises (stationary.objective coarser
     # stops each variant at its own few hundred metres below the optimum: test_stopping.py)
-    c = cfg.with_solver(trust=replace(cfg.solver.trust, shrink_on_turn=turn), curvature_max=curvature,
-                        objective_stationary=cfg.solver.physical_stationary, time_curvature=times)
+    c = cfg.with_solver(
+        trust=replace(cfg.solver.trust, shrink_on_turn=turn),
+        curvature_max=curvature,
+        objective_stationary=cfg.solver.physical_stationary,
+        time_curvature=times,
+    )
     p = replan(c, case_fault(c, 3))
     assert p.orbit_type == "C" and p.verified
     return p.extra["circularise"]["iterations"], p.final_orbit.altitude
@@ -168,7 +175,9 @@ def test_the_subproblem_carries_the_time_curvature_centred_on_the_iterate(cfg):
 
     solver = SJTRSolver(cfg)
     lay = solver.layout
-    sub = Subproblem(SubproblemStructure(lay, sjtr_spec(cfg.solver.weights), cfg.solver, solver.model.smoothing_matrix(lay)))
+    sub = Subproblem(
+        SubproblemStructure(lay, sjtr_spec(cfg.solver.weights), cfg.solver, solver.model.smoothing_matrix(lay))
+    )
     rng = np.random.default_rng(3)
     z = rng.normal(size=lay.nc)
     D, phi = rng.normal(size=(5, lay.nc)), rng.normal(size=5) * 1e-3
@@ -190,8 +199,21 @@ def test_the_subproblem_carries_the_time_curvature_centred_on_the_iterate(cfg):
     # block's pattern are taken back out), with a coast and without
     for phases in (lay.phases, ("orbit",)):
         late = solver.layout_for(phases)
-        s = Subproblem(SubproblemStructure(late, sjtr_spec(cfg.solver.weights), cfg.solver, solver.model.smoothing_matrix(late)))
-        s.refresh(rng.normal(size=(5, late.nc)), phi, rng.normal(size=late.nc), np.ones(late.nc), 0.0, 1.0, 1e-3, 0.25, None, None)
+        s = Subproblem(
+            SubproblemStructure(late, sjtr_spec(cfg.solver.weights), cfg.solver, solver.model.smoothing_matrix(late))
+        )
+        s.refresh(
+            rng.normal(size=(5, late.nc)),
+            phi,
+            rng.normal(size=late.nc),
+            np.ones(late.nc),
+            0.0,
+            1.0,
+            1e-3,
+            0.25,
+            None,
+            None,
+        )
         P = s.P.toarray()
         np.testing.assert_array_equal(P[late.times, late.times], 0.25 * np.eye(late.nt))
         np.testing.assert_array_equal(P[: late.nb * late.nu, late.times], 0.0)

@@ -1,5 +1,6 @@
 """When an SCP solve stops: a step that changes nothing the plan's accuracy can tell apart
 (iteration.Search.negligible) ends it, so that a met plan does not iterate on millimetres."""
+
 import math
 
 import numpy as np
@@ -22,7 +23,9 @@ def test_row_tolerances_are_the_verification_tolerances_of_each_kind(cfg):
     assert tol[0] * sc.length == pytest.approx(ver.position_tol)  # |r| - a*
     assert tol[1] * sc.speed == pytest.approx(ver.velocity_tol)  # |v| - v*
     np.testing.assert_allclose(tol[2:], ver.angle_tol)  # flight-path angle and the plane's tilt
-    p2 = row_tolerances(p2_spec(1e6, 1.0, cfg.solver.tie_break), ver, sc)  # circular speed, r.v, the radius it maximises
+    p2 = row_tolerances(
+        p2_spec(1e6, 1.0, cfg.solver.tie_break), ver, sc
+    )  # circular speed, r.v, the radius it maximises
     np.testing.assert_allclose(p2 * [sc.speed, 1.0, sc.length], [ver.velocity_tol, ver.angle_tol, ver.position_tol])
 
 
@@ -33,7 +36,18 @@ def _search_at_cold_guess(cfg, solver, k: int):
     g = cold_guess(ps, solver.ops)
     z = lay.pack(g.u1, g.u3, g.t2, g.t3)
     traj = solver.propagate(ps, *lay.unpack(z))
-    return Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(cfg.solver.trust, ps.scale.time, True), math.inf), z, traj, ps
+    return (
+        Search(
+            solver.model,
+            solver.structure_for(ps.phases),
+            ps,
+            TrustRegion(cfg.solver.trust, ps.scale.time, True),
+            math.inf,
+        ),
+        z,
+        traj,
+        ps,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +108,9 @@ def test_stopping_on_a_negligible_step_saves_iterations_and_changes_nothing_that
     off = cfg.with_solver(physical_stationary=0.0)
     before = replan(off, fault, solver=SJTRSolver(off))
     after = replan(cfg, fault, solver=SJTRSolver(cfg))
-    assert before.verified and after.verified and after.orbit_type == before.orbit_type == cfg.cases[k].expected_orbit_type
+    assert (
+        before.verified and after.verified and after.orbit_type == before.orbit_type == cfg.cases[k].expected_orbit_type
+    )
     assert after.iterations < before.iterations
     assert after.final_mass == pytest.approx(before.final_mass, abs=0.1)
     ob, oa = before.final_orbit, after.final_orbit
@@ -106,6 +122,7 @@ def test_p2_knows_the_altitudes_where_a_circular_orbit_changes_type(cfg):
     """P2's decision values sit on its radius row at the safe altitude and at the target band's edges."""
     spec, a, R = p2_spec_for(cfg), cfg.mission.target.radius, cfg.mars.radius
     tol = cfg.mission.classification.altitude_tol
+
     def row(h):  # circular speed and r.v met, the radius at altitude h
         return np.array([0.0, 0.0, (R + h) / a - 1.0])
 
@@ -127,12 +144,22 @@ def test_an_objective_row_is_resolved_coarsely_only_far_from_where_the_type_chan
     s = Search(solver.model, solver.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, True), math.inf)
     a, R = cfg.mission.target.radius, cfg.mars.radius
     m = sol.decision_margin
-    for h, coarse in ((270e3, True), (240e3, True), (250e3 + 1.1 * m, True), (250e3 + 0.9 * m, False), (250e3 - 0.9 * m, False),
-                      (299.5e3 - 0.9 * m, False), (299.5e3 - 1.1 * m, True), (305e3, True)):
+    for h, coarse in (
+        (270e3, True),
+        (240e3, True),
+        (250e3 + 1.1 * m, True),
+        (250e3 + 0.9 * m, False),
+        (250e3 - 0.9 * m, False),
+        (299.5e3 - 0.9 * m, False),
+        (299.5e3 - 1.1 * m, True),
+        (305e3, True),
+    ):
         frac = s.row_fractions(np.array([0.0, 0.0, (R + h) / a - 1.0]))
         np.testing.assert_allclose(frac[:2], sol.physical_stationary)
         assert frac[2] == (sol.objective_stationary if coarse else sol.physical_stationary), h
-    bare = SJTRSolver(cfg, p2_spec(cfg.baseline.hard_p2, cfg.baseline.altitude_gain, cfg.solver.tie_break))  # P2 without decision values
+    bare = SJTRSolver(
+        cfg, p2_spec(cfg.baseline.hard_p2, cfg.baseline.altitude_gain, cfg.solver.tie_break)
+    )  # P2 without decision values
     s = Search(bare.model, bare.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, True), math.inf)
     np.testing.assert_allclose(s.row_fractions(np.array([0.0, 0.0, (R + 270e3) / a - 1.0])), sol.physical_stationary)
 
@@ -167,7 +194,10 @@ def test_a_p2_step_whose_curvature_correction_gains_more_than_its_objective_is_w
     s, z, traj, ps = _search_at_cold_guess(cfg, solver, 3)
     spec, obj = solver.spec, solver.spec.objective_rows
     assert obj.sum() == 1
-    expected = float(np.abs(spec.linear[obj]) @ (s.row_fractions(traj.phi)[obj] * s.row_tol[obj])) + spec.time_cost * cfg.solver.tol.time / ps.scale.time
+    expected = (
+        float(np.abs(spec.linear[obj]) @ (s.row_fractions(traj.phi)[obj] * s.row_tol[obj]))
+        + spec.time_cost * cfg.solver.tol.time / ps.scale.time
+    )
     allowance = s.gain_allowance(traj.phi)
     assert allowance == pytest.approx(expected) and 0 < allowance < 0.1
     assert s.negligible(z, z, traj, traj.phi, (False, False), 0.9 * allowance)  # no step, at full thrust

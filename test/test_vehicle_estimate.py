@@ -1,6 +1,7 @@
 """The in-flight stage-2 estimate (core/flight/vehicle_estimate.py) on the truth simulator's IMU:
 it converges on a dispersed engine, its reserve shrinks as the burn proceeds, and a weak vehicle
 flown by the closed loop reaches the orbit it decides."""
+
 import itertools
 
 import numpy as np
@@ -45,7 +46,9 @@ def orbit_burn(cfg):
         if sim.phase == "orbit":
             ignition = sim.t if ignition is None else ignition
             if sim.t - ignition >= 5.0 * (len(seen) + 1):
-                seen.append((sim.t - ignition, sim.m, est.knowledge(sim.t, sim.m + NAV_MASS_KG, "orbit", 1.0), est.isp()[1]))
+                seen.append(
+                    (sim.t - ignition, sim.m, est.knowledge(sim.t, sim.m + NAV_MASS_KG, "orbit", 1.0), est.isp()[1])
+                )
     return prior, seen
 
 

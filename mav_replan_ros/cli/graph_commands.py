@@ -1,4 +1,5 @@
 """``launch`` and ``replay``: the ROS 2 graph on a scenario, and its recordings played back."""
+
 from __future__ import annotations
 
 import math
@@ -17,9 +18,24 @@ def cmd_launch(args) -> int:
 
     ns = check_namespace(args.namespace)  # before anything starts: a bad name is one line
     sc = GraphScenario.load(args.scenario)
-    changes = {k: v for k, v in (("real_time_factor", args.real_time_factor), ("compute_scale", args.compute_scale), ("lockstep", args.lockstep or None)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (
+            ("real_time_factor", args.real_time_factor),
+            ("compute_scale", args.compute_scale),
+            ("lockstep", args.lockstep or None),
+        )
+        if v is not None
+    }
     sc = sc.with_changes(**changes) if changes else sc
-    res = run(sc, out_dir=args.out, single_process=args.single_process, executor=args.executor, foxglove_port=getattr(args, "foxglove", None), namespace=ns)
+    res = run(
+        sc,
+        out_dir=args.out,
+        single_process=args.single_process,
+        executor=args.executor,
+        foxglove_port=getattr(args, "foxglove", None),
+        namespace=ns,
+    )
     print(summary(res))
     if res.mcap and res.mcap.exists():
         from ..ros.bag.figures import flight_figure

@@ -1,5 +1,6 @@
 """What the sub-commands read from their arguments: the configuration (with the solver options
 applied), the fault to replan and the warm start."""
+
 from __future__ import annotations
 
 from ..core.config.params import Config, load_config
@@ -22,11 +23,7 @@ def config_from_args(args) -> Config:
 
 def fault_from_args(cfg: Config, args):
     """The fault of exactly one of ``--case``, ``--t-fail``/``--eta`` and ``--state-file``."""
-    from ..core.planning.inputs import (
-        fault_from_case,
-        fault_from_file,
-        fault_from_nominal,
-    )
+    from ..core.planning.inputs import fault_from_case, fault_from_file, fault_from_nominal
 
     chosen = [args.case is not None, args.t_fail is not None or args.eta is not None, args.state_file is not None]
     if sum(chosen) != 1:

@@ -13,6 +13,7 @@ The arguments are declared in :mod:`.parser`, read in :mod:`.inputs`, the sub-co
 :mod:`.planning_commands`, :mod:`.study_commands` and :mod:`.graph_commands`, their text in
 :mod:`.report`.
 """
+
 from __future__ import annotations
 
 import sys

@@ -1,4 +1,5 @@
 """``solve``, ``compare``, ``bench`` and ``nominal``: one process, no ROS."""
+
 from __future__ import annotations
 
 import json
@@ -59,12 +60,7 @@ def _compare_faults(cfg, args) -> list:
 
 
 def cmd_compare(args) -> int:
-    from ..studies.compare import (
-        render_csv,
-        render_markdown,
-        render_text,
-        run_comparisons,
-    )
+    from ..studies.compare import render_csv, render_markdown, render_text, run_comparisons
 
     cfg = config_from_args(args)
     faults = _compare_faults(cfg, args)
@@ -87,7 +83,9 @@ def latency_stats(plans: list) -> dict:
     """Latency p50 and p99 [s] over ``plans``, and the median of each part of its split [s]."""
     from ..core.planning.plan import TIMING_SPLIT, latency_summary
 
-    return latency_summary([p.latency for p in plans], {k: [p.extra["timing"].get(k, 0.0) for p in plans] for k in TIMING_SPLIT})
+    return latency_summary(
+        [p.latency for p in plans], {k: [p.extra["timing"].get(k, 0.0) for p in plans] for k in TIMING_SPLIT}
+    )
 
 
 def _bench_row(cfg, number: int, runs: list) -> dict:
@@ -129,12 +127,23 @@ def cmd_bench(args) -> int:
         runs = [replan(cfg, fault, solver=solver) for _ in range(args.repeat)]
         every += runs
         rows.append(_bench_row(cfg, number, runs))
-    machine = {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.processor() or platform.uname().machine}
+    machine = {
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.uname().machine,
+    }
     med_t = statistics.median(r["time_s"] for r in rows)
     med_it = statistics.median(r["iterations"] for r in rows)
     lat = latency_stats(every)  # over every run of every case
     if args.json:
-        print(json.dumps({"cases": rows, "median_time_s": med_t, "median_iterations": med_it, "repeat": args.repeat} | lat | machine))
+        print(
+            json.dumps(
+                {"cases": rows, "median_time_s": med_t, "median_iterations": med_it, "repeat": args.repeat}
+                | lat
+                | machine
+            )
+        )
     else:
         print(bench_table(rows, med_t, med_it, args.repeat, machine, lat))
     ok = all(r["converged"] and r["verified"] and r["orbit_type"] == r["expected"] for r in rows)

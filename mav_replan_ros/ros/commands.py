@@ -15,6 +15,7 @@ Calls in the node's own process (``trigger_*``) are not commands. Each refusal i
 is logged and published on /diagnostics (WARN) with the count, so that a flood of refused
 commands costs a counter, not a log line each.
 """
+
 from __future__ import annotations
 
 import time
@@ -72,6 +73,7 @@ class CommandGuard:
             else:
                 resp.results = [SetParametersResult(successful=False, reason=IN_FLIGHT) for _ in req.parameters]
             return resp
+
         return guarded
 
     def refuse(self, why: str) -> None:

@@ -1,4 +1,5 @@
 """Core objects <-> messages. The only place that knows both worlds."""
+
 from __future__ import annotations
 
 import math
@@ -6,14 +7,7 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from mav_replan_msgs.msg import (
-    FaultInjection,
-    OrbitDecision,
-    OrbitState,
-    Plan,
-    PlanPhase,
-    VehicleState,
-)
+from mav_replan_msgs.msg import FaultInjection, OrbitDecision, OrbitState, Plan, PlanPhase, VehicleState
 
 from ..core.errors import InputError
 from ..core.flight.faults import FaultProfile
@@ -25,9 +19,24 @@ from ..core.planning.reintegration import BurnPhase
 from ..core.scp.problem import FaultState, StageKnowledge
 
 # The messages' enumerations, from their constants: the strings the core uses (test_messages.py).
-ORBIT_TYPES = (OrbitDecision.ORBIT_ORIGINAL, OrbitDecision.ORBIT_RESCUE_I, OrbitDecision.ORBIT_RESCUE_II, OrbitDecision.ORBIT_FAILURE)
-REPLAN_PHASES = (PlanPhase.PHASE_ASCENT, PlanPhase.PHASE_COAST, PlanPhase.PHASE_ORBIT)  # a plan's phases, the ones a replan starts from
-VEHICLE_PHASES = (VehicleState.PHASE_ASCENT, VehicleState.PHASE_COAST, VehicleState.PHASE_ORBIT, VehicleState.PHASE_DONE, VehicleState.PHASE_IMPACT)
+ORBIT_TYPES = (
+    OrbitDecision.ORBIT_ORIGINAL,
+    OrbitDecision.ORBIT_RESCUE_I,
+    OrbitDecision.ORBIT_RESCUE_II,
+    OrbitDecision.ORBIT_FAILURE,
+)
+REPLAN_PHASES = (
+    PlanPhase.PHASE_ASCENT,
+    PlanPhase.PHASE_COAST,
+    PlanPhase.PHASE_ORBIT,
+)  # a plan's phases, the ones a replan starts from
+VEHICLE_PHASES = (
+    VehicleState.PHASE_ASCENT,
+    VehicleState.PHASE_COAST,
+    VehicleState.PHASE_ORBIT,
+    VehicleState.PHASE_DONE,
+    VehicleState.PHASE_IMPACT,
+)
 FAULT_PROFILES = (FaultInjection.PROFILE_STEP, FaultInjection.PROFILE_PROGRESSIVE, FaultInjection.PROFILE_DOUBLE)
 
 
@@ -95,7 +104,11 @@ def plan_msg(plan: CorePlan, plan_id: int, stamp_s: float, cutoff_energy: float 
     f = plan.fault
     m.fault_time_s, m.eta, m.eta2, m.initial_phase = float(f.t_fail), float(f.eta), float(f.eta2), f.phase
     k = f.stage2
-    m.stage2_thrust_scale, m.stage2_isp_scale, m.stage2_reserve_kg = float(k.thrust_scale), float(k.isp_scale), float(k.reserve_kg)
+    m.stage2_thrust_scale, m.stage2_isp_scale, m.stage2_reserve_kg = (
+        float(k.thrust_scale),
+        float(k.isp_scale),
+        float(k.reserve_kg),
+    )
     m.initial_time_s = float(f.t)
     m.initial_position_m = [float(v) for v in f.r]
     m.initial_velocity_mps = [float(v) for v in f.v]
@@ -123,7 +136,7 @@ def phases_from_msg(m: Plan, g0: float, max_nodes: int = 1000) -> list[BurnPhase
     """Plan message -> flyable phases. Raises ValueError for malformed content."""
     out = []
     names = [p.name for p in m.phases]
-    if not names or names != list(REPLAN_PHASES[len(REPLAN_PHASES) - len(names):]):
+    if not names or names != list(REPLAN_PHASES[len(REPLAN_PHASES) - len(names) :]):
         raise ValueError(f"plan phases must be the remaining ones of ascent, coast, orbit in order; got {names}")
     for p in m.phases:
         t = np.asarray(p.t_s, float)
@@ -144,8 +157,18 @@ def fault_state_from_msg(m: Plan) -> FaultState:
     what it knew of stage 2 and the thrust direction in force."""
     known = StageKnowledge(m.stage2_thrust_scale or 1.0, m.stage2_isp_scale or 1.0, m.stage2_reserve_kg)
     direction = np.array(m.initial_direction, float) if len(m.initial_direction) else None
-    return FaultState(m.initial_time_s, np.array(m.initial_position_m, float), np.array(m.initial_velocity_mps, float), m.initial_mass_kg,
-                      m.eta, m.fault_time_s, phase=m.initial_phase or PlanPhase.PHASE_ASCENT, eta2=m.eta2, stage2=known, direction=direction)
+    return FaultState(
+        m.initial_time_s,
+        np.array(m.initial_position_m, float),
+        np.array(m.initial_velocity_mps, float),
+        m.initial_mass_kg,
+        m.eta,
+        m.fault_time_s,
+        phase=m.initial_phase or PlanPhase.PHASE_ASCENT,
+        eta2=m.eta2,
+        stage2=known,
+        direction=direction,
+    )
 
 
 def plan_from_msg(m: Plan, g0: float) -> CorePlan:
@@ -153,8 +176,21 @@ def plan_from_msg(m: Plan, g0: float) -> CorePlan:
     (what a warm start from it reads; it carries no verification)."""
     p = m.predicted
     final = np.concatenate([np.asarray(p.position_m, float), np.asarray(p.velocity_mps, float), [p.mass_kg]])
-    return CorePlan(m.method, m.orbit_type, m.converged, m.verified, m.iterations, m.solve_time_s, fault_state_from_msg(m),
-                    phases_from_msg(m, g0), final, None, None, m.status, g0)
+    return CorePlan(
+        m.method,
+        m.orbit_type,
+        m.converged,
+        m.verified,
+        m.iterations,
+        m.solve_time_s,
+        fault_state_from_msg(m),
+        phases_from_msg(m, g0),
+        final,
+        None,
+        None,
+        m.status,
+        g0,
+    )
 
 
 def cutoff_from_msg(m: Plan) -> float | None:
@@ -163,8 +199,14 @@ def cutoff_from_msg(m: Plan) -> float | None:
     return None if math.isnan(e) else e
 
 
-def decision_msg(orbit_type: str, plan_id: int, stamp_s: float, reason: str, plan: CorePlan | None = None,
-                 target_altitude_m: float = float("nan")) -> OrbitDecision:
+def decision_msg(
+    orbit_type: str,
+    plan_id: int,
+    stamp_s: float,
+    reason: str,
+    plan: CorePlan | None = None,
+    target_altitude_m: float = float("nan"),
+) -> OrbitDecision:
     """The orbit type decided at ``stamp_s`` and why; ``plan`` is the plan flown with it (its
     terminal altitude and verification), else ``target_altitude_m`` [m] (the nominal plan)."""
     m = OrbitDecision()
@@ -188,7 +230,9 @@ def fault_state_from_goal(goal, cfg) -> FaultState:
     t = float(s.t_s)
     r, v, m = np.asarray(s.position_m, float), np.asarray(s.velocity_mps, float), float(s.mass_kg)
     if (problem := sample_problem(cfg, t, np.zeros(3), r, v, m)) is not None:
-        raise InputError(f"goal state rejected ({problem.replace('_', ' ')}): t {t!r} s, |r| {float(np.linalg.norm(r)):.6g} m, m {m!r} kg")
+        raise InputError(
+            f"goal state rejected ({problem.replace('_', ' ')}): t {t!r} s, |r| {float(np.linalg.norm(r)):.6g} m, m {m!r} kg"
+        )
     if s.phase not in REPLAN_PHASES:
         raise InputError(f"goal state phase {s.phase!r} is none of {', '.join(REPLAN_PHASES)}")
     eta, eta2 = float(goal.eta), float(goal.eta2) or 1.0
@@ -203,7 +247,12 @@ def fault_state_from_goal(goal, cfg) -> FaultState:
 def injection_msg(profile: FaultProfile) -> FaultInjection:
     """A fault profile as an injection request."""
     m = FaultInjection()
-    m.profile, m.stage, m.eta, m.at_time_s = profile.kind, int(profile.stage), float(profile.eta), float(profile.t_fail_s)
+    m.profile, m.stage, m.eta, m.at_time_s = (
+        profile.kind,
+        int(profile.stage),
+        float(profile.eta),
+        float(profile.t_fail_s),
+    )
     m.duration_s = float(profile.duration_s or 0.0)
     m.t_second_s = float(profile.t_second_s or 0.0)
     m.eta_second = float(profile.eta_second or 0.0)
@@ -214,16 +263,27 @@ def profile_from_injection(m: FaultInjection, now_s: float) -> FaultProfile:
     """The fault profile an injection asks for (an onset < 0 is ``now_s``). Raises InputError
     (from FaultProfile) for a profile that is not one: unknown kind or stage, eta outside [0, 1],
     a number not finite or times out of order."""
-    numbers = {"eta": m.eta, "at_time_s": m.at_time_s, "duration_s": m.duration_s, "t_second_s": m.t_second_s, "eta_second": m.eta_second}
+    numbers = {
+        "eta": m.eta,
+        "at_time_s": m.at_time_s,
+        "duration_s": m.duration_s,
+        "t_second_s": m.t_second_s,
+        "eta_second": m.eta_second,
+    }
     bad = [k for k, x in numbers.items() if not math.isfinite(x)]
     if bad:
         raise InputError(f"fault injection: {', '.join(bad)} not finite")
     kind = m.profile or FaultInjection.PROFILE_STEP
     onset = float(m.at_time_s) if m.at_time_s >= 0 else float(now_s)
-    return FaultProfile(kind, int(m.stage) or 1, onset, float(m.eta),
-                        duration_s=float(m.duration_s) if kind == FaultInjection.PROFILE_PROGRESSIVE else None,
-                        t_second_s=float(m.t_second_s) if kind == FaultInjection.PROFILE_DOUBLE else None,
-                        eta_second=float(m.eta_second) if kind == FaultInjection.PROFILE_DOUBLE else None)
+    return FaultProfile(
+        kind,
+        int(m.stage) or 1,
+        onset,
+        float(m.eta),
+        duration_s=float(m.duration_s) if kind == FaultInjection.PROFILE_PROGRESSIVE else None,
+        t_second_s=float(m.t_second_s) if kind == FaultInjection.PROFILE_DOUBLE else None,
+        eta_second=float(m.eta_second) if kind == FaultInjection.PROFILE_DOUBLE else None,
+    )
 
 
 def diag(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
@@ -336,8 +396,17 @@ def _deleted(ns: str, stamp_s: float, frame_id: str = VIEW_FRAME):
     return k
 
 
-def scene_msg(mars_radius_m: float, target_ring, stamp_s: float, decided_ring=None, orbit_type: str = "", fault_point=None,
-              fault_label: str = "", line_width_m: float = 15e3, frame_id: str = VIEW_FRAME):
+def scene_msg(
+    mars_radius_m: float,
+    target_ring,
+    stamp_s: float,
+    decided_ring=None,
+    orbit_type: str = "",
+    fault_point=None,
+    fault_label: str = "",
+    line_width_m: float = 15e3,
+    frame_id: str = VIEW_FRAME,
+):
     """visualization_msgs/MarkerArray of the view: Mars (a sphere of ``mars_radius_m``), the target
     orbit ring and the decided orbit ring ([n, 3] points, LINE_STRIPs, the latter coloured by
     ``orbit_type``) with its label, and the fault point. What is None is sent as a DELETE of its
@@ -352,7 +421,13 @@ def scene_msg(mars_radius_m: float, target_ring, stamp_s: float, decided_ring=No
     _points(target, target_ring)
     out.markers = [mars, target]
     if decided_ring is not None:
-        dec = _marker("decided_orbit", Marker.LINE_STRIP, stamp_s, ORBIT_TYPE_COLOURS.get(orbit_type, (1.0, 1.0, 1.0, 1.0)), frame_id)
+        dec = _marker(
+            "decided_orbit",
+            Marker.LINE_STRIP,
+            stamp_s,
+            ORBIT_TYPE_COLOURS.get(orbit_type, (1.0, 1.0, 1.0, 1.0)),
+            frame_id,
+        )
         dec.scale.x = 2.0 * float(line_width_m)
         _points(dec, decided_ring)
         label = _marker("decided_orbit_label", Marker.TEXT_VIEW_FACING, stamp_s, (1.0, 1.0, 1.0, 1.0), frame_id)
@@ -362,7 +437,10 @@ def scene_msg(mars_radius_m: float, target_ring, stamp_s: float, decided_ring=No
         label.text = f"decided: {orbit_type}" if orbit_type else "decided orbit"
         out.markers += [dec, label]
     else:
-        out.markers += [_deleted("decided_orbit", stamp_s, frame_id), _deleted("decided_orbit_label", stamp_s, frame_id)]
+        out.markers += [
+            _deleted("decided_orbit", stamp_s, frame_id),
+            _deleted("decided_orbit_label", stamp_s, frame_id),
+        ]
     if fault_point is not None:
         f = _marker("fault", Marker.SPHERE, stamp_s, (1.0, 0.1, 0.1, 1.0), frame_id)
         f.scale.x = f.scale.y = f.scale.z = 4.0 * float(line_width_m)
@@ -370,7 +448,9 @@ def scene_msg(mars_radius_m: float, target_ring, stamp_s: float, decided_ring=No
         out.markers.append(f)
         if fault_label:
             fl = _marker("fault_label", Marker.TEXT_VIEW_FACING, stamp_s, (1.0, 0.6, 0.6, 1.0), frame_id)
-            fl.pose.position.x, fl.pose.position.y, fl.pose.position.z = (float(c) for c in np.asarray(fault_point, float) * 1.03)
+            fl.pose.position.x, fl.pose.position.y, fl.pose.position.z = (
+                float(c) for c in np.asarray(fault_point, float) * 1.03
+            )
             fl.scale.z = 10.0 * float(line_width_m)
             fl.text = fault_label
             out.markers.append(fl)

@@ -10,6 +10,7 @@ last message (Mars and the orbits, the plan, the decision) is sent again when a 
 to it, as DDS gives it to a late subscriber; the resend rides on the next message logged, never
 on the server's own thread.
 """
+
 from __future__ import annotations
 
 import importlib.util

@@ -11,6 +11,7 @@ supersedes its earlier ones where the receiver uses it (the newest plan, decisio
 Refusals are counted per reason (``counts``); the node reports them, without a line per message
 (:class:`Throttle`), so that a flood costs counters and not a log line or a diagnostic each.
 """
+
 from __future__ import annotations
 
 import math
@@ -52,7 +53,10 @@ class Intake:
         if not authentic(msg, self.key):
             return "forged", "not signed with this run's key"
         if self.senders and msg.publisher not in self.senders:
-            return "sender", f"published by {msg.publisher!r}, not by {self.role} {' or '.join(map(repr, self.senders))}"
+            return (
+                "sender",
+                f"published by {msg.publisher!r}, not by {self.role} {' or '.join(map(repr, self.senders))}",
+            )
         return None
 
     def take(self, msg, stamp_s: float, now_s: float) -> tuple[str, str] | None:

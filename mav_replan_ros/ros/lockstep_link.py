@@ -3,6 +3,7 @@
 
 Every message is signed with the run's key and taken only when authentic, fresh and from the
 sender expected (:mod:`.intake`), so an outsider can neither hold the clock nor release it."""
+
 from __future__ import annotations
 
 import math
@@ -31,7 +32,12 @@ class Sender:
         self.last = word
         m = self.cls()
         m.header.stamp = cv.sim_time(max(through_s, 0.0))
-        m.through_s, m.hold_s, m.plan_id, m.declaration = float(through_s), float(hold_s), int(plan_id), int(declaration)
+        m.through_s, m.hold_s, m.plan_id, m.declaration = (
+            float(through_s),
+            float(hold_s),
+            int(plan_id),
+            int(declaration),
+        )
         self.pub.publish(self.sign(m))
 
 
@@ -42,7 +48,9 @@ class Reader:
     def __init__(self, node, topic: str, sender: str, now, callback_group=None):
         self.intake = Intake(node.key, (sender,) if sender else (), role="the lockstep peer")
         self.now, self.msg = now, None
-        node.create_subscription(T.TOPICS[topic][1], topic, self._take, T.TOPICS[topic][2], callback_group=callback_group)
+        node.create_subscription(
+            T.TOPICS[topic][1], topic, self._take, T.TOPICS[topic][2], callback_group=callback_group
+        )
 
     def _take(self, msg) -> None:
         stamp = cv.time_s(msg.header.stamp)
@@ -70,7 +78,11 @@ class ReplannerPace:
         if node.latest is None or sim is None or det is None:
             return False
         end = float(sim.through_s)
-        return abs(node.latest.t - end) <= 1e-6 and float(det.through_s) >= end - 1e-6 and not node.declaration_pending(int(det.declaration))
+        return (
+            abs(node.latest.t - end) <= 1e-6
+            and float(det.through_s) >= end - 1e-6
+            and not node.declaration_pending(int(det.declaration))
+        )
 
     def after_tick(self) -> None:
         node, det = self.node, self.detector.msg
@@ -78,8 +90,17 @@ class ReplannerPace:
             return
         pending = node.declaration_pending(int(det.declaration))
         loop = node.loop
-        self.last = replanner_pace(node.latest.t, float(det.through_s), pending, loop.solving, loop.answer_due_s,
-                                   loop.cycle.next_due, loop.cycle.holding, node.plan_id, self.last)
+        self.last = replanner_pace(
+            node.latest.t,
+            float(det.through_s),
+            pending,
+            loop.solving,
+            loop.answer_due_s,
+            loop.cycle.next_due,
+            loop.cycle.holding,
+            node.plan_id,
+            self.last,
+        )
         self.sender.send(self.last.through_s, self.last.hold_s, self.last.plan_id)
 
 

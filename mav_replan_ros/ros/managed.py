@@ -24,6 +24,7 @@ Commands are authenticated (:mod:`.commands`): once in flight, a node with a ``k
 parameter refuses every parameter change and every lifecycle transition that does not carry a
 token made with the run's key; each refusal is counted (``commands_refused``, on /diagnostics).
 """
+
 from __future__ import annotations
 
 import traceback
@@ -47,7 +48,9 @@ class ManagedNode(LifecycleNode):
     """A lifecycle node of the graph: ``which`` names its params file (config/nodes/<which>.yaml)."""
 
     which = ""
-    periodic_report = True  # report() every DIAGNOSTICS_PERIOD_S of sim time while active (the simulator reports from its own tick)
+    periodic_report = (
+        True  # report() every DIAGNOSTICS_PERIOD_S of sim time while active (the simulator reports from its own tick)
+    )
 
     def __init__(self, name: str, context=None, overrides: dict | None = None, extra_params: dict | None = None):
         super().__init__(name, context=context)

@@ -10,6 +10,7 @@ Pure Python (no rclpy): the rules are ROS 2's (``rmw_validate_namespace``): abso
 letters, digits and underscores that do not start with a digit, no empty token, at most
 :data:`NAMESPACE_MAX` characters.
 """
+
 from __future__ import annotations
 
 import re
@@ -62,7 +63,9 @@ def remap_args(ns: str, clock: str = "/clock") -> list[str]:
     return ["-r", f"__ns:={ns}", "-r", f"{clock}:={resolve(clock.lstrip('/'), ns)}"]
 
 
-def split(recorded: str, relative: list[str] | tuple[str, ...], absolute: list[str] | tuple[str, ...] = ()) -> tuple[str, str] | None:
+def split(
+    recorded: str, relative: list[str] | tuple[str, ...], absolute: list[str] | tuple[str, ...] = ()
+) -> tuple[str, str] | None:
     """(namespace, name) of a recorded fully qualified topic: ``name`` one of ``relative`` found
     under some namespace, or one of ``absolute`` as it is, or (under a namespace) remapped below
     it; None for a topic of neither."""

@@ -23,6 +23,7 @@ domain cannot forge or alter a signed message without the key; an old signed one
 refused by its flight-time stamp or, within the freshness window, by its tag (:mod:`.intake`);
 every message can still be read.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -79,7 +80,9 @@ def run_key(path: str | os.PathLike = "") -> bytes:
         if not stat.S_ISREG(st.st_mode):
             raise InputError(f"key file {path}: not a regular file")
         if st.st_uid != os.geteuid() or st.st_mode & 0o077:
-            raise InputError(f"key file {path}: must be owned by this user and readable by it only (mode {stat.S_IMODE(st.st_mode):04o}, owner uid {st.st_uid})")
+            raise InputError(
+                f"key file {path}: must be owned by this user and readable by it only (mode {stat.S_IMODE(st.st_mode):04o}, owner uid {st.st_uid})"
+            )
         key = os.read(fd, KEY_FILE_MAX + 1).strip()
     finally:
         os.close(fd)
@@ -145,11 +148,15 @@ TOKEN_WINDOW_S = 60.0  # a token's time stamp may be this far from the node's wa
 def command_token(key: bytes, node: str, transition: int, now_ns: int | None = None) -> str:
     """A one-use token for ``transition`` (a lifecycle_msgs Transition id) of the node named
     ``node``, time-stamped now: ``prefix:node:transition:time_ns:nonce:HMAC-SHA256``."""
-    body = f"{TOKEN_PREFIX}:{node}:{int(transition)}:{time.time_ns() if now_ns is None else now_ns}:{secrets.token_hex(8)}"
+    body = (
+        f"{TOKEN_PREFIX}:{node}:{int(transition)}:{time.time_ns() if now_ns is None else now_ns}:{secrets.token_hex(8)}"
+    )
     return f"{body}:{hmac.new(key, body.encode(), hashlib.sha256).hexdigest()}"
 
 
-def command_refusal(key: bytes, token: str, node: str, transition: int, used: set, now_ns: int | None = None) -> str | None:
+def command_refusal(
+    key: bytes, token: str, node: str, transition: int, used: set, now_ns: int | None = None
+) -> str | None:
     """Why ``token`` does not authorise ``transition`` of ``node`` (None: it does, and its nonce is
     now in ``used``): no key, no token, another key, another node or transition, too old or too
     far ahead, or already used."""

@@ -14,15 +14,10 @@
 
 :func:`rosbag2_profiles` writes profiles as rosbag2 records a channel's ``offered_qos_profiles``.
 """
+
 import yaml
 from rclpy.duration import Duration
-from rclpy.qos import (
-                      DurabilityPolicy,
-                      HistoryPolicy,
-                      LivelinessPolicy,
-                      QoSProfile,
-                      ReliabilityPolicy,
-)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 # The plan publisher's liveliness: its subscribers learn within the lease that the replanner is
 # gone (killed) or stopped. Across processes AUTOMATIC (asserted by DDS's own threads) does it.
@@ -35,26 +30,78 @@ LIVELINESS_LEASE_S = 1.0
 LIVELINESS_ASSERT_S = 0.25  # the replanner's assertion period, a quarter of the lease
 
 # a lockstep graph's newest state: reliable, so the last sample before the simulator waits is never lost
-LOCKSTEP_LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+LOCKSTEP_LATEST = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
+LATEST = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # the telemetry's publishers: reliable and deep, so a reliable subscriber of a user's misses nothing
-STREAM = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+STREAM = QoSProfile(
+    depth=2000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # what the telemetry's subscribers ask for: best effort (matches any publisher), as deep as STREAM
-TELEMETRY_IN = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-COMMAND = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)  # tf2_ros's broadcaster's
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+TELEMETRY_IN = QoSProfile(
+    depth=2000,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
+COMMAND = QoSProfile(
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
+TF_QOS = QoSProfile(
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)  # tf2_ros's broadcaster's
+LATCHED = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # the replanner's intake of the latched fault events: a reader queue of one would let any other
 # writer's event displace the detector's before it is taken (each is then checked, see intake.py);
 # a deep queue makes the detector's declaration wait behind a flood in arrival order (20 000 deep:
 # a 4 s flood at 5000 a second took longer to drain than the fault's plan may wait). 100 keeps only
 # the newest: the detector repeats its declaration every repeat_s, so a repeat lands in it
-FAULT_INTAKE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+FAULT_INTAKE = QoSProfile(
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # the plan topic: latched, and its publisher (the replanner) asserts liveliness
-PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
-                      liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
-PLAN_QOS_HEARTBEAT = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST,
-                                liveliness=LivelinessPolicy.MANUAL_BY_TOPIC, liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+PLAN_QOS = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    liveliness=LivelinessPolicy.AUTOMATIC,
+    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S),
+)
+PLAN_QOS_HEARTBEAT = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    liveliness=LivelinessPolicy.MANUAL_BY_TOPIC,
+    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S),
+)
 
 
 def _duration(d: Duration) -> dict:
@@ -67,8 +114,18 @@ def rosbag2_profiles(profiles) -> str:
     mappings with the policies as rmw's enum integers and durations as sec/nsec, the form
     rosbag2 reads from an MCAP file that carries no bag metadata of its own (a zero duration is
     rmw's "unspecified")."""
-    rows = [{"history": int(p.history), "depth": int(p.depth), "reliability": int(p.reliability), "durability": int(p.durability),
-             "deadline": _duration(p.deadline), "lifespan": _duration(p.lifespan), "liveliness": int(p.liveliness),
-             "liveliness_lease_duration": _duration(p.liveliness_lease_duration),
-             "avoid_ros_namespace_conventions": bool(p.avoid_ros_namespace_conventions)} for p in profiles]
+    rows = [
+        {
+            "history": int(p.history),
+            "depth": int(p.depth),
+            "reliability": int(p.reliability),
+            "durability": int(p.durability),
+            "deadline": _duration(p.deadline),
+            "lifespan": _duration(p.lifespan),
+            "liveliness": int(p.liveliness),
+            "liveliness_lease_duration": _duration(p.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(p.avoid_ros_namespace_conventions),
+        }
+        for p in profiles
+    ]
     return yaml.safe_dump(rows, sort_keys=False)

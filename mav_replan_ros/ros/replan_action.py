@@ -24,6 +24,7 @@ reads ACCEPTED while it is solved and EXECUTING only for that last moment. (An `
 callback awaiting the answer would make rclpy's executor spin: it resumes pending tasks on every
 pass instead of waiting.)
 """
+
 from __future__ import annotations
 
 import time
@@ -70,9 +71,16 @@ class ReplanAction:
         self.count = 0
         self._finishing: dict[int, _Goal] = {}  # goals over, until their execute callback has run
         self.counters = {"goals": 0, "succeeded": 0, "failed": 0, "canceled": 0, "preempted": 0, "rejected": 0}
-        self.server = ActionServer(node, Replan, ACTION, execute_callback=self._finish, goal_callback=lambda goal: GoalResponse.ACCEPT,
-                                   handle_accepted_callback=self._accepted, cancel_callback=lambda handle: CancelResponse.ACCEPT,
-                                   callback_group=node.group)
+        self.server = ActionServer(
+            node,
+            Replan,
+            ACTION,
+            execute_callback=self._finish,
+            goal_callback=lambda goal: GoalResponse.ACCEPT,
+            handle_accepted_callback=self._accepted,
+            cancel_callback=lambda handle: CancelResponse.ACCEPT,
+            callback_group=node.group,
+        )
 
     @property
     def goal_pending(self) -> bool:
@@ -90,7 +98,9 @@ class ReplanAction:
             g.fault = cv.fault_state_from_goal(handle.request, self.node.cfg)
             g.warm_start = str(handle.request.warm_start)
             if g.warm_start not in WARM_START_CHOICES:
-                raise InputError(f"unknown warm start {g.warm_start!r} (one of {', '.join(c or repr('') for c in WARM_START_CHOICES)})")
+                raise InputError(
+                    f"unknown warm start {g.warm_start!r} (one of {', '.join(c or repr('') for c in WARM_START_CHOICES)})"
+                )
         except InputError as exc:
             self._end(g, "abort", "rejected", str(exc))
         self.goal = g
@@ -111,7 +121,9 @@ class ReplanAction:
             return
         if (p := self.node.solver.progress) is not None and p != g.fed:
             g.fed = p
-            g.handle.publish_feedback(Replan.Feedback(iteration=int(p[0]), merit=p[1], trust_radius_u=p[2], trust_radius_t_s=p[3]))
+            g.handle.publish_feedback(
+                Replan.Feedback(iteration=int(p[0]), merit=p[1], trust_radius_u=p[2], trust_radius_t_s=p[3])
+            )
         try:
             plan = self.node.solver.poll()
         except SolverUnavailable as exc:
@@ -132,7 +144,9 @@ class ReplanAction:
     def _answer(self, g: _Goal, plan) -> None:
         why = plan_refusal(self.node.cfg, plan) if plan.verified else ""
         cut = cutoff_energy(self.node.cfg, plan)
-        msg = sign(cv.plan_msg(plan, g.seq, plan.fault.t, cut), self.node.plan_key, self.node.get_fully_qualified_name())
+        msg = sign(
+            cv.plan_msg(plan, g.seq, plan.fault.t, cut), self.node.plan_key, self.node.get_fully_qualified_name()
+        )
         reason = f"reaches {plan.orbit_type}: {orbit_text(plan)}"
         ok = plan.verified and not why
         if ok:
@@ -141,8 +155,13 @@ class ReplanAction:
             reason = f"a plan the vehicle would refuse: {why}"
         elif not plan.verified:
             reason = f"plan not verified ({plan.status}: {plan.message})"
-        g.result = Replan.Result(success=bool(ok), status=plan.status, reason=reason, plan=msg,
-                                 decision=cv.decision_msg(plan.orbit_type, g.seq, plan.fault.t, reason, plan))
+        g.result = Replan.Result(
+            success=bool(ok),
+            status=plan.status,
+            reason=reason,
+            plan=msg,
+            decision=cv.decision_msg(plan.orbit_type, g.seq, plan.fault.t, reason, plan),
+        )
         self._end(g, "succeed" if ok else "abort", plan.status, reason)
 
     def _end(self, g: _Goal, outcome: str, status: str, reason: str) -> None:
@@ -153,7 +172,9 @@ class ReplanAction:
             g.result = Replan.Result(success=False, status=status, reason=reason)
         g.result.latency_s = time.perf_counter() - g.accepted_at
         g.outcome = outcome
-        key = {"succeed": "succeeded", "canceled": "canceled"}.get(outcome) or ({"preempted": "preempted", "rejected": "rejected"}.get(status, "failed"))
+        key = {"succeed": "succeeded", "canceled": "canceled"}.get(outcome) or (
+            {"preempted": "preempted", "rejected": "rejected"}.get(status, "failed")
+        )
         self.counters[key] += 1
         text = f"replan goal {g.seq}: {outcome} ({status}: {reason}), {g.result.latency_s:.3f} s"
         if outcome == "succeed":

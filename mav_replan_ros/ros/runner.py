@@ -1,4 +1,5 @@
 """The jazzy ``main()`` of every node: init, spin, clean shutdown on Ctrl-C or SIGTERM."""
+
 from __future__ import annotations
 
 import sys

@@ -27,6 +27,7 @@ any process on the bus could stop every node with one forged ``/clock``. The gua
 subscription (rclpy's private ``Node._time_source``, its ``_clock_sub``) with one that passes
 every other ``/clock`` on to rclpy and counts such a stamp (``time_clock_negative``) instead.
 """
+
 from __future__ import annotations
 
 from rclpy.clock import Clock, ClockChange, ClockType, JumpHandle, JumpThreshold
@@ -51,8 +52,12 @@ class JumpCounter:
         self.clock = clock = node.get_clock()
         self.counters = {"time_jumps_back": 0, "time_jumps_ahead": 0, "time_clock_negative": 0}
         self._guard(node)
-        threshold = JumpThreshold(min_forward=Duration(seconds=JUMP_AHEAD_S), min_backward=Duration(nanoseconds=-1), on_clock_change=False)
-        self._handle: JumpHandle | None = clock.create_jump_callback(threshold, post_callback=self._on_jump)  # kept: the callback lives with it
+        threshold = JumpThreshold(
+            min_forward=Duration(seconds=JUMP_AHEAD_S), min_backward=Duration(nanoseconds=-1), on_clock_change=False
+        )
+        self._handle: JumpHandle | None = clock.create_jump_callback(
+            threshold, post_callback=self._on_jump
+        )  # kept: the callback lives with it
 
     def _on_jump(self, jump) -> None:
         if jump.clock_change != ClockChange.ROS_TIME_NO_CHANGE:
@@ -74,7 +79,9 @@ class JumpCounter:
             source.clock_callback(msg)
 
         node.destroy_subscription(source._clock_sub)
-        source._clock_sub = node.create_subscription(ClockMsg, "/clock", take, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        source._clock_sub = node.create_subscription(
+            ClockMsg, "/clock", take, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
 
     def close(self) -> None:
         if self._handle is not None:

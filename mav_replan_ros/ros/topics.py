@@ -5,19 +5,12 @@ under any ``__ns`` (``ros/names.py``); at the root they are ``/mav/...``. ``/clo
 ``/diagnostics`` are absolute. What a subscriber asks for is :func:`subscription_qos`: telemetry
 best effort (it matches best-effort and reliable publishers alike), the rest as offered.
 A recorded name maps back to its topic with :func:`topic_of`."""
+
 import functools
 
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import TransitionEvent
-from mav_replan_msgs.msg import (
-    FaultEvent,
-    FaultInjection,
-    Lockstep,
-    OrbitDecision,
-    OrbitState,
-    Plan,
-    VehicleState,
-)
+from mav_replan_msgs.msg import FaultEvent, FaultInjection, Lockstep, OrbitDecision, OrbitState, Plan, VehicleState
 from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -48,7 +41,12 @@ LOCKSTEP_DETECTOR = "mav/lockstep/detector"
 LOCKSTEP_REPLANNER = "mav/lockstep/replanner"
 LOCKSTEP_SIMULATOR = "mav/lockstep/simulator"  # where each chunk the simulator flew ends
 # each managed node's lifecycle transitions (ros/managed.py), as rclpy publishes them
-MANAGED_NODES = ("mav_recorder", "mav_fault_detector", "mav_replanner", "mav_simulator")  # in the launch's activation order
+MANAGED_NODES = (
+    "mav_recorder",
+    "mav_fault_detector",
+    "mav_replanner",
+    "mav_simulator",
+)  # in the launch's activation order
 TRANSITION_EVENTS = tuple(f"{n}/transition_event" for n in MANAGED_NODES)
 
 TOPICS = {
@@ -57,7 +55,11 @@ TOPICS = {
     NAV_STATE: ("mav_replan_msgs/msg/VehicleState", VehicleState, STREAM),
     IMU: ("sensor_msgs/msg/Imu", Imu, STREAM),
     INJECT: ("mav_replan_msgs/msg/FaultInjection", FaultInjection, LATCHED),  # a late-matching simulator still gets it
-    FAULT: ("mav_replan_msgs/msg/FaultEvent", FaultEvent, LATCHED),  # once per fault: late-matching subscribers get it too
+    FAULT: (
+        "mav_replan_msgs/msg/FaultEvent",
+        FaultEvent,
+        LATCHED,
+    ),  # once per fault: late-matching subscribers get it too
     PLAN: ("mav_replan_msgs/msg/Plan", Plan, PLAN_QOS),
     DECISION: ("mav_replan_msgs/msg/OrbitDecision", OrbitDecision, LATCHED),
     ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),

@@ -17,6 +17,7 @@ state is the vehicle's time: ``age()`` is 0 and ``now()`` the newest stamp.
 ahead of the one before than the sim rate allows is an implausible jump, counted. Nothing of the
 flight logic follows it.
 """
+
 from __future__ import annotations
 
 import time
@@ -64,7 +65,9 @@ class ClockWatch:
     """Counts implausible ``/clock`` jumps: back, below zero, or ahead of the previous message by
     more than ``slack_s()`` plus twice the sim rate's worth of the compute time between them."""
 
-    def __init__(self, rate: Callable[[], float], slack_s: Callable[[], float], wall: Callable[[], float] = time.perf_counter):
+    def __init__(
+        self, rate: Callable[[], float], slack_s: Callable[[], float], wall: Callable[[], float] = time.perf_counter
+    ):
         self.rate, self.slack_s, self.wall = rate, slack_s, wall
         self.last: tuple[float, float] | None = None  # (wall, clock) of the previous message
         self.jumps = 0

@@ -6,6 +6,7 @@ blocks for the rest of the message. Answers are ~7 kB, more than a pipe writes a
 Here the parent's ends are non-blocking and read incrementally into a buffer
 (:class:`FrameReader`, :class:`FrameWriter`): a read takes what has arrived and returns.
 """
+
 from __future__ import annotations
 
 import os
@@ -53,7 +54,9 @@ class FrameReader:
             except BlockingIOError:
                 return None
             if not chunk:
-                raise EOFError(f"pipe closed mid-message, {len(self._buf)} bytes unread" if self._buf else "pipe closed")
+                raise EOFError(
+                    f"pipe closed mid-message, {len(self._buf)} bytes unread" if self._buf else "pipe closed"
+                )
             self._buf += chunk
         return payload
 
@@ -64,7 +67,7 @@ class FrameReader:
         end = _HEADER.size + n
         if len(self._buf) < end:
             return None
-        payload = bytes(self._buf[_HEADER.size:end])
+        payload = bytes(self._buf[_HEADER.size : end])
         del self._buf[:end]
         return payload
 

@@ -22,6 +22,7 @@ So detection and state intake keep their rates in sim time, a replan takes effec
 time after its state whatever the machine's load, and the flight is bound by the CPU, not by the
 wall clock.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,8 +40,17 @@ class Pace:
     plan_id: int  # the newest plan published
 
 
-def replanner_pace(nav_t: float, detector_through_s: float, declaration_pending: bool, solving: bool,
-                   answer_due_s: float | None, next_due_s: float, holding: bool, plan_id: int, last: Pace | None) -> Pace:
+def replanner_pace(
+    nav_t: float,
+    detector_through_s: float,
+    declaration_pending: bool,
+    solving: bool,
+    answer_due_s: float | None,
+    next_due_s: float,
+    holding: bool,
+    plan_id: int,
+    last: Pace | None,
+) -> Pace:
     """The replanner's pace after its tick.
 
     nav_t: its newest navigation state's stamp; detector_through_s: the detector's; declaration_pending:

@@ -26,6 +26,7 @@ start-up; a solve that waited for a child's start-up (no spare was ready) hands 
 compute time without that wait, which is no latency to expect of the next replan; a solve that
 raises at once is retried at most once per ``retry_s`` of sim time.
 """
+
 from __future__ import annotations
 
 import time
@@ -74,7 +75,9 @@ class ReplanLoop:
     solver: Solver
     clock: Callable[[], float] = time.perf_counter  # the compute clock of the latencies
     counters: dict[str, int] = field(default_factory=lambda: dict.fromkeys(COUNTERS, 0))
-    compute_scale: float | None = None  # an answer takes effect K x its compute time after its request (None: when it comes)
+    compute_scale: float | None = (
+        None  # an answer takes effect K x its compute time after its request (None: when it comes)
+    )
     lockstep: bool = False  # the simulator holds its clock while a solve runs (runtime/lockstep.py)
     _job: tuple[Request, float] | None = None  # (request in work, compute-clock time of its submission)
     _held: tuple[Request, Plan | None, float, str] | None = None  # an answer waiting for its sim time (compute scale)

@@ -36,6 +36,7 @@ unpickled; an answer that fails to pickle in the child or to unpickle here is a 
   the Replan action's feedback), ``warm_start`` selects another warm start for this request only
   (built once per name in the child).
 """
+
 from __future__ import annotations
 
 import functools
@@ -80,7 +81,11 @@ def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]
     SCP iteration), ``warm_start`` (a :func:`make_warm_start` name for this request only)."""
     try:
         warm_start = _warm_start(options["warm_start"]) if options.get("warm_start") else None
-        progress = (lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s)))) if options.get("progress") else None
+        progress = (
+            (lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s))))
+            if options.get("progress")
+            else None
+        )
         return ("plan", rp.plan(fault, previous, warm_start=warm_start, on_iteration=progress))
     except Exception as exc:  # noqa: BLE001 - handed to the caller, which decides
         return ("error", exc)
@@ -106,8 +111,13 @@ class SolverChild:
         req_r, req_w = os.pipe()
         ans_r, ans_w = os.pipe()
         try:
-            self.proc = subprocess.Popen([sys.executable, "-c", _CHILD, json.dumps(args), str(req_r), str(ans_w)],
-                                         stdin=subprocess.DEVNULL, stdout=2, pass_fds=(req_r, ans_w), env=env)
+            self.proc = subprocess.Popen(
+                [sys.executable, "-c", _CHILD, json.dumps(args), str(req_r), str(ans_w)],
+                stdin=subprocess.DEVNULL,
+                stdout=2,
+                pass_fds=(req_r, ans_w),
+                env=env,
+            )
         except BaseException:
             os.close(req_w)
             os.close(ans_r)
@@ -131,7 +141,10 @@ class SolverChild:
             try:
                 kind, value = pickle.loads(payload)
             except Exception as exc:  # noqa: BLE001 - unpickling runs any class's code, which may raise anything
-                return ("error", SolverUnavailable(f"the solver's answer could not be read ({type(exc).__name__}: {exc})"))
+                return (
+                    "error",
+                    SolverUnavailable(f"the solver's answer could not be read ({type(exc).__name__}: {exc})"),
+                )
             if kind == "ready":
                 self.ready_at = time.monotonic()
                 continue
@@ -173,8 +186,17 @@ class SolverProcess:
     """``plan(fault, previous)`` of :class:`~..core.flight.replanner.Replanner`, run in a child
     process, with a warm spare (``spare=True``) that replaces a lost, hung or abandoned child."""
 
-    def __init__(self, config_dir: str | None, changes: dict, warm_start: str, wall_timeout: float, in_process: bool = False,
-                 wait_ready_s: float = 0.0, start_timeout_s: float = 60.0, spare: bool = True):
+    def __init__(
+        self,
+        config_dir: str | None,
+        changes: dict,
+        warm_start: str,
+        wall_timeout: float,
+        in_process: bool = False,
+        wait_ready_s: float = 0.0,
+        start_timeout_s: float = 60.0,
+        spare: bool = True,
+    ):
         self.args = {"config_dir": config_dir, "changes": dict(changes), "warm_start": warm_start}
         self.wall_timeout = float(wall_timeout)
         self.start_timeout = float(start_timeout_s)
@@ -244,12 +266,17 @@ class SolverProcess:
         if self._pending is not None:
             raise RuntimeError("a solve is already in progress")
         if warm_start and warm_start not in WARM_STARTS + ("cold",):
-            raise InputError(f"unknown warm start {warm_start!r} (one of {', '.join(WARM_STARTS)})")  # here, not in the child
+            raise InputError(
+                f"unknown warm start {warm_start!r} (one of {', '.join(WARM_STARTS)})"
+            )  # here, not in the child
         options = {"progress": bool(progress), "warm_start": warm_start}
         t0 = time.monotonic()
         if self._local is not None:
             self._local_progress = None
-            self._pending = (t0, solve_request(self._local, fault, previous, options, lambda p: setattr(self, "_local_progress", p)))
+            self._pending = (
+                t0,
+                solve_request(self._local, fault, previous, options, lambda p: setattr(self, "_local_progress", p)),
+            )
             return
         self._keep_spare()
         for attempt in range(2):  # a child found dead, here or on the write, is replaced once
@@ -316,11 +343,17 @@ class SolverProcess:
         if child.ready_at is None:
             if now - child.started > self.start_timeout:
                 self._replace()
-                return ("error", SolverUnavailable(f"solver process did not start in {self.start_timeout:g} s; replaced"))
+                return (
+                    "error",
+                    SolverUnavailable(f"solver process did not start in {self.start_timeout:g} s; replaced"),
+                )
             return None
         if now - max(t0, child.ready_at) > self.wall_timeout:
             self._replace()
-            return ("error", SolverUnavailable(f"solver process gave no answer in {self.wall_timeout:g} s; replaced by the spare"))
+            return (
+                "error",
+                SolverUnavailable(f"solver process gave no answer in {self.wall_timeout:g} s; replaced by the spare"),
+            )
         return None
 
     def plan(self, fault, previous=None):

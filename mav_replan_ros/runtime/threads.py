@@ -1,9 +1,16 @@
 """One BLAS/OpenMP thread per process: the rule every worker and the solver child apply."""
+
 from __future__ import annotations
 
 import os
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+_THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+)
 SINGLE_THREAD_ENV = {k: "1" for k in _THREAD_VARS}
 
 

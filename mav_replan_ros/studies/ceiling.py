@@ -33,6 +33,7 @@ told model, whose navigation and IMU errors cost an omniscient guidance nothing 
 and a fault that settles after its declaration (a progressive decay, a double drop) is planned
 at its settled fraction from the declaration on, a little below what the vehicle still had.
 """
+
 from __future__ import annotations
 
 import logging
@@ -157,8 +158,16 @@ def true_fault_state(fault: dict, truth: dict) -> FaultState:
     """The true state at detection (``truth_at_detection``) with the profile's settled fraction."""
     eta = settled_eta(fault)
     s1, s2 = (eta, 1.0) if fault["stage"] == 1 else (1.0, eta)
-    return FaultState(float(truth["t_s"]), np.asarray(truth["r_m"], float), np.asarray(truth["v_mps"], float), float(truth["m_kg"]),
-                      s1, float(fault["t_fail_s"]), str(truth["phase"]), s2)
+    return FaultState(
+        float(truth["t_s"]),
+        np.asarray(truth["r_m"], float),
+        np.asarray(truth["v_mps"], float),
+        float(truth["m_kg"]),
+        s1,
+        float(fault["t_fail_s"]),
+        str(truth["phase"]),
+        s2,
+    )
 
 
 @dataclass(frozen=True)
@@ -223,7 +232,9 @@ class Ladder:
     """One state's climb down :data:`LADDER`: each solve (problem, warm or cold) made at most once,
     its certificate kept; ``warm(solver)`` gives the warm guess (None: no warm start)."""
 
-    def __init__(self, told: Config, fs: FaultState, warm: Callable[[SJTRSolver], Guess | None], found: list[Certificate]):
+    def __init__(
+        self, told: Config, fs: FaultState, warm: Callable[[SJTRSolver], Guess | None], found: list[Certificate]
+    ):
         self.told, self.fs, self.warm, self.found = told, fs, warm, found
         self.general = GeneralReplanner(told)  # the solvers as the baseline builds them
         self.solved: dict[tuple[str, str], tuple[Plan, Certificate] | None] = {}
@@ -246,7 +257,7 @@ class Ladder:
         where the warm solve misses by far, :func:`_misses_by_far`); a certificate in hand counts
         at its type's turn, before the type's problem is solved (A's excepted: A's margin is P4's
         optimum) and after it."""
-        for target, step in LADDER[RANK[first]:]:
+        for target, step in LADDER[RANK[first] :]:
             best = min(self.found, key=lambda c: RANK[c.orbit_type], default=NONE)
             if target != "A" and RANK[best.orbit_type] <= RANK[target]:
                 return best
@@ -342,6 +353,7 @@ def ceiling_summary(cfg: Config, flights: list[dict]) -> dict:
     """Over the flights with a ceiling type: how many achieved it, the confusion table (ceiling type
     -> achieved type -> flights) and, for the no-fault flights, A reached among those whose
     ceiling is A; ``without``: the flights with no ceiling type (see :func:`flight_ceiling`)."""
+
     def share(k: int, m: int) -> float | None:
         return 100.0 * k / m if m else None
 
@@ -359,5 +371,9 @@ def ceiling_summary(cfg: Config, flights: list[dict]) -> dict:
         "attained": attained,
         "attained_pct": share(attained, len(rated)),
         "confusion": table,
-        "no_fault_ceiling_a": {"flights": len(clean_a), "reached_a": reached_a, "reached_a_pct": share(reached_a, len(clean_a))},
+        "no_fault_ceiling_a": {
+            "flights": len(clean_a),
+            "reached_a": reached_a,
+            "reached_a_pct": share(reached_a, len(clean_a)),
+        },
     }

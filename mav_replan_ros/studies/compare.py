@@ -1,5 +1,6 @@
 """Side-by-side comparison of the general (downgrade) method and SJTR, in the paper's Table 3-6
 layout; text, Markdown and CSV renderings."""
+
 from __future__ import annotations
 
 import csv
@@ -42,7 +43,10 @@ def sampled_faults(cfg: Config, n: int, seed: int) -> list[tuple[str, FaultState
     """``n`` random faults on the nominal ascent, labelled "fault k", drawn by
     :func:`.sampling.sample_faults`: a seed gives the same faults here as in the dataset and the
     evaluation."""
-    return [(f"fault {k + 1}", fault_from_nominal(cfg, float(t), float(e))) for k, (t, e) in enumerate(sample_faults(cfg, n, seed))]
+    return [
+        (f"fault {k + 1}", fault_from_nominal(cfg, float(t), float(e)))
+        for k, (t, e) in enumerate(sample_faults(cfg, n, seed))
+    ]
 
 
 def run_comparisons(cfg, labelled_faults) -> list[Comparison]:
@@ -85,9 +89,23 @@ def case_rows(c: Comparison) -> list[list[str]]:
     rows.append(["dh_f (km)"] + [cell(n, "delta_h_km", "{:.3f}") for n in cols] + [f"{dh:.3f}"])
     rows.append(["di_f (deg)"] + [cell(n, "delta_i_deg", "{:.4f}") for n in cols] + [f"{di:.4f}"])
     rows.append(["dRAAN_f (deg)"] + [cell(n, "delta_raan_deg", "{:.4f}") for n in cols] + [f"{dw:.4f}"])
-    rows.append(["iterations"] + [str(steps[n]["iterations"]) if n in steps else "-" for n in cols] + [str(c.sjtr.iterations)])
-    rows.append(["step time (s)"] + [f"{steps[n]['time_s']:.3f}" if n in steps else "-" for n in cols] + [f"{c.sjtr.solve_time:.3f}"])
-    rows.append(["runtime (s)", f"{c.general.solve_time:.3f}" + ("+" if any(s["status"] == "infeasible" for s in steps.values()) else ""), "", "", f"{c.sjtr.solve_time:.3f}"])
+    rows.append(
+        ["iterations"] + [str(steps[n]["iterations"]) if n in steps else "-" for n in cols] + [str(c.sjtr.iterations)]
+    )
+    rows.append(
+        ["step time (s)"]
+        + [f"{steps[n]['time_s']:.3f}" if n in steps else "-" for n in cols]
+        + [f"{c.sjtr.solve_time:.3f}"]
+    )
+    rows.append(
+        [
+            "runtime (s)",
+            f"{c.general.solve_time:.3f}" + ("+" if any(s["status"] == "infeasible" for s in steps.values()) else ""),
+            "",
+            "",
+            f"{c.sjtr.solve_time:.3f}",
+        ]
+    )
     rows.append(["orbit type", c.general.orbit_type, "", "", c.sjtr.orbit_type])
     return rows
 
@@ -110,7 +128,9 @@ def summary_line(comps: list[Comparison]) -> str:
     agree = sum(c.same_type for c in comps)
     ratios = sorted(c.ratio for c in comps)
     med = ratios[len(ratios) // 2] if ratios else math.nan
-    return f"{len(comps)} fault(s): orbit types agree on {agree}/{len(comps)}; median runtime ratio general/SJTR {med:.2f}"
+    return (
+        f"{len(comps)} fault(s): orbit types agree on {agree}/{len(comps)}; median runtime ratio general/SJTR {med:.2f}"
+    )
 
 
 def render_markdown(comps: list[Comparison]) -> str:
@@ -129,11 +149,47 @@ def render_markdown(comps: list[Comparison]) -> str:
 def render_csv(comps: list[Comparison]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["label", "t_fail_s", "eta", "general_type", "general_steps", "general_time_s", "general_m3f_kg", "general_dh_km", "general_di_deg", "general_draan_deg",
-                "sjtr_type", "sjtr_time_s", "sjtr_iterations", "sjtr_m3f_kg", "sjtr_dh_km", "sjtr_di_deg", "sjtr_draan_deg", "ratio", "same_type"])
+    w.writerow(
+        [
+            "label",
+            "t_fail_s",
+            "eta",
+            "general_type",
+            "general_steps",
+            "general_time_s",
+            "general_m3f_kg",
+            "general_dh_km",
+            "general_di_deg",
+            "general_draan_deg",
+            "sjtr_type",
+            "sjtr_time_s",
+            "sjtr_iterations",
+            "sjtr_m3f_kg",
+            "sjtr_dh_km",
+            "sjtr_di_deg",
+            "sjtr_draan_deg",
+            "ratio",
+            "same_type",
+        ]
+    )
     for c in comps:
         g, s = _orbit_vals(c.general), _orbit_vals(c.sjtr)
         steps = ";".join(f"{x['name']}:{x['status']}" for x in c.general.extra["steps"])
-        w.writerow([c.label, c.fault.t_fail, c.fault.eta, c.general.orbit_type, steps, c.general.solve_time, *g,
-                    c.sjtr.orbit_type, c.sjtr.solve_time, c.sjtr.iterations, *s, c.ratio, c.same_type])
+        w.writerow(
+            [
+                c.label,
+                c.fault.t_fail,
+                c.fault.eta,
+                c.general.orbit_type,
+                steps,
+                c.general.solve_time,
+                *g,
+                c.sjtr.orbit_type,
+                c.sjtr.solve_time,
+                c.sjtr.iterations,
+                *s,
+                c.ratio,
+                c.same_type,
+            ]
+        )
     return buf.getvalue()

@@ -5,6 +5,7 @@ records of faults [NNNNN * size, (NNNNN + 1) * size). A shard is written to a te
 renamed when complete, so an interrupted run loses at most the shards in flight, and a rerun with
 the same arguments computes only the missing ones.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -47,13 +48,17 @@ MANIFEST_DEFAULTS = {"state_dispersion": [0.0, 0.0, 0.0], "records": 1, "ceiling
 def ensure_manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: Path, extra: dict | None = None) -> dict:
     """The manifest of the dataset in ``out``: written when there is none, else the one there,
     InputError when it was made with other settings (``MANIFEST_DEFAULTS`` for older files)."""
-    want = {"n": n, "seed": seed, "shard_size": shard_size, "config_hash": config_hash(config_dir), "format": 1} | (extra or {})
+    want = {"n": n, "seed": seed, "shard_size": shard_size, "config_hash": config_hash(config_dir), "format": 1} | (
+        extra or {}
+    )
     path = out / MANIFEST
     if path.exists():
         have = MANIFEST_DEFAULTS | json.loads(path.read_text())
         diff = {k: (have.get(k), v) for k, v in want.items() if have.get(k) != v}
         if diff:
-            raise InputError(f"{out} holds a dataset made with other settings ({', '.join(f'{k}: {a} != {b}' for k, (a, b) in diff.items())}); use another --out")
+            raise InputError(
+                f"{out} holds a dataset made with other settings ({', '.join(f'{k}: {a} != {b}' for k, (a, b) in diff.items())}); use another --out"
+            )
         return have
     out.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
@@ -100,21 +105,58 @@ def start_client(workers: int, scheduler: str | None):
     if scheduler:
         return Client(scheduler), None
     dask.config.set({"distributed.nanny.pre-spawn-environ": dict(SINGLE_THREAD_ENV)} | QUIET_WORKER)
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40)
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+    )
     return Client(cluster), cluster
 
 
-def generate(n: int, seed: int, out, workers: int = 2, scheduler: str | None = None, shard_size: int = 50, config_dir=None, progress: bool = True,
-             state_dispersion=(0.0, 0.0, 0.0)) -> dict:
+def generate(
+    n: int,
+    seed: int,
+    out,
+    workers: int = 2,
+    scheduler: str | None = None,
+    shard_size: int = 50,
+    config_dir=None,
+    progress: bool = True,
+    state_dispersion=(0.0, 0.0, 0.0),
+) -> dict:
     """Generate (or complete) a dataset of cold-start SJTR solves, each fault state perturbed by
     ``state_dispersion`` (1-sigma m, m/s, kg); returns throughput figures."""
     sd = [float(x) for x in state_dispersion]
-    return run_sharded(solve_shard, {"state_dispersion": sd}, n, seed, out, workers, scheduler, shard_size, config_dir, progress, "dataset",
-                       manifest_extra={"state_dispersion": sd, "records": RECORDS_FORMAT})
+    return run_sharded(
+        solve_shard,
+        {"state_dispersion": sd},
+        n,
+        seed,
+        out,
+        workers,
+        scheduler,
+        shard_size,
+        config_dir,
+        progress,
+        "dataset",
+        manifest_extra={"state_dispersion": sd, "records": RECORDS_FORMAT},
+    )
 
 
-def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, scheduler, shard_size: int, config_dir, progress: bool, desc: str,
-                manifest_extra: dict | None = None, inputs: list | None = None, unit: str = "fault") -> dict:
+def run_sharded(
+    task,
+    task_kwargs: dict,
+    n: int,
+    seed: int,
+    out,
+    workers: int,
+    scheduler,
+    shard_size: int,
+    config_dir,
+    progress: bool,
+    desc: str,
+    manifest_extra: dict | None = None,
+    inputs: list | None = None,
+    unit: str = "fault",
+) -> dict:
     """Run ``task(config_dir, indices, inputs[indices], **task_kwargs) -> records``, one Dask task per
     shard, writing each finished shard at once (resumable). ``inputs`` holds one item per index
     (default: the sampled faults (t_fail, eta))."""
@@ -130,7 +172,15 @@ def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, s
     items = sample_faults(cfg, n, seed).tolist() if inputs is None else list(inputs)
     n_shards = (n + shard_size - 1) // shard_size
     todo = [k for k in range(n_shards) if not shard_path(out, k).exists()]
-    stats = {"shards": n_shards, "already_done": n_shards - len(todo), "solved": 0, "wall_s": 0.0, "workers": workers, "solves_per_s": 0.0, "solves_per_s_per_worker": 0.0}
+    stats = {
+        "shards": n_shards,
+        "already_done": n_shards - len(todo),
+        "solved": 0,
+        "wall_s": 0.0,
+        "workers": workers,
+        "solves_per_s": 0.0,
+        "solves_per_s_per_worker": 0.0,
+    }
     if not todo:
         return stats
     client, cluster = start_client(workers, scheduler)
@@ -139,7 +189,15 @@ def run_sharded(task, task_kwargs: dict, n: int, seed: int, out, workers: int, s
         futs = {}
         for k in todo:
             idx = list(range(k * shard_size, min(n, (k + 1) * shard_size)))
-            f = client.submit(task, str(config_dir), idx, [items[i] for i in idx], key=f"{desc}-{seed}-{k}-{os.getpid()}", pure=False, **task_kwargs)
+            f = client.submit(
+                task,
+                str(config_dir),
+                idx,
+                [items[i] for i in idx],
+                key=f"{desc}-{seed}-{k}-{os.getpid()}",
+                pure=False,
+                **task_kwargs,
+            )
             futs[f] = (k, len(idx))
         bar = tqdm(total=sum(v[1] for v in futs.values()), unit=unit, disable=not progress, smoothing=0.1, desc=desc)
         for fut in as_completed(list(futs)):

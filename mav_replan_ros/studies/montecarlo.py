@@ -14,6 +14,7 @@ also holds its ceiling (:mod:`.ceiling`: ceiling_type, ceiling_margin_kg, ceilin
 ceiling_s), computed in the worker; the manifest records the flag, so a run folder holds records
 of one kind.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -25,12 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config.params import (
-    Config,
-    DispersionSettings,
-    default_config_dir,
-    load_config,
-)
+from ..core.config.params import Config, DispersionSettings, default_config_dir, load_config
 from ..core.errors import InputError
 from ..core.flight.closed_loop import Scenario, run_scenario
 from ..core.flight.dispersions import Dispersion, dispersion_settings, draw_dispersion
@@ -47,7 +43,16 @@ MAX_COMPUTE_SCALE = 1000.0  # a flight computer 1000 x slower than this one is o
 GUIDANCE = ("closed", "open")
 NOMINAL_TYPE = "A"
 """The orbit type in force before any decision is published: the nominal plan's, the target orbit."""
-FINAL_ORBIT_KEYS = ("altitude_km", "perigee_altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg")
+FINAL_ORBIT_KEYS = (
+    "altitude_km",
+    "perigee_altitude_km",
+    "eccentricity",
+    "inclination_deg",
+    "raan_deg",
+    "delta_h_km",
+    "delta_i_deg",
+    "delta_raan_deg",
+)
 
 
 def case_name(faults: str, dispersions: str) -> str:
@@ -71,8 +76,16 @@ def flight_draws(cfg: Config, seeds, faults: str, settings: DispersionSettings |
     return disp, fault, int(s.generate_state(1)[0])
 
 
-def fly_shard(config_dir, indices, seeds, faults: str, guidance: str, dispersions: str, ceiling: bool = False,
-              compute_scale: float = 1.0) -> list[dict]:
+def fly_shard(
+    config_dir,
+    indices,
+    seeds,
+    faults: str,
+    guidance: str,
+    dispersions: str,
+    ceiling: bool = False,
+    compute_scale: float = 1.0,
+) -> list[dict]:
     """Worker task: fly each flight of a shard (truth simulator, detector, guidance) and keep its
     record. One replanner per shard, with the onboard warm start (the node's); IMU and simulator
     at the IMU rate (dispersions.IMU_RATE_HZ); each replan takes effect ``compute_scale`` x its measured compute time
@@ -102,7 +115,9 @@ def flight_record(cfg: Config, index: int, res) -> dict:
     r, v, m = res.final_state
     orbit = orbit_state(cfg, np.asarray(r, float), np.asarray(v, float))
     od = orbit.as_dict()
-    decisions = [{"t_s": float(d["t_s"]), "orbit_type": str(d["orbit_type"]), "reason": str(d["reason"])} for d in res.decisions]
+    decisions = [
+        {"t_s": float(d["t_s"]), "orbit_type": str(d["orbit_type"]), "reason": str(d["reason"])} for d in res.decisions
+    ]
     orbit_type = str(decisions[-1]["orbit_type"]) if decisions else NOMINAL_TYPE
     lat_ms = 1e3 * np.asarray(res.latencies_s, float)
     return {
@@ -115,11 +130,16 @@ def flight_record(cfg: Config, index: int, res) -> dict:
         "failed_replans": int(res.failed_replans),
         # each failed replan's (t [s], reason): what a failure count alone cannot tell
         "failures": [[float(t), str(why)] for t, why in getattr(res, "counters", {}).get("failures", [])],
-        "latency_ms": {"p50": float(np.median(lat_ms)), "max": float(lat_ms.max())} if lat_ms.size else {"p50": None, "max": None},
-        "final": {"r_m": [float(x) for x in r], "v_mps": [float(x) for x in v], "m_kg": float(m)} | {k: float(od[k]) for k in FINAL_ORBIT_KEYS},
+        "latency_ms": {"p50": float(np.median(lat_ms)), "max": float(lat_ms.max())}
+        if lat_ms.size
+        else {"p50": None, "max": None},
+        "final": {"r_m": [float(x) for x in r], "v_mps": [float(x) for x in v], "m_kg": float(m)}
+        | {k: float(od[k]) for k in FINAL_ORBIT_KEYS},
         "reached": bool(reached(cfg, orbit_type, orbit)),
         "truth_at_detection": res.truth_at_detection,  # the true state at the first declaration (None without one)
-        "switch_deg": [float(x) for x in res.counters.get("switch_deg", [])],  # the thrust direction's step at each flown plan's start
+        "switch_deg": [
+            float(x) for x in res.counters.get("switch_deg", [])
+        ],  # the thrust direction's step at each flown plan's start
         "compute_s": float(np.sum(res.latencies_s)),  # the replans' compute time in the flight
         "latencies_ms": [round(float(x), 2) for x in lat_ms],  # each replan's compute time
         "late": int(res.counters.get("late", 0)),  # flown plans whose answer came after their start
@@ -141,13 +161,30 @@ def manifest_extra(faults: str, guidance: str, dispersions: str, ceiling: bool, 
     """What a run's manifest holds besides n, seed and the configuration: a rerun with other values
     is refused, so a run folder never mixes records with and without the ceiling, or of two
     compute scales."""
-    return {"faults": faults, "guidance": guidance, "run": run_name(guidance, faults, dispersions, compute_scale), "dispersions_hash": _file_hash(dispersions),
-            "ceiling": bool(ceiling)} | ({"compute_scale": float(compute_scale)} if compute_scale != 1.0 else {})
+    return {
+        "faults": faults,
+        "guidance": guidance,
+        "run": run_name(guidance, faults, dispersions, compute_scale),
+        "dispersions_hash": _file_hash(dispersions),
+        "ceiling": bool(ceiling),
+    } | ({"compute_scale": float(compute_scale)} if compute_scale != 1.0 else {})
 
 
-def montecarlo(n: int, seed: int, out, faults: str = "random", guidance: str = "closed", dispersions: str = "default", workers: int = 2,
-               scheduler: str | None = None, shard_size: int = 10, config_dir=None, progress: bool = True,
-               ceiling: bool = False, compute_scale: float = 1.0) -> tuple[dict, list[dict]]:
+def montecarlo(
+    n: int,
+    seed: int,
+    out,
+    faults: str = "random",
+    guidance: str = "closed",
+    dispersions: str = "default",
+    workers: int = 2,
+    scheduler: str | None = None,
+    shard_size: int = 10,
+    config_dir=None,
+    progress: bool = True,
+    ceiling: bool = False,
+    compute_scale: float = 1.0,
+) -> tuple[dict, list[dict]]:
     """Fly (or complete) a run; returns its summary and the flight records, in index order.
     ``ceiling``: each flight's ceiling too (:mod:`.ceiling`), and the summary's ``ceiling``;
     ``compute_scale``: each replan takes effect that many times its compute time later."""
@@ -160,16 +197,46 @@ def montecarlo(n: int, seed: int, out, faults: str = "random", guidance: str = "
         dispersions = str(Path(dispersions).resolve())
         dispersion_settings(load_config(config_dir), dispersions)  # a bad file is a usage error here, not in a worker
     run_dir = Path(out) / run_name(guidance, faults, dispersions, compute_scale)
-    kwargs = {"faults": faults, "guidance": guidance, "dispersions": dispersions} | ({"ceiling": True} if ceiling else {}) | (
-        {"compute_scale": compute_scale} if compute_scale != 1.0 else {})
-    stats = run_sharded(fly_shard, kwargs, n, seed, run_dir, workers, scheduler, shard_size, config_dir, progress, "montecarlo",
-                        manifest_extra=manifest_extra(faults, guidance, dispersions, ceiling, compute_scale), inputs=[[seed, i] for i in range(n)], unit="flight")
+    kwargs = (
+        {"faults": faults, "guidance": guidance, "dispersions": dispersions}
+        | ({"ceiling": True} if ceiling else {})
+        | ({"compute_scale": compute_scale} if compute_scale != 1.0 else {})
+    )
+    stats = run_sharded(
+        fly_shard,
+        kwargs,
+        n,
+        seed,
+        run_dir,
+        workers,
+        scheduler,
+        shard_size,
+        config_dir,
+        progress,
+        "montecarlo",
+        manifest_extra=manifest_extra(faults, guidance, dispersions, ceiling, compute_scale),
+        inputs=[[seed, i] for i in range(n)],
+        unit="flight",
+    )
     rows = read_rows(run_dir)
     flights = [json.loads(r["flight"]) for r in rows]
-    run = {"n": n, "seed": seed, "faults": faults, "guidance": guidance, "dispersions": dispersions, "dir": str(run_dir), "compute_scale": compute_scale}
+    run = {
+        "n": n,
+        "seed": seed,
+        "faults": faults,
+        "guidance": guidance,
+        "dispersions": dispersions,
+        "dir": str(run_dir),
+        "compute_scale": compute_scale,
+    }
     summary = summarise(flights, load_config(config_dir) if ceiling else None, compute_scale) | {
         "run": run | ({"ceiling": True} if ceiling else {}),
-        "wall": {"wall_s": stats["wall_s"], "flights_flown": stats["solved"], "workers": workers, "flight_s_total": float(sum(r["wall_s"] for r in rows))},
+        "wall": {
+            "wall_s": stats["wall_s"],
+            "flights_flown": stats["solved"],
+            "workers": workers,
+            "flight_s_total": float(sum(r["wall_s"] for r in rows)),
+        },
     }
     return summary, flights
 
@@ -185,7 +252,12 @@ def comparison_runs(out, run: dict, flights: list[dict]) -> dict[str, list[dict]
     runs = {run["guidance"]: flights}
     for g in GUIDANCE:
         d = Path(out) / run_name(g, run["faults"], run["dispersions"], run.get("compute_scale", 1.0))
-        if g != run["guidance"] and (d / MANIFEST).exists() and json.loads((d / MANIFEST).read_text())["seed"] == run["seed"] and any(d.glob("shard-*.parquet")):
+        if (
+            g != run["guidance"]
+            and (d / MANIFEST).exists()
+            and json.loads((d / MANIFEST).read_text())["seed"] == run["seed"]
+            and any(d.glob("shard-*.parquet"))
+        ):
             runs[g] = [json.loads(r["flight"]) for r in read_rows(d)]
     common = set.intersection(*({f["index"] for f in fl} for fl in runs.values()))
     return {g: [f for f in runs[g] if f["index"] in common] for g in GUIDANCE if g in runs}
@@ -196,6 +268,7 @@ def summarise(flights: list[dict], cfg: Config | None = None, compute_scale: flo
     reached-A share; replans, failures, late plans and latency (``sim_latency_s``: compute_scale x
     each replan's compute time); the replans' compute per flight and the workers' peak memory; with
     ``cfg``, and flights that carry their ceiling, the ``ceiling`` (:func:`.ceiling.ceiling_summary`)."""
+
     def share(k: int, m: int) -> float | None:
         return 100.0 * k / m if m else None
 
@@ -212,17 +285,34 @@ def summarise(flights: list[dict], cfg: Config | None = None, compute_scale: flo
     return {
         "flights": len(flights),
         "types": types,
-        "abc": {"flights": len(abc), "reached": sum(f["reached"] for f in abc), "reached_pct": share(sum(f["reached"] for f in abc), len(abc))},
+        "abc": {
+            "flights": len(abc),
+            "reached": sum(f["reached"] for f in abc),
+            "reached_pct": share(sum(f["reached"] for f in abc), len(abc)),
+        },
         "no_fault": {"flights": len(clean), "reached_a": clean_a, "reached_a_pct": share(clean_a, len(clean))},
-        "replans": {"mean": float(np.mean([f["replans"] for f in flights])) if flights else 0.0, "max": max((f["replans"] for f in flights), default=0)},
-        "failed_replans": {"total": sum(f["failed_replans"] for f in flights), "flights": sum(f["failed_replans"] > 0 for f in flights)},
+        "replans": {
+            "mean": float(np.mean([f["replans"] for f in flights])) if flights else 0.0,
+            "max": max((f["replans"] for f in flights), default=0),
+        },
+        "failed_replans": {
+            "total": sum(f["failed_replans"] for f in flights),
+            "flights": sum(f["failed_replans"] > 0 for f in flights),
+        },
         "latency_ms": {"p50": float(np.median(p50)) if p50 else None, "max": max(mx, default=None)},
         "switch_deg": _percentiles([x for f in flights for x in f.get("switch_deg", [])]),
         "compute_s_per_flight": _percentiles([f["compute_s"] for f in flights if "compute_s" in f]),
-        "late_plans": {"total": sum(f.get("late", 0) for f in flights), "flights": sum(f.get("late", 0) > 0 for f in flights)},
+        "late_plans": {
+            "total": sum(f.get("late", 0) for f in flights),
+            "flights": sum(f.get("late", 0) > 0 for f in flights),
+        },
         "sim_latency_s": _percentiles([compute_scale * x / 1e3 for f in flights for x in f.get("latencies_ms", [])]),
         "peak_rss_mb": max((f["peak_rss_mb"] for f in flights if "peak_rss_mb" in f), default=None),
-    } | ({"ceiling": ceiling_summary(cfg, flights)} if cfg is not None and any("ceiling_type" in f for f in flights) else {})
+    } | (
+        {"ceiling": ceiling_summary(cfg, flights)}
+        if cfg is not None and any("ceiling_type" in f for f in flights)
+        else {}
+    )
 
 
 def _percentiles(xs: list[float]) -> dict:

@@ -1,5 +1,6 @@
 """The Monte Carlo's figures: insertion errors per orbit type (closed against open loop) and the
 orbit-type map of a run (the paper's Fig. 4 over the flown faults)."""
+
 from __future__ import annotations
 
 import itertools
@@ -42,21 +43,39 @@ def insertion_error_figure(runs: dict[str, list[dict]], limits: dict[str, tuple]
     from matplotlib.ticker import NullFormatter
 
     types = [t for t in "ABC" if any(f["orbit_type"] == t for fl in runs.values() for f in fl)]
-    fig, axes = plt.subplots(max(len(types), 1), 3, figsize=(12, 2.8 * max(len(types), 1)), squeeze=False, constrained_layout=True)
+    fig, axes = plt.subplots(
+        max(len(types), 1), 3, figsize=(12, 2.8 * max(len(types), 1)), squeeze=False, constrained_layout=True
+    )
     for row, t in zip(axes, types):
-        labels = ("perigee altitude [km] (axis from 150 km below the floor)" if t == "C" else "|dh| [km]", "eccentricity", "plane error max(|di|, |dRAAN|) [deg]")
+        labels = (
+            "perigee altitude [km] (axis from 150 km below the floor)" if t == "C" else "|dh| [km]",
+            "eccentricity",
+            "plane error max(|di|, |dRAAN|) [deg]",
+        )
         for j, ax in enumerate(row):
             for g, flights in runs.items():
                 x = np.sort([insertion_errors(f, t)[j] for f in flights if f["orbit_type"] == t])
                 if x.size:
-                    x = np.concatenate([x[:1], x]) if (t == "C" and j == 0) else np.maximum(np.concatenate([x[:1], x]), ERROR_FLOOR)
-                    ax.step(x, 100 * np.arange(x.size) / (x.size - 1), where="post", color=GUIDANCE_COLOURS.get(g, "k"), label=f"{g} loop ({x.size - 1})")
+                    x = (
+                        np.concatenate([x[:1], x])
+                        if (t == "C" and j == 0)
+                        else np.maximum(np.concatenate([x[:1], x]), ERROR_FLOOR)
+                    )
+                    ax.step(
+                        x,
+                        100 * np.arange(x.size) / (x.size - 1),
+                        where="post",
+                        color=GUIDANCE_COLOURS.get(g, "k"),
+                        label=f"{g} loop ({x.size - 1})",
+                    )
             lim = limits[t][j]
             if lim is not None:
                 ax.axvline(lim, color="k", ls="--", lw=0.8, label="reached bound")
             if not (t == "C" and j == 0):
                 ax.set_xscale("log")
-                ax.xaxis.set_minor_formatter(NullFormatter())  # a span under a decade labels its minor ticks, which overlap
+                ax.xaxis.set_minor_formatter(
+                    NullFormatter()
+                )  # a span under a decade labels its minor ticks, which overlap
             elif lim is not None:  # C's perigee: the flights near the floor, not an open loop's suborbital few
                 ax.set_xlim(left=max(ax.get_xlim()[0], lim - 150.0))
             ax.set_ylim(0, 102)
@@ -82,10 +101,18 @@ def orbit_type_map(flights: list[dict], path, title: str) -> None:
     for ax, stage in zip(axes[0], stages):
         sel = [f for f in flights if f["fault"] is not None and f["fault"]["stage"] == stage]
         for (t, col), (kind, mk) in itertools.product(ORBIT_TYPE_COLOURS.items(), KIND_MARKERS.items()):
-            pts = [(f["fault"]["t_fail_s"], 100 * f["fault"]["eta"]) for f in sel if f["orbit_type"] == t and f["fault"]["profile"] == kind]
+            pts = [
+                (f["fault"]["t_fail_s"], 100 * f["fault"]["eta"])
+                for f in sel
+                if f["orbit_type"] == t and f["fault"]["profile"] == kind
+            ]
             if pts:
                 ax.scatter(*zip(*pts), s=10, color=col, marker=mk, linewidths=0)
-        missed = [(f["fault"]["t_fail_s"], 100 * f["fault"]["eta"]) for f in sel if not f["reached"] and f["orbit_type"] != "D"]
+        missed = [
+            (f["fault"]["t_fail_s"], 100 * f["fault"]["eta"])
+            for f in sel
+            if not f["reached"] and f["orbit_type"] != "D"
+        ]
         if missed:
             ax.scatter(*zip(*missed), s=45, facecolors="none", edgecolors="k", marker="o", linewidths=0.8)
         ax.set_title(f"stage-{stage} faults: {len(sel)} flights, {len(missed)} not reached")
@@ -100,9 +127,15 @@ def orbit_type_map(flights: list[dict], path, title: str) -> None:
         ax.set_title(f"no fault: {len(clean)} flights, {sum(k)} reached")
         ax.set_ylabel("flights (pale: decided, dark: reached)")
     counts = {t: sum(f["orbit_type"] == t for f in flights) for t in ORBIT_TYPE_COLOURS}
-    handles = [Line2D([], [], ls="", marker="o", color=c, label=f"{t} ({counts[t]})") for t, c in ORBIT_TYPE_COLOURS.items()]
+    handles = [
+        Line2D([], [], ls="", marker="o", color=c, label=f"{t} ({counts[t]})") for t, c in ORBIT_TYPE_COLOURS.items()
+    ]
     handles += [Line2D([], [], ls="", marker=m, color="grey", label=k) for k, m in KIND_MARKERS.items()]
-    handles.append(Line2D([], [], ls="", marker="o", markersize=8, markerfacecolor="none", markeredgecolor="k", label="not reached"))
+    handles.append(
+        Line2D(
+            [], [], ls="", marker="o", markersize=8, markerfacecolor="none", markeredgecolor="k", label="not reached"
+        )
+    )
     fig.legend(handles=handles, loc="outside right center", fontsize=8)
     fig.suptitle(title)
     fig.savefig(path, dpi=120)
@@ -121,9 +154,21 @@ def write_figures(out, summary: dict, flights: list[dict], config_dir=None) -> l
     and this run's orbit-type map, as PNGs in OUT; returns their paths."""
     run = summary["run"]
     cfg = load_config(config_dir)
-    case, name = case_name(run["faults"], run["dispersions"]), run_name(run["guidance"], run["faults"], run["dispersions"])
+    case, name = (
+        case_name(run["faults"], run["dispersions"]),
+        run_name(run["guidance"], run["faults"], run["dispersions"]),
+    )
     runs = comparison_runs(out, run, flights)
     errors, tmap = Path(out) / f"insertion_errors-{case}.png", Path(out) / f"orbit_type_map-{name}.png"
-    insertion_error_figure(runs, reached_limits(cfg), errors, f"Insertion errors per decided orbit type, {' vs '.join(f'{g} loop' for g in runs)} ({case}, seed {run['seed']})")
-    orbit_type_map(flights, tmap, f"Final decision per flight, {run['guidance']} loop ({case}, seed {run['seed']}, {len(flights)} flights)")
+    insertion_error_figure(
+        runs,
+        reached_limits(cfg),
+        errors,
+        f"Insertion errors per decided orbit type, {' vs '.join(f'{g} loop' for g in runs)} ({case}, seed {run['seed']})",
+    )
+    orbit_type_map(
+        flights,
+        tmap,
+        f"Final decision per flight, {run['guidance']} loop ({case}, seed {run['seed']}, {len(flights)} flights)",
+    )
     return [errors, tmap]

@@ -1,4 +1,5 @@
 """One solved fault as a flat record (dataset row): inputs, decision, timing, controls."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,18 +17,32 @@ def plan_record(plan: Plan, index: int, nominal: FaultState | None = None) -> di
     """One dataset row; ``nominal``: the nominal fault state the plan's was perturbed from, whose
     deviation (:data:`DEVIATION_COLUMNS`) the row then carries."""
     f = plan.fault
-    dev = {} if nominal is None else dict(zip(DEVIATION_COLUMNS, np.concatenate([f.r - nominal.r, f.v - nominal.v, [f.m - nominal.m]]).tolist()))
+    dev = (
+        {}
+        if nominal is None
+        else dict(
+            zip(DEVIATION_COLUMNS, np.concatenate([f.r - nominal.r, f.v - nominal.v, [f.m - nominal.m]]).tolist())
+        )
+    )
     ascent, coast, orbit = plan.phases
     v = plan.verification
     o = v.orbit if v is not None else plan.final_orbit
     od = o.as_dict() if o is not None else {}
     return {
         "index": int(index),
-        "rx_m": float(f.r[0]), "ry_m": float(f.r[1]), "rz_m": float(f.r[2]),
-        "vx_mps": float(f.v[0]), "vy_mps": float(f.v[1]), "vz_mps": float(f.v[2]),
-        "m_kg": float(f.m), "t_fail_s": float(f.t_fail), "eta": float(f.eta),
+        "rx_m": float(f.r[0]),
+        "ry_m": float(f.r[1]),
+        "rz_m": float(f.r[2]),
+        "vx_mps": float(f.v[0]),
+        "vy_mps": float(f.v[1]),
+        "vz_mps": float(f.v[2]),
+        "m_kg": float(f.m),
+        "t_fail_s": float(f.t_fail),
+        "eta": float(f.eta),
         **dev,
-        "t1f_s": float(ascent.tf), "t2f_s": float(coast.tf), "t3f_s": float(orbit.tf),
+        "t1f_s": float(ascent.tf),
+        "t2f_s": float(coast.tf),
+        "t3f_s": float(orbit.tf),
         "orbit_type": plan.orbit_type,
         "status": plan.status,
         "converged": bool(plan.converged),
@@ -55,5 +70,9 @@ RECORDS_FORMAT = 2  # 1: before SJTR_COLUMNS
 
 def sjtr_columns(plan: Plan) -> dict:
     _, coast, orbit = plan.phases
-    return {"sjtr_t2f_s": float(coast.tf), "sjtr_t3f_s": float(orbit.tf),
-            "sjtr_u1": np.asarray(plan.phases[0].u, np.float32).ravel(), "sjtr_u3": np.asarray(orbit.u, np.float32).ravel()}
+    return {
+        "sjtr_t2f_s": float(coast.tf),
+        "sjtr_t3f_s": float(orbit.tf),
+        "sjtr_u1": np.asarray(plan.phases[0].u, np.float32).ravel(),
+        "sjtr_u3": np.asarray(orbit.u, np.float32).ravel(),
+    }

@@ -4,6 +4,7 @@ The one sampler of ``dataset``, ``evaluate`` and ``compare --n``: a seed means t
 in all three. The Monte Carlo's fault profiles (:func:`~..core.flight.faults.random_fault`) draw
 their stage-1 (t_fail, eta) over the same ranges (the eta range is written once, in
 config/dispersions.yaml: the paper's)."""
+
 from __future__ import annotations
 
 import numpy as np

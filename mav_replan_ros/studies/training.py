@@ -7,6 +7,7 @@ the numpy :class:`~mav_replan_ros.core.planning.warmstart.MLP` (onboard inferenc
 the two are checked to agree. Also written: the nearest-neighbour warm-start table (from the
 training split) and the prediction-error histograms of the test split (the paper's Fig. 3).
 """
+
 from __future__ import annotations
 
 import json
@@ -28,7 +29,9 @@ OUTPUT_COLUMNS = ("t2f_s", "t3f_s")
 
 def load_training_arrays(data_dir):
     t = read_dataset(data_dir)
-    ok = np.asarray(t["converged"].to_numpy(zero_copy_only=False), bool) & np.asarray(t["verified"].to_numpy(zero_copy_only=False), bool)
+    ok = np.asarray(t["converged"].to_numpy(zero_copy_only=False), bool) & np.asarray(
+        t["verified"].to_numpy(zero_copy_only=False), bool
+    )
     if ok.sum() < 4:
         raise InputError(f"{data_dir}: only {int(ok.sum())} converged and verified records; need at least 4")
     X = np.stack([t[c].to_numpy() for c in INPUT_COLUMNS], axis=1)[ok]
@@ -37,15 +40,36 @@ def load_training_arrays(data_dir):
     u3 = np.stack(t["u3"].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3)
     t1 = t["t1f_s"].to_numpy()[ok]
     names = t.column_names
-    dev = np.stack([t[c].to_numpy() for c in DEVIATION_COLUMNS], axis=1)[ok] if all(c in names for c in DEVIATION_COLUMNS) else np.zeros((len(X), 7))
+    dev = (
+        np.stack([t[c].to_numpy() for c in DEVIATION_COLUMNS], axis=1)[ok]
+        if all(c in names for c in DEVIATION_COLUMNS)
+        else np.zeros((len(X), 7))
+    )
     sjtr = None
     if all(c in names for c in SJTR_COLUMNS):  # records of format 2: the SJTR plans of rescued faults too
-        sjtr = (np.stack([t[c].to_numpy() for c in SJTR_COLUMNS[:2]], axis=1)[ok],
-                *(np.stack(t[c].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3) for c in SJTR_COLUMNS[2:]))
+        sjtr = (
+            np.stack([t[c].to_numpy() for c in SJTR_COLUMNS[:2]], axis=1)[ok],
+            *(
+                np.stack(t[c].to_numpy(zero_copy_only=False))[ok].reshape(int(ok.sum()), -1, 3)
+                for c in SJTR_COLUMNS[2:]
+            ),
+        )
     return X, Y, u1, u3, t1, dev, len(ok), sjtr
 
 
-def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, batch=128, lr=0.01, hidden=64, progress=True, config_dir=None) -> dict:
+def train(
+    data_dir,
+    out,
+    neighbours_out=None,
+    figure=None,
+    epochs=50,
+    seed=0,
+    batch=128,
+    lr=0.01,
+    hidden=64,
+    progress=True,
+    config_dir=None,
+) -> dict:
     """``config_dir``: the configuration the dataset was made with (the nominal a dispersed
     table measures its queries against); the default config if not given."""
     import torch
@@ -60,7 +84,9 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     x_mean, x_std = X[tr].mean(0), X[tr].std(0) + 1e-12
     y_mean, y_std = Y[tr].mean(0), Y[tr].std(0) + 1e-12
     torch.manual_seed(seed)
-    net = nn.Sequential(nn.Linear(9, hidden), nn.Sigmoid(), nn.Linear(hidden, hidden), nn.Sigmoid(), nn.Linear(hidden, 2)).double()
+    net = nn.Sequential(
+        nn.Linear(9, hidden), nn.Sigmoid(), nn.Linear(hidden, hidden), nn.Sigmoid(), nn.Linear(hidden, 2)
+    ).double()
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     loss_fn = nn.L1Loss()
     xt = torch.from_numpy((X[tr] - x_mean) / x_std)
@@ -84,21 +110,40 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
     model = MLP(
         weights=[m.weight.detach().numpy().T.copy() for m in lin],
         biases=[m.bias.detach().numpy().copy() for m in lin],
-        x_mean=x_mean, x_std=x_std, y_mean=y_mean, y_std=y_std,
-        x_min=X[tr].min(0), x_max=X[tr].max(0),
-        meta={"inputs": list(INPUT_COLUMNS), "outputs": list(OUTPUT_COLUMNS), "hidden": [hidden, hidden], "activation": "sigmoid",
-              "epochs": epochs, "batch": batch, "lr": lr, "seed": seed, "train_records": len(tr), "test_records": len(te),
-              "dataset": str(data_dir)},
+        x_mean=x_mean,
+        x_std=x_std,
+        y_mean=y_mean,
+        y_std=y_std,
+        x_min=X[tr].min(0),
+        x_max=X[tr].max(0),
+        meta={
+            "inputs": list(INPUT_COLUMNS),
+            "outputs": list(OUTPUT_COLUMNS),
+            "hidden": [hidden, hidden],
+            "activation": "sigmoid",
+            "epochs": epochs,
+            "batch": batch,
+            "lr": lr,
+            "seed": seed,
+            "train_records": len(tr),
+            "test_records": len(te),
+            "dataset": str(data_dir),
+        },
     )
     with torch.no_grad():
         y_torch = net(torch.from_numpy((X[te] - x_mean) / x_std)).numpy() * y_std + y_mean
     y_np = model.predict(X[te])
     err = y_np - Y[te]
     report = {
-        "records": n_all, "usable": len(X), "train": len(tr), "test": len(te),
-        "test_mae_s": np.abs(err).mean(0).tolist(), "test_p95_abs_s": np.percentile(np.abs(err), 95, axis=0).tolist(),
+        "records": n_all,
+        "usable": len(X),
+        "train": len(tr),
+        "test": len(te),
+        "test_mae_s": np.abs(err).mean(0).tolist(),
+        "test_p95_abs_s": np.percentile(np.abs(err), 95, axis=0).tolist(),
         "numpy_vs_torch_max_abs_s": float(np.max(np.abs(y_np - y_torch))),
-        "final_train_loss": history[-1], "train_time_s": time.perf_counter() - t_start,
+        "final_train_loss": history[-1],
+        "train_time_s": time.perf_counter() - t_start,
     }
     model.meta["test_mae_s"] = report["test_mae_s"]
     Path(out).parent.mkdir(parents=True, exist_ok=True)
@@ -111,10 +156,21 @@ def train(data_dir, out, neighbours_out=None, figure=None, epochs=50, seed=0, ba
         else:  # the SJTR plans guess the SJTR solve, the circularised ones its P2 rescue
             ys, s1, s3 = sjtr
             main, rescue = (ys[tr, 0] - t1[tr], ys[tr, 1] - ys[tr, 0], s1[tr], s3[tr]), final
-        NeighbourWarmStart.save(neighbours_out, X[tr], *main, degree=15,
-                                meta={"inputs": list(INPUT_COLUMNS), "dataset": str(data_dir), "records": len(tr), "state_dispersed": dispersed},
-                                dev=dev[tr] if dispersed else None, track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None,
-                                rescue=rescue)
+        NeighbourWarmStart.save(
+            neighbours_out,
+            X[tr],
+            *main,
+            degree=15,
+            meta={
+                "inputs": list(INPUT_COLUMNS),
+                "dataset": str(data_dir),
+                "records": len(tr),
+                "state_dispersed": dispersed,
+            },
+            dev=dev[tr] if dispersed else None,
+            track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None,
+            rescue=rescue,
+        )
     if figure:
         error_histograms(err, figure)
     Path(str(out) + ".json").write_text(json.dumps(report, indent=1))

@@ -1,4 +1,5 @@
 """Work that runs inside a worker process (Dask): one BLAS/OpenMP thread, a solver per process."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -68,7 +69,9 @@ def disperse_state(cfg, fault: FaultState, index: int, sigmas) -> FaultState:
     return replace(fault, r=fault.r + dr, v=fault.v + dv, m=float(fault.m + dm))
 
 
-def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, baseline_upto, state_dispersion=(0.0, 0.0, 0.0)) -> list[dict]:
+def evaluate_shard(
+    config_dir, indices, faults, variants, model, neighbours, baseline_upto, state_dispersion=(0.0, 0.0, 0.0)
+) -> list[dict]:
     """Each fault solved with every warm-start variant (and, for index < baseline_upto, the
     multi-step baseline), its state perturbed by ``state_dispersion`` (:func:`disperse_state`).
     One record per (fault, variant)."""
@@ -81,7 +84,10 @@ def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, bas
     cfg, solver = _solvers(config_dir)
     key = ("ws", str(model), str(neighbours))
     if key not in _cache:
-        _cache[key] = {v: make_warm_start("none" if v == "cold" else v, model, neighbours) for v in ("cold", "network", "neighbour")}
+        _cache[key] = {
+            v: make_warm_start("none" if v == "cold" else v, model, neighbours)
+            for v in ("cold", "network", "neighbour")
+        }
     starts = _cache[key]
     out = []
     for i, (t, e) in zip(indices, faults):
@@ -95,12 +101,24 @@ def evaluate_shard(config_dir, indices, faults, variants, model, neighbours, bas
         for v in variants:
             plan = replan(cfg, fault, solver=solver, warm_start=starts[v])
             ws = plan.extra["warm_start"]
-            out.append({
-                "index": int(i), "variant": v, "t_fail_s": float(t), "eta": float(e),
-                "orbit_type": plan.orbit_type, "general_type": general_type,
-                "converged": bool(plan.converged), "verified": bool(plan.verified), "status": plan.status,
-                "iterations": int(plan.iterations), "runtime_s": float(plan.solve_time),
-                "latency_s": float(plan.latency), **{k: float(plan.extra["timing"][k]) for k in TIMING_SPLIT},
-                "warm_used": bool(ws["used"]), "warm_reason": str(ws["reason"]), "final_mass_kg": float(plan.final_mass),
-            })
+            out.append(
+                {
+                    "index": int(i),
+                    "variant": v,
+                    "t_fail_s": float(t),
+                    "eta": float(e),
+                    "orbit_type": plan.orbit_type,
+                    "general_type": general_type,
+                    "converged": bool(plan.converged),
+                    "verified": bool(plan.verified),
+                    "status": plan.status,
+                    "iterations": int(plan.iterations),
+                    "runtime_s": float(plan.solve_time),
+                    "latency_s": float(plan.latency),
+                    **{k: float(plan.extra["timing"][k]) for k in TIMING_SPLIT},
+                    "warm_used": bool(ws["used"]),
+                    "warm_reason": str(ws["reason"]),
+                    "final_mass_kg": float(plan.final_mass),
+                }
+            )
     return out

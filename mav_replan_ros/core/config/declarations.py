@@ -5,6 +5,7 @@ The YAML files name their units in their keys (``radius_km``); the validator con
 every field below is SI (m, m/s, kg, s, rad) unless its name says otherwise. A key no field
 declares is an error, and so is a missing one: every value is written once, in its file.
 """
+
 from __future__ import annotations
 
 import math
@@ -127,7 +128,9 @@ class TrustRegion:
     grow_ratio: float = key("grow_ratio", gt=0, le=1)
     u0_warm: float = key("initial_warm.u", gt=0)  # initial radii for a close guess (Guess.close)
     t0_warm: float = key("initial_warm.t_s", "s", gt=0)  # s
-    shrink_on_turn: bool = key("shrink_on_turn")  # a time step at the radius that turns back on the last one shrinks the time radius
+    shrink_on_turn: bool = key(
+        "shrink_on_turn"
+    )  # a time step at the radius that turns back on the last one shrinks the time radius
     edge: float = key("edge", gt=0, le=1)  # a step beyond this fraction of a radius reached the region's boundary
 
 
@@ -142,12 +145,16 @@ class Tolerances:
 
 @schema
 class VerificationParams:
-    method: str = key("method", choices=("DOP853", "RK45"))  # the re-integration's integrator (reintegration.INTEGRATORS)
+    method: str = key(
+        "method", choices=("DOP853", "RK45")
+    )  # the re-integration's integrator (reintegration.INTEGRATORS)
     rtol: float = key("rtol", gt=0, lt=1)  # its relative tolerance; atol = rtol x (1e7 m, 1e4 m/s, 100 kg)
     position_tol: float = key("position_tol_m", "m", gt=0)  # m
     velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s
     angle_tol: float = key("angle_tol_deg", "deg", gt=0)  # rad
-    max_steps: int = key("max_steps", ge=1, le=10_000_000)  # integrator steps of one re-integrated flight (reintegration.fly)
+    max_steps: int = key(
+        "max_steps", ge=1, le=10_000_000
+    )  # integrator steps of one re-integrated flight (reintegration.fly)
     wall_budget_s: float = key("wall_budget_s", "s", gt=0)  # s of wall time of one re-integrated flight
 
 
@@ -179,16 +186,32 @@ class SolverParams:
     late_radial_reward: float = key("late_radial_reward", ge=0)  # the same for replans without an ascent
     restart_iterations: int = key("restart_iterations", ge=1, le=10_000)  # iterations of the restart at full thrust
     tie_break: float = key("terminal.tie_break", gt=0)  # P2's and P3's weight on (t3f - t2f)
-    p4_burn_share: float = key("terminal.p4_burn_share", gt=0, lt=1)  # P4's burn cap: this share of the stage-2 ignition mass
-    time_curvature_shift: float = key("time_curvature_shift", gt=0, le=1)  # a secant pair counts when |v . s| >= this x |s|
-    curvature_max: float = key("curvature_correction", ge=0, lt=1)  # the cap on alpha of scp/curvature.py (0: no correction)
-    time_curvature: bool = key("time_curvature")  # the secant model of the merit's curvature in the phase times (scp/time_curvature.py)
-    early_exit: bool = key("stationary.early_exit")  # converged on an interior, well-predicted step whose gain was stationary-small
-    physical_stationary: float = key("stationary.physical", ge=0, lt=1)  # converged on a step that moves the burn < tol.time and every terminal row < this fraction of its verification tolerance, at full thrust (Search.negligible; 0: off, and no restart at full thrust either)
-    objective_stationary: float = key("stationary.objective", ge=0, lt=1)  # physical's fraction for an objective row (P2's radius) at least decision_margin from where the orbit type changes (0: such a row never counts as negligible there)
+    p4_burn_share: float = key(
+        "terminal.p4_burn_share", gt=0, lt=1
+    )  # P4's burn cap: this share of the stage-2 ignition mass
+    time_curvature_shift: float = key(
+        "time_curvature_shift", gt=0, le=1
+    )  # a secant pair counts when |v . s| >= this x |s|
+    curvature_max: float = key(
+        "curvature_correction", ge=0, lt=1
+    )  # the cap on alpha of scp/curvature.py (0: no correction)
+    time_curvature: bool = key(
+        "time_curvature"
+    )  # the secant model of the merit's curvature in the phase times (scp/time_curvature.py)
+    early_exit: bool = key(
+        "stationary.early_exit"
+    )  # converged on an interior, well-predicted step whose gain was stationary-small
+    physical_stationary: float = key(
+        "stationary.physical", ge=0, lt=1
+    )  # converged on a step that moves the burn < tol.time and every terminal row < this fraction of its verification tolerance, at full thrust (Search.negligible; 0: off, and no restart at full thrust either)
+    objective_stationary: float = key(
+        "stationary.objective", ge=0, lt=1
+    )  # physical's fraction for an objective row (P2's radius) at least decision_margin from where the orbit type changes (0: such a row never counts as negligible there)
     decision_margin: float = key("stationary.decision_margin_km", "km", ge=0)  # m
     eta_floor: float = key("eta_floor", ge=0, lt=1)  # a stage-1 eta below this is "no thrust": type D, no solve
-    propellant_reserve: float = key("propellant_reserve_kg", "kg", ge=0, le=10)  # raises the final-mass floor (eq. 13) of the plans
+    propellant_reserve: float = key(
+        "propellant_reserve_kg", "kg", ge=0, le=10
+    )  # raises the final-mass floor (eq. 13) of the plans
 
 
 @schema
@@ -224,7 +247,9 @@ class DetectorSettings:
     min_time_s: float = key("min_time_s", "s", ge=0)  # ignore the first instants after lift-off
     redeclare_delta: float = key("redeclare_delta", gt=0, le=1)  # a move of the eta estimate that declares again
     settle_s: float = key("settle_s", "s", ge=0, le=60)  # s a re-declaration's estimate stays moved and settled
-    burnout_margin_kg: float = key("burnout_margin_kg", "kg", ge=0, le=10)  # kg: a stage this close to its burn-out mass is not watched
+    burnout_margin_kg: float = key(
+        "burnout_margin_kg", "kg", ge=0, le=10
+    )  # kg: a stage this close to its burn-out mass is not watched
 
 
 @schema
@@ -246,8 +271,12 @@ class FaultMix:
     double_share: float = key("kind_shares.double", ge=0, le=1)
     eta_range: tuple[float, ...] = key("eta_range", length=2, gt=0, le=1)  # eta of the (first) drop, both stages
     decay_range: tuple[float, ...] = key("decay_range_s", "s", length=2, gt=0)  # s, a progressive decay's duration
-    second_delay_range: tuple[float, ...] = key("second_delay_range_s", "s", length=2, gt=0)  # s, a double drop's second after the first
-    second_ratio_range: tuple[float, ...] = key("second_ratio_range", length=2, ge=0, le=1)  # a double drop's eta_second / eta
+    second_delay_range: tuple[float, ...] = key(
+        "second_delay_range_s", "s", length=2, gt=0
+    )  # s, a double drop's second after the first
+    second_ratio_range: tuple[float, ...] = key(
+        "second_ratio_range", length=2, ge=0, le=1
+    )  # a double drop's eta_second / eta
 
     @property
     def kind_shares(self) -> tuple[float, float, float]:
@@ -261,7 +290,9 @@ class DispersionSettings:
     normal draw truncated at ``truncation`` sigma; the sources are in config/dispersions.yaml."""
 
     truncation: float = key("truncate_sigma", gt=0, le=10)
-    density_scale_sigma: float = key("atmosphere.density_scale_sigma", ge=0, lt=1)  # of ln(rho / rho_model), whole profile
+    density_scale_sigma: float = key(
+        "atmosphere.density_scale_sigma", ge=0, lt=1
+    )  # of ln(rho / rho_model), whole profile
     density_sigma_surface: float = key("atmosphere.perturbation.sigma_surface", ge=0, lt=1)  # of ln rho at h = 0
     density_sigma_top: float = key("atmosphere.perturbation.sigma_top", ge=0, lt=1)  # of ln rho at the atmosphere's top
     density_wavelengths: tuple[float, ...] = key("atmosphere.perturbation.wavelengths_km", "km", gt=0)  # m, vertical
@@ -322,7 +353,9 @@ class AcceptanceParams:
     position_growth: float = key("position_growth_m_s2", "m/s^2", ge=0)  # m/s^2
     velocity_tol: float = key("velocity_tol_m_s", "m/s", gt=0)  # m/s, + velocity_growth |dt|
     velocity_growth: float = key("velocity_growth_m_s2", "m/s^2", ge=0)  # m/s^2
-    mass_tol: float = key("mass_tol_kg", "kg", gt=0)  # kg, + the largest mass flow x |dt|; also a burn's propellant allowance
+    mass_tol: float = key(
+        "mass_tol_kg", "kg", gt=0
+    )  # kg, + the largest mass flow x |dt|; also a burn's propellant allowance
     burn_margin: float = key("burn_margin_s", "s", ge=0)  # s a burn may last past its propellant
 
 

@@ -1,4 +1,5 @@
 """Reading ``config/``: where it lives, one YAML mapping per file, and the validated :class:`Config`."""
+
 from __future__ import annotations
 
 import dataclasses

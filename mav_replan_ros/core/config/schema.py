@@ -16,6 +16,7 @@ keys), or ``X | None`` (YAML ``null`` gives None). :func:`validate_mapping` walk
 a mapping together; a key that no field declares is refused, and every failure is one
 :class:`InputError` line naming the file and the key.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -37,9 +38,20 @@ DEG = math.pi / 180.0
 # The units a file may write, and the factor that takes each to SI. SI units are listed too (factor
 # 1), so every dimensional field names its unit in the declaration.
 UNITS: dict[str, float] = {
-    "km": KM, "km^3/s^2": KM**3, "deg": DEG,
-    "m": 1.0, "s": 1.0, "kg": 1.0, "N": 1.0, "m/s": 1.0, "m/s^2": 1.0, "kg/m^3": 1.0, "m^2": 1.0,
-    "rad/s": 1.0, "1/rad": 1.0, "deg/s": DEG,
+    "km": KM,
+    "km^3/s^2": KM**3,
+    "deg": DEG,
+    "m": 1.0,
+    "s": 1.0,
+    "kg": 1.0,
+    "N": 1.0,
+    "m/s": 1.0,
+    "m/s^2": 1.0,
+    "kg/m^3": 1.0,
+    "m^2": 1.0,
+    "rad/s": 1.0,
+    "1/rad": 1.0,
+    "deg/s": DEG,
 }
 
 
@@ -62,9 +74,20 @@ class Spec:
 T = TypeVar("T")
 
 
-def key(name: str, unit: str | None = None, *, default: Any = MISSING, compare: bool = True, gt: float | None = None,
-        ge: float | None = None, lt: float | None = None, le: float | None = None, choices: tuple[str, ...] | None = None,
-        length: int | None = None, plus: str | None = None) -> Any:
+def key(
+    name: str,
+    unit: str | None = None,
+    *,
+    default: Any = MISSING,
+    compare: bool = True,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    length: int | None = None,
+    plus: str | None = None,
+) -> Any:
     """A field read from ``name`` (dotted for a nested mapping), in ``unit`` (a key of UNITS).
 
     ``plus`` names a value of the context (``"mars.radius"``) added to the SI value; ``default``
@@ -269,10 +292,16 @@ def _vector(as_array: bool, spec: Spec, raw: Any, where: _Where) -> Any:
 
 
 def _check_bounds(spec: Spec, val: float, where: _Where) -> None:
-    for bound, ok, sign in ((spec.gt, lambda b: val > b, ">"), (spec.ge, lambda b: val >= b, ">="),
-                            (spec.lt, lambda b: val < b, "<"), (spec.le, lambda b: val <= b, "<=")):
+    for bound, ok, sign in (
+        (spec.gt, lambda b: val > b, ">"),
+        (spec.ge, lambda b: val >= b, ">="),
+        (spec.lt, lambda b: val < b, "<"),
+        (spec.le, lambda b: val <= b, "<="),
+    ):
         if bound is not None and not ok(bound):
-            raise where.error((), f"must be {sign} {bound:g}{'' if spec.unit is None else ' ' + spec.unit}, got {val!r}")
+            raise where.error(
+                (), f"must be {sign} {bound:g}{'' if spec.unit is None else ' ' + spec.unit}, got {val!r}"
+            )
 
 
 def _context_value(context: Mapping[str, Any], dotted: str) -> Any:

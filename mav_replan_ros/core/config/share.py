@@ -1,5 +1,6 @@
 """Where the package's shipped files are: the checkout it runs from, or its installed share
 directory (``share/mav_replan_ros``: ``config/`` and ``data/``), whatever the working directory."""
+
 from __future__ import annotations
 
 import os

@@ -9,6 +9,7 @@ compute scale stands for a flight computer that many times slower than this one)
 of :class:`OpenLoop`: one replan on the first fault declaration and one refinement, the stage-2
 burn ended on the plan's clock. Used by the tests, the cadence study and the Monte Carlo.
 """
+
 from __future__ import annotations
 
 import time
@@ -85,7 +86,9 @@ class ScenarioResult:
     dispersion: Dispersion
     fault: FaultProfile | None
     estimates: list[FaultEstimate] = field(default_factory=list)  # every declaration
-    counters: dict = field(default_factory=dict)  # held downgrades, cold starts, failures [(t, reason)], switch steps [deg], late plans
+    counters: dict = field(
+        default_factory=dict
+    )  # held downgrades, cold starts, failures [(t, reason)], switch steps [deg], late plans
     truth_at_detection: dict | None = None  # the true state at the first declaration: {t_s, r_m, v_mps, m_kg, phase}
 
 
@@ -122,7 +125,9 @@ class OpenLoop:
         if self.est is None or not (self.first or refine):
             return None
         self.first, self.refine_at = False, None
-        lead = self.fixed if self.fixed is not None else look_ahead(self.cfg.guidance.look_ahead, self.solved, True, rate)
+        lead = (
+            self.fixed if self.fixed is not None else look_ahead(self.cfg.guidance.look_ahead, self.solved, True, rate)
+        )
         ascent = next(p for p in self.phases if p.name == "ascent")
         try:
             fs = predict_state(self.cfg, t, r, v, m, self.est.eta, self.est.fault_time, ascent, lead)
@@ -145,7 +150,11 @@ class OpenLoop:
             return Outcome(req, plan, failure=reason or "plan not verified")
         self.replans += 1
         self.plan, self.phases = plan, list(plan.phases)
-        d = {"t_s": t_s, "orbit_type": plan.orbit_type, "reason": "open-loop replan" if req.previous is None else "open-loop refinement"}
+        d = {
+            "t_s": t_s,
+            "orbit_type": plan.orbit_type,
+            "reason": "open-loop replan" if req.previous is None else "open-loop refinement",
+        }
         self.decisions.append(d)
         return Outcome(req, plan, flown=True, decisions=(d,))
 
@@ -167,8 +176,13 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
         guide = GuidanceCycle(cfg, list(nominal), sc.guidance_params(cfg), sc.lead_s)
     else:
         guide = OpenLoop(cfg, list(nominal), sc.refine_after_s, sc.lead_s)
-    sim = VehicleSim.at_launch(cfg, ActivePlan(0, nominal, cutoff_energy=guide.cutoff(None)), dispersion=sc.dispersion, fault=fault,
-                               drag_scale=sc.drag_scale)
+    sim = VehicleSim.at_launch(
+        cfg,
+        ActivePlan(0, nominal, cutoff_energy=guide.cutoff(None)),
+        dispersion=sc.dispersion,
+        fault=fault,
+        drag_scale=sc.drag_scale,
+    )
     det = FaultDetector(cfg, sc.detector)
     rp = replanner or Replanner(cfg)
     flight = _Flight(cfg, sc, sim, det, guide, rp, rng)
@@ -176,8 +190,9 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
     return flight.result(fault)
 
 
-def solve_in_process(guide, rp, req: Request, compute_scale: float = 1.0, lead_s: float | None = None,
-                     clock=time.perf_counter) -> tuple[Outcome, float]:
+def solve_in_process(
+    guide, rp, req: Request, compute_scale: float = 1.0, lead_s: float | None = None, clock=time.perf_counter
+) -> tuple[Outcome, float]:
     """Solve ``req`` with ``rp`` here and hand the answer to ``guide``: (its outcome, the sim time
     the answer takes effect: the request's state time plus ``lead_s``, or ``compute_scale`` x the
     measured compute time)."""
@@ -194,12 +209,29 @@ def solve_in_process(guide, rp, req: Request, compute_scale: float = 1.0, lead_s
 class _Flight:
     """The loop of one flight: step the truth, sample the IMU, run the guidance, hand plans over."""
 
-    def __init__(self, cfg: Config, sc: Scenario, sim: VehicleSim, det: FaultDetector, guide: GuidanceCycle | OpenLoop, rp: Replanner, rng):
+    def __init__(
+        self,
+        cfg: Config,
+        sc: Scenario,
+        sim: VehicleSim,
+        det: FaultDetector,
+        guide: GuidanceCycle | OpenLoop,
+        rp: Replanner,
+        rng,
+    ):
         self.cfg, self.sc, self.sim, self.det, self.guide, self.rp, self.rng = cfg, sc, sim, det, guide, rp, rng
         disp = sc.dispersion
         self.period = 1.0 / sc.imu_rate_hz
-        noise = disp.imu_noise_mps2 if disp.imu_noise_mps2 > 0.0 else cfg.dispersions.imu_noise if sc.imu_noise is None else sc.imu_noise
-        self.imu = replace(disp, imu_noise_mps2=noise, imu_bias_mps2=tuple(np.asarray(disp.imu_bias_mps2, float) + sc.imu_bias))
+        noise = (
+            disp.imu_noise_mps2
+            if disp.imu_noise_mps2 > 0.0
+            else cfg.dispersions.imu_noise
+            if sc.imu_noise is None
+            else sc.imu_noise
+        )
+        self.imu = replace(
+            disp, imu_noise_mps2=noise, imu_bias_mps2=tuple(np.asarray(disp.imu_bias_mps2, float) + sc.imu_bias)
+        )
         self.nav_rng = np.random.default_rng([sc.seed, 1])  # its own stream: the IMU's is the seed's alone
         self.imu_nav_rng = np.random.default_rng([sc.seed, 2])  # the navigation states that go with the IMU samples
         self.next_imu = 0.0
@@ -240,8 +272,13 @@ class _Flight:
         e = self.det.update(sim.t, f, sim.r, sim.v, sim.m, sim.phase)
         if e is not None:
             if not self.estimates:
-                self.truth_at_detection = {"t_s": float(sim.t), "r_m": [float(x) for x in sim.r], "v_mps": [float(x) for x in sim.v],
-                                           "m_kg": float(sim.m), "phase": sim.phase}
+                self.truth_at_detection = {
+                    "t_s": float(sim.t),
+                    "r_m": [float(x) for x in sim.r],
+                    "v_mps": [float(x) for x in sim.v],
+                    "m_kg": float(sim.m),
+                    "phase": sim.phase,
+                }
             self.estimates.append(e)
             self.guide.on_estimate(e)
         r, v, m = self._navigation(self.imu_nav_rng)
@@ -277,8 +314,13 @@ class _Flight:
 
     def result(self, fault: FaultProfile | None) -> ScenarioResult:
         sim, g = self.sim, self.guide
-        counters = {"held": g.held, "cold_starts": g.cold_starts, "failures": list(g.failures), "switch_deg": list(g.switch_deg),
-                    "late": self.late}
+        counters = {
+            "held": g.held,
+            "cold_starts": g.cold_starts,
+            "failures": list(g.failures),
+            "switch_deg": list(g.switch_deg),
+            "late": self.late,
+        }
         return ScenarioResult(
             detection=self.estimates[0] if self.estimates else None,
             plans=self.plans,

@@ -25,6 +25,7 @@ launch; settings are guidance.yaml's (:class:`~..config.params.GuidanceParams`).
   when it answers a new fault estimate; a worse periodic one is held until the next replan (due at
   once) confirms it; a better one is flown, and two better in a row move the decision up, once.
 """
+
 from __future__ import annotations
 
 import math
@@ -176,7 +177,9 @@ class GuidanceCycle:
         self.next_due = t + (self.params.cadence.coast_s if phase == "coast" else self.params.cadence.burn_s)
         known = self.estimator.knowledge(t, m, phase, self.eta2)
         try:
-            fs = predict_ahead(self.cfg, t, np.concatenate([r, v, [m]]), phase, self.phases, self.eta, self.eta2, t_fail, lead, known)
+            fs = predict_ahead(
+                self.cfg, t, np.concatenate([r, v, [m]]), phase, self.phases, self.eta, self.eta2, t_fail, lead, known
+            )
         except (InputError, RuntimeError, ArithmeticError, ValueError) as exc:
             return self._failed(None, t, f"no state to plan from: {exc}")
         if phase == "coast":
@@ -207,8 +210,15 @@ class GuidanceCycle:
         if step is not None:
             self.switch_deg.append(step)
         self.plan, self.phases = plan, list(plan.phases)
-        return Outcome(req, plan, flown=True, cutoff_energy=cutoff_energy(self.cfg, plan), decisions=verdict.decisions,
-                       next_due_s=self.next_due, switch_deg=step)
+        return Outcome(
+            req,
+            plan,
+            flown=True,
+            cutoff_energy=cutoff_energy(self.cfg, plan),
+            decisions=verdict.decisions,
+            next_due_s=self.next_due,
+            switch_deg=step,
+        )
 
     def cutoff(self, plan: Plan | None) -> float | None:
         """The stage-2 cut-off energy for ``plan`` (the nominal's when None)."""
@@ -227,7 +237,9 @@ class GuidanceCycle:
         if since is None or t - since < self.params.failures.d_after_s or self.decided == "D":
             return None
         self.unplanned_since = None
-        d = self.rules.decide(t, "D", f"no verified replan in the {t - since:.1f} s since the fault estimate at {since:.2f} s")
+        d = self.rules.decide(
+            t, "D", f"no verified replan in the {t - since:.1f} s since the fault estimate at {since:.2f} s"
+        )
         return Outcome(None, decisions=(d,), next_due_s=self.next_due)
 
     def _direction_step(self, plan: Plan) -> float | None:
@@ -240,7 +252,9 @@ class GuidanceCycle:
         if old is None:
             return None
         a, b = np.ravel(old.direction(new.t0)), np.ravel(new.direction(new.t0))
-        return math.degrees(math.acos(float(np.clip(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0))))
+        return math.degrees(
+            math.acos(float(np.clip(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0)))
+        )
 
     def _due_after_coast_replan(self, t: float, fs: FaultState) -> float:
         """When the replan after one asked for at t in the coast is due: ``burn_s`` on when the

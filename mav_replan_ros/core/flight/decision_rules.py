@@ -1,4 +1,5 @@
 """The rules a decision and a cut-off follow, and how a plan is described in a decision's reason."""
+
 from __future__ import annotations
 
 import math

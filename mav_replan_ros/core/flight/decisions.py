@@ -12,6 +12,7 @@
 - Against flip-flopping: every change needs two replans in a row that agree (but a fault
   estimate's downgrade), and a decision moves up at most once, so it turns back at most once.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -58,7 +59,11 @@ class DecisionRules:
                 self.held += 1
                 return Verdict(True, ())
             if urgent:
-                self.decide(t, new, f"replan on a new fault estimate (eta {eta:.3f}, eta2 {eta2:.3f}) reaches {new}: {orbit_text(plan)}")
+                self.decide(
+                    t,
+                    new,
+                    f"replan on a new fault estimate (eta {eta:.3f}, eta2 {eta2:.3f}) reaches {new}: {orbit_text(plan)}",
+                )
             else:
                 to = min(self.candidate or new, new, key=RANK.__getitem__)
                 self.decide(t, to, f"two replans in a row reach {self.candidate} then {new}: {orbit_text(plan)}")
@@ -75,5 +80,9 @@ class DecisionRules:
             return new
         to = max(self.better, new, key=RANK.__getitem__)
         self.upgraded = True
-        self.decide(t, to, f"two replans in a row reach {self.better} then {new}, better than {self.decided}: {orbit_text(plan)}")
+        self.decide(
+            t,
+            to,
+            f"two replans in a row reach {self.better} then {new}, better than {self.decided}: {orbit_text(plan)}",
+        )
         return None

@@ -32,6 +32,7 @@ estimate itself.
 outside the physical ranges below, or whose time does not move forward is skipped and counted in
 ``FaultDetector.counters``; it neither joins nor breaks a run, so the estimate never latches on it.
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -86,11 +87,22 @@ class FaultEstimate:
 
 def sample_problem(cfg: Config, t: float, f_meas: np.ndarray, r: np.ndarray, v: np.ndarray, m: float) -> str | None:
     """The counter a sample is skipped under ("non_finite", "out_of_range"), or None if it is valid."""
-    if not (np.isfinite(t) and np.isfinite(m) and np.all(np.isfinite(f_meas)) and np.all(np.isfinite(r)) and np.all(np.isfinite(v))):
+    if not (
+        np.isfinite(t)
+        and np.isfinite(m)
+        and np.all(np.isfinite(f_meas))
+        and np.all(np.isfinite(r))
+        and np.all(np.isfinite(v))
+    ):
         return "non_finite"
     altitude = float(np.linalg.norm(r)) - cfg.mars.radius
-    valid = (0.0 <= t <= MAX_TIME_S and MIN_ALTITUDE_M <= altitude <= MAX_ALTITUDE_M and float(np.linalg.norm(v)) <= MAX_SPEED_MPS
-             and 0.0 < m <= MAX_MASS_FACTOR * cfg.vehicle.liftoff_mass and float(np.linalg.norm(f_meas)) <= MAX_SPECIFIC_FORCE_MPS2)
+    valid = (
+        0.0 <= t <= MAX_TIME_S
+        and MIN_ALTITUDE_M <= altitude <= MAX_ALTITUDE_M
+        and float(np.linalg.norm(v)) <= MAX_SPEED_MPS
+        and 0.0 < m <= MAX_MASS_FACTOR * cfg.vehicle.liftoff_mass
+        and float(np.linalg.norm(f_meas)) <= MAX_SPECIFIC_FORCE_MPS2
+    )
     return None if valid else "out_of_range"
 
 
@@ -152,7 +164,11 @@ class StageWatch:
         while len(self.streak) > s.persistence and self.streak[0][0] < t - s.settle_s:
             self.streak.popleft()
         recent = [x[1] for x in self.streak]
-        if len(recent) < s.persistence or t - self.streak_start < s.settle_s or max(recent) - min(recent) > 0.5 * s.redeclare_delta:
+        if (
+            len(recent) < s.persistence
+            or t - self.streak_start < s.settle_s
+            or max(recent) - min(recent) > 0.5 * s.redeclare_delta
+        ):
             return None
         self._end_streak()
         self.reference = est
@@ -173,8 +189,10 @@ class FaultDetector:
         self.model = Model.from_mars(self.cfg.mars)
         self.settings = self.params.applied_to(self.cfg.detector)
         veh = self.cfg.vehicle
-        self.watches = {"ascent": StageWatch(1, veh.stage1.thrust, veh.stage1_burnout_mass),
-                        "orbit": StageWatch(2, veh.stage2.thrust, veh.final_mass_floor)}
+        self.watches = {
+            "ascent": StageWatch(1, veh.stage1.thrust, veh.stage1_burnout_mass),
+            "orbit": StageWatch(2, veh.stage2.thrust, veh.final_mass_floor),
+        }
         self._last_t = -np.inf
 
     @property
@@ -184,7 +202,10 @@ class FaultDetector:
 
     def eta_hat(self, f_meas, r, v, m, thrust: float) -> float:
         """m |f - a_drag| / thrust: the thrust fraction of a stage of nominal ``thrust`` [N]."""
-        drag = accel(self.model, r[None], v[None], np.zeros((1, 3)), np.array([m]), 0.0)[0] + self.model.mu * r / np.linalg.norm(r) ** 3
+        drag = (
+            accel(self.model, r[None], v[None], np.zeros((1, 3)), np.array([m]), 0.0)[0]
+            + self.model.mu * r / np.linalg.norm(r) ** 3
+        )
         return float(m * np.linalg.norm(np.asarray(f_meas) - drag) / thrust)
 
     def update(self, t: float, f_meas, r, v, m: float, phase: str) -> FaultEstimate | None:

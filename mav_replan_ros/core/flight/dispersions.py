@@ -10,6 +10,7 @@ own model: a flight with it is the undispersed flight, bit for bit.
 :func:`draw_dispersion` draws from a seeded generator in a fixed order, so a seed is one flight's
 dispersions whatever the caller does with them. Normal draws are clipped at ``truncate_sigma``.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,12 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config.params import (
-    Config,
-    DispersionSettings,
-    StageParams,
-    load_dispersion_settings,
-)
+from ..config.params import Config, DispersionSettings, StageParams, load_dispersion_settings
 
 # The IMU and state sample rate [Hz] the graph (GraphScenario.sample_rate_hz, the simulator node's
 # imu_rate_hz), the Monte Carlo and the ROS-free closed loop fly unless told another. Measured
@@ -59,7 +55,10 @@ class DensityPerturbation:
         if not self.coefficients:
             return 0.0
         frac = min(max(h, 0.0) / self.top_m, 1.0)
-        waves = sum(c * math.sin(2.0 * math.pi * h / lam + ph) for lam, c, ph in zip(self.wavelengths_m, self.coefficients, self.phases_rad))
+        waves = sum(
+            c * math.sin(2.0 * math.pi * h / lam + ph)
+            for lam, c, ph in zip(self.wavelengths_m, self.coefficients, self.phases_rad)
+        )
         return (self.sigma_surface + (self.sigma_top - self.sigma_surface) * frac) * waves
 
 
@@ -118,8 +117,13 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
     are not the vehicle's: they are left out.
     """
     v, mars = cfg.vehicle, cfg.mars
-    s1 = replace(v.stage1, thrust=disp.thrust(cfg, 1), isp=disp.isp(cfg, 1),
-                 dry_mass=v.stage1.dry_mass + disp.liftoff_mass_delta_kg, propellant=v.stage1.propellant * disp.prop1_scale)
+    s1 = replace(
+        v.stage1,
+        thrust=disp.thrust(cfg, 1),
+        isp=disp.isp(cfg, 1),
+        dry_mass=v.stage1.dry_mass + disp.liftoff_mass_delta_kg,
+        propellant=v.stage1.propellant * disp.prop1_scale,
+    )
     s2 = replace(v.stage2, thrust=disp.thrust(cfg, 2), isp=disp.isp(cfg, 2))
     scale = disp.density_scale if density_factor is None else density_factor
     return replace(cfg, vehicle=replace(v, stage1=s1, stage2=s2), mars=replace(mars, rho0=mars.rho0 * scale))
@@ -128,10 +132,14 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
 def dispersion_from_dict(d: dict[str, Any]) -> Dispersion:
     """The :class:`Dispersion` of a record (:meth:`Dispersion.as_dict`); a key it does not have,
     or lacks, is a TypeError."""
+
     def tuples(m: dict[str, Any]) -> dict[str, Any]:
         return {k: tuple(v) if isinstance(v, list) else v for k, v in m.items()}
 
-    return Dispersion(**tuples({k: v for k, v in d.items() if k != "density"}) | {"density": DensityPerturbation(**tuples(d["density"]))})
+    return Dispersion(
+        **tuples({k: v for k, v in d.items() if k != "density"})
+        | {"density": DensityPerturbation(**tuples(d["density"]))}
+    )
 
 
 def _stage(cfg: Config, stage: int) -> StageParams:
@@ -171,8 +179,14 @@ def draw_dispersion(cfg: Config, rng: np.random.Generator, settings: DispersionS
     bias = normals(3) * s.imu_bias_sigma
     coeff = normals(n) * math.sqrt(2.0 / n) if n else np.zeros(0)
     phases = rng.uniform(0.0, 2.0 * math.pi, n)
-    density = DensityPerturbation(s.density_wavelengths, tuple(coeff.tolist()), tuple(phases.tolist()),
-                                  s.density_sigma_surface, s.density_sigma_top, cfg.mars.atmosphere_top)
+    density = DensityPerturbation(
+        s.density_wavelengths,
+        tuple(coeff.tolist()),
+        tuple(phases.tolist()),
+        s.density_sigma_surface,
+        s.density_sigma_top,
+        cfg.mars.atmosphere_top,
+    )
     return replace(
         dispersion_at(cfg, z, s),
         density=density,

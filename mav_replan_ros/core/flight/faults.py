@@ -11,6 +11,7 @@ Stage 1 is the paper's eta (eq. 1); a stage-2 profile acts in the orbit burn. Th
 its steps on the profile's corners (:attr:`FaultProfile.corners`) and flies each step at the
 fraction of its midpoint, which is exact for the linear decay.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -114,8 +115,14 @@ def random_fault(cfg: Config, rng: np.random.Generator) -> FaultProfile:
     if kind == "progressive":
         return FaultProfile(kind, stage, t, eta, duration_s=float(_within(mix.decay_range, x[4])))
     if kind == "double":
-        return FaultProfile(kind, stage, t, eta, t_second_s=float(t + _within(mix.second_delay_range, x[4])),
-                            eta_second=float(eta * _within(mix.second_ratio_range, x[5])))
+        return FaultProfile(
+            kind,
+            stage,
+            t,
+            eta,
+            t_second_s=float(t + _within(mix.second_delay_range, x[4])),
+            eta_second=float(eta * _within(mix.second_ratio_range, x[5])),
+        )
     return FaultProfile(kind, stage, t, eta)
 
 

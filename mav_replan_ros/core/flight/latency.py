@@ -11,6 +11,7 @@ on a new fault estimate (tens, margin 1.2) are measured apart. With one window f
 CI machine's 3.3 s fault replan set every later periodic look-ahead to 60 s, and the C flight it
 decided cut off at e 0.0019.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,7 +32,12 @@ class Solved:
     @classmethod
     def of(cls, plan: Plan, compute_s: float, urgent: bool) -> Solved:
         t = plan.extra.get("timing", {})
-        return cls(compute_s, int(plan.iterations), min(float(t.get("build_s", 0.0) + t.get("conic_s", 0.0)), compute_s), urgent)
+        return cls(
+            compute_s,
+            int(plan.iterations),
+            min(float(t.get("build_s", 0.0) + t.get("conic_s", 0.0)), compute_s),
+            urgent,
+        )
 
     def scaled_to(self, iterations: int) -> float:
         """This replan's compute time had it taken ``iterations`` SCP iterations."""
@@ -45,10 +51,10 @@ def expected_compute(p: LookAheadParams, history: list[Solved], urgent: bool) ->
     ``window`` replans scaled to ``fault_replan_iterations`` (it sizes the first fault replan on the
     machine's current speed: with the prior alone, a case-2 fault plan of 25 iterations arrived
     14 s of sim time after its start and B was lost)."""
-    same = [s.compute_s for s in history if s.urgent == urgent][-p.window:]
+    same = [s.compute_s for s in history if s.urgent == urgent][-p.window :]
     expected = max([p.prior_s] + same)
     if urgent:
-        expected = max([expected] + [s.scaled_to(p.fault_replan_iterations) for s in history[-p.window:]])
+        expected = max([expected] + [s.scaled_to(p.fault_replan_iterations) for s in history[-p.window :]])
     return expected
 
 

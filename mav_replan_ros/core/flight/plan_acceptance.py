@@ -18,6 +18,7 @@ cannot be a plan for this vehicle now:
 
 The tolerances are guidance.yaml's ``acceptance`` (``cfg.guidance.acceptance``). :func:`refusal` returns the reason, or None for an admissible plan. Pure numpy, no ROS.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,11 +31,17 @@ from ..model.phases import FLIGHT_PHASES
 from ..model.propulsion import mass_flow, specific_impulse, stage1_mass_flow
 from ..planning.reintegration import BurnPhase
 
-STAGE2_KNOWN_TOL = 0.2  # stage 2's thrust and Isp: the vehicle estimate's bounds (vehicle_estimate.VehicleEstimator.knowledge)
+STAGE2_KNOWN_TOL = (
+    0.2  # stage 2's thrust and Isp: the vehicle estimate's bounds (vehicle_estimate.VehicleEstimator.knowledge)
+)
 
 
-def refusal(cfg: Config, phases: Sequence[BurnPhase], initial: tuple[float, np.ndarray, np.ndarray, float],
-            now: tuple[float, np.ndarray, np.ndarray, float]) -> str | None:
+def refusal(
+    cfg: Config,
+    phases: Sequence[BurnPhase],
+    initial: tuple[float, np.ndarray, np.ndarray, float],
+    now: tuple[float, np.ndarray, np.ndarray, float],
+) -> str | None:
     """Why the vehicle at ``now`` = (t, r, v, m) must not fly ``phases`` planned from ``initial``
     = (t0, r0, v0, m0) (SI, MCI); None when it may."""
     acc = cfg.guidance.acceptance
@@ -54,7 +61,7 @@ def plan_refusal(cfg: Config, plan) -> str:
 
 def _structure(phases: Sequence[BurnPhase]) -> str | None:
     names = tuple(p.name for p in phases)
-    if not names or names != FLIGHT_PHASES[len(FLIGHT_PHASES) - len(names):]:
+    if not names or names != FLIGHT_PHASES[len(FLIGHT_PHASES) - len(names) :]:
         return f"phases {list(names)} are not the remaining flight phases in order"
     ends = np.array([[p.t0, p.tf] for p in phases], float)
     if not np.all(np.isfinite(ends)) or np.any(ends[:, 1] < ends[:, 0]):
@@ -84,7 +91,9 @@ def _engines(cfg: Config, phases: Sequence[BurnPhase]) -> str | None:
         stage = veh.stage1 if p.name == "ascent" else veh.stage2
         tol = acc.stage1_rel_tol if p.name == "ascent" else STAGE2_KNOWN_TOL
         if not (0.0 < p.thrust <= stage.thrust * (1.0 + tol)):
-            return f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust * (1.0 + tol):g} N)"
+            return (
+                f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust * (1.0 + tol):g} N)"
+            )
         if not math.isclose(p.mdot, mass_flow(p.thrust, stage.isp, g0), rel_tol=tol):
             return f"phase {p.name}: specific impulse {specific_impulse(p.thrust, p.mdot, g0):g} s is not the stage's {stage.isp:g} s"
         if p.mdot > 0.0 and p.tf - p.t0 > (stage.propellant + acc.mass_tol) / p.mdot + acc.burn_margin:

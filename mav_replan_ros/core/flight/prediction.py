@@ -7,6 +7,7 @@ the estimated thrust fractions and the stage-2 engine as the guidance knows it
 (:class:`~..scp.problem.StageKnowledge`). The simulator switches to the new plan at its start;
 the replan starts its burn from the plan in force's direction there (:mod:`..scp.slew`).
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -34,7 +35,9 @@ def ascent_time_left(cfg: Config, m: float, eta: float, margin_kg: float) -> flo
     return stage1_burn_time_left(cfg, m, eta, margin_kg)
 
 
-def predict_state(cfg: Config, t: float, r, v, m: float, eta: float, t_fail: float, ascent: BurnPhase, lead_s: float) -> FaultState:
+def predict_state(
+    cfg: Config, t: float, r, v, m: float, eta: float, t_fail: float, ascent: BurnPhase, lead_s: float
+) -> FaultState:
     """The state at t + lead (capped before stage-1 burn-out, by the cycle's ascent margin),
     flying ``ascent``'s directions at eta T1."""
     lead = float(np.clip(lead_s, 0.0, ascent_time_left(cfg, m, eta, cfg.guidance.cadence.ascent_margin_kg)))
@@ -42,7 +45,15 @@ def predict_state(cfg: Config, t: float, r, v, m: float, eta: float, t_fail: flo
     if lead > 0.0:
         ph = BurnPhase.ascent(cfg, t, t + lead, eta, _resampled(ascent, t, t + lead))
         x0 = fly(Model.from_mars(cfg.mars), x0, [ph], rtol=1e-9, **flight_bounds(cfg))[-1]
-    return FaultState(t + lead, x0[:3], x0[3:6], float(x0[6]), eta, min(t_fail, t + lead), direction=direction_in_force([ascent], "ascent", t + lead))
+    return FaultState(
+        t + lead,
+        x0[:3],
+        x0[3:6],
+        float(x0[6]),
+        eta,
+        min(t_fail, t + lead),
+        direction=direction_in_force([ascent], "ascent", t + lead),
+    )
 
 
 def direction_in_force(phases: list[BurnPhase], phase: str, t: float) -> np.ndarray | None:
@@ -64,8 +75,16 @@ def stage2_burn(cfg: Config, eta2: float, known: StageKnowledge) -> tuple[float,
     return thrust, mass_flow(thrust, s2.isp * known.isp_scale, cfg.mars.g0)
 
 
-def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, phase: str, eta: float, eta2: float,
-                     known: StageKnowledge = AS_CONFIGURED) -> list[BurnPhase]:
+def remaining_phases(
+    cfg: Config,
+    phases: list[BurnPhase],
+    t: float,
+    m: float,
+    phase: str,
+    eta: float,
+    eta2: float,
+    known: StageKnowledge = AS_CONFIGURED,
+) -> list[BurnPhase]:
     """The plan in force from time t on, as the vehicle flies it from mass m in ``phase``.
 
     Stage 1 burns its propellant left at eta T1 (its burn-out follows from m), the coast ends at
@@ -91,12 +110,24 @@ def remaining_phases(cfg: Config, phases: list[BurnPhase], t: float, m: float, p
     tf = max(orb.tf, t0)
     u = orb.u if phase != "orbit" else _resampled(orb, t0, tf)
     thrust, mdot = stage2_burn(cfg, eta2, known)
-    out.append(replace(orb, t0=t0, tf=tf, u=u, thrust=thrust, mdot=mdot, drop_mass=orb.drop_mass if phase != "orbit" else 0.0))
+    out.append(
+        replace(orb, t0=t0, tf=tf, u=u, thrust=thrust, mdot=mdot, drop_mass=orb.drop_mass if phase != "orbit" else 0.0)
+    )
     return out
 
 
-def predict_ahead(cfg: Config, t: float, x: np.ndarray, phase: str, phases: list[BurnPhase], eta: float, eta2: float, t_fail: float,
-                  lead_s: float, known: StageKnowledge = AS_CONFIGURED) -> FaultState:
+def predict_ahead(
+    cfg: Config,
+    t: float,
+    x: np.ndarray,
+    phase: str,
+    phases: list[BurnPhase],
+    eta: float,
+    eta2: float,
+    t_fail: float,
+    lead_s: float,
+    known: StageKnowledge = AS_CONFIGURED,
+) -> FaultState:
     """The replan's initial state: ``x`` = [r, v, m] at t in ``phase``, flown on the plan in force
     (:func:`remaining_phases`) to t + lead, in the phase it is then in, carrying ``known`` and
     the direction in force there."""
@@ -105,5 +136,15 @@ def predict_ahead(cfg: Config, t: float, x: np.ndarray, phase: str, phases: list
     t_end = t + max(lead_s, 0.0)
     flown = fly(Model.from_mars(cfg.mars), x, ahead, rtol=1e-9, t_end=t_end, **flight_bounds(cfg)) if t_end > t else [x]
     xe, name = flown[-1], ahead[len(flown) - 1].name
-    return FaultState(t_end, xe[:3], xe[3:6], float(xe[6]), eta, min(t_fail, t_end), phase=name, eta2=eta2, stage2=known,
-                      direction=direction_in_force(phases, name, t_end))
+    return FaultState(
+        t_end,
+        xe[:3],
+        xe[3:6],
+        float(xe[6]),
+        eta,
+        min(t_fail, t_end),
+        phase=name,
+        eta2=eta2,
+        stage2=known,
+        direction=direction_in_force(phases, name, t_end),
+    )

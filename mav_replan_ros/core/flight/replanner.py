@@ -11,6 +11,7 @@ What the vehicle is known to be (stage 2's thrust and Isp, the propellant reserv
 the state to plan from (``FaultState.stage2``, :mod:`.vehicle_estimate`), so one solver serves
 every replan.
 """
+
 from __future__ import annotations
 
 from ..config.params import Config
@@ -67,7 +68,11 @@ class Replanner:
             self._nominal = load_nominal_phases(self.cfg.mars.g0)
         guess = guess_from_phases(self._nominal, PhaseSetup.build(self.cfg, fault), self.solver.ops)
         p = replan(self.cfg, fault, solver=self.solver, guess=guess)
-        p.extra["warm_start"] = {"method": "nominal", "used": True, "reason": "no thrust fault: the nominal ascent is the plan in force"}
+        p.extra["warm_start"] = {
+            "method": "nominal",
+            "used": True,
+            "reason": "no thrust fault: the nominal ascent is the plan in force",
+        }
         return p
 
     def _from_previous(self, fault: FaultState, previous: Plan) -> Plan:
@@ -80,7 +85,11 @@ class Replanner:
         if previous.orbit_type == "C":
             rescue = result_to_plan(self.cfg, step_solver_for(solver, "P2").solve(fault, guess=guess))
             if rescue.verified and rescue.orbit_type == "C":
-                rescue.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": "P2: rescue orbit II decided"}
+                rescue.extra["warm_start"] = {
+                    "method": "previous-plan",
+                    "used": True,
+                    "reason": "P2: rescue orbit II decided",
+                }
                 return rescue
         p = replan(self.cfg, fault, solver=solver, guess=guess)
         p.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": ""}
@@ -98,8 +107,15 @@ class Replanner:
         (300 km, plane 6 deg off) is reachable, and decisions never move back up. On 200 no-fault
         flights all 5 C decisions and the 2 D ones (each through C) were such flights: once C was
         decided, P2 reached circular orbits 4 to 13 km above the target altitude."""
-        p3 = result_to_plan(self.cfg, step_solver_for(self.solver, "P3").solve(fault, guess=plan_guess(p, PhaseSetup.build(self.cfg, fault))))
+        p3 = result_to_plan(
+            self.cfg,
+            step_solver_for(self.solver, "P3").solve(fault, guess=plan_guess(p, PhaseSetup.build(self.cfg, fault))),
+        )
         if p3.verified and p3.orbit_type == "B":
-            p3.extra["warm_start"] = {"method": "previous-plan", "used": True, "reason": f"P3: B reachable where P5 gave {p.orbit_type}"}
+            p3.extra["warm_start"] = {
+                "method": "previous-plan",
+                "used": True,
+                "reason": f"P3: B reachable where P5 gave {p.orbit_type}",
+            }
             return p3
         return p

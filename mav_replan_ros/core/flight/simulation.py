@@ -16,6 +16,7 @@ dispersed thrust or Isp changes the burn time, the energy needed does not). A pl
 in the future (see the replanner's look-ahead) takes over when its start time comes; until then
 the previous plan is flown.
 """
+
 from __future__ import annotations
 
 import math
@@ -91,8 +92,14 @@ class VehicleSim:
     _last_direction: tuple[BurnPhase, float, np.ndarray] | None = field(default=None, repr=False)  # see _direction_now
 
     @classmethod
-    def at_launch(cls, cfg: Config, plan: ActivePlan | None = None, dispersion: Dispersion | None = None,
-                  fault: FaultProfile | None = None, drag_scale: float = 1.0) -> VehicleSim:
+    def at_launch(
+        cls,
+        cfg: Config,
+        plan: ActivePlan | None = None,
+        dispersion: Dispersion | None = None,
+        fault: FaultProfile | None = None,
+        drag_scale: float = 1.0,
+    ) -> VehicleSim:
         """On the pad, flying ``plan`` (default: the nominal ascent, plan 0) with the truth model
         ``dispersion`` (default: ``Dispersion.none()``), the fault ``fault`` and the drag times
         ``drag_scale``."""
@@ -106,8 +113,21 @@ class VehicleSim:
         m0 = x0.m + dispersion.liftoff_mass_delta_kg + (prop1 - s1.propellant)
         upper_dry = s2.dry_mass + cfg.vehicle.payload  # the lift-off mass error is stage 1's: dropped at separation
         # the physical (discontinuous) density model, not the solver's tapered one
-        return cls(cfg, x0.r.copy(), x0.v, m0, 0.0, drag_scale, prop1=prop1, prop2=s2.propellant, upper_dry=upper_dry,
-                   dispersion=dispersion, fault=fault, plan=plan, model=Model.from_mars(cfg.mars))
+        return cls(
+            cfg,
+            x0.r.copy(),
+            x0.v,
+            m0,
+            0.0,
+            drag_scale,
+            prop1=prop1,
+            prop2=s2.propellant,
+            upper_dry=upper_dry,
+            dispersion=dispersion,
+            fault=fault,
+            plan=plan,
+            model=Model.from_mars(cfg.mars),
+        )
 
     # -- commands
     def inject_fault(self, eta: float, at_time: float | None = None) -> None:

@@ -25,6 +25,7 @@ prior). Samples within ``settle_s`` of ignition or of a declaration are not fitt
 spans ``min_span_s`` the engine is vehicle.yaml's with the prior's uncertainty. Stage 1 and the coast
 are not estimated: stage 1 burns to depletion and the replans in the orbit burn absorb its errors.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,7 +43,9 @@ MIN_THRUST_ACCEL = 0.5  # m/s^2: below this the engine is off (cut off or run dr
 def thrust_acceleration(model: Model, f_meas: np.ndarray, r: np.ndarray, v: np.ndarray, m: float) -> float:
     """|f - a_drag| [m/s^2]: the measured specific force less the modelled drag (accel with no
     thrust, less gravity)."""
-    drag = accel(model, r[None], v[None], np.zeros((1, 3)), np.array([m]), 0.0)[0] + model.mu * r / np.linalg.norm(r) ** 3
+    drag = (
+        accel(model, r[None], v[None], np.zeros((1, 3)), np.array([m]), 0.0)[0] + model.mu * r / np.linalg.norm(r) ** 3
+    )
     return float(np.linalg.norm(np.asarray(f_meas, float) - drag))
 
 
@@ -83,7 +86,14 @@ class LineFit:
             return None
         c1 = (self.s * self.sxy - self.sx * self.sy) / d
         c0 = (self.sy - c1 * self.sx) / self.s
-        chi2 = self.syy - 2 * c0 * self.sy - 2 * c1 * self.sxy + c0 * c0 * self.s + 2 * c0 * c1 * self.sx + c1 * c1 * self.sxx
+        chi2 = (
+            self.syy
+            - 2 * c0 * self.sy
+            - 2 * c1 * self.sxy
+            + c0 * c0 * self.s
+            + 2 * c0 * c1 * self.sx
+            + c1 * c1 * self.sxx
+        )
         scale = max(chi2, 0.0) / (self.n - 2)
         return c0, c1, scale * self.sxx / d, scale * self.s / d
 

@@ -6,6 +6,7 @@ operator Q with  int_{-1}^{tau_n} g(s) ds = (Q @ G)[n]  for the node values G; Q
 R[n+1, .] . Y product (eq. 24), built here as eval(T_k(tau_n)) . chebint . values-to-coefficients.
 Q is exact whenever g is a polynomial of degree <= N; Q2 = Q @ Q is the double integral of eq. 25.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

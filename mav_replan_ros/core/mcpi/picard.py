@@ -13,6 +13,7 @@ S = dG the force perturbation, S = K^{-1} c where K = I - (Gr h^2 Q2 + Gv h Q) i
 collects the direct effects; one adjoint solve K^T L = W^T (six right-hand sides) gives all of them.
 ``frozen=True`` drops dG/dX (K = I), the linearisation the paper's MCPI form suggests.
 """
+
 from __future__ import annotations
 
 import math
@@ -128,7 +129,6 @@ def phase_sensitivity(ops: ChebOps, model: Model, ph: PhaseSolution, frozen: boo
     Wt = W.reshape(6, 3 * n1).T
     L = (Wt if frozen else _adjoint(Gr, Gv, h2Q2, hQ, W)).reshape(n1, 3, 6)  # [node j, component a, output o]
 
-
     # Direct parts, then L^T c for each source c_j (force perturbations at node j).
     dx0 = np.zeros((6, 6))
     dx0[0:3, 0:3] = eye
@@ -154,7 +154,6 @@ def phase_sensitivity(ops: ChebOps, model: Model, ph: PhaseSolution, frozen: boo
     dh[0:3] += 2.0 * v0 + 2.0 * h * Q2g[-1]
     dh[3:6] += Qg[-1]
     return PhaseSensitivity(dx0=dx0, dm0=dm0, du=du, dh=dh)
-
 
 
 def _adjoint(Gr, Gv, h2Q2, hQ, W, tol: float = 1e-13, max_iter: int = 60) -> np.ndarray:

@@ -10,6 +10,7 @@ Body axes, in the inertial (MCI) frame:
 
 Units: r [m], v [m/s]; the direction is any non-zero vector (it is normalised).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -69,8 +70,10 @@ def quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
 def rotation(q: tuple[float, float, float, float]) -> np.ndarray:
     """The rotation matrix [3, 3] of the unit quaternion (x, y, z, w)."""
     x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )

@@ -4,6 +4,7 @@ All functions take a :class:`Model` whose constants share one unit system: SI fo
 and the verification, nondimensional (see :class:`Scaling`) inside the solver. Arrays: r, v, u are
 [M, 3]; m is [M]; thrust is a scalar (eta T0 in the ascent, 0 in the coast, T2 in the orbit burn).
 """
+
 from __future__ import annotations
 
 import math
@@ -153,11 +154,28 @@ def accel_one(model: Model, r, v, u, m: float, thrust: float, density_scale: flo
     the simulator and the verification integrate one state at a time, where numpy's per-call
     overhead is most of :func:`accel`'s cost (measured here: about 5x slower for one state).
     """
-    return np.array(_accel_floats(model, float(r[0]), float(r[1]), float(r[2]), float(v[0]), float(v[1]), float(v[2]),
-                                  float(u[0]), float(u[1]), float(u[2]), m, thrust, density_scale))
+    return np.array(
+        _accel_floats(
+            model,
+            float(r[0]),
+            float(r[1]),
+            float(r[2]),
+            float(v[0]),
+            float(v[1]),
+            float(v[2]),
+            float(u[0]),
+            float(u[1]),
+            float(u[2]),
+            m,
+            thrust,
+            density_scale,
+        )
+    )
 
 
-def _accel_floats(model: Model, x, y, z, vx, vy, vz, ux, uy, uz, m: float, thrust: float, density_scale: float) -> tuple[float, float, float]:
+def _accel_floats(
+    model: Model, x, y, z, vx, vy, vz, ux, uy, uz, m: float, thrust: float, density_scale: float
+) -> tuple[float, float, float]:
     """:func:`accel_one` on plain numbers: (ax, ay, az)."""
     rn = math.sqrt(x * x + y * y + z * z)
     g = -model.mu / (rn * rn * rn)
@@ -207,7 +225,9 @@ def accel_jacobians(model: Model, r, v, u, m, thrust):
             safe = np.where(wn > 0.0, wn, 1.0)
             what = w / safe[:, None]
             # a_d = -k rho |w| w  ->  d a_d / d w = -k rho (|w| I + w w^T / |w|)
-            Dw = -(k * rho)[:, None, None] * (wn[:, None, None] * eye[None] + wn[:, None, None] * what[:, :, None] * what[:, None, :])
+            Dw = -(k * rho)[:, None, None] * (
+                wn[:, None, None] * eye[None] + wn[:, None, None] * what[:, :, None] * what[:, None, :]
+            )
             Gv = Dw
             # d w / d r = -[omega x]; d rho / d r = drho rhat^T
             Gr = Gr - Dw @ _skew(np.array([0.0, 0.0, model.omega]))

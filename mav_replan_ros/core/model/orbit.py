@@ -8,6 +8,7 @@ angles), the weights 1e7/1e7/1e7/6e5/6e5 compare like with like, and the ratio ~
 and plane rows encodes the redecision principle (altitude before plane). In the solver's units
 (a* = 1, v* = 1) these are exactly |r| - 1, |v| - 1, r.v, r.1h, v.1h.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,20 +27,24 @@ ORBIT_TYPE_NAMES = {
 }
 # each orbit type's colour (RGBA, 0-1), one palette for the 3D scene and the study figures: A green,
 # B yellow, C orange, D red (best to worst)
-ORBIT_TYPE_COLOURS = dict(zip(ORBIT_TYPES, ((0.2, 0.8, 0.2, 1.0), (0.95, 0.85, 0.1, 1.0), (1.0, 0.5, 0.0, 1.0), (0.9, 0.1, 0.1, 1.0))))
+ORBIT_TYPE_COLOURS = dict(
+    zip(ORBIT_TYPES, ((0.2, 0.8, 0.2, 1.0), (0.95, 0.85, 0.1, 1.0), (1.0, 0.5, 0.0, 1.0), (0.9, 0.1, 0.1, 1.0)))
+)
 
 
 def terminal_constraints(r: np.ndarray, v: np.ndarray, a_star: float, v_star: float, normal: np.ndarray):
     """phi [5] (dimensionless, see module docstring) and its Jacobian d phi / d(r, v) [5, 6]."""
     rn = float(np.linalg.norm(r))
     vn = float(np.linalg.norm(v))
-    phi = np.array([
-        rn / a_star - 1.0,
-        vn / v_star - 1.0,
-        float(r @ v) / (a_star * v_star),
-        float(r @ normal) / a_star,
-        float(v @ normal) / v_star,
-    ])
+    phi = np.array(
+        [
+            rn / a_star - 1.0,
+            vn / v_star - 1.0,
+            float(r @ v) / (a_star * v_star),
+            float(r @ normal) / a_star,
+            float(v @ normal) / v_star,
+        ]
+    )
     J = np.zeros((5, 6))
     J[0, 0:3] = r / (rn * a_star)
     J[1, 3:6] = v / (vn * v_star)
@@ -172,13 +177,19 @@ def classify_with_reason(cfg: Config, orbit: OrbitState | None, feasible: bool =
     if _shape_ok(c, orbit) and _plane_ok(c, orbit):
         return "A", f"target orbit: {h_km:.2f} km, e = {e:.2g}, target plane"
     if _shape_ok(c, orbit):
-        return "B", f"target altitude {h_km:.2f} km, e = {e:.2g}; plane off by {math.degrees(orbit.delta_i):.3f} deg in i, {math.degrees(orbit.delta_raan):.3f} deg in RAAN"
+        return (
+            "B",
+            f"target altitude {h_km:.2f} km, e = {e:.2g}; plane off by {math.degrees(orbit.delta_i):.3f} deg in i, {math.degrees(orbit.delta_raan):.3f} deg in RAAN",
+        )
     if e > c.eccentricity_tol:
         return "D", f"not circular: e = {e:.4g} > {c.eccentricity_tol:g} ({h_km:.1f} km, perigee {hp_km:.1f} km)"
     safe_km = cfg.mission.safe_altitude / 1e3
     if orbit.perigee_altitude < cfg.mission.safe_altitude:
         return "D", f"perigee {hp_km:.1f} km below the safe altitude {safe_km:g} km"
-    return "C", f"circular at {h_km:.1f} km ({orbit.delta_h / 1e3:+.1f} km from the target), e = {e:.2g}, perigee {hp_km:.1f} km >= the safe altitude {safe_km:g} km"
+    return (
+        "C",
+        f"circular at {h_km:.1f} km ({orbit.delta_h / 1e3:+.1f} km from the target), e = {e:.2g}, perigee {hp_km:.1f} km >= the safe altitude {safe_km:g} km",
+    )
 
 
 def decision_altitudes(cfg: Config) -> tuple[float, float, float]:

@@ -3,6 +3,7 @@
 A stage of thrust T [N] and specific impulse Isp [s] burns m_dot = T / (Isp g0) [kg/s], with g0
 the standard gravity of ``mars.yaml`` (``Config.mars.g0``). At eta T the flow scales with eta.
 """
+
 from __future__ import annotations
 
 import math

@@ -20,6 +20,7 @@ terminal orbit still violates its hard conditions beyond the orbit-type toleranc
 mission.yaml (the same tolerances the SJTR decision uses). The conic solver's status cannot say
 this: the slacks make every subproblem feasible by design.
 """
+
 from __future__ import annotations
 
 import time
@@ -79,7 +80,11 @@ class GeneralReplanner:
         steps: list[StepRecord] = []
 
         def record(name, plan, feasible):
-            steps.append(StepRecord(name, "feasible" if feasible else "infeasible", plan.status, plan.iterations, plan.solve_time, plan))
+            steps.append(
+                StepRecord(
+                    name, "feasible" if feasible else "infeasible", plan.status, plan.iterations, plan.solve_time, plan
+                )
+            )
 
         def orbit_of(plan):
             v = plan.verification
@@ -100,7 +105,12 @@ class GeneralReplanner:
         # Step 2: P3
         p3 = self._step("P3", fault)
         o = orbit_of(p3)
-        ok3 = o is not None and abs(o.delta_h) <= c.altitude_tol and o.eccentricity <= c.eccentricity_tol and mass_of(p3) >= floor
+        ok3 = (
+            o is not None
+            and abs(o.delta_h) <= c.altitude_tol
+            and o.eccentricity <= c.eccentricity_tol
+            and mass_of(p3) >= floor
+        )
         record("P3", p3, ok3)
         if ok3:
             return self._finish(p3, classify(cfg, o), steps, t0)

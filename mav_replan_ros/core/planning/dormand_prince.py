@@ -11,6 +11,7 @@ verifications each: 4.4 / 3.6 / 3.7 / 4.0 ms with scipy's stepper, 2.8 / 2.2 / 2
 It takes the same steps as scipy's RK45 up to rounding (``test_reintegration.py``), so the
 tolerance chosen by ``benchmarks/verification_tolerance.py`` holds for it.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,13 +49,17 @@ class DormandPrince45:
 
     floats = True  # the right-hand side works on plain numbers (reintegration picks it by this)
 
-    def __init__(self, fun: Rhs, t0: float, y0: Sequence[float], t_bound: float, rtol: float, atol: float | Sequence[float]):
+    def __init__(
+        self, fun: Rhs, t0: float, y0: Sequence[float], t_bound: float, rtol: float, atol: float | Sequence[float]
+    ):
         self.fun, self.t, self.t_bound = fun, float(t0), float(t_bound)
         self._y = [float(v) for v in y0]
         self.rtol = max(float(rtol), 100.0 * sys.float_info.epsilon)  # scipy's floor on rtol
         self.atol = [float(atol)] * len(self._y) if isinstance(atol, (int, float)) else [float(a) for a in atol]
         if len(self.atol) != len(self._y) or min(self.atol) < 0.0:
-            raise ValueError(f"atol must be a non-negative number or one per state component ({len(self._y)}), not {atol!r}")
+            raise ValueError(
+                f"atol must be a non-negative number or one per state component ({len(self._y)}), not {atol!r}"
+            )
         self.direction = 1.0 if self.t_bound >= self.t else -1.0
         self.status = "running"
         self.nfev = 0
@@ -85,19 +90,33 @@ class DormandPrince45:
         h1 = max(1e-6, h0 * 1e-3) if d1 <= 1e-15 and d2 <= 1e-15 else (0.01 / max(d1, d2)) ** (1.0 / 5.0)
         return min(100.0 * h0, h1, span)
 
-    def _attempt(self, t: float, y: list[float], k1: Sequence[float], h: float) -> tuple[list[float], Sequence[float], float]:
+    def _attempt(
+        self, t: float, y: list[float], k1: Sequence[float], h: float
+    ) -> tuple[list[float], Sequence[float], float]:
         """One Dormand-Prince step of size h: (y_new, f(t + h, y_new), the error's RMS norm)."""
         f = self._call
         k2 = f(t + C2 * h, [a + h * A21 * p for a, p in zip(y, k1)])
         k3 = f(t + C3 * h, [a + h * (A31 * p + A32 * q) for a, p, q in zip(y, k1, k2)])
         k4 = f(t + C4 * h, [a + h * (A41 * p + A42 * q + A43 * r) for a, p, q, r in zip(y, k1, k2, k3)])
-        k5 = f(t + C5 * h, [a + h * (A51 * p + A52 * q + A53 * r + A54 * s) for a, p, q, r, s in zip(y, k1, k2, k3, k4)])
-        k6 = f(t + h, [a + h * (A61 * p + A62 * q + A63 * r + A64 * s + A65 * w) for a, p, q, r, s, w in zip(y, k1, k2, k3, k4, k5)])
-        y_new = [a + h * (B1 * p + B3 * r + B4 * s + B5 * w + B6 * x) for a, p, r, s, w, x in zip(y, k1, k3, k4, k5, k6)]
+        k5 = f(
+            t + C5 * h, [a + h * (A51 * p + A52 * q + A53 * r + A54 * s) for a, p, q, r, s in zip(y, k1, k2, k3, k4)]
+        )
+        k6 = f(
+            t + h,
+            [
+                a + h * (A61 * p + A62 * q + A63 * r + A64 * s + A65 * w)
+                for a, p, q, r, s, w in zip(y, k1, k2, k3, k4, k5)
+            ],
+        )
+        y_new = [
+            a + h * (B1 * p + B3 * r + B4 * s + B5 * w + B6 * x) for a, p, r, s, w, x in zip(y, k1, k3, k4, k5, k6)
+        ]
         k7 = f(t + h, y_new)
         rtol = self.rtol
-        err = [h * (E1 * p + E3 * r + E4 * s + E5 * w + E6 * x + E7 * z) / (tol + max(abs(a), abs(b)) * rtol)
-               for p, r, s, w, x, z, a, b, tol in zip(k1, k3, k4, k5, k6, k7, y, y_new, self.atol)]
+        err = [
+            h * (E1 * p + E3 * r + E4 * s + E5 * w + E6 * x + E7 * z) / (tol + max(abs(a), abs(b)) * rtol)
+            for p, r, s, w, x, z, a, b, tol in zip(k1, k3, k4, k5, k6, k7, y, y_new, self.atol)
+        ]
         return y_new, k7, _rms(err)
 
     def step(self) -> str | None:

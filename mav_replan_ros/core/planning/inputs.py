@@ -1,4 +1,5 @@
 """Fault states from the user's three sources: a paper case, a fault on the nominal ascent, a file."""
+
 from __future__ import annotations
 
 import json
@@ -51,7 +52,9 @@ def read_json_bounded(path: str | Path, what: str, max_bytes: int = STATE_FILE_M
 
     def bounded_number(token: str) -> float:
         if len(token) > JSON_MAX_NUMBER_CHARS:
-            raise InputError(f"{what} {path} holds a number of {len(token)} characters (at most {JSON_MAX_NUMBER_CHARS})")
+            raise InputError(
+                f"{what} {path} holds a number of {len(token)} characters (at most {JSON_MAX_NUMBER_CHARS})"
+            )
         return float(token)
 
     def constant(name: str):
@@ -95,12 +98,18 @@ def fault_from_file(cfg: Config, path: str | Path) -> FaultState:
 
     def vector(key):
         val = d[key]
-        if not isinstance(val, list) or len(val) != 3 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in val):
+        if (
+            not isinstance(val, list)
+            or len(val) != 3
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in val)
+        ):
             raise InputError(f"state file {path}: '{key}' must be a list of 3 numbers")
         return np.asarray(val, float)
 
     t = number("t_s")
-    fs = FaultState(t, vector("r_m"), vector("v_mps"), number("m_kg"), number("eta"), number("t_fail_s") if "t_fail_s" in d else t)
+    fs = FaultState(
+        t, vector("r_m"), vector("v_mps"), number("m_kg"), number("eta"), number("t_fail_s") if "t_fail_s" in d else t
+    )
     validate_fault(cfg, fs)
     return fs
 

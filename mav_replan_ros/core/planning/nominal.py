@@ -4,6 +4,7 @@ Solved once with SJTR, cached as ``mav_replan_ros/data/nominal_ascent.json`` (th
 and regenerated with ``mav-replan nominal``. A fault at t_fail starts from the nominal state at
 t_fail, obtained by flying the cached plan with DOP853.
 """
+
 from __future__ import annotations
 
 import json
@@ -54,7 +55,9 @@ def solve_nominal(cfg: Config, start: Plan | None = None) -> Plan:
     solver = SJTRSolver(cfg)
     fs = launch_state(cfg)
     if start is None:
-        starts = [replan(cfg, fs, solver=SJTRSolver(cfg.with_solver(pitch=math.radians(p)))) for p in NOMINAL_PITCHES_DEG]
+        starts = [
+            replan(cfg, fs, solver=SJTRSolver(cfg.with_solver(pitch=math.radians(p)))) for p in NOMINAL_PITCHES_DEG
+        ]
     else:
         starts = [replan(cfg, fs, solver=solver, guess=_guess(cfg, fs, start, solver))]
     good = [p for p in starts if p.verified and p.orbit_type == "A"]
@@ -104,7 +107,15 @@ def load_nominal_phases(g0: float, path: Path = DATA_FILE) -> list[BurnPhase]:
     except json.JSONDecodeError as exc:
         raise InputError(f"nominal ascent file {path} is not valid JSON: {exc}") from None
     return [
-        BurnPhase.from_record(p["name"], p["t_s"], p["thrust_N"], p["isp_s"], np.asarray(p["u"], float) if "u" in p else None, p.get("drop_mass_kg", 0.0), g0)
+        BurnPhase.from_record(
+            p["name"],
+            p["t_s"],
+            p["thrust_N"],
+            p["isp_s"],
+            np.asarray(p["u"], float) if "u" in p else None,
+            p.get("drop_mass_kg", 0.0),
+            g0,
+        )
         for p in d["phases"]
     ]
 
@@ -128,7 +139,9 @@ def fault_on_nominal(cfg: Config, t_fail: float, eta: float, path: Path = DATA_F
         raise InputError(f"no fault: stage 1 already burnt out (t_fail {t_fail:g} s >= burn-out {t_bo:.2f} s)")
     phases = load_nominal_phases(cfg.mars.g0, path)
     x0 = launch_state(cfg)
-    x = fly(Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), phases, t_end=t_fail, **flight_bounds(cfg))[-1]
+    x = fly(
+        Model.from_mars(cfg.mars), np.concatenate([x0.r, x0.v, [x0.m]]), phases, t_end=t_fail, **flight_bounds(cfg)
+    )[-1]
     return FaultState(float(t_fail), x[:3], x[3:6], float(x[6]), float(eta), float(t_fail))
 
 

@@ -14,6 +14,7 @@ and half that times dt from the position, and the lower mass flow leaves (1 - et
 propellant on board. The deviation found is referred back to t_fail (to first order: the
 position less the velocity deviation times dt), where the table's entries hold theirs.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -60,8 +61,18 @@ class NominalTrack:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The track as named arrays (stored in the warm-start table's ``.npz``)."""
-        return {"nominal_t_s": self.t, "nominal_x": self.x, "nominal_a_thrust": self.a_thrust, "nominal_mdot": np.array(self.mdot)}
+        return {
+            "nominal_t_s": self.t,
+            "nominal_x": self.x,
+            "nominal_a_thrust": self.a_thrust,
+            "nominal_mdot": np.array(self.mdot),
+        }
 
     @classmethod
     def from_arrays(cls, z) -> NominalTrack:
-        return cls(np.asarray(z["nominal_t_s"], float), np.asarray(z["nominal_x"], float), np.asarray(z["nominal_a_thrust"], float), float(z["nominal_mdot"]))
+        return cls(
+            np.asarray(z["nominal_t_s"], float),
+            np.asarray(z["nominal_x"], float),
+            np.asarray(z["nominal_a_thrust"], float),
+            float(z["nominal_mdot"]),
+        )

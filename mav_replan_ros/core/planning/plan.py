@@ -6,6 +6,7 @@ plans from these. A plan holds the phases still to fly only (from the coast: coa
 from the stage-2 burn: orbit), those already flown are absent. The JSON form
 (:meth:`Plan.to_dict`) is the plan contract of the README.
 """
+
 from __future__ import annotations
 
 import math
@@ -69,7 +70,12 @@ class Plan:
     def to_dict(self) -> dict:
         ph_out = []
         for ph in self.phases:
-            d = {"name": ph.name, "thrust_N": ph.thrust, "isp_s": specific_impulse(ph.thrust, ph.mdot, self.g0), "t_s": ph.node_times().tolist()}
+            d = {
+                "name": ph.name,
+                "thrust_N": ph.thrust,
+                "isp_s": specific_impulse(ph.thrust, ph.mdot, self.g0),
+                "t_s": ph.node_times().tolist(),
+            }
             if ph.u is not None:
                 d["u"] = ph.u.tolist()
             if ph.name == "orbit":
@@ -105,7 +111,16 @@ class Plan:
         return out
 
 
-_ORBIT_KEYS = ("altitude_km", "eccentricity", "inclination_deg", "raan_deg", "delta_h_km", "delta_i_deg", "delta_raan_deg", "perigee_altitude_km")
+_ORBIT_KEYS = (
+    "altitude_km",
+    "eccentricity",
+    "inclination_deg",
+    "raan_deg",
+    "delta_h_km",
+    "delta_i_deg",
+    "delta_raan_deg",
+    "perigee_altitude_km",
+)
 
 
 def _state_dict(x: np.ndarray, o: OrbitState | None) -> dict:
@@ -137,11 +152,30 @@ def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: n
     x0 = np.concatenate([fault.r, fault.v, [fault.m]])
     stats: dict = {}
     try:
-        xf = fly(model, x0, phases, rtol=tol.rtol, method=tol.method, atol=scaled_atol(tol.rtol), stats=stats, **flight_bounds(cfg))[-1]
+        xf = fly(
+            model,
+            x0,
+            phases,
+            rtol=tol.rtol,
+            method=tol.method,
+            atol=scaled_atol(tol.rtol),
+            stats=stats,
+            **flight_bounds(cfg),
+        )[-1]
     except RuntimeError as exc:
         nan = np.full(7, np.nan)
-        return Verification(nan, orbit_state(cfg, predicted[:3], predicted[3:6]), math.inf, math.inf, math.inf, math.inf, False, time.perf_counter() - t, str(exc),
-                            stats.get("evaluations", 0))
+        return Verification(
+            nan,
+            orbit_state(cfg, predicted[:3], predicted[3:6]),
+            math.inf,
+            math.inf,
+            math.inf,
+            math.inf,
+            False,
+            time.perf_counter() - t,
+            str(exc),
+            stats.get("evaluations", 0),
+        )
     o_ver = orbit_state(cfg, xf[:3], xf[3:6])
     o_pred = orbit_state(cfg, predicted[:3], predicted[3:6])
     dr = float(np.linalg.norm(xf[:3] - predicted[:3]))
@@ -157,7 +191,9 @@ def verify(cfg: Config, fault: FaultState, phases: list[BurnPhase], predicted: n
         reasons.append(f"orbit plane differs by {math.degrees(max(di, dw)):.4f} deg")
     if classify(cfg, o_ver) != classify(cfg, o_pred):
         reasons.append("re-integrated orbit has another orbit type")
-    return Verification(xf, o_ver, dr, dv, di, dw, not reasons, time.perf_counter() - t, "; ".join(reasons), stats["evaluations"])
+    return Verification(
+        xf, o_ver, dr, dv, di, dw, not reasons, time.perf_counter() - t, "; ".join(reasons), stats["evaluations"]
+    )
 
 
 def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr", verified: bool = True) -> Plan:
@@ -197,7 +233,9 @@ def result_to_plan(cfg: Config, res: SJTRResult, method: str = "sjtr", verified:
             "timing": latency_timing(0.0, res.build_time, res.conic_time, 0.0, latency, res.solve_time, res.iterations),
             "slacks": res.slacks.tolist(),
             "decision_reason": decision_reason,
-            "max_thrust_direction_norm_error": max(float(np.max(np.abs(np.linalg.norm(u, axis=1) - 1))) for u in (res.u1, res.u3) if u is not None),
+            "max_thrust_direction_norm_error": max(
+                float(np.max(np.abs(np.linalg.norm(u, axis=1) - 1))) for u in (res.u1, res.u3) if u is not None
+            ),
         },
     )
     return complete_verification(cfg, plan) if verified else plan
@@ -224,9 +262,25 @@ def no_thrust_plan(cfg: Config, fault: FaultState, reason: str) -> Plan:
     mission failure (D) with the reason, no phases to fly, nothing solved."""
     nan = np.full(7, np.nan)
     return Plan(
-        method="sjtr", orbit_type="D", converged=False, verified=False, iterations=0, solve_time=0.0, fault=fault, phases=[],
-        final=nan, final_orbit=None, verification=None, status="no_thrust", g0=cfg.mars.g0, message=reason,
-        extra={"timing": latency_timing(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0), "slacks": [], "max_thrust_direction_norm_error": 0.0},
+        method="sjtr",
+        orbit_type="D",
+        converged=False,
+        verified=False,
+        iterations=0,
+        solve_time=0.0,
+        fault=fault,
+        phases=[],
+        final=nan,
+        final_orbit=None,
+        verification=None,
+        status="no_thrust",
+        g0=cfg.mars.g0,
+        message=reason,
+        extra={
+            "timing": latency_timing(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0),
+            "slacks": [],
+            "max_thrust_direction_norm_error": 0.0,
+        },
     )
 
 
@@ -239,14 +293,20 @@ def latency_summary(latency, split: dict) -> dict:
     their split [s] (``split``: a part's name, e.g. ``build_s``, to its values)."""
     lat = np.asarray(latency, float)
     return {"latency_p50_s": float(np.percentile(lat, 50)), "latency_p99_s": float(np.percentile(lat, 99))} | {
-        f"median_{k}": float(np.median(np.asarray(v, float))) for k, v in split.items()}
+        f"median_{k}": float(np.median(np.asarray(v, float))) for k, v in split.items()
+    }
 
 
-def latency_timing(guess: float, build: float, conic: float, verification: float, latency: float, solve_time: float, iterations: int) -> dict:
+def latency_timing(
+    guess: float, build: float, conic: float, verification: float, latency: float, solve_time: float, iterations: int
+) -> dict:
     """The plan contract's ``timing``: the latency's split [s] (``other_s``: the rest, i.e. set-up,
     the cold guess, the final propagation and decision) and ms/iteration."""
     return {
-        "guess_s": guess, "build_s": build, "conic_s": conic, "verification_s": verification,
+        "guess_s": guess,
+        "build_s": build,
+        "conic_s": conic,
+        "verification_s": verification,
         "other_s": max(latency - guess - build - conic - verification, 0.0),
         "per_iteration_ms": 1e3 * solve_time / max(iterations, 1),
     }

@@ -6,6 +6,7 @@ replan's CGL nodes, its phase end times kept (made feasible for the new problem,
 state in the stage-1 burn the ascent directions are read on [now, burn-out]; from the coast the
 coast end is the planned ignition; from the stage-2 burn the directions are read on [now, cut-off].
 """
+
 from __future__ import annotations
 
 from ..mcpi.chebyshev import ChebOps

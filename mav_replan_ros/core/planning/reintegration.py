@@ -12,6 +12,7 @@ wall-time budget, and a stop when the state goes below the surface (a point mass
 through the planet is meaningless and its steps shrink without end). Each ends the flight with
 a :class:`FlightStopped` that says which limit and when.
 """
+
 from __future__ import annotations
 
 import math
@@ -67,12 +68,18 @@ class BurnPhase:
     @classmethod
     def orbit(cls, cfg: Config, t0: float, tf: float, u: np.ndarray) -> BurnPhase:
         """Stage 2 at T2 on [t0, tf], stage 1's dry mass dropped at t0 (eq. 6)."""
-        return cls("orbit", t0, tf, cfg.vehicle.stage2.thrust, stage2_mass_flow(cfg), u, drop_mass=cfg.vehicle.stage1.dry_mass)
+        return cls(
+            "orbit", t0, tf, cfg.vehicle.stage2.thrust, stage2_mass_flow(cfg), u, drop_mass=cfg.vehicle.stage1.dry_mass
+        )
 
     @classmethod
-    def from_record(cls, name: str, t_s, thrust_n: float, isp_s: float, u: np.ndarray | None, drop_mass_kg: float, g0: float) -> BurnPhase:
+    def from_record(
+        cls, name: str, t_s, thrust_n: float, isp_s: float, u: np.ndarray | None, drop_mass_kg: float, g0: float
+    ) -> BurnPhase:
         """A phase of the plan contract (node times, thrust, Isp) as flown: its mass flow from Isp."""
-        return cls(name, float(t_s[0]), float(t_s[-1]), float(thrust_n), mass_flow(thrust_n, isp_s, g0), u, float(drop_mass_kg))
+        return cls(
+            name, float(t_s[0]), float(t_s[-1]), float(thrust_n), mass_flow(thrust_n, isp_s, g0), u, float(drop_mass_kg)
+        )
 
     def node_times(self) -> np.ndarray:
         """Times [s] of the CGL nodes of ``u`` on [t0, tf]; [t0, tf] for a coast."""
@@ -100,7 +107,9 @@ class BurnPhase:
         tau = min(max(2.0 * (t - self.t0) / (self.tf - self.t0) - 1.0, -1.0), 1.0) if self.tf > self.t0 else -1.0
         nodes, weights, values = self._barycentric
         diff = tau - nodes
-        if tau == -1.0 or tau == 1.0 or np.count_nonzero(diff) < len(diff):  # on a node (the phase's ends, or by chance)
+        if (
+            tau == -1.0 or tau == 1.0 or np.count_nonzero(diff) < len(diff)
+        ):  # on a node (the phase's ends, or by chance)
             dx, dy, dz = self.u[int(np.argmin(np.abs(diff)))].tolist()
         else:
             dx, dy, dz, total = np.dot(weights / diff, values).tolist()  # sum_j k_j u_j and sum_j k_j at once
@@ -175,12 +184,24 @@ class _Bounds:
     def check(self, name: str, t: float, y: np.ndarray) -> None:
         """Raise :class:`FlightStopped` when the next step would pass a bound."""
         if self.steps >= self.max_steps:
-            raise FlightStopped("step_limit", f"the {name} phase stopped at the step limit of {self.max_steps} steps at t = {t:.1f} s", t, y.copy())
+            raise FlightStopped(
+                "step_limit",
+                f"the {name} phase stopped at the step limit of {self.max_steps} steps at t = {t:.1f} s",
+                t,
+                y.copy(),
+            )
         if time.perf_counter() > self.deadline:
-            raise FlightStopped("time_budget", f"the {name} phase stopped at the time budget of {self.wall_budget_s:g} s at t = {t:.1f} s", t, y.copy())
+            raise FlightStopped(
+                "time_budget",
+                f"the {name} phase stopped at the time budget of {self.wall_budget_s:g} s at t = {t:.1f} s",
+                t,
+                y.copy(),
+            )
 
 
-def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: float, atol: np.ndarray, bounds: _Bounds, method: str) -> np.ndarray:
+def _fly_phase(
+    model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: float, atol: np.ndarray, bounds: _Bounds, method: str
+) -> np.ndarray:
     """``method`` on [ph.t0, tf] from x, step by step (the steps solve_ivp takes) within ``bounds``."""
 
     def rhs(t, y):
@@ -202,12 +223,28 @@ def _fly_phase(model: Model, ph: BurnPhase, x: np.ndarray, tf: float, rtol: floa
         y = ode.y
         alt = math.hypot(y[0], y[1], y[2]) - model.radius
         if alt < 0.0:
-            raise FlightStopped("impact", f"the {ph.name} phase goes below the surface at t = {ode.t:.1f} s (altitude {alt / 1e3:.3f} km)", ode.t, y.copy())
+            raise FlightStopped(
+                "impact",
+                f"the {ph.name} phase goes below the surface at t = {ode.t:.1f} s (altitude {alt / 1e3:.3f} km)",
+                ode.t,
+                y.copy(),
+            )
     return ode.y.copy()
 
 
-def fly(model: Model, x0: np.ndarray, phases: list[BurnPhase], *, max_steps: int, wall_budget_s: float, rtol: float = 1e-11,
-        t_end: float | None = None, method: str = "DOP853", atol: np.ndarray | None = None, stats: dict | None = None):
+def fly(
+    model: Model,
+    x0: np.ndarray,
+    phases: list[BurnPhase],
+    *,
+    max_steps: int,
+    wall_budget_s: float,
+    rtol: float = 1e-11,
+    t_end: float | None = None,
+    method: str = "DOP853",
+    atol: np.ndarray | None = None,
+    stats: dict | None = None,
+):
     """Integrate the 7-state [r, v, m] (SI) through ``phases`` (stopping at t_end if given).
 
     ``method``: a key of :data:`INTEGRATORS`; ``atol``: [7], :data:`ATOL` if not given. Returns the

@@ -3,6 +3,7 @@ re-integration of the plan, then the orbit-type decision on the verified termina
 the warm start's guess before and the P2 rescue of a C plan after. It plans from a state in any
 flight phase; what it returns is a :class:`.plan.Plan`.
 """
+
 from __future__ import annotations
 
 import time
@@ -50,7 +51,11 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
             guess, info = make_guess(warm_start, PhaseSetup.build(cfg, fault), solver.ops)
             table_guess = guess.rescue if guess is not None and guess.rescue is not None else guess
         else:
-            info = {"method": warm_start.name, "used": False, "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones"}
+            info = {
+                "method": warm_start.name,
+                "used": False,
+                "reason": f"the warm-start tables hold stage-1 states, not {fault.phase} ones",
+            }
     t_guess = time.perf_counter() - t0
     info = info or {"method": "given" if guess is not None else "cold", "used": guess is not None, "reason": ""}
     plan = result_to_plan(cfg, solver.solve(fault, guess=guess), verified=False)
@@ -61,15 +66,24 @@ def replan(cfg: Config, fault: FaultState, solver: SJTRSolver | None = None, gue
         plan = result_to_plan(cfg, solver.solve(fault, guess=None), verified=False)
         plan.solve_time += first.solve_time
         table_guess = None
-        info = {"method": info["method"], "used": False, "reason": f"its guess did not propagate ({first.message}): cold start"}
+        info = {
+            "method": info["method"],
+            "used": False,
+            "reason": f"its guess did not propagate ({first.message}): cold start",
+        }
     plan.solve_time += t_guess
     plan.extra["warm_start"] = info
     out = circularise(cfg, plan, step_solver_for(solver, "P2"), table_guess)
     out.latency = time.perf_counter() - t_request
     solved = [plan] if out is plan else [plan, out]  # a rescued plan: the SJTR solve, then P2
-    parts = [p.extra["timing"] | {"verification_s": p.verification.time if p.verification is not None else 0.0} for p in solved]
+    parts = [
+        p.extra["timing"] | {"verification_s": p.verification.time if p.verification is not None else 0.0}
+        for p in solved
+    ]
     if out is plan and "timing" in plan.extra.get("circularise", {}):
         parts.append(plan.extra["circularise"]["timing"])  # a P2 rescue that gave D: its time counts too
     build, conic, verification = (sum(p[k] for p in parts) for k in ("build_s", "conic_s", "verification_s"))
-    out.extra["timing"] = latency_timing(t_guess, build, conic, verification, out.latency, out.solve_time, out.iterations)
+    out.extra["timing"] = latency_timing(
+        t_guess, build, conic, verification, out.latency, out.solve_time, out.iterations
+    )
     return out

@@ -15,6 +15,7 @@ holds circularised plans, so on 8 dispersed C faults (300 m, 3 m/s, 0.5 kg) P2 t
 iterations from it against 12-50 from the SJTR plan, to the same orbit within 0.01 km. P2 leaves
 the plane free, so its orbit may reach the target altitude: then the rescue is B.
 """
+
 from __future__ import annotations
 
 import time
@@ -53,7 +54,13 @@ def plan_guess(plan: Plan, ps: PhaseSetup) -> Guess:
     ascent, orbit = by_name.get("ascent"), by_name["orbit"]
     assert orbit.u is not None  # the orbit burn is steered
     t0, unit = ps.fault.t, ps.scale.time
-    return Guess(u1=ascent.u if ascent is not None else None, u3=orbit.u, t2=(orbit.t0 - t0) / unit, t3=(orbit.tf - t0) / unit, close=True)
+    return Guess(
+        u1=ascent.u if ascent is not None else None,
+        u3=orbit.u,
+        t2=(orbit.t0 - t0) / unit,
+        t3=(orbit.tf - t0) / unit,
+        close=True,
+    )
 
 
 def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, guess: Guess | None = None) -> Plan:
@@ -101,7 +108,9 @@ def circularise(cfg: Config, plan: Plan, solver_p2: SJTRSolver | None = None, gu
     }
     if orbit_type == "D":
         # the attempt's time still counts in the replan's latency split (replan.replan)
-        info["timing"] = {k: rescue.extra["timing"][k] for k in ("build_s", "conic_s")} | {"verification_s": ver.time if ver is not None else 0.0}
+        info["timing"] = {k: rescue.extra["timing"][k] for k in ("build_s", "conic_s")} | {
+            "verification_s": ver.time if ver is not None else 0.0
+        }
         plan.orbit_type = sjtr_type
         plan.extra["decision_reason"] = f"{sjtr_reason}; circularisation gave {orbit_type}: {reason}"
         plan.extra["circularise"] = info

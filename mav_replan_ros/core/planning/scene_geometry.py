@@ -8,6 +8,7 @@ interpolant, the physical density) and the samples are read from each step's den
 That is the verification's flight at a looser tolerance (a picture needs metres, not
 millimetres), bounded by a step cap, and costs a few tens of steps per plan.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,8 +47,14 @@ def sample_times(phases: list[BurnPhase], n: int) -> list[np.ndarray]:
     return out
 
 
-def sample_flight(model: Model, x0: np.ndarray, phases: list[BurnPhase], n: int = 200, rtol: float = SAMPLE_RTOL,
-                  max_steps: int = SAMPLE_MAX_STEPS) -> SampledFlight:
+def sample_flight(
+    model: Model,
+    x0: np.ndarray,
+    phases: list[BurnPhase],
+    n: int = 200,
+    rtol: float = SAMPLE_RTOL,
+    max_steps: int = SAMPLE_MAX_STEPS,
+) -> SampledFlight:
     """Fly ``phases`` from ``x0`` [7] and return the state at about ``n`` times (see :func:`sample_times`)."""
     x = np.asarray(x0, float).copy()
     ts, xs = [], []
@@ -90,7 +97,9 @@ def sample_flight(model: Model, x0: np.ndarray, phases: list[BurnPhase], n: int 
 
 def orbit_normal(inclination: float, raan: float) -> np.ndarray:
     """Unit orbit normal [3] in MCI for inclination and RAAN [rad] (as ``TargetOrbit.normal``)."""
-    return np.array([math.sin(raan) * math.sin(inclination), -math.cos(raan) * math.sin(inclination), math.cos(inclination)])
+    return np.array(
+        [math.sin(raan) * math.sin(inclination), -math.cos(raan) * math.sin(inclination), math.cos(inclination)]
+    )
 
 
 def circular_ring(radius: float, inclination: float, raan: float, n: int = 181) -> np.ndarray:

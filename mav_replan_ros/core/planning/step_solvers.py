@@ -4,6 +4,7 @@ The baseline scheme (:mod:`.baseline`) solves them in turn; the P2 rescue of a C
 (:mod:`.rescue`) and the flight's B check (P3) solve one of them beside an SJTR solver, and take
 it from :func:`step_solver_for`, which builds it once per SJTR solver.
 """
+
 from __future__ import annotations
 
 import weakref

@@ -15,6 +15,7 @@
 Each returns a :class:`~.guess.Guess` or ``None`` with the reason (missing file, input outside
 the training range), and :func:`make_guess` falls back to the cold start, logging why.
 """
+
 from __future__ import annotations
 
 import json
@@ -80,12 +81,21 @@ class MLP:
         bad = [i for i in range(len(x)) if not lo[i] <= x[i] <= hi[i]]
         if bad:
             names = self.meta.get("inputs", [str(i) for i in range(len(x))])
-            return False, "input outside the training range: " + ", ".join(f"{names[i]}={x[i]:.6g} not in [{lo[i]:.6g}, {hi[i]:.6g}]" for i in bad)
+            return False, "input outside the training range: " + ", ".join(
+                f"{names[i]}={x[i]:.6g} not in [{lo[i]:.6g}, {hi[i]:.6g}]" for i in bad
+            )
         return True, ""
 
     def save(self, path: str | Path) -> None:
         arrays = {f"W{k}": w for k, w in enumerate(self.weights)} | {f"b{k}": b for k, b in enumerate(self.biases)}
-        arrays |= {"x_mean": self.x_mean, "x_std": self.x_std, "y_mean": self.y_mean, "y_std": self.y_std, "x_min": self.x_min, "x_max": self.x_max}
+        arrays |= {
+            "x_mean": self.x_mean,
+            "x_std": self.x_std,
+            "y_mean": self.y_mean,
+            "y_std": self.y_std,
+            "x_min": self.x_min,
+            "x_max": self.x_max,
+        }
         meta = dict(self.meta, format=MODEL_FORMAT, layers=len(self.weights))
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp.npz")
@@ -102,8 +112,13 @@ class MLP:
             return cls(
                 weights=[z[f"W{k}"] for k in range(n)],
                 biases=[z[f"b{k}"] for k in range(n)],
-                x_mean=z["x_mean"], x_std=z["x_std"], y_mean=z["y_mean"], y_std=z["y_std"],
-                x_min=z["x_min"], x_max=z["x_max"], meta=meta,
+                x_mean=z["x_mean"],
+                x_std=z["x_std"],
+                y_mean=z["y_mean"],
+                y_std=z["y_std"],
+                x_min=z["x_min"],
+                x_max=z["x_max"],
+                meta=meta,
             )
 
 
@@ -221,28 +236,62 @@ class NeighbourWarmStart:
         holds one (``rescue_index``), else its SJTR plan."""
         i = z["rescue_index"]
         coast, burn, c1, c3 = self.coast.copy(), self.burn.copy(), self.c1.copy(), self.c3.copy()
-        coast[i], burn[i], c1[i], c3[i] = z["rescue_coast_s"], z["rescue_burn_s"], z["rescue_u1_cheb"], z["rescue_u3_cheb"]
+        coast[i], burn[i], c1[i], c3[i] = (
+            z["rescue_coast_s"],
+            z["rescue_burn_s"],
+            z["rescue_u1_cheb"],
+            z["rescue_u3_cheb"],
+        )
         return coast, burn, c1, c3
 
     @staticmethod
-    def save(path: str | Path, x, coast, burn, u1_nodes, u3_nodes, degree: int, meta: dict, dev=None, track: NominalTrack | None = None, rescue=None) -> None:
+    def save(
+        path: str | Path,
+        x,
+        coast,
+        burn,
+        u1_nodes,
+        u3_nodes,
+        degree: int,
+        meta: dict,
+        dev=None,
+        track: NominalTrack | None = None,
+        rescue=None,
+    ) -> None:
         """Write a table of SJTR plans; ``dev`` [n, 7] (each entry's deviation from the nominal,
         SI) and ``track`` (that nominal) make the fit linear in the query state's deviation too;
         ``rescue`` = (coast, burn, u1_nodes, u3_nodes) of the final plans, kept where they differ
         (the P2 rescues of C decisions) as the P2 rescue's guess."""
         c1 = np.stack([chebyshev_compress(u, degree) for u in u1_nodes]).astype(np.float32)
         c3 = np.stack([chebyshev_compress(u, degree) for u in u3_nodes]).astype(np.float32)
-        arrays: dict[str, Any] = {"meta": np.array(json.dumps(dict(meta, format=MODEL_FORMAT, degree=degree))), "x": np.asarray(x, float),
-                                  "coast_s": np.asarray(coast, float), "burn_s": np.asarray(burn, float), "u1_cheb": c1, "u3_cheb": c3}
+        arrays: dict[str, Any] = {
+            "meta": np.array(json.dumps(dict(meta, format=MODEL_FORMAT, degree=degree))),
+            "x": np.asarray(x, float),
+            "coast_s": np.asarray(coast, float),
+            "burn_s": np.asarray(burn, float),
+            "u1_cheb": c1,
+            "u3_cheb": c3,
+        }
         if dev is not None and track is not None:
             arrays |= {"dev": np.asarray(dev, np.float32), **track.arrays()}
         if rescue is not None:
             rc, rb, r1, r3 = (np.asarray(a) for a in rescue)
-            i = np.flatnonzero((np.abs(rc - np.asarray(coast)) > 1e-9) | (np.abs(rb - np.asarray(burn)) > 1e-9)
-                               | np.any(np.abs(r3 - np.asarray(u3_nodes)) > 1e-9, axis=(1, 2)))
-            arrays |= {"rescue_index": i, "rescue_coast_s": rc[i].astype(float), "rescue_burn_s": rb[i].astype(float),
-                       "rescue_u1_cheb": np.stack([chebyshev_compress(u, degree) for u in r1[i]]).astype(np.float32) if i.size else np.zeros((0,) + c1.shape[1:], np.float32),
-                       "rescue_u3_cheb": np.stack([chebyshev_compress(u, degree) for u in r3[i]]).astype(np.float32) if i.size else np.zeros((0,) + c3.shape[1:], np.float32)}
+            i = np.flatnonzero(
+                (np.abs(rc - np.asarray(coast)) > 1e-9)
+                | (np.abs(rb - np.asarray(burn)) > 1e-9)
+                | np.any(np.abs(r3 - np.asarray(u3_nodes)) > 1e-9, axis=(1, 2))
+            )
+            arrays |= {
+                "rescue_index": i,
+                "rescue_coast_s": rc[i].astype(float),
+                "rescue_burn_s": rb[i].astype(float),
+                "rescue_u1_cheb": np.stack([chebyshev_compress(u, degree) for u in r1[i]]).astype(np.float32)
+                if i.size
+                else np.zeros((0,) + c1.shape[1:], np.float32),
+                "rescue_u3_cheb": np.stack([chebyshev_compress(u, degree) for u in r3[i]]).astype(np.float32)
+                if i.size
+                else np.zeros((0,) + c3.shape[1:], np.float32),
+            }
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp.npz")
         np.savez_compressed(tmp, **arrays)
@@ -267,7 +316,9 @@ class NeighbourWarmStart:
         return main, ""
 
     @staticmethod
-    def _guess(ps: PhaseSetup, ops: ChebOps, coast: float, burn_s: float, c1: np.ndarray, c3: np.ndarray) -> Guess | None:
+    def _guess(
+        ps: PhaseSetup, ops: ChebOps, coast: float, burn_s: float, c1: np.ndarray, c3: np.ndarray
+    ) -> Guess | None:
         """A close guess from fitted durations (s) and profiles; None if a direction vanishes."""
         sc = ps.scale
         # the table's ascent runs from t_fail to burn-out; this replan's from its own start t0 >=
@@ -305,8 +356,18 @@ class NeighbourWarmStart:
         idx = np.atleast_1d(idx)
         d = np.atleast_1d(d)
         nc1, width = self.c1[0].size, 2 + self.c1[0].size + self.c3[0].size
-        sets = [(self.coast, self.burn, self.c1, self.c3)] + ([self.rescue] if with_rescue and self.rescue is not None else [])
-        Y = np.concatenate([np.concatenate([co[idx, None], bu[idx, None], c1[idx].reshape(len(idx), -1), c3[idx].reshape(len(idx), -1)], axis=1) for co, bu, c1, c3 in sets], axis=1)
+        sets = [(self.coast, self.burn, self.c1, self.c3)] + (
+            [self.rescue] if with_rescue and self.rescue is not None else []
+        )
+        Y = np.concatenate(
+            [
+                np.concatenate(
+                    [co[idx, None], bu[idx, None], c1[idx].reshape(len(idx), -1), c3[idx].reshape(len(idx), -1)], axis=1
+                )
+                for co, bu, c1, c3 in sets
+            ],
+            axis=1,
+        )
         y = Y[0]
         columns = [np.ones((len(idx), 1)), self.z[idx] - zq]
         if dev is not None and self.dev is not None:
@@ -321,7 +382,12 @@ class NeighbourWarmStart:
         out: tuple = ()
         for k in range(len(sets)):
             b = y[k * width : (k + 1) * width]
-            out += (float(b[0]), float(b[1]), b[2 : 2 + nc1].reshape(self.c1[0].shape), b[2 + nc1 :].reshape(self.c3[0].shape))
+            out += (
+                float(b[0]),
+                float(b[1]),
+                b[2 : 2 + nc1].reshape(self.c1[0].shape),
+                b[2 + nc1 :].reshape(self.c3[0].shape),
+            )
         return out
 
 

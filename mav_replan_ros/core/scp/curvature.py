@@ -24,6 +24,7 @@ where the gradient falls between iterations a large alpha turns the model's curv
 (the step runs to the trust radius on no gain). On 20 C faults, a cap of 0.5 ended rescues up to
 0.8 km below their orbit; 0.3 kept every one within 0.03 km, with 18 % fewer iterations.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -8,6 +8,7 @@ burn: horizontal, prograde in the target plane, turning with the orbital rate, f
 propellant left. The phases already flown are skipped. State guesses for the Picard iterations
 are the straight lines r0 + v0 (t - t0) (the paper's linear interpolation from the start point).
 """
+
 from __future__ import annotations
 
 import math

@@ -5,6 +5,7 @@ answer, clipped feasible; the model's predicted merit against the propagated one
 of the model; a second-order correction when the ratio disappoints; then accept or reject, and
 adapt the trust region, the proximal weight and the curvature correction (:mod:`.curvature`).
 """
+
 from __future__ import annotations
 
 import time
@@ -62,7 +63,10 @@ def full_thrust(sol: SolverParams, ops, traj: Trajectory, sc: Scaling) -> bool:
     """Whether a trajectory flies at full thrust to within ``stationary.physical`` (a tenth) of
     the verification's velocity tolerance of lost speed (:func:`.trajectory.throttle_loss`;
     always, with that fraction 0)."""
-    return sol.physical_stationary <= 0.0 or throttle_loss(ops, traj) * sc.speed <= sol.physical_stationary * sol.verification.velocity_tol
+    return (
+        sol.physical_stationary <= 0.0
+        or throttle_loss(ops, traj) * sc.speed <= sol.physical_stationary * sol.verification.velocity_tol
+    )
 
 
 def _ratio(merit: float, actual: float, pred_red: float) -> float:
@@ -74,8 +78,15 @@ class Search:
     """The iterations of one replan: the subproblem, trust region, proximal weight and slew box
     (:mod:`.slew`; none by default) they share."""
 
-    def __init__(self, model: TrajectoryModel, structure: SubproblemStructure, ps: PhaseSetup, region: TrustRegion, deadline: float,
-                 slew: Slew | None = None):
+    def __init__(
+        self,
+        model: TrajectoryModel,
+        structure: SubproblemStructure,
+        ps: PhaseSetup,
+        region: TrustRegion,
+        deadline: float,
+        slew: Slew | None = None,
+    ):
         self.model, self.lay, self.ps, self.region, self.deadline = model, structure.layout, ps, region, deadline
         self.sol: SolverParams = model.sol
         self.slew = slew or Slew.none()
@@ -86,8 +97,12 @@ class Search:
         self.curvature = CurvatureCorrection(self.sol.curvature_max)
         # from a close guess only: from a cold one the linear model's long time steps are what finds
         # the better coast (docs/method.md, "The trust region and the step")
-        self.time_curvature = TimeCurvature(self.lay.has_coast, self.sol.tol.time / ps.scale.time, self.sol.time_curvature_shift,
-                                            self.sol.time_curvature and region.close)
+        self.time_curvature = TimeCurvature(
+            self.lay.has_coast,
+            self.sol.tol.time / ps.scale.time,
+            self.sol.time_curvature_shift,
+            self.sol.time_curvature and region.close,
+        )
         self.moved = False  # an accepted step has moved the iterate from the guess
 
     def iterate(self, z: np.ndarray, traj: Trajectory) -> Outcome:
@@ -96,15 +111,28 @@ class Search:
         D = self.model.terminal_jacobian(self.ps, traj)
         self.time_curvature.observe(z[self.lay.times], D[:, self.lay.times])
         radii = self.region.radii(self.lay)
-        self.sub.refresh(D, traj.phi, z, radii, self.ps.t2_min, self.burn_cap, *self.prox.weights(traj.merit), self.curvature.weights(),
-                         self.time_curvature.hessian())
+        self.sub.refresh(
+            D,
+            traj.phi,
+            z,
+            radii,
+            self.ps.t2_min,
+            self.burn_cap,
+            *self.prox.weights(traj.merit),
+            self.curvature.weights(),
+            self.time_curvature.hessian(),
+        )
         ans = self.sub.solve(self.deadline - time.perf_counter())
         if ans.usable:
             self.curvature.observe(ans.cone_multipliers)
             return self._judge(z, traj, D, radii, ans, tb)
-        return self._not_taken(self._record(tb, ans, traj.merit), "subproblem_failed", f"conic subproblem ended with {ans.name}")
+        return self._not_taken(
+            self._record(tb, ans, traj.merit), "subproblem_failed", f"conic subproblem ended with {ans.name}"
+        )
 
-    def _judge(self, z: np.ndarray, traj: Trajectory, D: np.ndarray, radii: np.ndarray, ans: ConicAnswer, tb: float) -> Outcome:
+    def _judge(
+        self, z: np.ndarray, traj: Trajectory, D: np.ndarray, radii: np.ndarray, ans: ConicAnswer, tb: float
+    ) -> Outcome:
         """The ratio test on the candidate step, after stationarity and a second-order correction.
 
         Stationarity and a negligible step end the solve at the current iterate. At an iterate an
@@ -122,7 +150,9 @@ class Search:
         pred_red = traj.merit - predicted
         edge = self.region.at_edge(z_new - z, lay)
         tr_limited = any(edge)
-        done = self._stationary(traj.merit, pred_red, tr_limited) or self.negligible(z, z_new, traj, phi_model, edge, self.sub.correction_gain(ans.x))
+        done = self._stationary(traj.merit, pred_red, tr_limited) or self.negligible(
+            z, z_new, traj, phi_model, edge, self.sub.correction_gain(ans.x)
+        )
         traj_new = None if done and self.moved else self._propagate(z_new, traj)
         if done and (self.moved or traj_new is not None):
             return Outcome(self._record(tb, ans, traj.merit, predicted), status="converged")
@@ -142,7 +172,9 @@ class Search:
             return self._not_taken(record, "stalled", "trust region collapsed without an acceptable step")
         assert traj_new is not None  # an accepted step has a propagated trajectory
         self.time_curvature.step_accepted(z[lay.times], D[:, lay.times], ans.row_multipliers)
-        done = self._accept(z_new - z, traj, traj_new, ratio) or self.early_exit(traj_new.merit, ratio, pred_red, tr_limited)
+        done = self._accept(z_new - z, traj, traj_new, ratio) or self.early_exit(
+            traj_new.merit, ratio, pred_red, tr_limited
+        )
         return Outcome(record, z_new, traj_new, status="converged" if done else "")
 
     def _not_taken(self, record: IterationRecord, status: str, message: str) -> Outcome:
@@ -152,7 +184,9 @@ class Search:
             return Outcome(record, status=status, message=message)
         return Outcome(record)
 
-    def _correct(self, D: np.ndarray, phi_model: np.ndarray, z: np.ndarray, traj: Trajectory) -> tuple[np.ndarray, Trajectory] | None:
+    def _correct(
+        self, D: np.ndarray, phi_model: np.ndarray, z: np.ndarray, traj: Trajectory
+    ) -> tuple[np.ndarray, Trajectory] | None:
         """Second-order correction (Maratos effect): pull the rows the model held at zero back
         onto phi = 0 with a least-change step on the |u| = 1 spheres; None if there are none or
         the corrected step cannot be propagated."""
@@ -187,7 +221,15 @@ class Search:
         unresolvable = pred_red <= max(self.sol.conic_tol, 1e-12) * max(1.0, abs(merit))
         return pred_red <= self._threshold(merit) and (not tr_limited or unresolvable)
 
-    def negligible(self, z: np.ndarray, z_new: np.ndarray, traj: Trajectory, phi_model: np.ndarray, edge: tuple[bool, bool], correction_gain: float) -> bool:
+    def negligible(
+        self,
+        z: np.ndarray,
+        z_new: np.ndarray,
+        traj: Trajectory,
+        phi_model: np.ndarray,
+        edge: tuple[bool, bool],
+        correction_gain: float,
+    ) -> bool:
         """The model's step changes nothing the plan's own accuracy can tell apart: the burn's
         length by less than the paper's time tolerance, every terminal row by less than
         ``physical`` (a tenth) of the verification tolerance of its kind; and the iterate flies at
@@ -217,8 +259,12 @@ class Search:
         t2 = (lambda x: x[lay.t2]) if lay.t2 is not None else (lambda x: 0.0)
         burn_change = abs((z_new[lay.t3] - t2(z_new)) - (z[lay.t3] - t2(z))) * sc.time
         rows_ok = bool(np.all(np.abs(phi_model - traj.phi) <= self.row_fractions(traj.phi) * self.row_tol))
-        return (burn_change <= tol.time * (frac if t_edge else 1.0) and rows_ok and correction_gain <= self.gain_allowance(traj.phi)
-                and full_thrust(self.sol, self.model.ops, traj, sc))
+        return (
+            burn_change <= tol.time * (frac if t_edge else 1.0)
+            and rows_ok
+            and correction_gain <= self.gain_allowance(traj.phi)
+            and full_thrust(self.sol, self.model.ops, traj, sc)
+        )
 
     def gain_allowance(self, phi: np.ndarray) -> float:
         """What the objective's negligible changes are worth (nondimensional merit): each
@@ -243,7 +289,10 @@ class Search:
         spec, sol = self.model.spec, self.sol
         frac = np.full(spec.n, sol.physical_stationary)
         # a problem that names no decision values is never resolved coarsely (P2 built without them)
-        if spec.decision_values and spec.decision_distance(phi) * self.ps.a_star * self.ps.scale.length >= sol.decision_margin:
+        if (
+            spec.decision_values
+            and spec.decision_distance(phi) * self.ps.a_star * self.ps.scale.length >= sol.decision_margin
+        ):
             frac[spec.objective_rows] = sol.objective_stationary
         return frac
 
@@ -267,7 +316,15 @@ class Search:
         except PicardDivergence:
             return None
 
-    def _record(self, tb: float, ans: ConicAnswer, merit: float, predicted: float = np.nan, ratio: float = np.nan, accepted: bool = False) -> IterationRecord:
+    def _record(
+        self,
+        tb: float,
+        ans: ConicAnswer,
+        merit: float,
+        predicted: float = np.nan,
+        ratio: float = np.nan,
+        accepted: bool = False,
+    ) -> IterationRecord:
         """The iteration's record; its radii are those the subproblem used (before adaptation)."""
         return IterationRecord(
             merit=merit,

@@ -9,6 +9,7 @@ for ||u_j|| <= 1 (eq. 14). :class:`Layout` is the one place that says which entr
 the constant structure and the per-iteration data refresh both read their slices from it, so
 moving a row block is one edit here.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -13,6 +13,7 @@ Stage 2 burns at eta2 T2 (eta2 = 1 unless a stage-2 fault is in force), with T2 
 guidance knows them (:class:`StageKnowledge`). A thrust fraction below
 ``eta_floor`` (solver.yaml) on a stage still to burn is no thrust: there is nothing to plan with.
 """
+
 from __future__ import annotations
 
 import math
@@ -67,7 +68,13 @@ class FaultState:
     direction: np.ndarray | None = field(default=None, compare=False)
 
     def as_dict(self) -> dict:
-        return {"t_s": self.t, "r_m": list(map(float, self.r)), "v_mps": list(map(float, self.v)), "m_kg": self.m, "phase": self.phase}
+        return {
+            "t_s": self.t,
+            "r_m": list(map(float, self.r)),
+            "v_mps": list(map(float, self.v)),
+            "m_kg": self.m,
+            "phase": self.phase,
+        }
 
 
 def no_thrust_reason(cfg: Config, fs: FaultState) -> str:
@@ -100,8 +107,11 @@ def _validate_numbers(cfg: Config, fs: FaultState) -> None:
         d = np.asarray(fs.direction, dtype=float)
         if d.shape != (3,) or not np.all(np.isfinite(d)) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-6:
             raise InputError(f"the thrust direction in force must be a finite unit 3-vector, got {d.tolist()}")
-    for name, val, lo, hi in (("stage-2 thrust scale", k.thrust_scale, 0.5, 1.5), ("stage-2 Isp scale", k.isp_scale, 0.8, 1.2),
-                              ("propellant reserve", k.reserve_kg, 0.0, 10.0)):
+    for name, val, lo, hi in (
+        ("stage-2 thrust scale", k.thrust_scale, 0.5, 1.5),
+        ("stage-2 Isp scale", k.isp_scale, 0.8, 1.2),
+        ("propellant reserve", k.reserve_kg, 0.0, 10.0),
+    ):
         if not (math.isfinite(val) and lo <= val <= hi):
             raise InputError(f"{name} must be in [{lo:g}, {hi:g}], got {val!r}")
     for name, val in (("time", fs.t), ("fault time", fs.t_fail), ("mass", fs.m)):
@@ -130,7 +140,9 @@ def _validate_mass(cfg: Config, fs: FaultState) -> None:
         if fs.m <= burnout + 1e-3:
             raise InputError("no fault: stage 1 already burnt out (a state after burn-out is in the coast phase)")
     elif stage2_ignition_mass(cfg, fs) <= veh.final_mass_floor + 1e-3:
-        raise InputError(f"no stage-2 propellant left at mass {fs.m:g} kg (floor {veh.final_mass_floor:g} kg after the drop)")
+        raise InputError(
+            f"no stage-2 propellant left at mass {fs.m:g} kg (floor {veh.final_mass_floor:g} kg after the drop)"
+        )
 
 
 def validate_fault(cfg: Config, fs: FaultState) -> None:
@@ -214,7 +226,10 @@ class PhaseSetup:
             thrust3_n=thrust3_si,
             mdot3_kg_s=mdot3_si,
             m30=m30 / sc.mass,
-            burn_max=(max(m30 - veh.final_mass_floor - cfg.solver.propellant_reserve - known.reserve_kg, 0.0) / mdot3_si) / sc.time,
+            burn_max=(
+                max(m30 - veh.final_mass_floor - cfg.solver.propellant_reserve - known.reserve_kg, 0.0) / mdot3_si
+            )
+            / sc.time,
             a_star=cfg.mission.target.radius / sc.length,
             v_star=math.sqrt(cfg.mars.mu / cfg.mission.target.radius) / sc.speed,
             normal=cfg.mission.target.normal,

@@ -16,6 +16,7 @@ between them give the interior-point solver no interior.
 The burn's node times follow its length in the guess (the orbit burn's end is a variable; it
 moves by seconds in a replan while the box matters only for the first few nodes).
 """
+
 from __future__ import annotations
 
 import math

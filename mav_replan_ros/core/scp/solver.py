@@ -32,6 +32,7 @@ program and its Clarabel solver), :mod:`.trust_region` (step-size control), :mod
 (propagation, merit, sensitivities), :mod:`.step` (projection, correction, convergence test) and
 :mod:`.iteration` (one iteration); this module holds the loop.
 """
+
 from __future__ import annotations
 
 import time
@@ -108,7 +109,9 @@ class SJTRSolver:
         about 2 ms a replan saved, measured at N = 30)."""
         if phases not in self._structures:
             lay = self.layout_for(phases)
-            self._structures[phases] = SubproblemStructure(lay, self.spec, self.cfg.solver, self.model.smoothing_matrix(lay))
+            self._structures[phases] = SubproblemStructure(
+                lay, self.spec, self.cfg.solver, self.model.smoothing_matrix(lay)
+            )
         return self._structures[phases]
 
     def propagate(self, ps: PhaseSetup, u1, u3, t2, t3, guesses=None) -> Trajectory:
@@ -139,17 +142,35 @@ class SJTRSolver:
         history: list[IterationRecord] = []
         z, traj, status, message = self._iterate(ps, z, traj, g.close, history, t_start, slew=slew)
         if status == "converged" and not full_thrust(sol, self.ops, traj, ps.scale):
-            z, traj, status, message = self.restart_at_full_thrust(ps, z, traj, history, t_start, (z, traj, status, message), slew)
+            z, traj, status, message = self.restart_at_full_thrust(
+                ps, z, traj, history, t_start, (z, traj, status, message), slew
+            )
         return self.make_result(ps, t_start, z, traj, history, status, message)
 
-    def _iterate(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, close: bool, history: list[IterationRecord], t_start: float,
-                 cap: int | None = None, slew: Slew | None = None) -> tuple[np.ndarray, Trajectory, str, str]:
+    def _iterate(
+        self,
+        ps: PhaseSetup,
+        z: np.ndarray,
+        traj: Trajectory,
+        close: bool,
+        history: list[IterationRecord],
+        t_start: float,
+        cap: int | None = None,
+        slew: Slew | None = None,
+    ) -> tuple[np.ndarray, Trajectory, str, str]:
         """The SCP iterations from (z, traj) until a stop, the cap (``max_iterations`` unless
         smaller, counting ``history``, which each iteration's record joins) or the time budget:
         (z, traj, status, message)."""
         sol = self.cfg.solver
         cap = sol.max_iterations if cap is None else min(cap, sol.max_iterations)
-        search = Search(self.model, self.structure_for(ps.phases), ps, TrustRegion(sol.trust, ps.scale.time, close), t_start + sol.time_budget, slew)
+        search = Search(
+            self.model,
+            self.structure_for(ps.phases),
+            ps,
+            TrustRegion(sol.trust, ps.scale.time, close),
+            t_start + sol.time_budget,
+            slew,
+        )
         status, message = "max_iterations", f"no convergence in {sol.max_iterations} iterations"
         while len(history) < cap:
             if time.perf_counter() - t_start > sol.time_budget:
@@ -166,8 +187,16 @@ class SJTRSolver:
                 break
         return z, traj, status, message
 
-    def restart_at_full_thrust(self, ps: PhaseSetup, z: np.ndarray, traj: Trajectory, history: list[IterationRecord], t_start: float, kept,
-                               slew: Slew | None = None):
+    def restart_at_full_thrust(
+        self,
+        ps: PhaseSetup,
+        z: np.ndarray,
+        traj: Trajectory,
+        history: list[IterationRecord],
+        t_start: float,
+        kept,
+        slew: Slew | None = None,
+    ):
         """A converged iterate that still flies |u| < 1 (:func:`.iteration.full_thrust`), set to
         |u| = 1 with its orbit burn shortened by the speed the throttle lost, then iterated again
         from there; the restart's answer if it converges at full thrust, else ``kept``.
@@ -183,7 +212,13 @@ class SJTRSolver:
         zf = (slew or Slew.none()).clamp(zf)
         burn = traj.phases[-1]
         t2 = zf[lay.t2] if lay.t2 is not None else 0.0
-        zf[lay.t3] = max(zf[lay.t3] - throttle_loss(self.ops, Trajectory([burn], traj.phi, traj.dphi_dx, traj.merit)) * burn.m[-1] / burn.thrust, t2)
+        zf[lay.t3] = max(
+            zf[lay.t3]
+            - throttle_loss(self.ops, Trajectory([burn], traj.phi, traj.dphi_dx, traj.merit))
+            * burn.m[-1]
+            / burn.thrust,
+            t2,
+        )
         try:
             tf = self.propagate(ps, *lay.unpack(zf), guesses=[(p.r, p.v) for p in traj.phases])
         except PicardDivergence:
@@ -191,7 +226,16 @@ class SJTRSolver:
         out = self._iterate(ps, zf, tf, True, history, t_start, len(history) + self.cfg.solver.restart_iterations, slew)
         return out if out[2] == "converged" and full_thrust(self.cfg.solver, self.ops, out[1], ps.scale) else kept
 
-    def make_result(self, ps: PhaseSetup, t_start: float, z: np.ndarray, traj: Trajectory | None, history: list[IterationRecord], status: str, message: str) -> SJTRResult:
+    def make_result(
+        self,
+        ps: PhaseSetup,
+        t_start: float,
+        z: np.ndarray,
+        traj: Trajectory | None,
+        history: list[IterationRecord],
+        status: str,
+        message: str,
+    ) -> SJTRResult:
         """The solve's answer at iterate ``z`` (its trajectory ``traj``, None if it never
         propagated), with ``history``'s iterations and the solve's times since ``t_start``."""
         u1, u3, t2, t3 = self.layout_for(ps.phases).unpack(z)

@@ -1,4 +1,5 @@
 """The candidate step of one SCP iteration: kept feasible, corrected, tested for convergence."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -10,7 +11,15 @@ from .slew import Slew
 from .trajectory import Trajectory
 
 
-def project(lay: Layout, zc: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, slew: Slew | None = None) -> np.ndarray:
+def project(
+    lay: Layout,
+    zc: np.ndarray,
+    z: np.ndarray,
+    radii: np.ndarray,
+    t2_min: float,
+    burn_cap: float,
+    slew: Slew | None = None,
+) -> np.ndarray:
     """Clip a (possibly inexact) subproblem answer into the trust box, the unit balls, the slew
     box (:mod:`.slew`) and the phase-time constraints, so every iterate is feasible for the next
     subproblem."""
@@ -28,7 +37,9 @@ def project(lay: Layout, zc: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_mi
     return out
 
 
-def second_order_correction(lay: Layout, D: np.ndarray, z: np.ndarray, phi: np.ndarray, t2_min: float) -> np.ndarray | None:
+def second_order_correction(
+    lay: Layout, D: np.ndarray, z: np.ndarray, phi: np.ndarray, t2_min: float
+) -> np.ndarray | None:
     """One Gauss-Newton step on the active terminal rows (D, phi: theirs only), tangent to
     |u_j| = 1, then |u_j| := 1 (the Maratos-effect correction).
 

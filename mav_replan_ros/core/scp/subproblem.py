@@ -11,6 +11,7 @@ the proximal diagonal of P and q) and hands it to Clarabel's ``update``.
 Replans without an ascent (from the coast or the stage-2 burn) refine each Clarabel solve
 iteratively and push |u| onto the sphere harder (solver.yaml ``late_radial_reward``).
 """
+
 from __future__ import annotations
 
 import time
@@ -41,7 +42,9 @@ class ConicAnswer:
     iterations: int
     solve_s: float
     cone_multipliers: np.ndarray  # each node's |u_j| <= 1 multiplier (the cone's first dual entry)
-    row_multipliers: np.ndarray  # each terminal row's multiplier: its linear cost, and w_i (z+ - z-) of its slack rows if penalised
+    row_multipliers: (
+        np.ndarray
+    )  # each terminal row's multiplier: its linear cost, and w_i (z+ - z-) of its slack rows if penalised
 
     @property
     def name(self) -> str:
@@ -67,7 +70,11 @@ def _slack_entries(lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
 def _trust_entries(lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x <= xk + d ; -x <= -(xk - d) on the controls."""
     r0, idx = lay.trust_rows.start, np.arange(lay.nc)
-    return np.concatenate([r0 + idx, r0 + lay.nc + idx]), np.concatenate([idx, idx]), np.concatenate([np.ones(lay.nc), -np.ones(lay.nc)])
+    return (
+        np.concatenate([r0 + idx, r0 + lay.nc + idx]),
+        np.concatenate([idx, idx]),
+        np.concatenate([np.ones(lay.nc), -np.ones(lay.nc)]),
+    )
 
 
 def _timing_entries(lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -75,7 +82,11 @@ def _timing_entries(lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r, i2, i3 = lay.timing_rows.start, lay.t2, lay.t3
     if i2 is None:
         return np.array([r, r + 1]), np.array([i3, i3]), np.array([-1.0, 1.0])
-    return np.array([r, r + 1, r + 1, r + 2, r + 2]), np.array([i2, i2, i3, i2, i3]), np.array([-1.0, 1.0, -1.0, -1.0, 1.0])
+    return (
+        np.array([r, r + 1, r + 1, r + 2, r + 2]),
+        np.array([i2, i2, i3, i2, i3]),
+        np.array([-1.0, 1.0, -1.0, -1.0, 1.0]),
+    )
 
 
 def _soc_entries(lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -90,7 +101,13 @@ def constraint_matrix(lay: Layout) -> tuple[sp.csc_matrix, np.ndarray]:
     """A with the constant entries in place (ones where w D goes) and the CSC slots of the w D
     block, in row-major order of that block."""
     dense_r, dense_c, *slack = _slack_entries(lay)
-    blocks = [(dense_r, dense_c, np.ones(dense_r.size)), tuple(slack), _trust_entries(lay), _timing_entries(lay), _soc_entries(lay)]
+    blocks = [
+        (dense_r, dense_c, np.ones(dense_r.size)),
+        tuple(slack),
+        _trust_entries(lay),
+        _timing_entries(lay),
+        _soc_entries(lay),
+    ]
     rows, cols, vals = (np.concatenate(x) for x in zip(*blocks))
     order = np.arange(rows.size, dtype=float)
     perm = sp.csc_matrix((order, (rows, cols)), shape=(lay.m, lay.nx))
@@ -161,7 +178,9 @@ class SubproblemStructure:
         self.cones = [clarabel.NonnegativeConeT(lay.n_nonneg)] + [clarabel.SecondOrderConeT(4)] * (lay.nb * lay.n1)
         # the diagonal and the times' block (the time curvature's) are structurally present
         times = np.arange(lay.nx)[lay.times]
-        placeholder = sp.eye(lay.nx) + sp.csc_matrix((np.ones(times.size**2), (np.repeat(times, times.size), np.tile(times, times.size))), shape=(lay.nx, lay.nx))
+        placeholder = sp.eye(lay.nx) + sp.csc_matrix(
+            (np.ones(times.size**2), (np.repeat(times, times.size), np.tile(times, times.size))), shape=(lay.nx, lay.nx)
+        )
         self.P = sp.triu(smoothing + placeholder, format="csc")
         self.P.sort_indices()
         P = self.P
@@ -197,8 +216,19 @@ class Subproblem:
         self.uhat = np.zeros((structure.layout.nb * structure.layout.n1, 3))  # the iterate's directions
         self._solver: clarabel.DefaultSolver | None = None
 
-    def refresh(self, D: np.ndarray, phi: np.ndarray, z: np.ndarray, radii: np.ndarray, t2_min: float, burn_cap: float, prox_u: float, prox_t: float,
-                curvature: np.ndarray | None = None, time_hessian: np.ndarray | None = None) -> None:
+    def refresh(
+        self,
+        D: np.ndarray,
+        phi: np.ndarray,
+        z: np.ndarray,
+        radii: np.ndarray,
+        t2_min: float,
+        burn_cap: float,
+        prox_u: float,
+        prox_t: float,
+        curvature: np.ndarray | None = None,
+        time_hessian: np.ndarray | None = None,
+    ) -> None:
         """The data at iterate z = Lambda^k: psi^k = phi, d psi / d Lambda = D, trust box radii,
         phase-time bounds, the proximal weights on u and on the times (the trust rows hold the
         trust box cut to the slew box), the curvature
@@ -238,7 +268,9 @@ class Subproblem:
         """Solve with the refreshed data; the Clarabel solver is set up on the first call (its
         time limit is what is then left of the budget) and updated in place afterwards."""
         if self._solver is None:
-            self._solver = clarabel.DefaultSolver(self.P, self.q_it, self.A, self.b, self.cones, _settings(self.sol, time_left, self.refinement))
+            self._solver = clarabel.DefaultSolver(
+                self.P, self.q_it, self.A, self.b, self.cones, _settings(self.sol, time_left, self.refinement)
+            )
         else:
             self._solver.update(P=self.P.data, q=self.q_it, A=self.A.data, b=self.b)
         ts = time.perf_counter()

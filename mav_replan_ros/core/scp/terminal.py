@@ -12,6 +12,7 @@ weight of (t3f - t2f) and whether the propellant bound (eq. 13) applies.
 "Hard" rows are exact-penalty rows with a weight far above every multiplier the objectives can
 produce; a step is infeasible when its converged solution still violates them (see baseline.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -105,6 +106,7 @@ def plane_elements(r, v, ps):
     di_dh = -dc_dh / s
     q = h[0] ** 2 + h[1] ** 2
     dw_dh = np.array([-h[1], h[0], 0.0]) / q
+
     # dh/dr = -[v x], dh/dv = [r x]
     def skew(a):
         return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
@@ -120,7 +122,12 @@ def p2_spec_for(cfg: Config) -> TerminalSpec:
     """P2 with the baseline's weights (baseline.yaml), solver.yaml's tie break and the decision
     radii of the orbit types."""
     b, a = cfg.baseline, cfg.mission.target.radius
-    return p2_spec(b.hard_p2, b.altitude_gain, cfg.solver.tie_break, tuple((cfg.mars.radius + h) / a for h in decision_altitudes(cfg)))
+    return p2_spec(
+        b.hard_p2,
+        b.altitude_gain,
+        cfg.solver.tie_break,
+        tuple((cfg.mars.radius + h) / a for h in decision_altitudes(cfg)),
+    )
 
 
 def p3_spec(hard: float, lam_i: float, lam_raan: float, tie_break: float) -> TerminalSpec:
@@ -136,10 +143,19 @@ def p3_spec(hard: float, lam_i: float, lam_raan: float, tie_break: float) -> Ter
         pl, Jp = plane_elements(r, v, ps)
         return np.concatenate([phi[:3], pl]), np.vstack([J[:3], Jp])
 
-    return TerminalSpec("P3", fn, np.array([hard, hard, hard, lam_i, lam_raan]), np.zeros(5), PHI_KINDS[:3] + ("angle", "angle"), time_cost=tie_break)
+    return TerminalSpec(
+        "P3",
+        fn,
+        np.array([hard, hard, hard, lam_i, lam_raan]),
+        np.zeros(5),
+        PHI_KINDS[:3] + ("angle", "angle"),
+        time_cost=tie_break,
+    )
 
 
-def p2_spec(hard: float, altitude_gain: float, tie_break: float, decision_radii: tuple[float, ...] = ()) -> TerminalSpec:
+def p2_spec(
+    hard: float, altitude_gain: float, tie_break: float, decision_radii: tuple[float, ...] = ()
+) -> TerminalSpec:
     """P2: the highest circular orbit: |v| = sqrt(mu/|r|) (eq. 16), r.v = 0 (eq. 10), max a_f;
     ``tie_break`` weighs (t3f - t2f) as P3's does (:func:`p3_spec`).
 
@@ -163,5 +179,12 @@ def p2_spec(hard: float, altitude_gain: float, tie_break: float, decision_radii:
         J[2, :3] = r / (rn * ps.a_star)
         return psi, J
 
-    return TerminalSpec("P2", fn, np.array([hard, hard, 0.0]), np.array([0.0, 0.0, -altitude_gain]), ("speed", "angle", "length"), time_cost=tie_break,
-                        decision_values=tuple(float(x) - 1.0 for x in decision_radii))
+    return TerminalSpec(
+        "P2",
+        fn,
+        np.array([hard, hard, 0.0]),
+        np.array([0.0, 0.0, -altitude_gain]),
+        ("speed", "angle", "length"),
+        time_cost=tie_break,
+        decision_values=tuple(float(x) - 1.0 for x in decision_radii),
+    )

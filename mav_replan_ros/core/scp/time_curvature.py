@@ -22,6 +22,7 @@ is used from close guesses only (:class:`.iteration.Search`): from a cold guess 
 long time steps are what find the better coast, and with the curvature 18 of 151 cold A plans
 ended 0.05-0.50 kg lighter (docs/method.md, "The trust region and the step").
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -5,6 +5,7 @@ state (the phases already flown absent, see :mod:`.problem`); the terminal funct
 the problem's :class:`TerminalSpec`; the merit is what the SCP minimises and its sensitivities
 d psi / d Lambda are the exact chain rule through the phases (eq. 27-28).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -59,7 +60,9 @@ class TrajectoryModel:
             thrust, mdot = ps.burn(name)
             if name == "orbit":
                 m = ps.m30
-            p = propagate_phase(ops, mod, r, v, m, u, (end - start) / 2, thrust, mdot, g, sol.picard_tol, sol.picard_max_iter)
+            p = propagate_phase(
+                ops, mod, r, v, m, u, (end - start) / 2, thrust, mdot, g, sol.picard_tol, sol.picard_max_iter
+            )
             out.append(p)
             r, v, m = p.r[-1], p.v[-1], p.m[-1]
         psi, J = self.spec.functions(r, v, ps)

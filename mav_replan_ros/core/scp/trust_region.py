@@ -12,6 +12,7 @@ degenerate face the linearised terminal rows leave the controls once they are me
 u is kappa * merit (the merit spans 0.2 to 1e6 between orbit types) and kappa adapts like a
 Levenberg-Marquardt parameter: up on a rejected step, down on an accepted one.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -43,7 +44,9 @@ class TrustRegion:
         """Whether the step's u part and its time part reached the boundary of the region (went
         beyond the ``edge`` fraction of its radius)."""
         edge = self.p.edge
-        return bool(np.max(np.abs(step[layout.u])) > edge * self.du), bool(np.max(np.abs(step[layout.times])) > edge * self.dt)
+        return bool(np.max(np.abs(step[layout.u])) > edge * self.du), bool(
+            np.max(np.abs(step[layout.times])) > edge * self.dt
+        )
 
     def shrink(self) -> None:
         self.du, self.dt = self.du * self.p.shrink, self.dt * self.p.shrink

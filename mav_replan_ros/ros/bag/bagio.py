@@ -7,6 +7,7 @@ naming the file and the byte, never a traceback and never a silently shortened r
 
 :func:`check_recording` refuses, with one line, what is not an MCAP file at all (a directory, an
 empty or foreign file), so a reader never mistakes garbage for an empty recording."""
+
 from __future__ import annotations
 
 import os
@@ -24,8 +25,20 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 # what a record cut short or corrupt can raise inside the mcap reader (struct.error: measured at
 # some offsets; MemoryError: a length field past any size) and its decompressors (a flipped byte in
 # a zstd chunk: ZstdError; lz4's: RuntimeError)
-_READ_ERRORS = (McapError, EOFError, ValueError, OSError, AssertionError, struct.error, KeyError, IndexError, MemoryError, OverflowError,
-                RuntimeError, ZstdError)
+_READ_ERRORS = (
+    McapError,
+    EOFError,
+    ValueError,
+    OSError,
+    AssertionError,
+    struct.error,
+    KeyError,
+    IndexError,
+    MemoryError,
+    OverflowError,
+    RuntimeError,
+    ZstdError,
+)
 
 
 def check_recording(path) -> Path:
@@ -65,5 +78,6 @@ def iter_raw(path):
             if f.tell() >= size:
                 return  # the last record is incomplete: a file cut short
             why = " ".join(str(exc).split()) or type(exc).__name__
-            raise InputError(f"recording {path} is corrupt: a record ending at byte {f.tell()} of {size} does not read ({why})") from None
-
+            raise InputError(
+                f"recording {path} is corrupt: a record ending at byte {f.tell()} of {size} does not read ({why})"
+            ) from None

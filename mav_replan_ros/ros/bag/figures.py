@@ -1,4 +1,5 @@
 """Flight figure from a recording: altitude, speed, mass, thrust direction; fault and replans marked."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,12 +1,29 @@
 """Full ROS 2 message definitions (ros2msg, dependencies appended) for MCAP schemas, from the
 .msg files the interface packages install under <prefix>/share/<pkg>/msg/."""
+
 from __future__ import annotations
 
 import sys
 from functools import cache
 from pathlib import Path
 
-BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"}
+BUILTIN = {
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+}
 
 
 def _find(pkg: str, name: str) -> Path:

@@ -2,6 +2,7 @@
 ``--replan`` re-solve each recorded plan from its initial state (any flight phase, with the thrust
 fractions it was made with) and check that the solve reaches the recorded plan's orbit type (a
 regression check for solver changes)."""
+
 from __future__ import annotations
 
 import time
@@ -38,8 +39,17 @@ def replan_check(path, config_dir=None, warm_start: str = "neighbour") -> list[d
         usable = previous is not None and set(PHASE_STRUCTURES[fs.phase]) <= {ph.name for ph in previous.phases}
         p = rp.plan(fs, previous if usable else None)
         previous = plan_from_msg(m, cfg.mars.g0)
-        out.append({"plan_id": pid, "recorded": m.orbit_type, "replanned": p.orbit_type, "verified": p.verified,
-                    "iterations": p.iterations, "solve_time_s": p.solve_time, "same": m.orbit_type == p.orbit_type})
+        out.append(
+            {
+                "plan_id": pid,
+                "recorded": m.orbit_type,
+                "replanned": p.orbit_type,
+                "verified": p.verified,
+                "iterations": p.iterations,
+                "solve_time_s": p.solve_time,
+                "same": m.orbit_type == p.orbit_type,
+            }
+        )
     return out
 
 
@@ -57,7 +67,9 @@ def republish(path, rate: float = 1.0, context=None) -> int:
         for topic, _, log_ns, data in iter_raw(path):
             if topic not in pubs:
                 which = T.key(topic)
-                pubs[topic] = None if which is None else node.create_publisher(T.TOPICS[which][1], topic, T.TOPICS[which][2])
+                pubs[topic] = (
+                    None if which is None else node.create_publisher(T.TOPICS[which][1], topic, T.TOPICS[which][2])
+                )
             if pubs[topic] is None:
                 continue
             if t_first is None:

@@ -1,5 +1,6 @@
 """The ROS environment of a launch: its own domain id, discovery on localhost only (and no key:
 the nodes get the path of the run's key file, ``ros/provenance.py``)."""
+
 from __future__ import annotations
 
 import os

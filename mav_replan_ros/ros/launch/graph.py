@@ -8,6 +8,7 @@ the launch's duration (``provenance.key_file``); the nodes get its path, never t
 The parts: :mod:`.scenario` (what to fly), :mod:`.result` (what was seen), :mod:`.monitor` (the
 launcher's node), :mod:`.environment`, :mod:`.parameters` and :mod:`.launchers`.
 """
+
 from __future__ import annotations
 
 import os
@@ -25,8 +26,15 @@ from .result import RunResult
 from .scenario import GraphScenario
 
 
-def run(sc: GraphScenario, out_dir: str | os.PathLike = "bags", single_process: bool = False, record: bool = True, executor: str = "events",
-        foxglove_port: int | None = None, namespace: str = "") -> RunResult:
+def run(
+    sc: GraphScenario,
+    out_dir: str | os.PathLike = "bags",
+    single_process: bool = False,
+    record: bool = True,
+    executor: str = "events",
+    foxglove_port: int | None = None,
+    namespace: str = "",
+) -> RunResult:
     """Run the scenario through the graph: separate processes, or all nodes in this process on
     one ``executor`` ("events": rclpy's EventsExecutor; "multi-threaded": MultiThreadedExecutor).
     ``foxglove_port`` (None: none; 0: any free port) serves the recorded topics live on a

@@ -1,5 +1,6 @@
 """The two ways to run the graph: all nodes in this process on one executor, or each node in a
 process of its own with only the monitor here."""
+
 from __future__ import annotations
 
 import os
@@ -53,7 +54,15 @@ def _init_args(ns: str) -> list[str] | None:
     return ["mav-replan", "--ros-args", *remap_args(ns)] if ns != ROOT else None
 
 
-def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool, executor: str = "events", key: bytes = b"", ns: str = ROOT) -> None:
+def run_single(
+    sc: GraphScenario,
+    params: dict,
+    result: RunResult,
+    record: bool,
+    executor: str = "events",
+    key: bytes = b"",
+    ns: str = ROOT,
+) -> None:
     """Every node in this process, on one isolated context and one ``executor`` (``key``: the run's,
     the monitor's), all under the namespace ``ns`` (the context's global remappings)."""
     import rclpy
@@ -74,8 +83,16 @@ def run_single(sc: GraphScenario, params: dict, result: RunResult, record: bool,
         rec = RecorderNode(context=ctx, **params["recorder"]) if record else None
         sim_params = dict(params["simulator"], **_listeners(record))
         rp_params = dict(params["replanner"], liveliness_heartbeat=True)  # see qos.py
-        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx, **params["detector"]), SceneNode(context=ctx, **params["scene"]), ReplannerNode(context=ctx, **rp_params),
-                                                    SimulatorNode(context=ctx, **sim_params)]
+        nodes = (
+            [mon_node]
+            + ([rec] if rec else [])
+            + [
+                DetectorNode(context=ctx, **params["detector"]),
+                SceneNode(context=ctx, **params["scene"]),
+                ReplannerNode(context=ctx, **rp_params),
+                SimulatorNode(context=ctx, **sim_params),
+            ]
+        )
         ex = _executor(executor, ctx)
         for n in nodes:
             ex.add_node(n)
@@ -104,7 +121,12 @@ def _bring_down(driver: LifecycleDriver, record: bool, result: RunResult) -> Non
 def node_process(name: str, params: dict, env: dict, ns: str = ROOT) -> subprocess.Popen:
     """Start node ``name`` (``mav_replan_ros.ros.nodes.<name>``) as its own process, with ``params``
     and under namespace ``ns``; the launch starts every node of a multi-process graph with it."""
-    return subprocess.Popen([sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"] + ros_args(params, params_file(name)) + remap_args(ns), env=env)
+    return subprocess.Popen(
+        [sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"]
+        + ros_args(params, params_file(name))
+        + remap_args(ns),
+        env=env,
+    )
 
 
 def _reap(procs: dict) -> None:
@@ -139,11 +161,17 @@ def _shutdown_failures(procs: dict, result: RunResult) -> None:
     for name, p in procs.items():
         rc = p.returncode
         if rc not in (0, None):
-            how = "was killed: it did not stop on SIGINT or SIGTERM" if rc == -signal.SIGKILL else f"exited with status {rc} at shutdown"
+            how = (
+                "was killed: it did not stop on SIGINT or SIGTERM"
+                if rc == -signal.SIGKILL
+                else f"exited with status {rc} at shutdown"
+            )
             result.node_failures.append(f"node {name} {how}")
 
 
-def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict, key: bytes = b"", ns: str = ROOT) -> None:
+def run_multi(
+    sc: GraphScenario, params: dict, result: RunResult, record: bool, env: dict, key: bytes = b"", ns: str = ROOT
+) -> None:
     """Each node its own process (``python -m mav_replan_ros.ros.nodes.<name>``), the monitor here,
     all under the namespace ``ns``.
 
@@ -168,11 +196,27 @@ def run_multi(sc: GraphScenario, params: dict, result: RunResult, record: bool, 
         def listening() -> str:
             """Activate the simulator once the others listen (state, navigation state, fault subscribers)."""
             want = _listeners(record)
-            _spin_until(ex, lambda: (mon_node.count_subscribers(T.STATE) >= want["wait_for_subscribers"] and mon_node.count_subscribers(T.NAV_STATE) >= want["wait_for_nav_subscribers"]
-                                     and mon_node.count_subscribers(T.FAULT) >= 2) or _early_exit(procs, result), time.perf_counter() + 30.0)
+            _spin_until(
+                ex,
+                lambda: (
+                    (
+                        mon_node.count_subscribers(T.STATE) >= want["wait_for_subscribers"]
+                        and mon_node.count_subscribers(T.NAV_STATE) >= want["wait_for_nav_subscribers"]
+                        and mon_node.count_subscribers(T.FAULT) >= 2
+                    )
+                    or _early_exit(procs, result)
+                ),
+                time.perf_counter() + 30.0,
+            )
             return ""
 
-        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), abort=lambda: _early_exit(procs, result), key=key)
+        driver = LifecycleDriver(
+            mon_node,
+            lambda t: ex.spin_once(timeout_sec=t),
+            _managed(record),
+            abort=lambda: _early_exit(procs, result),
+            key=key,
+        )
         why = driver.bring_up(_managed(record), before_last=listening)
         if why and not result.node_failures:
             result.node_failures.append(why)

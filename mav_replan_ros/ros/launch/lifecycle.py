@@ -7,6 +7,7 @@ after the flight, deactivate them in the reverse order. A node that does not rea
 ends the launch with one line naming it. Every request carries, in its transition's label, a
 token made with the run's key for that node and transition (``provenance.command_token``): a
 node in flight refuses a transition without one (``managed.py``)."""
+
 from __future__ import annotations
 
 import time
@@ -23,8 +24,12 @@ SERVICE_TIMEOUT_S = 60.0
 SHUTDOWN_TIMEOUT_S = 20.0  # a deactivate after the flight (the node has nothing left to do)
 ANSWER_WAIT_S = 10.0  # then ask the node's state (a lost request or answer)
 # transition -> (goal state, start state, verb)
-GOALS = {Transition.TRANSITION_CONFIGURE: ("inactive", "unconfigured", "configure"), Transition.TRANSITION_ACTIVATE: ("active", "inactive", "activate"),
-         Transition.TRANSITION_DEACTIVATE: ("inactive", "active", "deactivate"), Transition.TRANSITION_CLEANUP: ("unconfigured", "inactive", "cleanup")}
+GOALS = {
+    Transition.TRANSITION_CONFIGURE: ("inactive", "unconfigured", "configure"),
+    Transition.TRANSITION_ACTIVATE: ("active", "inactive", "activate"),
+    Transition.TRANSITION_DEACTIVATE: ("inactive", "active", "deactivate"),
+    Transition.TRANSITION_CLEANUP: ("unconfigured", "inactive", "cleanup"),
+}
 
 
 class LifecycleDriver:
@@ -32,7 +37,14 @@ class LifecycleDriver:
     ``abort()`` True ends any wait at once (a node process that died); ``key``: the run's, which
     signs every transition asked."""
 
-    def __init__(self, node, spin_once: Callable[[float], None], names: tuple[str, ...], abort: Callable[[], bool] = lambda: False, key: bytes = b""):
+    def __init__(
+        self,
+        node,
+        spin_once: Callable[[float], None],
+        names: tuple[str, ...],
+        abort: Callable[[], bool] = lambda: False,
+        key: bytes = b"",
+    ):
         self.spin_once, self.abort, self.key = spin_once, abort, key
         # relative: the nodes of the driver's own namespace
         self.change = {n: node.create_client(ChangeState, f"{n}/change_state") for n in names}
@@ -48,7 +60,9 @@ class LifecycleDriver:
 
     def ready(self, name: str) -> str:
         """'' once ``name``'s lifecycle services are there, else why not."""
-        if self._wait(lambda: self.change[name].service_is_ready() and self.get[name].service_is_ready(), SERVICE_TIMEOUT_S):
+        if self._wait(
+            lambda: self.change[name].service_is_ready() and self.get[name].service_is_ready(), SERVICE_TIMEOUT_S
+        ):
             return ""
         return f"{name}: no lifecycle services in {SERVICE_TIMEOUT_S:g} s"
 
@@ -74,7 +88,9 @@ class LifecycleDriver:
         while time.perf_counter() < deadline and not self.abort():
             if fut is None:
                 label = command_token(self.key, name, transition) if self.key else ""
-                fut = self.change[name].call_async(ChangeState.Request(transition=Transition(id=transition, label=label)))
+                fut = self.change[name].call_async(
+                    ChangeState.Request(transition=Transition(id=transition, label=label))
+                )
             if self._wait(fut.done, ANSWER_WAIT_S):
                 if fut.result() is not None and fut.result().success:
                     return ""

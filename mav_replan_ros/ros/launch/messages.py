@@ -1,4 +1,5 @@
 """ROS messages as plain Python, for the run record."""
+
 from __future__ import annotations
 
 

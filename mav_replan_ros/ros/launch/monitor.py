@@ -8,6 +8,7 @@ one, is kept apart in ``refused_decisions``. The injection it publishes is signe
 
 Its topics are relative: under a namespace it watches that vehicle's graph only, and of the shared
 /diagnostics it keeps the statuses of its own namespace's nodes."""
+
 from __future__ import annotations
 
 import time
@@ -38,8 +39,12 @@ class Monitor:
         self.cfg = load_config()
         self.g0 = self.cfg.mars.g0
         self.key = key  # the run's key (the launcher's: it drew it)
-        self.decision_intake = Intake(key, (names.resolve(REPLANNER, node.get_namespace()),), DECISION_WINDOW_S, "the replanner")
-        self.mine = names.resolve("", node.get_namespace()).strip("/")  # a diagnostic status of this run's nodes is named "<it>/<node>"
+        self.decision_intake = Intake(
+            key, (names.resolve(REPLANNER, node.get_namespace()),), DECISION_WINDOW_S, "the replanner"
+        )
+        self.mine = names.resolve("", node.get_namespace()).strip(
+            "/"
+        )  # a diagnostic status of this run's nodes is named "<it>/<node>"
         self.sign_injection = Signer(key, node.get_fully_qualified_name())
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
         from ..qos import LATEST
@@ -50,7 +55,9 @@ class Monitor:
         node.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
         node.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, T.TOPICS[T.DECISION][2])
         node.create_subscription(T.TOPICS[T.ACHIEVED][1], T.ACHIEVED, self.on_achieved, T.TOPICS[T.ACHIEVED][2])
-        node.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.on_diagnostics, T.TOPICS[T.DIAGNOSTICS][2])
+        node.create_subscription(
+            T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.on_diagnostics, T.TOPICS[T.DIAGNOSTICS][2]
+        )
 
     def on_diagnostics(self, m) -> None:
         """The statuses of this run's nodes (/diagnostics is shared by every vehicle on the domain)."""
@@ -92,7 +99,10 @@ class Monitor:
         if not authentic(m, self.key):
             self.r.refused_fault_events.append(msg_dict(m))
             return
-        if any(e["sequence"] == m.sequence and e["detection_time_s"] == m.detection_time_s for e in self.r.fault_events[-3:]):
+        if any(
+            e["sequence"] == m.sequence and e["detection_time_s"] == m.detection_time_s
+            for e in self.r.fault_events[-3:]
+        ):
             self.r.fault_repeats += 1  # the detector's repeat of a declaration already kept
             return
         self.r.fault_events.append(msg_dict(m))

@@ -1,4 +1,5 @@
 """What one launch saw: the run record the monitor fills, and its text summary."""
+
 from __future__ import annotations
 
 import math
@@ -15,10 +16,16 @@ class RunResult:
     fault_events: list = field(default_factory=list)  # every declaration of the run's detector, in order
     refused_fault_events: list = field(default_factory=list)  # fault events not signed with the run's key (outsiders')
     fault_repeats: int = 0  # the detector's repeats of a declaration already kept
-    refused_decisions: list = field(default_factory=list)  # decisions not the run's replanner's, signed with its key (outsiders')
+    refused_decisions: list = field(
+        default_factory=list
+    )  # decisions not the run's replanner's, signed with its key (outsiders')
     plans: list = field(default_factory=list)
-    decisions: list = field(default_factory=list)  # every published decision, in order (the first: the nominal ascent's)
-    achieved: dict | None = None  # the achieved orbit's OrbitState as a dict: its fields, SI (altitude_m, delta_i_rad, ...)
+    decisions: list = field(
+        default_factory=list
+    )  # every published decision, in order (the first: the nominal ascent's)
+    achieved: dict | None = (
+        None  # the achieved orbit's OrbitState as a dict: its fields, SI (altitude_m, delta_i_rad, ...)
+    )
     reached: bool | None = None  # the achieved orbit reached the last decision's type (None: no orbit)
     final_phase: str = ""
     wall_s: float = 0.0
@@ -29,7 +36,9 @@ class RunResult:
     plan_phases: dict = field(default_factory=dict)  # plan_id -> the plan's phases (core BurnPhase)
     plan_received_sim_s: list = field(default_factory=list)  # sim time of the latest state when each plan came
     exit_codes: dict = field(default_factory=dict)  # node name -> exit status (multi-process runs)
-    node_failures: list = field(default_factory=list)  # "node X exited early with status N", a node that missed its state
+    node_failures: list = field(
+        default_factory=list
+    )  # "node X exited early with status N", a node that missed its state
     namespace: str = "/"  # the graph's namespace
     layout: Path | None = None  # the Foxglove layout written for a namespaced recording
 
@@ -73,27 +82,39 @@ def _pacing(sc) -> str:
 
 def summary(r: RunResult) -> str:
     sc = r.scenario
-    lines = [f"scenario {sc.name}: {_fault_text(sc)}; dispersions {sc.dispersions}, seed {sc.seed} ({_pacing(sc)}, {r.wall_s:.1f} s wall)"]
+    lines = [
+        f"scenario {sc.name}: {_fault_text(sc)}; dispersions {sc.dispersions}, seed {sc.seed} ({_pacing(sc)}, {r.wall_s:.1f} s wall)"
+    ]
     for k, f in enumerate(r.fault_events):
         if k == 0:
             lat = f["detection_time_s"] - sc.t_fail_s if sc.t_fail_s is not None else float("nan")
-            lines.append(f"detected:  at {f['detection_time_s']:.2f} s (latency {lat:.3f} s sim), stage {f['stage']}, onset estimate {f['estimated_fault_time_s']:.2f} s, "
-                         f"eta estimate {f['estimated_eta']:.4f} (error {f['estimated_eta'] - sc.eta:+.5f})")
+            lines.append(
+                f"detected:  at {f['detection_time_s']:.2f} s (latency {lat:.3f} s sim), stage {f['stage']}, onset estimate {f['estimated_fault_time_s']:.2f} s, "
+                f"eta estimate {f['estimated_eta']:.4f} (error {f['estimated_eta'] - sc.eta:+.5f})"
+            )
         else:
-            lines.append(f"again:     at {f['detection_time_s']:.2f} s, stage {f['stage']}, eta estimate {f['estimated_eta']:.4f} (declaration {f['sequence']})")
+            lines.append(
+                f"again:     at {f['detection_time_s']:.2f} s, stage {f['stage']}, eta estimate {f['estimated_eta']:.4f} (declaration {f['sequence']})"
+            )
     if not r.fault_events:
         lines.append("detected:  no fault event")
     if r.refused_fault_events:
         lines.append(f"outsider:  {len(r.refused_fault_events)} fault events not signed with the run's key (refused)")
     if r.refused_decisions:
-        lines.append(f"outsider:  {len(r.refused_decisions)} decisions not the run's replanner's (refused, not judged against)")
+        lines.append(
+            f"outsider:  {len(r.refused_decisions)} decisions not the run's replanner's (refused, not judged against)"
+        )
     for p, w in zip(r.plans, r.plan_walls):
         wl = f", {w - r.fault_wall:.3f} s wall after the fault event" if r.fault_wall and w >= r.fault_wall else ""
-        lines.append(f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, {p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "
-                     f"starts at {p['initial_time_s']:.2f} s, predicted altitude {p['predicted']['altitude_m'] / 1e3:.3f} km")
+        lines.append(
+            f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, {p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "
+            f"starts at {p['initial_time_s']:.2f} s, predicted altitude {p['predicted']['altitude_m'] / 1e3:.3f} km"
+        )
     for d in r.decisions:
         t = d["header"]["stamp"]["sec"] + d["header"]["stamp"]["nanosec"] * 1e-9
-        lines.append(f"decision:  {d['orbit_type']} - {d['description']} (at {t:.2f} s, plan {d['plan_id']}: {d['reason']})")
+        lines.append(
+            f"decision:  {d['orbit_type']} - {d['description']} (at {t:.2f} s, plan {d['plan_id']}: {d['reason']})"
+        )
     a = r.achieved
     if a:
         lines.append(f"achieved:  {r.final_phase}: {_orbit_text(a)}")
@@ -111,8 +132,10 @@ def summary(r: RunResult) -> str:
 
 def _orbit_text(a: dict) -> str:
     """An achieved orbit (the OrbitState message's fields, SI) for reading: km and deg."""
-    return (f"altitude {a['altitude_m'] / 1e3:.3f} km, e {a['eccentricity']:.5f}, di {math.degrees(a['delta_i_rad']):+.4f} deg, "
-            f"dRAAN {math.degrees(a['delta_raan_rad']):+.4f} deg, mass {a['mass_kg']:.2f} kg")
+    return (
+        f"altitude {a['altitude_m'] / 1e3:.3f} km, e {a['eccentricity']:.5f}, di {math.degrees(a['delta_i_rad']):+.4f} deg, "
+        f"dRAAN {math.degrees(a['delta_raan_rad']):+.4f} deg, mass {a['mass_kg']:.2f} kg"
+    )
 
 
 def _no_orbit(r: RunResult) -> str:

@@ -9,6 +9,7 @@ model: ``none`` (the planner's own model, the default), ``default`` (config/disp
 a YAML file of that schema, drawn from ``seed``. ``mav-replan launch`` without ``--scenario``
 flies :data:`DEFAULT_SCENARIO`.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -17,11 +18,7 @@ import os
 import re
 from pathlib import Path
 
-from ...core.config.params import (
-    default_config_dir,
-    load_dispersion_settings,
-    read_yaml_mapping,
-)
+from ...core.config.params import default_config_dir, load_dispersion_settings, read_yaml_mapping
 from ...core.config.schema import key, schema, validate_mapping
 from ...core.errors import InputError
 from ...core.flight.dispersions import IMU_RATE_HZ
@@ -52,7 +49,9 @@ class FaultSpec:
         self.as_profile()  # the profile's own consistency rules (InputError)
 
     def as_profile(self) -> FaultProfile:
-        return FaultProfile(self.profile, self.stage, self.t_fail_s, self.eta, self.duration_s, self.t_second_s, self.eta_second)
+        return FaultProfile(
+            self.profile, self.stage, self.t_fail_s, self.eta, self.duration_s, self.t_second_s, self.eta_second
+        )
 
 
 @schema
@@ -60,14 +59,20 @@ class GraphScenario:
     name: str = key("name", default="case2")
     fault: FaultSpec | None = key("fault", default=FaultSpec(36.78, 0.2412))
     real_time_factor: float = key("real_time_factor", gt=0.0, le=1000.0, default=20.0)
-    sample_rate_hz: float = key("sample_rate_hz", ge=1.0, le=1000.0, default=IMU_RATE_HZ)  # state/IMU/clock samples per sim second
+    sample_rate_hz: float = key(
+        "sample_rate_hz", ge=1.0, le=1000.0, default=IMU_RATE_HZ
+    )  # state/IMU/clock samples per sim second
     seed: int = key("seed", ge=0, default=0)
-    imu_noise_mps2: float | None = key("imu_noise_mps2", "m/s^2", ge=0.0, le=10.0, default=None)  # None: dispersions.yaml's imu.noise_m_s2
+    imu_noise_mps2: float | None = key(
+        "imu_noise_mps2", "m/s^2", ge=0.0, le=10.0, default=None
+    )  # None: dispersions.yaml's imu.noise_m_s2
     imu_bias_mps2: float = key("imu_bias_mps2", "m/s^2", ge=-10.0, le=10.0, default=0.0)
     drag_scale: float = key("drag_scale", ge=0.0, le=10.0, default=1.0)
     dispersions: str = key("dispersions", default="none")  # none | default | a dispersions YAML file
     lead_s: float = key("lead_s", "s", ge=0.0, le=60.0, default=2.0)
-    cadence_s: float = key("cadence_s", "s", ge=0.0, le=1000.0, default=0.0)  # the guidance cycle's replans in the burns (0: guidance.yaml's)
+    cadence_s: float = key(
+        "cadence_s", "s", ge=0.0, le=1000.0, default=0.0
+    )  # the guidance cycle's replans in the burns (0: guidance.yaml's)
     warm_start: str = key("warm_start", choices=WARM_STARTS, default="neighbour")
     # a replan takes effect K x its compute time after its state (the replanner holds it): a flight
     # computer K x slower; 0: off. K may not be below the real-time factor, whose own delay is R x compute
@@ -86,10 +91,14 @@ class GraphScenario:
         if not (math.isfinite(k) and 0.0 <= k <= 1000.0):
             raise InputError(f"compute scale must be a number in [0, 1000] (0: off), got {k!r}")
         if 0.0 < k < rtf and not self.lockstep:
-            raise InputError(f"compute scale {k:g} is below the real-time factor {rtf:g}: at rtf {rtf:g} a replan already takes "
-                             f"{rtf:g} x its compute time in sim seconds (use a real-time factor of at most {k:g})")
+            raise InputError(
+                f"compute scale {k:g} is below the real-time factor {rtf:g}: at rtf {rtf:g} a replan already takes "
+                f"{rtf:g} x its compute time in sim seconds (use a real-time factor of at most {k:g})"
+            )
         if self.dispersions not in ("none", "default"):
-            load_dispersion_settings(self.dispersions)  # a file that does not hold dispersions fails here, before any node starts
+            load_dispersion_settings(
+                self.dispersions
+            )  # a file that does not hold dispersions fails here, before any node starts
 
     @property
     def t_fail_s(self) -> float | None:
@@ -112,7 +121,9 @@ class GraphScenario:
         p = Path(path)
         if not p.exists() and (SCENARIO_DIR / f"{path}.yaml").exists():
             p = SCENARIO_DIR / f"{path}.yaml"
-        d = read_yaml_mapping(p, f"scenario {p}", f"scenario {path} not found (files or names in {SCENARIO_DIR})", empty_ok=True)
+        d = read_yaml_mapping(
+            p, f"scenario {p}", f"scenario {path} not found (files or names in {SCENARIO_DIR})", empty_ok=True
+        )
         d.setdefault("fault", None)  # no fault key: no fault
         label = f"scenario {p}"
         try:

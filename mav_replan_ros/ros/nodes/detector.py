@@ -24,6 +24,7 @@ flight (the same sequence and estimate, stamped with the newest sample's time, s
 that a flood of other writers' events on mav/fault cannot push the genuine one out of a reader's
 queue for good; the replanner acts on each declaration once and counts the repeats.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -55,25 +56,37 @@ class DetectorNode(ManagedNode):
     which = "detector"
 
     def __init__(self, context=None, **overrides):
-        defaults = load_config(overrides.get("config_dir") or None).detector  # the settings' defaults: its detector.yaml
+        defaults = load_config(
+            overrides.get("config_dir") or None
+        ).detector  # the settings' defaults: its detector.yaml
         super().__init__("mav_fault_detector", context, overrides, extra_params=detector_params(defaults))
 
     def setup(self) -> None:
         g = parameter_reader(self)
         self.cfg = load_config(g("config_dir") or None)
         if not self.key:
-            self.get_logger().warning("no run key (parameter key_file): fault events go out unsigned and no replanner of a launch will act on them")
+            self.get_logger().warning(
+                "no run key (parameter key_file): fault events go out unsigned and no replanner of a launch will act on them"
+            )
         self.det = FaultDetector(self.cfg, DetectorParams(**{k: g(k) for k in dataclasses.asdict(self.cfg.detector)}))
         self.states: deque = deque()  # (stamp ns, VehicleState) not yet paired, in stamp order
         self.imus: deque = deque()  # (stamp ns, Imu)
         self.last = {"state": -1, "imu": -1}  # newest stamp taken per stream [ns]
-        self.counters = {"paired": 0, "imu_without_state": 0, "state_without_imu": 0, "imu_stamp_not_forward": 0,
-                         "state_stamp_not_forward": 0, "queue_overflow": 0}
+        self.counters = {
+            "paired": 0,
+            "imu_without_state": 0,
+            "state_without_imu": 0,
+            "imu_stamp_not_forward": 0,
+            "state_stamp_not_forward": 0,
+            "queue_overflow": 0,
+        }
         self._reported = self._rejections()
         self.current: FaultEstimate | None = None  # the declaration in force, repeated
         self.counters["repeats"] = 0
         self._repeated_ns = -1  # the sample stamp of the last repeat [ns]
-        self.counters["states_lost"] = 0  # gaps in the states' sequence (a signed simulator numbers them): lost in transport
+        self.counters["states_lost"] = (
+            0  # gaps in the states' sequence (a signed simulator numbers them): lost in transport
+        )
         self._state_seq = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
         # best effort (qos.py): an IMU driver's SensorDataQoS publisher matches, and so does the simulator's reliable one
@@ -136,8 +149,14 @@ class DetectorNode(ManagedNode):
     def _process(self, imu, st) -> None:
         self.counters["paired"] += 1
         a = imu.linear_acceleration
-        est = self.det.update(cv.time_s(imu.header.stamp), np.array([a.x, a.y, a.z]), np.asarray(st.position_m, float),
-                              np.asarray(st.velocity_mps, float), float(st.mass_kg), st.phase)
+        est = self.det.update(
+            cv.time_s(imu.header.stamp),
+            np.array([a.x, a.y, a.z]),
+            np.asarray(st.position_m, float),
+            np.asarray(st.velocity_mps, float),
+            float(st.mass_kg),
+            st.phase,
+        )
         if est is not None:
             self._publish(est, imu.header.stamp)
 
@@ -146,8 +165,10 @@ class DetectorNode(ManagedNode):
         self._repeated_ns = self.last["imu"]  # its sample's stamp: a repeat needs a newer one
         self._send(est, stamp)
         what = "thrust drop declared" if est.sequence == 1 else f"thrust estimate moved (declaration {est.sequence})"
-        self.get_logger().info(f"stage {est.stage} {what} at {est.detection_time:.2f} s: onset {est.fault_time:.2f} s, eta {est.eta:.4f} "
-                               f"({self.counters['paired']} IMU samples processed)")
+        self.get_logger().info(
+            f"stage {est.stage} {what} at {est.detection_time:.2f} s: onset {est.fault_time:.2f} s, eta {est.eta:.4f} "
+            f"({self.counters['paired']} IMU samples processed)"
+        )
         self.report()
 
     def _send(self, est: FaultEstimate, stamp) -> None:
@@ -167,10 +188,18 @@ class DetectorNode(ManagedNode):
         """Counters on /diagnostics: WARN when anything was rejected or dropped since the last report."""
         rejected = self._rejections()
         level = 1 if rejected > self._reported else 0
-        message = f"{rejected - self._reported} inputs rejected or unpaired since the last report" if level else "inputs nominal"
+        message = (
+            f"{rejected - self._reported} inputs rejected or unpaired since the last report"
+            if level
+            else "inputs nominal"
+        )
         self._reported = rejected
-        vals: dict[str, object] = {**self.counters, **{f"sample_{k}": v for k, v in self.det.counters.items()}, "declarations": len(self.det.declarations),
-                                   "commands_refused": self.commands_refused}
+        vals: dict[str, object] = {
+            **self.counters,
+            **{f"sample_{k}": v for k, v in self.det.counters.items()},
+            "declarations": len(self.det.declarations),
+            "commands_refused": self.commands_refused,
+        }
         if self.det.declared is not None:
             vals |= {"stage": self.det.declared.stage, "eta": f"{self.det.declared.eta:.4f}"}
         self._diagnostics(level, message, vals)

@@ -21,6 +21,7 @@ With ``foxglove_port`` >= 0 (``mav-replan launch --foxglove [PORT]``; 0: any fre
 serves every message it records, live, on a Foxglove WebSocket server on localhost
 (``ros/foxglove_live.py``, the optional foxglove-sdk), with the same schemas and sim-time stamps.
 """
+
 from __future__ import annotations
 
 import functools
@@ -84,13 +85,23 @@ class RecorderNode(ManagedNode):
         schemas: dict[str, int] = {}
         for topic, (tname, cls, qos) in T.TOPICS.items():
             if tname not in schemas:
-                schemas[tname] = self.writer.register_schema(name=tname, encoding="ros2msg", data=full_text(tname).encode())
+                schemas[tname] = self.writer.register_schema(
+                    name=tname, encoding="ros2msg", data=full_text(tname).encode()
+                )
             name = self.recorded[topic] = self.resolve_topic_name(topic)  # in this node's namespace, remaps applied
-            self.channels[topic] = self.writer.register_channel(topic=name, message_encoding="cdr", schema_id=schemas[tname],
-                                                                metadata={"offered_qos_profiles": rosbag2_profiles([qos])})
+            self.channels[topic] = self.writer.register_channel(
+                topic=name,
+                message_encoding="cdr",
+                schema_id=schemas[tname],
+                metadata={"offered_qos_profiles": rosbag2_profiles([qos])},
+            )
             if self.live is not None:
-                self.live.add_topic(name, tname, full_text(tname), latched=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(cls, topic, functools.partial(self.on_message, topic), T.subscription_qos(topic), raw=True)
+                self.live.add_topic(
+                    name, tname, full_text(tname), latched=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                )
+            self.create_subscription(
+                cls, topic, functools.partial(self.on_message, topic), T.subscription_qos(topic), raw=True
+            )
         self.finished = False
 
     def on_message(self, topic: str, data: bytes) -> None:
@@ -98,7 +109,13 @@ class RecorderNode(ManagedNode):
             return
         if topic == T.CLOCK:
             self._take_clock(clock_ns(deserialize_message(data, T.TOPICS[T.CLOCK][1]).clock))
-        self.writer.add_message(channel_id=self.channels[topic], log_time=self.sim_ns, data=data, publish_time=time.time_ns(), sequence=self.count)
+        self.writer.add_message(
+            channel_id=self.channels[topic],
+            log_time=self.sim_ns,
+            data=data,
+            publish_time=time.time_ns(),
+            sequence=self.count,
+        )
         if self.live is not None:
             self.live.log(self.recorded[topic], data, self.sim_ns)
         self.count += 1
@@ -120,8 +137,11 @@ class RecorderNode(ManagedNode):
         """The counters on /diagnostics: WARN when a clock anomaly came since the last report."""
         anomalies = sum(self.counters.values())
         grew, self._reported = anomalies > self._reported, anomalies
-        message = (f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
-                   if grew else f"recording {self.path.name}")
+        message = (
+            f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
+            if grew
+            else f"recording {self.path.name}"
+        )
         self._diagnostics(1 if grew else 0, message, {**self.counters, "recorded": self.count})
         if grew:
             self.get_logger().warning(message)

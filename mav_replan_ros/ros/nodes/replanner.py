@@ -46,6 +46,7 @@ Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate, at le
 compute time after its state; ``lockstep``: the simulator waits for this node's pace
 (:mod:`..lockstep_link`), the flight time is the newest state's and K is 1 unless set.
 """
+
 from __future__ import annotations
 
 import sys
@@ -100,11 +101,18 @@ class ReplannerNode(ManagedNode):
         cfg = load_config(g("config_dir") or None)
         self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:
-            self.get_logger().error("no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
-                                    "and no fault event is acted on")
-        self.detector_name = names.resolve(str(g("detector_name")), self.get_namespace())  # relative: the detector in this namespace
+            self.get_logger().error(
+                "no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
+                "and no fault event is acted on"
+            )
+        self.detector_name = names.resolve(
+            str(g("detector_name")), self.get_namespace()
+        )  # relative: the detector in this namespace
         window = float(g("freshness_s"))
-        self.fault_intake, self.nav_intake = Intake(self.key, (self.detector_name,), window, "the detector"), Intake(self.key, (), window)
+        self.fault_intake, self.nav_intake = (
+            Intake(self.key, (self.detector_name,), window, "the detector"),
+            Intake(self.key, (), window),
+        )
         self.sign_decision = Signer(self.key, self.get_fully_qualified_name())
         self._throttles: dict[str, Throttle] = {}
         self._acted: set[tuple[int, float]] = set()  # (sequence, detection time) of the declarations acted on
@@ -115,13 +123,29 @@ class ReplannerNode(ManagedNode):
             changes["time_budget"] = float(g("time_budget_s"))
         self.cfg = cfg.with_solver(**changes) if changes else cfg
         start = float(g("solver_start_s"))
-        solver = SolverProcess(g("config_dir") or None, changes, str(g("warm_start")), solve_deadline(self.cfg.solver.time_budget),
-                               in_process=not bool(g("solver_process")), wait_ready_s=start, start_timeout_s=start)  # ready before this node subscribes
+        solver = SolverProcess(
+            g("config_dir") or None,
+            changes,
+            str(g("warm_start")),
+            solve_deadline(self.cfg.solver.time_budget),
+            in_process=not bool(g("solver_process")),
+            wait_ready_s=start,
+            start_timeout_s=start,
+        )  # ready before this node subscribes
         self.stale_after = float(g("stale_after_s"))
-        cycle = GuidanceCycle(self.cfg, list(load_nominal_phases(self.cfg.mars.g0)), self._guidance(float(g("lead_s")), float(g("expected_solve_s")), float(g("cadence_s"))))
+        cycle = GuidanceCycle(
+            self.cfg,
+            list(load_nominal_phases(self.cfg.mars.g0)),
+            self._guidance(float(g("lead_s")), float(g("expected_solve_s")), float(g("cadence_s"))),
+        )
         self.solver = solver
         self.lockstep = bool(g("lockstep"))  # the simulator waits for this node (runtime/lockstep.py); K = 1 unless set
-        self.loop = ReplanLoop(cycle, solver, compute_scale=float(g("compute_scale")) or (1.0 if self.lockstep else None), lockstep=self.lockstep)
+        self.loop = ReplanLoop(
+            cycle,
+            solver,
+            compute_scale=float(g("compute_scale")) or (1.0 if self.lockstep else None),
+            lockstep=self.lockstep,
+        )
         self.flight = FlightClock(extrapolate=not self.lockstep)  # the flight time, from the accepted states
         self.clock_watch = ClockWatch(lambda: self.sim_rate or 1.0, self.stale_limit)
         self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
@@ -132,23 +156,50 @@ class ReplannerNode(ManagedNode):
         self.plan: Plan | None = None
         self.plan_from_t = float("nan")
         self.plan_id = 0
-        self.counters = {"published": 0, "decisions": 0, "fault_events": 0, "fault_events_refused": 0, "rejected_inputs": 0, "stale_state": 0, "clock_jumps": 0,
-                         "fault_repeats": 0, "nav_states_refused": 0}
-        self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
-        self.group = MutuallyExclusiveCallbackGroup()  # the cycle: its timer (which takes the fault estimates) and the IMU
+        self.counters = {
+            "published": 0,
+            "decisions": 0,
+            "fault_events": 0,
+            "fault_events_refused": 0,
+            "rejected_inputs": 0,
+            "stale_state": 0,
+            "clock_jumps": 0,
+            "fault_repeats": 0,
+            "nav_states_refused": 0,
+        }
+        self.splits: deque[dict] = deque(
+            maxlen=SPLIT_WINDOW
+        )  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
+        self.group = (
+            MutuallyExclusiveCallbackGroup()
+        )  # the cycle: its timer (which takes the fault estimates) and the IMU
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
         self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
-        self.pub_plan = self.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if self.heartbeat else T.TOPICS[T.PLAN][2])
+        self.pub_plan = self.create_publisher(
+            T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if self.heartbeat else T.TOPICS[T.PLAN][2]
+        )
         self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
         # on 2 cores), each in its own callback group and thread
-        self.create_subscription(T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_subscription(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, self.on_state, qos.LOCKSTEP_LATEST if self.lockstep else LATEST, callback_group=inputs)
+        self.create_subscription(
+            T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup()
+        )
+        self.create_subscription(
+            T.TOPICS[T.NAV_STATE][1],
+            T.NAV_STATE,
+            self.on_state,
+            qos.LOCKSTEP_LATEST if self.lockstep else LATEST,
+            callback_group=inputs,
+        )
         # fault events in a group of their own: a flood of them is checked (and refused) there while
         # the cycle's timer runs on; an accepted estimate waits in ``_estimates`` for the cycle's tick
         self._estimates: deque[FaultEstimate] = deque()
-        self.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU), callback_group=self.group)
+        self.create_subscription(
+            T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=MutuallyExclusiveCallbackGroup()
+        )
+        self.create_subscription(
+            T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU), callback_group=self.group
+        )
         self.action = ReplanAction(self)  # mav/replan, on the cycle's group and solver
         self.pace = ReplannerPace(self) if self.lockstep else None
         if bool(g("warm_up")):
@@ -163,20 +214,28 @@ class ReplannerNode(ManagedNode):
         try:
             plan = self.solver.plan(FaultState(c.t_fail, c.r.copy(), c.v.copy(), c.m, c.eta, c.t_fail))
         except Exception as exc:  # noqa: BLE001 - a failed warm-up leaves the prior; the node still works
-            self.get_logger().warning(f"warm-up solve failed ({type(exc).__name__}: {exc}); the look-ahead keeps its prior")
+            self.get_logger().warning(
+                f"warm-up solve failed ({type(exc).__name__}: {exc}); the look-ahead keeps its prior"
+            )
             return
         latency = time.perf_counter() - t0
         self.loop.cycle.prime(plan, latency)
         self.splits.append(plan.extra.get("timing", {}))
-        self.get_logger().info(f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
-                               f"a fault replan is now expected to take {expected_compute(self.loop.cycle.params.look_ahead, self.loop.cycle.solved, True):.3f} s")
+        self.get_logger().info(
+            f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
+            f"a fault replan is now expected to take {expected_compute(self.loop.cycle.params.look_ahead, self.loop.cycle.solved, True):.3f} s"
+        )
 
     def start(self) -> None:
         """Activate: the nominal decision (once), the cycle's timer, the liveliness heartbeat."""
         if self.counters["decisions"] == 0:
             first = self.loop.cycle.decisions[0]
             target_m = self.cfg.mission.target.radius - self.cfg.mars.radius
-            self.pub_dec.publish(self.sign_decision(cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_m=target_m)))
+            self.pub_dec.publish(
+                self.sign_decision(
+                    cv.decision_msg(first["orbit_type"], 0, first["t_s"], first["reason"], target_altitude_m=target_m)
+                )
+            )
             self.counters["decisions"] += 1
         # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py)
         self.timer(0.005 if self.lockstep else 0.02, self.tick, steady=True, callback_group=self.group)
@@ -191,7 +250,12 @@ class ReplannerNode(ManagedNode):
         the cadence in the burns (0: the file's), and the longest look-ahead at most half the
         simulator's plan-start window (it refuses a plan that starts further ahead)."""
         g = self.cfg.guidance
-        la = replace(g.look_ahead, min_s=lead_s, prior_s=expected_solve_s, max_s=min(g.look_ahead.max_s, 0.5 * g.acceptance.max_gap))
+        la = replace(
+            g.look_ahead,
+            min_s=lead_s,
+            prior_s=expected_solve_s,
+            max_s=min(g.look_ahead.max_s, 0.5 * g.acceptance.max_gap),
+        )
         return replace(g, look_ahead=la, cadence=replace(g.cadence, burn_s=cadence_s) if cadence_s > 0.0 else g.cadence)
 
     # -- inputs
@@ -219,7 +283,10 @@ class ReplannerNode(ManagedNode):
         t = cv.time_s(msg.header.stamp)
         if (refused := self.nav_intake.take(msg, t, self.vehicle_now(t))) is not None:
             self.counters["nav_states_refused"] += 1
-            self._refusal(f"nav {refused[0]}", f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {refused[1]}")
+            self._refusal(
+                f"nav {refused[0]}",
+                f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {refused[1]}",
+            )
             return
         r, v = np.asarray(msg.position_m, float), np.asarray(msg.velocity_mps, float)
         problem = sample_problem(self.cfg, t, np.zeros(3), r, v, float(msg.mass_kg))
@@ -259,19 +326,39 @@ class ReplannerNode(ManagedNode):
         if why is None and (int(msg.sequence), t_det) in self._acted:
             self.counters["fault_repeats"] += 1  # the detector's repeat of a declaration acted on
             return
-        if why is None and np.isfinite(t_det) and not t_det > self._last_fault_t:  # an older declaration of the detector's
-            kind, why = "older", f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event"
+        if (
+            why is None and np.isfinite(t_det) and not t_det > self._last_fault_t
+        ):  # an older declaration of the detector's
+            kind, why = (
+                "older",
+                f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event",
+            )
         if why is not None:
             self.counters["fault_events_refused"] += 1
-            self._refusal(f"fault {kind}", f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}")
+            self._refusal(
+                f"fault {kind}", f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}"
+            )
             return
-        if not (np.isfinite(eta) and 0.0 < eta <= 1.0 and np.isfinite(t_fail) and t_fail >= 0.0 and np.isfinite(t_det) and msg.stage in (1, 2)):
-            self._reject(f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}")
+        if not (
+            np.isfinite(eta)
+            and 0.0 < eta <= 1.0
+            and np.isfinite(t_fail)
+            and t_fail >= 0.0
+            and np.isfinite(t_det)
+            and msg.stage in (1, 2)
+        ):
+            self._reject(
+                f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}"
+            )
             return
         self._last_fault_t = t_det
         self._acted.add((int(msg.sequence), t_det))
         self.counters["fault_events"] += 1
-        self._estimates.append(FaultEstimate(t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)))
+        self._estimates.append(
+            FaultEstimate(
+                t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)
+            )
+        )
 
     def declaration_pending(self, declaration: int) -> bool:
         """The detector's declaration ``declaration`` (its sequence) has not yet reached the cycle."""
@@ -283,8 +370,12 @@ class ReplannerNode(ManagedNode):
             est = self._estimates.popleft()
             busy = self.loop.busy
             self.loop.on_estimate(est)
-            self._diag(1 if busy else 0, f"stage {est.stage} fault estimate eta {est.eta:.4f} (declaration {est.sequence})"
-                       + (": the solve in progress is superseded" if busy else "") + "; replanning")
+            self._diag(
+                1 if busy else 0,
+                f"stage {est.stage} fault estimate eta {est.eta:.4f} (declaration {est.sequence})"
+                + (": the solve in progress is superseded" if busy else "")
+                + "; replanning",
+            )
 
     def _reject(self, why: str) -> None:
         self.counters["rejected_inputs"] += 1
@@ -319,7 +410,12 @@ class ReplannerNode(ManagedNode):
         self.action.step()
         if self.action.goal_pending:
             return  # the Replan action holds (or waits for) the solver
-        if not self.loop.busy and self.latest is not None and self._fresh(self.latest) and (self.pace is None or self.pace.ready()):
+        if (
+            not self.loop.busy
+            and self.latest is not None
+            and self._fresh(self.latest)
+            and (self.pace is None or self.pace.ready())
+        ):
             step = self.loop.submit(self.latest, self.loop.rate(max(self.sim_rate or 1.0, 1e-3)))
             if isinstance(step, Outcome):
                 self._publish(step)
@@ -345,28 +441,43 @@ class ReplannerNode(ManagedNode):
         cyc = self.loop.cycle
         plan = out.plan
         if out.failure:
-            self._diag(2, f"replan failed: {out.failure}; plan {self.plan_id} stays in force, retried from the newest state")
+            self._diag(
+                2, f"replan failed: {out.failure}; plan {self.plan_id} stays in force, retried from the newest state"
+            )
         if not out.flown:
             self._publish_decisions(out.decisions, None)
             if out.held and plan is not None:
-                self._diag(1, f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: held until the next replan confirms it")
+                self._diag(
+                    1,
+                    f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: held until the next replan confirms it",
+                )
             return
         if plan is None or out.request is None:
             return  # a flown outcome carries both
         self.plan_id += 1
         self.plan = plan
         self.plan_from_t = out.request.t_s
-        self.pub_plan.publish(sign(cv.plan_msg(plan, self.plan_id, max(self.now_s(), out.request.t_s), out.cutoff_energy), self.plan_key, self.get_fully_qualified_name()))
+        self.pub_plan.publish(
+            sign(
+                cv.plan_msg(plan, self.plan_id, max(self.now_s(), out.request.t_s), out.cutoff_energy),
+                self.plan_key,
+                self.get_fully_qualified_name(),
+            )
+        )
         self.counters["published"] += 1
         self._publish_decisions(out.decisions, plan)
         fs = plan.fault
-        self.get_logger().info(f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, {plan.solve_time:.3f} s, starts at {fs.t:.2f} s "
-                               f"(planned at {out.request.t_s:.2f} s, look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})")
+        self.get_logger().info(
+            f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, {plan.solve_time:.3f} s, starts at {fs.t:.2f} s "
+            f"(planned at {out.request.t_s:.2f} s, look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})"
+        )
         self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type}; decided {cyc.decided})")
 
     def _publish_decisions(self, decisions: tuple[dict, ...], plan: Plan | None) -> None:
         for d in decisions:
-            self.pub_dec.publish(self.sign_decision(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan)))
+            self.pub_dec.publish(
+                self.sign_decision(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan))
+            )
             self.counters["decisions"] += 1
             self.get_logger().info(f"decision {d['orbit_type']} at {d['t_s']:.2f} s: {d['reason']}")
 

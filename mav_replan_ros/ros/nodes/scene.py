@@ -15,6 +15,7 @@ A thin adapter: the geometry is ``core/planning/scene_geometry.py``, the message
 Only plans signed with this run's key are drawn when the node has one (what the vehicle may fly).
 Its counters go on /diagnostics every second of sim time (ros/sim_clock.py), stamped in sim time.
 """
+
 from __future__ import annotations
 
 import sys
@@ -26,12 +27,7 @@ from rclpy.node import Node
 from ...core.config.params import load_config
 from ...core.model.dynamics import Model
 from ...core.planning.nominal import launch_state, load_nominal_phases
-from ...core.planning.scene_geometry import (
-    Track,
-    circular_ring,
-    conic_ring,
-    sample_flight,
-)
+from ...core.planning.scene_geometry import Track, circular_ring, conic_ring, sample_flight
 from .. import conversions as cv
 from .. import topics as T
 from ..node_parameters import declare, parameter_reader
@@ -87,7 +83,9 @@ class SceneNode(Node):
         self.phase = msg.phase
         if self.track.add(t, np.asarray(msg.position_m, float), msg.phase):
             now_ns = int(t * 1e9)
-            if phase_changed or now_ns - self.published_ns >= self.publish_ns:  # the end of the flight is a phase change
+            if (
+                phase_changed or now_ns - self.published_ns >= self.publish_ns
+            ):  # the end of the flight is a phase change
                 self._publish_track()
                 self.published_ns = now_ns
 
@@ -104,7 +102,9 @@ class SceneNode(Node):
         fs = cv.fault_state_from_msg(msg)
         self._publish_flight(np.concatenate([fs.r, fs.v, [fs.m]]), phases, float(cv.time_s(msg.header.stamp)))
         end = msg.verification if msg.verified else msg.predicted
-        self.finals[int(msg.plan_id)] = np.concatenate([np.asarray(end.position_m, float), np.asarray(end.velocity_mps, float)])
+        self.finals[int(msg.plan_id)] = np.concatenate(
+            [np.asarray(end.position_m, float), np.asarray(end.velocity_mps, float)]
+        )
         while len(self.finals) > KEEP_PLANS:
             self.finals.pop(min(self.finals))
         if self.decided is not None and (self.decided[1] is None or self.decided_id == int(msg.plan_id)):
@@ -126,8 +126,14 @@ class SceneNode(Node):
         bad = self.counters["plans_refused"]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [cv.diag(self.get_name(), 1 if bad else 0, f"{self.counters['plans_drawn']} plans drawn, {bad} refused",
-                              {**self.counters, **self.jumps.counters})]
+        arr.status = [
+            cv.diag(
+                self.get_name(),
+                1 if bad else 0,
+                f"{self.counters['plans_drawn']} plans drawn, {bad} refused",
+                {**self.counters, **self.jumps.counters},
+            )
+        ]
         self.pub_diag.publish(arr)
 
     def destroy_node(self):
@@ -175,7 +181,9 @@ class SceneNode(Node):
             if point is not None and self.fault is not None:
                 label = f"fault: t {self.fault[0]:.1f} s, eta-hat {self.fault[1]:.3f}"
         otype, ring = self.decided if self.decided is not None else ("", None)
-        self.pub_scene.publish(cv.scene_msg(self.cfg.mars.radius, self.target_ring, self.sim_t, ring, otype, point, label))
+        self.pub_scene.publish(
+            cv.scene_msg(self.cfg.mars.radius, self.target_ring, self.sim_t, ring, otype, point, label)
+        )
 
 
 def main(args=None):

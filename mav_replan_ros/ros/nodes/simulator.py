@@ -36,6 +36,7 @@ truth position and the attitude of core/model/attitude.py (x along the thrust), 
 ``nav_msgs/Odometry`` of the same, so rviz and Foxglove show the vehicle without this package's
 messages. (The PyPI ROS 2 has no tf2_ros: /tf is published as tf2_msgs/TFMessage directly.)
 """
+
 from __future__ import annotations
 
 import sys
@@ -49,12 +50,7 @@ from sensor_msgs.msg import Imu
 from ...core.config.params import load_config
 from ...core.errors import InputError
 from ...core.flight.decision_rules import cutoff_energy
-from ...core.flight.dispersions import (
-    Dispersion,
-    dispersion_settings,
-    draw_dispersion,
-    nav_error,
-)
+from ...core.flight.dispersions import Dispersion, dispersion_settings, draw_dispersion, nav_error
 from ...core.flight.faults import FaultProfile
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
@@ -79,7 +75,9 @@ class SimulatorNode(ManagedNode):
     periodic_report = False  # it reports from its tick, every second of its own sim time
 
     def __init__(self, context=None, **overrides):
-        super().__init__("mav_simulator", context, overrides, extra_params=imu_params(overrides.get("config_dir") or None))
+        super().__init__(
+            "mav_simulator", context, overrides, extra_params=imu_params(overrides.get("config_dir") or None)
+        )
 
     def setup(self) -> None:
         g = parameter_reader(self)
@@ -92,7 +90,11 @@ class SimulatorNode(ManagedNode):
         self.rng = np.random.default_rng(seed)  # the IMU noise
         self.nav_rng = np.random.default_rng([seed, 1])
         settings = dispersion_settings(self.cfg, str(g("dispersions")))
-        self.dispersion = Dispersion.none() if settings is None else draw_dispersion(self.cfg, np.random.default_rng([seed, 2]), settings)
+        self.dispersion = (
+            Dispersion.none()
+            if settings is None
+            else draw_dispersion(self.cfg, np.random.default_rng([seed, 2]), settings)
+        )
         d = self.dispersion
         noise = d.imu_noise_mps2 if d.imu_noise_mps2 > 0.0 else float(g("imu_noise_mps2"))
         bx, by, bz = (float(b) + float(g("imu_bias_mps2")) for b in d.imu_bias_mps2)
@@ -126,8 +128,13 @@ class SimulatorNode(ManagedNode):
         from rclpy.event_handler import SubscriptionEventCallbacks
 
         self.replanner_alive = None  # None: no replanner seen yet
-        self.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2],
-                                 event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_plan_liveliness))
+        self.create_subscription(
+            T.TOPICS[T.PLAN][1],
+            T.PLAN,
+            self.on_plan,
+            T.TOPICS[T.PLAN][2],
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_plan_liveliness),
+        )
         # start-up handshake: hold the clock at t = 0 until the graph listens (and, in a fault
         # scenario, until the injection has arrived), at most start_timeout_s of wall time
         self.wait_subs = (int(g("wait_for_subscribers")), int(g("wait_for_nav_subscribers")))
@@ -138,13 +145,21 @@ class SimulatorNode(ManagedNode):
         self.sim_per_tick = self.tick_s * self.rtf
         self.finished = False
         self.plan_seen = 0  # the highest id of a signed plan received, flown or refused
-        self.gate = SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s"))) if bool(g("lockstep")) else None
-        self.get_logger().info(f"simulator configured: rtf {self.rtf:g}, dispersions {g('dispersions')} (seed {seed}), "
-                               f"fault injection {'enabled' if self.injection_enabled else 'disabled'}")
+        self.gate = (
+            SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s")))
+            if bool(g("lockstep"))
+            else None
+        )
+        self.get_logger().info(
+            f"simulator configured: rtf {self.rtf:g}, dispersions {g('dispersions')} (seed {seed}), "
+            f"fault injection {'enabled' if self.injection_enabled else 'disabled'}"
+        )
 
     def start(self) -> None:
         self.start_deadline = time.monotonic() + float(self.get_parameter("start_timeout_s").value)
-        self.timer(0.001 if self.gate else self.tick_s, self.on_tick, steady=True)  # it makes /clock: a timer on it would never fire
+        self.timer(
+            0.001 if self.gate else self.tick_s, self.on_tick, steady=True
+        )  # it makes /clock: a timer on it would never fire
 
     def on_inject(self, msg) -> None:
         try:
@@ -167,14 +182,18 @@ class SimulatorNode(ManagedNode):
         if profile.t_fail_s < self.sim.t - 1e-9:
             raise InputError(f"onset {profile.t_fail_s:g} s is in the past (now {self.sim.t:.2f} s)")
         if max(profile.corners) > self.max_t:
-            raise InputError(f"the profile reaches {max(profile.corners):g} s, after the flight's end at {self.max_t:g} s")
+            raise InputError(
+                f"the profile reaches {max(profile.corners):g} s, after the flight's end at {self.max_t:g} s"
+            )
         return profile
 
     def on_plan_liveliness(self, ev) -> None:
         """The plan publishers' liveliness: a lost replanner is reported; the vehicle keeps its plan."""
         alive = ev.alive_count > 0
         if self.replanner_alive and not alive and not self.finished:  # after the flight: shutdown, no news
-            self.get_logger().error(f"replanner lost (no liveliness within the lease); flying plan {self.sim.plan.plan_id if self.sim.plan else '-'}")
+            self.get_logger().error(
+                f"replanner lost (no liveliness within the lease); flying plan {self.sim.plan.plan_id if self.sim.plan else '-'}"
+            )
         self.replanner_alive = alive
 
     def on_plan(self, msg) -> None:
@@ -183,7 +202,9 @@ class SimulatorNode(ManagedNode):
         reason = self._plan_refusal(msg)
         if reason is not None:
             self.rejected["plan"] += 1
-            self.get_logger().warning(f"plan {msg.plan_id} from {msg.publisher or 'an unnamed publisher'} refused: {reason}")
+            self.get_logger().warning(
+                f"plan {msg.plan_id} from {msg.publisher or 'an unnamed publisher'} refused: {reason}"
+            )
             return
         phases = cv.phases_from_msg(msg, self.cfg.mars.g0)
         plan = ActivePlan(int(msg.plan_id), phases, cutoff_energy=cv.cutoff_from_msg(msg))
@@ -203,7 +224,12 @@ class SimulatorNode(ManagedNode):
         except ValueError as exc:
             return str(exc)
         sim = self.sim
-        initial = (msg.initial_time_s, np.asarray(msg.initial_position_m), np.asarray(msg.initial_velocity_mps), msg.initial_mass_kg)
+        initial = (
+            msg.initial_time_s,
+            np.asarray(msg.initial_position_m),
+            np.asarray(msg.initial_velocity_mps),
+            msg.initial_mass_kg,
+        )
         return refusal(self.cfg, phases, initial, (sim.t, sim.r, sim.v, sim.m))
 
     def on_nav(self, msg) -> None:
@@ -215,19 +241,26 @@ class SimulatorNode(ManagedNode):
             return
         self.nav_refused += 1
         if n := self._nav_report.due(time.monotonic()):
-            self.get_logger().warning(f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {off:.0f} m from the vehicle "
-                                      f"(bound {self.nav_bound:g} m); nav_states_refused {self.nav_refused} ({n} since the last report)")
+            self.get_logger().warning(
+                f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {off:.0f} m from the vehicle "
+                f"(bound {self.nav_bound:g} m); nav_states_refused {self.nav_refused} ({n} since the last report)"
+            )
 
     def on_tick(self) -> None:
         if self.finished:
             return
         if not self.started:
-            ready = (self.pub_state.get_subscription_count() >= self.wait_subs[0] and self.pub_nav.get_subscription_count() >= self.wait_subs[1]
-                     and not self.wait_inject)
+            ready = (
+                self.pub_state.get_subscription_count() >= self.wait_subs[0]
+                and self.pub_nav.get_subscription_count() >= self.wait_subs[1]
+                and not self.wait_inject
+            )
             if not ready and time.monotonic() < self.start_deadline:
                 return
             self.started = True
-            self.get_logger().info("flight starts" + ("" if ready else " (start-up wait timed out)") + (", lockstep" if self.gate else ""))
+            self.get_logger().info(
+                "flight starts" + ("" if ready else " (start-up wait timed out)") + (", lockstep" if self.gate else "")
+            )
             if self.gate is not None:
                 self._publish_sample()  # the first sample: the pace starts from it
                 self.gate.flew(self.sim.t)
@@ -242,9 +275,12 @@ class SimulatorNode(ManagedNode):
             self.finished = True
             o = sim.orbit() if sim.phase == "done" else None
             self.pub_orbit.publish(cv.orbit_msg(sim.t, np.concatenate([sim.r, sim.v, [sim.m]]), o))
-            self.get_logger().info(f"flight ended ({sim.phase}) at t = {sim.t:.2f} s" + (f": altitude {o.altitude / 1e3:.3f} km, e {o.eccentricity:.5f}" if o else "")
-                                   + f"; refused: {self.rejected['plan']} plans, {self.rejected['injection']} injections, "
-                                   f"nav_states_refused {self.nav_refused}")
+            self.get_logger().info(
+                f"flight ended ({sim.phase}) at t = {sim.t:.2f} s"
+                + (f": altitude {o.altitude / 1e3:.3f} km, e {o.eccentricity:.5f}" if o else "")
+                + f"; refused: {self.rejected['plan']} plans, {self.rejected['injection']} injections, "
+                f"nav_states_refused {self.nav_refused}"
+            )
             if self.replanner_alive is None:
                 self.get_logger().error("no replanner was seen during the whole flight")
             self.report()
@@ -274,14 +310,22 @@ class SimulatorNode(ManagedNode):
 
     def diagnostic_summary(self) -> tuple[int, str]:
         sim = self.sim
-        return (1 if self.finished and sim.phase != "done" else 0), f"{sim.phase} at t = {sim.t:.1f} s, plan {sim.plan.plan_id if sim.plan else '-'}"
+        return (
+            1 if self.finished and sim.phase != "done" else 0
+        ), f"{sim.phase} at t = {sim.t:.1f} s, plan {sim.plan.plan_id if sim.plan else '-'}"
 
     def diagnostic_values(self) -> dict:
         sim = self.sim
-        return {"t_s": f"{sim.t:.3f}", "phase": sim.phase, "altitude_m": f"{float(np.linalg.norm(sim.r)) - self.cfg.mars.radius:.1f}",
-                "plans_refused": self.rejected["plan"], "injections_refused": self.rejected["injection"],
-                "nav_states_refused": self.nav_refused, "commands_refused": self.commands_refused,
-                "lockstep_timeouts": self.gate.timeouts if self.gate else 0}
+        return {
+            "t_s": f"{sim.t:.3f}",
+            "phase": sim.phase,
+            "altitude_m": f"{float(np.linalg.norm(sim.r)) - self.cfg.mars.radius:.1f}",
+            "plans_refused": self.rejected["plan"],
+            "injections_refused": self.rejected["injection"],
+            "nav_states_refused": self.nav_refused,
+            "commands_refused": self.commands_refused,
+            "lockstep_timeouts": self.gate.timeouts if self.gate else 0,
+        }
 
     def _publish_sample(self) -> None:
         sim = self.sim
