@@ -70,65 +70,26 @@ def train(
     progress=True,
     config_dir=None,
 ) -> dict:
-    """``config_dir``: the configuration the dataset was made with (the nominal a dispersed
-    table measures its queries against); the default config if not given."""
+    """Train the network on ``data_dir``'s records and save it to ``out`` (with its report beside
+    it, ``out.json``); ``neighbours_out``: also save the neighbour table there. ``config_dir``: the
+    configuration the dataset was made with (the nominal a dispersed table measures its queries
+    against); the default config if not given."""
     import torch
-    from torch import nn
 
     t_start = time.perf_counter()
     X, Y, u1, u3, t1, dev, n_all, sjtr = load_training_arrays(data_dir)
-    rng = np.random.default_rng(seed)
-    perm = rng.permutation(len(X))
+    perm = np.random.default_rng(seed).permutation(len(X))
     n_test = max(1, len(X) // 10)
     te, tr = perm[:n_test], perm[n_test:]
     x_mean, x_std = X[tr].mean(0), X[tr].std(0) + 1e-12
     y_mean, y_std = Y[tr].mean(0), Y[tr].std(0) + 1e-12
-    torch.manual_seed(seed)
-    net = nn.Sequential(
-        nn.Linear(9, hidden), nn.Sigmoid(), nn.Linear(hidden, hidden), nn.Sigmoid(), nn.Linear(hidden, 2)
-    ).double()
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
-    loss_fn = nn.L1Loss()
-    xt = torch.from_numpy((X[tr] - x_mean) / x_std)
-    yt = torch.from_numpy((Y[tr] - y_mean) / y_std)
-    gen = torch.Generator().manual_seed(seed)
-    history = []
-    from tqdm import tqdm
-
-    for _ in tqdm(range(epochs), desc="train", unit="epoch", disable=not progress):
-        order = torch.randperm(len(xt), generator=gen)
-        total = 0.0
-        for k in range(0, len(xt), batch):
-            idx = order[k : k + batch]
-            opt.zero_grad()
-            loss = loss_fn(net(xt[idx]), yt[idx])
-            loss.backward()
-            opt.step()
-            total += loss.item() * len(idx)
-        history.append(total / len(xt))
-    lin = [m for m in net if isinstance(m, nn.Linear)]
-    model = MLP(
-        weights=[m.weight.detach().numpy().T.copy() for m in lin],
-        biases=[m.bias.detach().numpy().copy() for m in lin],
-        x_mean=x_mean,
-        x_std=x_std,
-        y_mean=y_mean,
-        y_std=y_std,
-        x_min=X[tr].min(0),
-        x_max=X[tr].max(0),
-        meta={
-            "inputs": list(INPUT_COLUMNS),
-            "outputs": list(OUTPUT_COLUMNS),
-            "hidden": [hidden, hidden],
-            "activation": "sigmoid",
-            "epochs": epochs,
-            "batch": batch,
-            "lr": lr,
-            "seed": seed,
-            "train_records": len(tr),
-            "test_records": len(te),
-            "dataset": str(data_dir),
-        },
+    net, history = _fit((X[tr] - x_mean) / x_std, (Y[tr] - y_mean) / y_std, epochs, seed, batch, lr, hidden, progress)
+    settings = {"hidden": [hidden, hidden], "epochs": epochs, "batch": batch, "lr": lr, "seed": seed}
+    model = _as_mlp(
+        net,
+        X[tr],
+        (x_mean, x_std, y_mean, y_std),
+        settings | {"train_records": len(tr), "test_records": len(te), "dataset": str(data_dir)},
     )
     with torch.no_grad():
         y_torch = net(torch.from_numpy((X[te] - x_mean) / x_std)).numpy() * y_std + y_mean
@@ -149,32 +110,87 @@ def train(
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     model.save(out)
     if neighbours_out:
-        dispersed = bool(np.any(dev.std(axis=0) > 0.0))
-        final = (Y[tr, 0] - t1[tr], Y[tr, 1] - Y[tr, 0], u1[tr], u3[tr])
-        if sjtr is None:  # older records: the final plans serve both solves
-            main, rescue = final, None
-        else:  # the SJTR plans guess the SJTR solve, the circularised ones its P2 rescue
-            ys, s1, s3 = sjtr
-            main, rescue = (ys[tr, 0] - t1[tr], ys[tr, 1] - ys[tr, 0], s1[tr], s3[tr]), final
-        NeighbourWarmStart.save(
-            neighbours_out,
-            X[tr],
-            *main,
-            degree=15,
-            meta={
-                "inputs": list(INPUT_COLUMNS),
-                "dataset": str(data_dir),
-                "records": len(tr),
-                "state_dispersed": dispersed,
-            },
-            dev=dev[tr] if dispersed else None,
-            track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None,
-            rescue=rescue,
-        )
+        _save_neighbours(neighbours_out, data_dir, X[tr], Y[tr], u1[tr], u3[tr], t1[tr], dev[tr], sjtr, tr, config_dir)
     if figure:
         error_histograms(err, figure)
     Path(str(out) + ".json").write_text(json.dumps(report, indent=1))
     return report
+
+
+def _fit(x: np.ndarray, y: np.ndarray, epochs, seed, batch, lr, hidden, progress):
+    """The paper's network (two hidden layers of sigmoid units) fitted to the standardised
+    (x, y) by Adam on the L1 loss; (net, the mean loss of each epoch)."""
+    import torch
+    from torch import nn
+    from tqdm import tqdm
+
+    torch.manual_seed(seed)
+    net = nn.Sequential(
+        nn.Linear(9, hidden), nn.Sigmoid(), nn.Linear(hidden, hidden), nn.Sigmoid(), nn.Linear(hidden, 2)
+    ).double()
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    loss_fn = nn.L1Loss()
+    xt, yt = torch.from_numpy(x), torch.from_numpy(y)
+    gen = torch.Generator().manual_seed(seed)
+    history = []
+    for _ in tqdm(range(epochs), desc="train", unit="epoch", disable=not progress):
+        order = torch.randperm(len(xt), generator=gen)
+        total = 0.0
+        for k in range(0, len(xt), batch):
+            idx = order[k : k + batch]
+            opt.zero_grad()
+            loss = loss_fn(net(xt[idx]), yt[idx])
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(idx)
+        history.append(total / len(xt))
+    return net, history
+
+
+def _as_mlp(net, x_train: np.ndarray, scaling: tuple, meta: dict) -> MLP:
+    """The torch network as the onboard numpy :class:`MLP`, with its input range and ``meta``."""
+    from torch import nn
+
+    x_mean, x_std, y_mean, y_std = scaling
+    lin = [m for m in net if isinstance(m, nn.Linear)]
+    return MLP(
+        weights=[m.weight.detach().numpy().T.copy() for m in lin],
+        biases=[m.bias.detach().numpy().copy() for m in lin],
+        x_mean=x_mean,
+        x_std=x_std,
+        y_mean=y_mean,
+        y_std=y_std,
+        x_min=x_train.min(0),
+        x_max=x_train.max(0),
+        meta={"inputs": list(INPUT_COLUMNS), "outputs": list(OUTPUT_COLUMNS), "activation": "sigmoid"} | meta,
+    )
+
+
+def _save_neighbours(path, data_dir, X, Y, u1, u3, t1, dev, sjtr, tr, config_dir) -> None:
+    """The neighbour table of the training records (X, Y, u1, u3, t1, dev: those records'; ``sjtr``
+    all records' SJTR plans, indexed by ``tr``, or None)."""
+    dispersed = bool(np.any(dev.std(axis=0) > 0.0))
+    final = (Y[:, 0] - t1, Y[:, 1] - Y[:, 0], u1, u3)
+    if sjtr is None:  # older records: the final plans serve both solves
+        main, rescue = final, None
+    else:  # the SJTR plans guess the SJTR solve, the circularised ones its P2 rescue
+        ys, s1, s3 = sjtr
+        main, rescue = (ys[tr, 0] - t1, ys[tr, 1] - ys[tr, 0], s1[tr], s3[tr]), final
+    NeighbourWarmStart.save(
+        path,
+        X,
+        *main,
+        degree=15,
+        meta={
+            "inputs": list(INPUT_COLUMNS),
+            "dataset": str(data_dir),
+            "records": len(tr),
+            "state_dispersed": dispersed,
+        },
+        dev=dev if dispersed else None,
+        track=nominal_track(load_config(config_dir or default_config_dir())) if dispersed else None,
+        rescue=rescue,
+    )
 
 
 def error_histograms(err: np.ndarray, path) -> None:
