@@ -12,7 +12,8 @@ the coast; "none" flies without a fault, "case2" with the paper's case-2 step (3
 0.2412). The errors are the truth's orbit after cut-off against the target: |dh| (km), e and the
 plane offset max(|di|, |dRAAN|) (deg). ``--rates`` flies the same seeds open loop with a fixed
 latency (so only the rates differ) at the graph's rates (50 Hz, 0.02 s steps), the study rates
-and coarser ones (5 Hz, 0.2 s, 5 s in the coast), for the orbit, detection and wall time. Results go to JSON (benchmarks/results/ by default).
+and coarser ones (5 Hz, 0.2 s, 5 s in the coast), for the orbit, detection and wall time. Results go to JSON
+(benchmarks/results/ by default).
 """
 
 from __future__ import annotations

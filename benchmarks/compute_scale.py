@@ -42,7 +42,10 @@ def _pct(pair) -> str:
 
 def markdown(rows: list[dict]) -> str:
     lines = [
-        "| K | A | B | C | D | decided reached | ceiling attained | failed replans | late plans | sim latency p50 / p99 [s] | wall [s] |",
+        (
+            "| K | A | B | C | D | decided reached | ceiling attained | failed replans | late plans | sim latency p50 "
+            "/ p99 [s] | wall [s] |"
+        ),
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:

@@ -106,7 +106,8 @@ def main() -> int:
     print(f"\n{'start':>16} {'phase':>7} {'replans':>7} {'it med/mean':>12} {'latency p50/p99 ms':>19} {'verified':>8}")
     for r in rows:
         print(
-            f"{r['start']:>16} {r['phase']:>7} {r['replans']:>7} {r['iterations_median']:>5.1f} / {r['iterations_mean']:<5.1f} "
+            f"{r['start']:>16} {r['phase']:>7} {r['replans']:>7} {r['iterations_median']:>5.1f} / "
+            f"{r['iterations_mean']:<5.1f} "
             f"{r['latency_p50_ms']:>8.1f} / {r['latency_p99_ms']:<8.1f} {100 * r['verified']:>7.1f}%"
         )
     out = {

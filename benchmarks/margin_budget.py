@@ -141,19 +141,22 @@ def print_per_flight(out: dict) -> None:
     n, can, got = out["flights"], out["can_reach_a"], out["reached_a"]
     miss, loss, no = out["missed_a_with_margin"], out["guidance_loss_kg"], out["cannot"]
     print(
-        f"{can} of {n} flights ({100 * can / n:.1f} %) have the propellant for A (omniscient guidance); the closed loop reached A on {got} "
-        f"({100 * got / n:.1f} % of all, {100 * got / max(can, 1):.1f} % of those that could; {out['reached_a_without_margin']} without a margin)"
+        f"{can} of {n} flights ({100 * can / n:.1f} %) have the propellant for A (omniscient guidance); the closed "
+        f"loop reached A on {got} ({100 * got / n:.1f} % of all, {100 * got / max(can, 1):.1f} % of those that could; "
+        f"{out['reached_a_without_margin']} without a margin)"
     )
     print(
-        f"cannot: {no['all']} ({no['at_the_floor']} only at the floor, {no['p4_below_the_floor']} with P4's final mass below the floor, "
-        f"{no['unresolved']} unresolved)"
+        f"cannot: {no['all']} ({no['at_the_floor']} only at the floor, {no['p4_below_the_floor']} with P4's final mass "
+        f"below the floor, {no['unresolved']} unresolved)"
     )
     print(
-        f"missed A with a margin: {miss['all']} ({miss['decided_b']} decided B; {miss['navigation_mass_low']} with the navigation mass below the truth)"
+        f"missed A with a margin: {miss['all']} ({miss['decided_b']} decided B; {miss['navigation_mass_low']} with the "
+        "navigation mass below the truth)"
     )
     if loss:
         print(
-            f"guidance loss on the flights that reached A: mean {loss['mean']:.3f} kg, median {loss['p50']:.3f}, p95 {loss['p95']:.3f}, least {loss['min']:.3f}"
+            f"guidance loss on the flights that reached A: mean {loss['mean']:.3f} kg, median {loss['p50']:.3f}, p95 "
+            f"{loss['p95']:.3f}, least {loss['min']:.3f}"
         )
 
 
@@ -177,7 +180,8 @@ def main() -> None:
     base = solve_nominal(cfg)
     margin = base.final[6] - floor
     print(
-        f"nominal: {base.orbit_type}, final mass {base.final[6]:.3f} kg, margin {margin:.3f} kg over the {floor:.1f} kg floor"
+        f"nominal: {base.orbit_type}, final mass {base.final[6]:.3f} kg, margin {margin:.3f} kg over the {floor:.1f} "
+        "kg floor"
     )
     if args.flights:
         flights = [f for f in json.loads(Path(args.flights).read_text())["flights"] if f["fault"] is None]
@@ -201,13 +205,14 @@ def main() -> None:
             }
         )
         print(
-            f"{name:14s} margin at -1 sigma {lo.final[6] - floor:+.3f} kg ({lo.orbit_type}), +1 sigma {hi.final[6] - floor:+.3f} kg ({hi.orbit_type}): {per_sigma:.3f} kg/sigma"
+            f"{name:14s} margin at -1 sigma {lo.final[6] - floor:+.3f} kg ({lo.orbit_type}), +1 sigma "
+            f"{hi.final[6] - floor:+.3f} kg ({hi.orbit_type}): {per_sigma:.3f} kg/sigma"
         )
     rss = math.sqrt(sum(r["kg_per_sigma"] ** 2 for r in rows))
     covered = 0.5 * (1.0 + math.erf(margin / rss / math.sqrt(2.0)))
     print(
-        f"all together (root sum of squares): {rss:.3f} kg 1 sigma; the {margin:.3f} kg margin is {margin / rss:.2f} sigma: "
-        f"at most {100 * covered:.1f} % of no-fault dispersed flights can reach A"
+        f"all together (root sum of squares): {rss:.3f} kg 1 sigma; the {margin:.3f} kg margin is {margin / rss:.2f} "
+        f"sigma: at most {100 * covered:.1f} % of no-fault dispersed flights can reach A"
     )
     if args.json:
         with open(args.json, "w") as f:

@@ -71,7 +71,8 @@ def main(argv=None) -> int:
     for r in rows:
         label = "none (1 MiB)" if r["flush_period_s"] is None else f"{r['flush_period_s']:g} s"
         print(
-            f"{label:>14} {r['bytes'] / 1e6:9.3f} {r['bytes'] / base - 1:+8.1%} {r['write_s'] * 1e3:9.1f} {r['write_s'] / len(msgs) * 1e6:7.1f}"
+            f"{label:>14} {r['bytes'] / 1e6:9.3f} {r['bytes'] / base - 1:+8.1%} {r['write_s'] * 1e3:9.1f} "
+            f"{r['write_s'] / len(msgs) * 1e6:7.1f}"
         )
     # sample loss, by the states' own stamps (log_time is the recorder's latest /clock at receipt,
     # which lags a message that overtakes its clock tick: gaps there are no loss)
@@ -91,8 +92,9 @@ def main(argv=None) -> int:
         gaps = np.diff(ts)
         missing = int(np.sum(np.maximum(np.round(gaps * rate) - 1, 0)))
         print(
-            f"states: {len(ts)} samples over {ts[-1] - ts[0]:.1f} s sim at {rate:g} Hz; largest gap {gaps.max():.3f} s; "
-            f"{missing} missing ({missing / (len(ts) + missing):.2%}); log_time differs from the stamp by up to {max(abs(x) for x in lag):.3f} s"
+            f"states: {len(ts)} samples over {ts[-1] - ts[0]:.1f} s sim at {rate:g} Hz; largest gap {gaps.max():.3f} "
+            f"s; {missing} missing ({missing / (len(ts) + missing):.2%}); log_time differs from the stamp by up to "
+            f"{max(abs(x) for x in lag):.3f} s"
         )
     return 0
 

@@ -111,7 +111,8 @@ def variant_name(nodes: int, picard_tol: float | None) -> str:
 
 
 def make_config(src: Path, dst: Path, nodes: int, picard_tol: float | None, time_budget_s: float | None) -> Path:
-    """A copy of every file of ``src`` with ``nodes`` (and ``picard.tol``, ``time_budget_s``) replaced; checked by loading."""
+    """A copy of every file of ``src`` with ``nodes`` (and ``picard.tol``, ``time_budget_s``) replaced; checked by
+    loading."""
     if dst.exists():
         shutil.rmtree(dst)
     shutil.copytree(src, dst)
@@ -228,8 +229,8 @@ def summarise(d: dict, ref: dict, tol) -> dict:
 
 def render(variants: dict) -> str:
     hdr = (
-        f"{'variant':>14} {'types=ref':>10} {'verified':>9} {'pos max/med m':>15} {'vel max/med m/s':>17} {'plane max deg':>13} "
-        f"{'dm max kg':>9} {'mean it':>7} {'mean ms':>8} {'med ms':>7} {'pass':>5}"
+        f"{'variant':>14} {'types=ref':>10} {'verified':>9} {'pos max/med m':>15} {'vel max/med m/s':>17} "
+        f"{'plane max deg':>13} {'dm max kg':>9} {'mean it':>7} {'mean ms':>8} {'med ms':>7} {'pass':>5}"
     )
     rows = [hdr]
     for name, s in variants.items():
@@ -237,8 +238,9 @@ def render(variants: dict) -> str:
         n = s["faults"]
         rows.append(
             f"{name:>14} {s['types_match_reference']:>5}/{n:<4} {s['verified']:>4}/{n:<4} "
-            f"{e['position_m']['max']:>7.2f}/{e['position_m']['median']:<7.2f} {e['velocity_mps']['max']:>8.4f}/{e['velocity_mps']['median']:<8.4f} "
-            f"{e['plane_deg']['max']:>13.2e} {s['vs_reference']['final_mass_kg']['max'] or 0.0:>9.3f} {s['mean_iterations']:>7.2f} "
+            f"{e['position_m']['max']:>7.2f}/{e['position_m']['median']:<7.2f} "
+            f"{e['velocity_mps']['max']:>8.4f}/{e['velocity_mps']['median']:<8.4f} {e['plane_deg']['max']:>13.2e} "
+            f"{s['vs_reference']['final_mass_kg']['max'] or 0.0:>9.3f} {s['mean_iterations']:>7.2f} "
             f"{s['mean_solve_ms']:>8.1f} {s['median_solve_ms']:>7.1f} {'yes' if s['passes'] else 'NO':>5}"
         )
     return "\n".join(rows)
@@ -288,14 +290,15 @@ def main(argv=None) -> int:
         "--time-budget-s",
         type=float,
         default=60.0,
-        help="solver.yaml time_budget_s in the copies (the wall-time cap ends solves on a loaded machine, which says nothing "
-        "about N; the iteration cap stays); 0: keep the configured one",
+        help="solver.yaml time_budget_s in the copies (the wall-time cap ends solves on a loaded machine, which says "
+        "nothing about N; the iteration cap stays); 0: keep the configured one",
     )
     ap.add_argument(
         "--upto",
         type=int,
         default=None,
-        help="solve only faults [0, UPTO) of the n-fault draw (a multiple of --shard-size); a later run without it completes the rest",
+        help="solve only faults [0, UPTO) of the n-fault draw (a multiple of --shard-size); a later run without it "
+        "completes the rest",
     )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--shard-size", type=int, default=25)
@@ -347,7 +350,8 @@ def main(argv=None) -> int:
             inputs=faults[:upto],
         )
         print(
-            f"{name}: {stats['solved']} solved, {stats['already_done']} shards already done, {time.perf_counter() - t0:.0f} s",
+            f"{name}: {stats['solved']} solved, {stats['already_done']} shards already done, "
+            f"{time.perf_counter() - t0:.0f} s",
             file=sys.stderr,
         )
         return load(a.out / name)
@@ -395,7 +399,10 @@ def main(argv=None) -> int:
             },
         },
         "study_overrides": {"time_budget_s": a.time_budget_s},
-        "pass_rule": "orbit type equal to the reference's on every fault, and converged and verified on every fault the reference is",
+        "pass_rule": (
+            "orbit type equal to the reference's on every fault, and converged and verified on every fault the "
+            "reference is"
+        ),
         "smallest_passing_nodes": chosen,
         "machine": {
             "cpus": os.cpu_count(),

@@ -235,12 +235,15 @@ def run(cfg: Config, labelled: list[tuple[str, Plan]], repeat: int) -> dict:
 def render(res: dict) -> str:
     lim = res["tolerances"]
     hdr = (
-        f"{'integrator':>10} {'rtol':>7} | {'dr % of ' + format(lim['position_m'], 'g') + ' m':>14} {'dv % of ' + format(lim['velocity_mps'], 'g') + ' m/s':>15} "
-        f"{'plane % of ' + format(lim['plane_deg'], 'g') + ' deg':>18} | {'dm kg':>8} {'type':>4} {'stop':>4} | {'evals med':>9} {'max':>5} {'ms median':>9} {'ms max':>7} | pass"
+        f"{'integrator':>10} {'rtol':>7} | {'dr % of ' + format(lim['position_m'], 'g') + ' m':>14} "
+        f"{'dv % of ' + format(lim['velocity_mps'], 'g') + ' m/s':>15} "
+        f"{'plane % of ' + format(lim['plane_deg'], 'g') + ' deg':>18} | {'dm kg':>8} {'type':>4} {'stop':>4} | "
+        f"{'evals med':>9} {'max':>5} {'ms median':>9} {'ms max':>7} | pass"
     )
     out = [
         (
-            f"{len(res['plans'])} plans; reference {res['reference']['method']} rtol {res['reference']['rtol']:g} ({res['reference']['median_evaluations']:.0f} evaluations median); "
+            f"{len(res['plans'])} plans; reference {res['reference']['method']} rtol {res['reference']['rtol']:g} "
+            f"({res['reference']['median_evaluations']:.0f} evaluations median); "
             f"pass: error <= {100 * res['share']:.0f} % of each verification tolerance on every plan, same orbit type; "
             f"chosen: the cheapest (evaluations) that passes within {100 * res['share'] * res['margin']:.1f} %"
         ),
@@ -250,18 +253,21 @@ def render(res: dict) -> str:
         s, w = r["worst_pct_of_tol"], r["worst"]
         mark = "  <- chosen" if res["chosen"] == {"method": r["method"], "rtol": r["rtol"]} else ""
         out.append(
-            f"{r['method']:>10} {r['rtol']:>7.0e} | {s.get('position_m', math.nan):>14.3g} {s.get('velocity_mps', math.nan):>15.3g} {s.get('plane_deg', math.nan):>18.3g} | "
-            f"{w.get('mass_kg', math.nan):>8.1e} {r['type_mismatches']:>4} {r['stopped']:>4} | {r['median_evaluations']:>9.0f} {r['max_evaluations']:>5} "
-            f"{r['median_ms']:>9.1f} {r['max_ms']:>7.1f} | "
+            f"{r['method']:>10} {r['rtol']:>7.0e} | {s.get('position_m', math.nan):>14.3g} "
+            f"{s.get('velocity_mps', math.nan):>15.3g} {s.get('plane_deg', math.nan):>18.3g} | "
+            f"{w.get('mass_kg', math.nan):>8.1e} {r['type_mismatches']:>4} {r['stopped']:>4} | "
+            f"{r['median_evaluations']:>9.0f} {r['max_evaluations']:>5} {r['median_ms']:>9.1f} {r['max_ms']:>7.1f} | "
             f"{'yes' if r['passes'] else 'no'}{mark}"
         )
     p = res["prediction_vs_reference_worst"]
     out.append(
-        f"MCPI prediction vs reference, worst: {p['position_m']:.2f} m, {p['velocity_mps']:.4f} m/s, {p['plane_deg']:.2e} deg"
+        f"MCPI prediction vs reference, worst: {p['position_m']:.2f} m, {p['velocity_mps']:.4f} m/s, "
+        f"{p['plane_deg']:.2e} deg"
     )
     m = res["machine"]
     out.append(
-        f"machine: {m['processor']}, {m['cpus']} CPUs, Python {m['python']}; load average at the end {os.getloadavg()[0]:.1f}"
+        f"machine: {m['processor']}, {m['cpus']} CPUs, Python {m['python']}; load average at the end "
+        f"{os.getloadavg()[0]:.1f}"
     )
     return "\n".join(out)
 

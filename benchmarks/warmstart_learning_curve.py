@@ -81,7 +81,8 @@ def main(argv=None) -> int:
     _, cold = evaluate(a.n, a.seed, a.out / "eval-cold", variants=("cold",), workers=a.workers, state_dispersion=sd)
     rows = [row("cold", cold["cold"])]
     print(
-        f"{'table':>8} {'median it':>9} {'mean it':>7} {'p50 ms':>7} {'p99 ms':>7} {'conv':>5} {'verif':>5} {'warm':>5}  A/B/C/D"
+        f"{'table':>8} {'median it':>9} {'mean it':>7} {'p50 ms':>7} {'p99 ms':>7} {'conv':>5} {'verif':>5} "
+        f"{'warm':>5}  A/B/C/D"
     )
     for name, nb in [("cold", None)] + tables:
         if nb is not None:
@@ -97,8 +98,9 @@ def main(argv=None) -> int:
             rows.append(row(name, s["neighbour"]))
         r = rows[-1]
         print(
-            f"{r['table']:>8} {r['median_iterations']:>9.1f} {r['mean_iterations']:>7.2f} {r['latency_p50_ms']:>7.1f} {r['latency_p99_ms']:>7.1f} "
-            f"{r['converged']:>5.3f} {r['verified']:>5.3f} {r['warm_used']:>5.2f}  {'/'.join(str(r['types'][k]) for k in 'ABCD')}",
+            f"{r['table']:>8} {r['median_iterations']:>9.1f} {r['mean_iterations']:>7.2f} {r['latency_p50_ms']:>7.1f} "
+            f"{r['latency_p99_ms']:>7.1f} {r['converged']:>5.3f} {r['verified']:>5.3f} {r['warm_used']:>5.2f}  "
+            f"{'/'.join(str(r['types'][k]) for k in 'ABCD')}",
             flush=True,
         )
     if a.json:

@@ -8,12 +8,12 @@ Run from the repository root::
 
 It starts the replanner node it needs (``python -m mav_replan_ros.ros.nodes.replanner --ros-args
 -p autostart:=true``: a managed node that configures and activates itself), on
-``ROS_DOMAIN_ID`` if set, else a domain of its own), then flies the vehicle from the paper case's fault state (default: case 2,
-t_fail 36.78 s, eta 0.2412) with its own minimal simulator: point-mass RK4 in the Mars-centred
-inertial frame, central gravity, the plan's thrust, and drag in an exponential atmosphere
+``ROS_DOMAIN_ID`` if set, else a domain of its own), then flies the vehicle from the paper case's
+fault state (default: case 2, t_fail 36.78 s, eta 0.2412) with its own minimal simulator: point-mass
+RK4 in the Mars-centred inertial frame, central gravity, the plan's thrust, and drag in an exponential atmosphere
 rotating with Mars whose density is ``--density-scale`` times the planner's (default 1.3: a dusty
-day the planner does not know of; the replans absorb it). The simulator pauses while a replan is solved, as a hardware-in-the-
-loop rig would. It asks for a replan at the fault and then every ``--replan-every`` seconds of
+day the planner does not know of; the replans absorb it). The simulator pauses while a replan is solved, as a
+hardware-in-the-loop rig would. It asks for a replan at the fault and then every ``--replan-every`` seconds of
 flight (warm-started from the previous plan), stops asking 20 s before the planned burn end,
 and ends stage 2 on the plan's energy cut-off. It prints each answer and the orbit reached.
 
@@ -219,8 +219,8 @@ def fly(cfg, case, every_s, density_scale, client, ex) -> int:
     target_km = (cfg.mission.target.radius - cfg.mars.radius) / 1e3
     ok = e <= 1e-3 and (abs(h_km - target_km) <= 1.0 if decided in ("A", "B") else decided == "C" and hp_km >= 250.0)
     print(
-        f"cut-off at t {veh.t:.2f} s: altitude {h_km:.2f} km, e {e:.5f}, perigee {hp_km:.1f} km, mass {veh.x[6]:.2f} kg; "
-        f"decided {decided}: {'reached' if ok else 'NOT reached'}; {failures} failed replans"
+        f"cut-off at t {veh.t:.2f} s: altitude {h_km:.2f} km, e {e:.5f}, perigee {hp_km:.1f} km, mass {veh.x[6]:.2f} "
+        f"kg; decided {decided}: {'reached' if ok else 'NOT reached'}; {failures} failed replans"
     )
     return 0 if ok and failures == 0 else 1
 

@@ -52,7 +52,8 @@ def test_profiles_and_dispersion_files_load(tmp_path):
     disp = tmp_path / "d.yaml"
     disp.write_text((Path(__file__).resolve().parents[1] / "config" / "dispersions.yaml").read_text())
     f.write_text(
-        f"fault: {{t_fail_s: 600, eta: 0.4, profile: progressive, duration_s: 3, stage: 2}}\ndispersions: {disp}\nseed: 4\n"
+        "fault: {t_fail_s: 600, eta: 0.4, profile: progressive, duration_s: 3, stage: 2}\n"
+        f"dispersions: {disp}\nseed: 4\n"
     )
     sc = GraphScenario.load(f)
     assert sc.fault_profile() == FaultProfile("progressive", 2, 600.0, 0.4, duration_s=3.0)

@@ -109,7 +109,8 @@ def two_vehicles(tmp_path_factory):
 def test_two_vehicles_in_one_domain_each_reach_their_own_decided_orbit(two_vehicles):
     r1, wall1, rc2, stdout2, _ = two_vehicles
     print(
-        f"\nveh1 (case 2, rtf 10, multi-process): {wall1:.1f} s wall\n{summary(r1)}\nveh2 (no fault, rtf 10, one process):\n{stdout2}"
+        f"\nveh1 (case 2, rtf 10, multi-process): {wall1:.1f} s wall\n{summary(r1)}\n"
+        f"veh2 (no fault, rtf 10, one process):\n{stdout2}"
     )
     assert r1.ok, summary(r1)
     assert (
@@ -222,7 +223,8 @@ def test_best_effort_telemetry_subscriptions_lose_nothing_on_localhost(two_vehic
     ][-1]
     rec1, rec2 = _lost(_read(r1.mcap)[1], "/veh1"), _lost(_read(mcap2)[1], "/veh2")
     print(
-        f"\ndetector veh1: {int(det['paired'])} paired, states lost {det['states_lost']}, IMU lost (states without IMU) {det['state_without_imu']}, "
+        f"\ndetector veh1: {int(det['paired'])} paired, states lost {det['states_lost']}, IMU lost (states without "
+        f"IMU) {det['state_without_imu']}, "
         f"IMU without state {det['imu_without_state']}\nrecorder veh1: {rec1}\nrecorder veh2: {rec2}"
     )
     assert int(det["states_lost"]) + int(det["state_without_imu"]) <= 0.001 * int(det["paired"]) + 1, det

@@ -1,4 +1,5 @@
-"""The re-integration is bounded: a step cap, a wall-time budget and the surface; its RK45 stepper takes scipy's steps."""
+"""The re-integration is bounded: a step cap, a wall-time budget and the surface; its RK45 stepper takes
+scipy's steps."""
 
 import math
 

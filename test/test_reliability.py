@@ -128,7 +128,8 @@ class Driver:
 
 
 def fault_msg(t_fail, eta, key: bytes, publisher=DETECTOR, detection_delay=0.2):
-    """A stage-1 fault event, stamped at its detection; signed as ``publisher`` with ``key`` (unsigned when it is empty)."""
+    """A stage-1 fault event, stamped at its detection; signed as ``publisher`` with ``key`` (unsigned when it
+    is empty)."""
     from mav_replan_ros.ros.conversions import sim_time
 
     m = T.TOPICS[T.FAULT][1]()

@@ -1,6 +1,7 @@
 """Sim time, frames and odometry on the graph (ros/sim_clock.py, the simulator's /tf and
 /mav/odom): every node runs with use_sim_time; the replanner's cycle timer is steady, so no
-/clock stops it; time jumps are counted, and a /clock before zero is counted, not fatal; every node reports on /diagnostics every second of sim
+/clock stops it; time jumps are counted, and a /clock before zero is counted, not fatal; every node reports on
+/diagnostics every second of sim
 time with sim-time stamps; /tf and /mav/odom carry the vehicle's truth pose and body frame."""
 
 import itertools

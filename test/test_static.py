@@ -1,4 +1,4 @@
-"""R14: the package is ruff- and mypy-clean (configs: ruff defaults, ``mypy.ini``)."""
+"""R14: the package is ruff- and mypy-clean (configs: ``ruff.toml``, ``mypy.ini``)."""
 
 import subprocess
 import sys
@@ -18,7 +18,12 @@ def _run(tool: str, *args: str) -> subprocess.CompletedProcess:
 
 
 def test_ruff_clean():
-    r = _run("ruff", "check", "mav_replan_ros", "test", "benchmarks")
+    r = _run("ruff", "check", "mav_replan_ros", "test", "benchmarks", "examples")
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_ruff_formatted():
+    r = _run("ruff", "format", "--check", "mav_replan_ros", "test", "benchmarks", "examples")
     assert r.returncode == 0, r.stdout + r.stderr
 
 

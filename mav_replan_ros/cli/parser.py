@@ -52,8 +52,8 @@ def _add_solve(sub) -> None:
         "--warm-start",
         choices=("none", "network", "neighbour", "onboard"),
         default="none",
-        help="initial guess: cold (default), the paper's network (times), the neighbour fit over the nearest solved faults (times and controls), "
-        "or onboard: the one the replanner node uses",
+        help="initial guess: cold (default), the paper's network (times), the neighbour fit over the nearest solved "
+        "faults (times and controls), or onboard: the one the replanner node uses",
     )
     s.add_argument("--model", metavar="FILE", help="warm-start network (default: the shipped one)")
     s.add_argument("--neighbours", metavar="FILE", help="neighbour table (default: the shipped one)")
@@ -68,7 +68,8 @@ def _add_compare(sub) -> None:
     c.add_argument(
         "--n",
         type=int,
-        help="a random sample of N faults (t_fail uniform over [0, burn-out], eta over dispersions.yaml's faults.eta_range)",
+        help="a random sample of N faults (t_fail uniform over [0, burn-out], eta over dispersions.yaml's "
+        "faults.eta_range)",
     )
     c.add_argument("--seed", type=int, default=0, help="seed of the random sample (default 0)")
     c.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
@@ -127,7 +128,8 @@ def _add_evaluate(sub) -> None:
     e.add_argument(
         "--reference",
         metavar="DIR",
-        help="another evaluate run on the same faults (e.g. N = 100 by --config): orbit-type agreement with its cold start",
+        help="another evaluate run on the same faults (e.g. N = 100 by --config): orbit-type agreement with its cold "
+        "start",
     )
     _state_dispersion_option(e)
     e.set_defaults(func=cmd_evaluate)
@@ -171,7 +173,8 @@ def _add_montecarlo(sub) -> None:
         "--out",
         default="datasets/montecarlo",
         metavar="DIR",
-        help="runs go to DIR/<guidance>-<faults>-<dispersions>/ (resumable), figures to DIR (default datasets/montecarlo)",
+        help="runs go to DIR/<guidance>-<faults>-<dispersions>/ (resumable), figures to DIR (default "
+        "datasets/montecarlo)",
     )
     mc.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes (default: one per core)"
@@ -182,15 +185,16 @@ def _add_montecarlo(sub) -> None:
     mc.add_argument(
         "--ceiling",
         action="store_true",
-        help="also each flight's ceiling: the best orbit type reachable with its draws and fault known (a run of its own: "
-        "its folder refuses records without it)",
+        help="also each flight's ceiling: the best orbit type reachable with its draws and fault known (a run of its "
+        "own: its folder refuses records without it)",
     )
     mc.add_argument(
         "--compute-scale",
         type=float,
         default=1.0,
         metavar="K",
-        help="each replan takes effect K x its measured compute time later, in sim seconds: a flight computer K x slower (default 1)",
+        help="each replan takes effect K x its measured compute time later, in sim seconds: a flight computer K x "
+        "slower (default 1)",
     )
     mc.set_defaults(func=cmd_montecarlo)
 
@@ -209,7 +213,8 @@ def _add_launch(sub) -> None:
         "--executor",
         choices=["events", "multi-threaded"],
         default="events",
-        help="--single-process executor: rclpy's EventsExecutor (default; keeps rtf 20) or MultiThreadedExecutor (about rtf 4 here)",
+        help="--single-process executor: rclpy's EventsExecutor (default; keeps rtf 20) or MultiThreadedExecutor "
+        "(about rtf 4 here)",
     )
     la.add_argument("--real-time-factor", type=_finite, help="override the scenario's sim seconds per wall second")
     la.add_argument(
@@ -217,20 +222,22 @@ def _add_launch(sub) -> None:
         type=_finite,
         default=None,
         metavar="K",
-        help="each replan takes effect K x its measured compute time after its state, in sim seconds: a flight computer K x slower "
-        "(K no less than the real-time factor; default: off, a replan takes effect when it comes)",
+        help="each replan takes effect K x its measured compute time after its state, in sim seconds: a flight "
+        "computer K x slower (K no less than the real-time factor; default: off, a replan takes effect when it comes)",
     )
     la.add_argument(
         "--lockstep",
         action="store_true",
-        help="the simulator flies as fast as the CPU allows but never past a replan in flight (the real-time factor is unused; K = 1 unless --compute-scale)",
+        help="the simulator flies as fast as the CPU allows but never past a replan in flight (the real-time factor is "
+        "unused; K = 1 unless --compute-scale)",
     )
     la.add_argument("--out", default="bags", metavar="DIR", help="where the MCAP and the figure go (default bags/)")
     la.add_argument(
         "--namespace",
         default="",
         metavar="NS",
-        help="run the whole graph, recorder included, under /NS (ROS name rules; its clock is /NS/clock), beside other vehicles on one domain",
+        help="run the whole graph, recorder included, under /NS (ROS name rules; its clock is /NS/clock), beside other "
+        "vehicles on one domain",
     )
     la.add_argument(
         "--foxglove",
@@ -239,7 +246,8 @@ def _add_launch(sub) -> None:
         const=8765,
         default=None,
         metavar="PORT",
-        help="also serve the flight live to Foxglove on ws://127.0.0.1:PORT (default 8765; 0: any free port; needs foxglove-sdk)",
+        help="also serve the flight live to Foxglove on ws://127.0.0.1:PORT (default 8765; 0: any free port; needs "
+        "foxglove-sdk)",
     )
     la.set_defaults(func=cmd_launch)
 

@@ -36,15 +36,19 @@ def summary(plan) -> str:
     lines += [
         "phases:    " + ("; ".join(_phase_text(p) for p in d["phases"]) or "none (nothing to fly)"),
         (
-            f"final:     altitude {fin['altitude_km']:.3f} km, e {fin['eccentricity']:.5f}, i {fin['inclination_deg']:.4f} deg, "
-            f"RAAN {fin['raan_deg']:.4f} deg, mass {fin['m_kg']:.3f} kg"
+            f"final:     altitude {fin['altitude_km']:.3f} km, e {fin['eccentricity']:.5f}, i "
+            f"{fin['inclination_deg']:.4f} deg, RAAN {fin['raan_deg']:.4f} deg, mass {fin['m_kg']:.3f} kg"
         ),
-        f"deviation: dh {fin['delta_h_km']:+.3f} km, di {fin['delta_i_deg']:+.4f} deg, dRAAN {fin['delta_raan_deg']:+.4f} deg",
+        (
+            f"deviation: dh {fin['delta_h_km']:+.3f} km, di {fin['delta_i_deg']:+.4f} deg, dRAAN "
+            f"{fin['delta_raan_deg']:+.4f} deg"
+        ),
     ]
     for s in d.get("steps", []):
         lines.append(
-            f"step {s['name']}:  {s['status']} ({s['solver_status']}, {s['iterations']} iterations, {s['time_s']:.3f} s): "
-            f"m_f {s['final_mass_kg']:.3f} kg, dh {s['delta_h_km']:+.3f} km, di {s['delta_i_deg']:+.4f} deg, dRAAN {s['delta_raan_deg']:+.4f} deg"
+            f"step {s['name']}:  {s['status']} ({s['solver_status']}, {s['iterations']} iterations, {s['time_s']:.3f} "
+            f"s): m_f {s['final_mass_kg']:.3f} kg, dh {s['delta_h_km']:+.3f} km, di {s['delta_i_deg']:+.4f} deg, dRAAN "
+            f"{s['delta_raan_deg']:+.4f} deg"
         )
     return "\n".join(lines)
 
@@ -61,15 +65,18 @@ def bench_table(
 ) -> str:
     """One line per reference case, then the medians, the latency and its split, and the machine."""
     hdr = (
-        f"{'case':>4} {'type':>4} {'exp':>3} {'conv':>4} {'ver':>3} {'iter':>4} {'time s':>7} {'latency s':>9} {'build ms/it':>11} {'conic ms/it':>11} "
+        f"{'case':>4} {'type':>4} {'exp':>3} {'conv':>4} {'ver':>3} {'iter':>4} {'time s':>7} {'latency s':>9} "
+        f"{'build ms/it':>11} {'conic ms/it':>11} "
         f"{'verif ms':>8} {'m_f kg':>7} {'dh km':>8} {'di deg':>8} {'dRAAN deg':>9} {'ver dr m':>8} {'ver dv m/s':>10}"
     )
     lines = [hdr]
     for r in rows:
         lines.append(
-            f"{r['case']:>4} {r['orbit_type']:>4} {r['expected']:>3} {str(r['converged'])[0]:>4} {str(r['verified'])[0]:>3} {r['iterations']:>4} {r['time_s']:>7.3f} "
-            f"{r['latency_s']:>9.3f} {r['build_ms_per_it']:>11.2f} {r['conic_ms_per_it']:>11.2f} {r['verification_ms']:>8.1f} {r['final_mass_kg']:>7.3f} "
-            f"{r['verified_dh_km']:>8.3f} {r['verified_di_deg']:>8.4f} {r['verified_draan_deg']:>9.4f} {r['verify_dr_m']:>8.2f} {r['verify_dv_mps']:>10.4f}"
+            f"{r['case']:>4} {r['orbit_type']:>4} {r['expected']:>3} {str(r['converged'])[0]:>4} "
+            f"{str(r['verified'])[0]:>3} {r['iterations']:>4} {r['time_s']:>7.3f} {r['latency_s']:>9.3f} "
+            f"{r['build_ms_per_it']:>11.2f} {r['conic_ms_per_it']:>11.2f} {r['verification_ms']:>8.1f} "
+            f"{r['final_mass_kg']:>7.3f} {r['verified_dh_km']:>8.3f} {r['verified_di_deg']:>8.4f} "
+            f"{r['verified_draan_deg']:>9.4f} {r['verify_dr_m']:>8.2f} {r['verify_dv_mps']:>10.4f}"
         )
     lines.append(
         f"median: {median_time_s:.3f} s, {median_iterations:g} iterations (median of {repeat} run(s) per case; "
@@ -82,9 +89,10 @@ def bench_table(
 def latency_line(s: dict, what: str) -> str:
     """Latency p50/p99 (request to verified plan) and the median of each part of its split, in ms."""
     return (
-        f"latency: p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms over {what}; median split: "
-        f"guess {1e3 * s['median_guess_s']:.1f}, build {1e3 * s['median_build_s']:.1f}, conic {1e3 * s['median_conic_s']:.1f}, "
-        f"verification {1e3 * s['median_verification_s']:.1f}, other {1e3 * s['median_other_s']:.1f} ms"
+        f"latency: p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms over {what}; median "
+        f"split: guess {1e3 * s['median_guess_s']:.1f}, build {1e3 * s['median_build_s']:.1f}, conic "
+        f"{1e3 * s['median_conic_s']:.1f}, verification {1e3 * s['median_verification_s']:.1f}, other "
+        f"{1e3 * s['median_other_s']:.1f} ms"
     )
 
 
@@ -100,9 +108,9 @@ def dataset_line(out, stats: dict, workers: int) -> str:
 
 def training_lines(rep: dict, out, neighbours_out, figure) -> str:
     return (
-        f"trained on {rep['train']} faults ({rep['usable']} usable of {rep['records']}), tested on {rep['test']}: "
-        f"MAE t2f {rep['test_mae_s'][0]:.2f} s, t3f {rep['test_mae_s'][1]:.2f} s; numpy vs torch {rep['numpy_vs_torch_max_abs_s']:.2e} s; "
-        f"{rep['train_time_s']:.1f} s\n"
+        f"trained on {rep['train']} faults ({rep['usable']} usable of {rep['records']}), tested on {rep['test']}: MAE "
+        f"t2f {rep['test_mae_s'][0]:.2f} s, t3f {rep['test_mae_s'][1]:.2f} s; numpy vs torch "
+        f"{rep['numpy_vs_torch_max_abs_s']:.2e} s; {rep['train_time_s']:.1f} s\n"
         f"model written to {out}"
         + (f", neighbour table to {neighbours_out}" if neighbours_out else "")
         + (f", figure to {figure}" if figure else "")
@@ -126,7 +134,10 @@ def montecarlo_table(s: dict) -> str:
     A-C total, the no-fault flights' reached-A share, replans, latency, wall time and figures."""
     run, w, nf, lat = s["run"], s["wall"], s["no_fault"], s["latency_ms"]
     lines = [
-        f"{run['guidance']} loop, faults {run['faults']}, dispersions {run['dispersions']}: {s['flights']} flights (seed {run['seed']}) in {run['dir']}",
+        (
+            f"{run['guidance']} loop, faults {run['faults']}, dispersions {run['dispersions']}: {s['flights']} flights "
+            f"(seed {run['seed']}) in {run['dir']}"
+        ),
         f"{'decision':>8} {'flights':>7} {'reached':>7} {'reached %':>9}",
     ]
     rows = [*s["types"].items(), ("A-C", s["abc"])]
@@ -134,8 +145,9 @@ def montecarlo_table(s: dict) -> str:
     lines += [
         f"no-fault flights: {nf['flights']}, reached A: {nf['reached_a']} ({_num(nf['reached_a_pct'], '.1f')} %)",
         (
-            f"replans per flight: mean {s['replans']['mean']:.1f}, max {s['replans']['max']}; failed replans: {s['failed_replans']['total']} "
-            f"(in {s['failed_replans']['flights']} flights); latency p50 {_num(lat['p50'], '.0f')} ms, max {_num(lat['max'], '.0f')} ms"
+            f"replans per flight: mean {s['replans']['mean']:.1f}, max {s['replans']['max']}; failed replans: "
+            f"{s['failed_replans']['total']} (in {s['failed_replans']['flights']} flights); latency p50 "
+            f"{_num(lat['p50'], '.0f')} ms, max {_num(lat['max'], '.0f')} ms"
         ),
         *_compute_lines(s),
         (
@@ -159,11 +171,15 @@ def _compute_lines(s: dict) -> list[str]:
     step = s.get("switch_deg", {})
     return [
         (
-            f"compute scale {s['run'].get('compute_scale', 1.0):g}: sim latency p50 {_num(sl['p50'], '.2f')} s, p99 {_num(sl['p99'], '.2f')} s; "
-            f"late plans {late['total']} (in {late['flights']} flights); replans' compute per flight p50 {_num(cs['p50'], '.2f')} s, "
-            f"max {_num(cs['max'], '.2f')} s; worker peak memory {_num(s['peak_rss_mb'], '.0f')} MB"
+            f"compute scale {s['run'].get('compute_scale', 1.0):g}: sim latency p50 {_num(sl['p50'], '.2f')} s, p99 "
+            f"{_num(sl['p99'], '.2f')} s; late plans {late['total']} (in {late['flights']} flights); replans' compute "
+            f"per flight p50 {_num(cs['p50'], '.2f')} s, max {_num(cs['max'], '.2f')} s; worker peak memory "
+            f"{_num(s['peak_rss_mb'], '.0f')} MB"
         ),
-        f"plan-switch direction step p50 {_num(step.get('p50'), '.3f')} deg, p99 {_num(step.get('p99'), '.3f')} deg, max {_num(step.get('max'), '.3f')} deg",
+        (
+            f"plan-switch direction step p50 {_num(step.get('p50'), '.3f')} deg, p99 {_num(step.get('p99'), '.3f')} "
+            f"deg, max {_num(step.get('max'), '.3f')} deg"
+        ),
     ]
 
 
@@ -175,7 +191,10 @@ def ceiling_lines(c: dict) -> list[str]:
     lines = [
         f"ceiling attained: {c['attained']} of {c['flights']} flights ({_num(c['attained_pct'], '.1f')} %)"
         + (f"; {c['without']} without a ceiling" if c["without"] else ""),
-        f"no-fault flights whose ceiling is A: {nf['flights']}, reached A: {nf['reached_a']} ({_num(nf['reached_a_pct'], '.1f')} %)",
+        (
+            f"no-fault flights whose ceiling is A: {nf['flights']}, reached A: {nf['reached_a']} "
+            f"({_num(nf['reached_a_pct'], '.1f')} %)"
+        ),
         f"{'ceiling':>8} " + " ".join(f"{t:>6}" for t in types) + "   (achieved)",
     ]
     lines += [f"{ct:>8} " + " ".join(f"{row[t]:>6}" for t in types) for ct, row in c["confusion"].items()]

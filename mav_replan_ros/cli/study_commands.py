@@ -94,7 +94,8 @@ def cmd_evaluate(args) -> int:
     orbit_type_map(args.out, fig, variants)
     (Path(args.out) / "summary.json").write_text(json.dumps(summary, indent=1))
     print(
-        f"{stats['solved']} new faults in {stats['wall_s']:.1f} s; map: {fig}; summary: {Path(args.out) / 'summary.json'}"
+        f"{stats['solved']} new faults in {stats['wall_s']:.1f} s; map: {fig}; summary: "
+        f"{Path(args.out) / 'summary.json'}"
     )
     return 0
 

@@ -101,7 +101,8 @@ SIMULATOR = (
             "give up waiting for subscribers and the injection after this [s of wall time]", (0.0, 3600.0)
         ),
         "lockstep": Param(
-            "fly as fast as the CPU allows, never past the replanner's pace (runtime/lockstep.py); real_time_factor unused"
+            "fly as fast as the CPU allows, never past the replanner's pace (runtime/lockstep.py); real_time_factor "
+            "unused"
         ),
         "lockstep_step_s": Param(
             "a lockstep chunk: sim time flown at most between two words of the replanner [s]", (0.01, 100.0)
@@ -148,7 +149,8 @@ REPLANNER = (
         "lead_s": Param("the shortest look-ahead [s of sim time]", (0.0, 60.0)),
         "expected_solve_s": Param("the solve time expected before any was measured [s of wall time]", (0.0, 60.0)),
         "lockstep": Param(
-            "a lockstep graph: the simulator waits for this node's pace on mav/lockstep/replanner (compute_scale 0 means 1)"
+            "a lockstep graph: the simulator waits for this node's pace on mav/lockstep/replanner (compute_scale 0 "
+            "means 1)"
         ),
         "compute_scale": Param(
             "a replan takes effect no earlier than this x its compute time after its state [s of sim time per s]: "
@@ -168,7 +170,8 @@ REPLANNER = (
             "the name of the only node whose fault events are acted on (relative: in this node's namespace)"
         ),
         "freshness_s": Param(
-            "a signed state or fault event is taken only when stamped within this of the newest state's [s of sim time]",
+            "a signed state or fault event is taken only when stamped within this of the newest state's [s of sim "
+            "time]",
             (0.1, 600.0),
         ),
     }

@@ -81,7 +81,8 @@ def run_key(path: str | os.PathLike = "") -> bytes:
             raise InputError(f"key file {path}: not a regular file")
         if st.st_uid != os.geteuid() or st.st_mode & 0o077:
             raise InputError(
-                f"key file {path}: must be owned by this user and readable by it only (mode {stat.S_IMODE(st.st_mode):04o}, owner uid {st.st_uid})"
+                f"key file {path}: must be owned by this user and readable by it only (mode "
+                f"{stat.S_IMODE(st.st_mode):04o}, owner uid {st.st_uid})"
             )
         key = os.read(fd, KEY_FILE_MAX + 1).strip()
     finally:

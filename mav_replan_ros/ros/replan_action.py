@@ -99,7 +99,8 @@ class ReplanAction:
             g.warm_start = str(handle.request.warm_start)
             if g.warm_start not in WARM_START_CHOICES:
                 raise InputError(
-                    f"unknown warm start {g.warm_start!r} (one of {', '.join(c or repr('') for c in WARM_START_CHOICES)})"
+                    f"unknown warm start {g.warm_start!r} (one of "
+                    f"{', '.join(c or repr('') for c in WARM_START_CHOICES)})"
                 )
         except InputError as exc:
             self._end(g, "abort", "rejected", str(exc))

@@ -43,7 +43,9 @@ def replanner_values(node) -> dict:
 def split_medians(splits) -> dict[str, str]:
     """The median of each part of the recent plans' latency split (guess, build, conic,
     verification, other), ``latency_<part>_p50_ms``; nan before the first plan."""
-    return {
-        f"latency_{k[:-2]}_p50_ms": f"{1e3 * float(np.median([t.get(k, np.nan) for t in splits])) if splits else np.nan:.2f}"
-        for k in TIMING_SPLIT
-    }
+    return {f"latency_{k[:-2]}_p50_ms": f"{_median_ms(splits, k):.2f}" for k in TIMING_SPLIT}
+
+
+def _median_ms(splits, k: str) -> float:
+    """The median of part ``k`` of the latency splits, in ms; nan when there are none."""
+    return 1e3 * float(np.median([t.get(k, np.nan) for t in splits])) if splits else np.nan

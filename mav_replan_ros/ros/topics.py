@@ -29,7 +29,9 @@ FAULT = "mav/fault"
 PLAN = "mav/plan"
 DECISION = "mav/decision"
 ACHIEVED = "mav/achieved_orbit"
-TF = "/tf"  # absolute, as tf2 listeners read it: the body frame in the inertial one, once a simulator tick (conversions.INERTIAL_FRAME, BODY_FRAME; a namespace prefixes the body frame)
+# absolute, as tf2 listeners read it: the body frame in the inertial one, once a simulator tick
+# (conversions.INERTIAL_FRAME, BODY_FRAME; a namespace prefixes the body frame)
+TF = "/tf"
 ODOM = "mav/odom"  # nav_msgs/Odometry of the vehicle (truth), beside mav/state, for rviz and Foxglove
 DIAGNOSTICS = "/diagnostics"  # absolute: what diagnostics aggregators read; a status names its node (diag_name)
 # the 3D view (ros/nodes/scene.py), frame "mci" in metres: see config/foxglove/mav_replan.json

@@ -57,7 +57,8 @@ def ensure_manifest(out: Path, n: int, seed: int, shard_size: int, config_dir: P
         diff = {k: (have.get(k), v) for k, v in want.items() if have.get(k) != v}
         if diff:
             raise InputError(
-                f"{out} holds a dataset made with other settings ({', '.join(f'{k}: {a} != {b}' for k, (a, b) in diff.items())}); use another --out"
+                f"{out} holds a dataset made with other settings "
+                f"({', '.join(f'{k}: {a} != {b}' for k, (a, b) in diff.items())}); use another --out"
             )
         return have
     out.mkdir(parents=True, exist_ok=True)

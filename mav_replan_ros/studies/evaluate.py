@@ -80,8 +80,8 @@ def reference_types(reference, n: int, seed: int, state_dispersion: list[float])
     have = MANIFEST_DEFAULTS | json.loads((d / MANIFEST).read_text())
     if (have.get("n"), have.get("seed"), have.get("state_dispersion")) != (n, seed, state_dispersion):
         raise InputError(
-            f"--reference {d} holds other faults (n {have.get('n')}, seed {have.get('seed')}, state dispersion {have.get('state_dispersion')}; "
-            f"here n {n}, seed {seed}, {state_dispersion})"
+            f"--reference {d} holds other faults (n {have.get('n')}, seed {have.get('seed')}, state dispersion "
+            f"{have.get('state_dispersion')}; here n {n}, seed {seed}, {state_dispersion})"
         )
     t = read_dataset(d).to_pydict()
     cold = [(i, k) for i, k, v in zip(t.get("index", []), t.get("orbit_type", []), t.get("variant", [])) if v == "cold"]
@@ -141,7 +141,10 @@ def _agreement(t: dict, var: np.ndarray, v: str, ref: str) -> float | None:
 
 
 def render(summary: dict) -> str:
-    hdr = f"{'variant':>9} {'faults':>6} {'mean ms':>8} {'median ms':>9} {'p99 ms':>8} {'mean it':>7} {'median it':>9} {'conv':>6} {'verif':>6} {'warm used':>9} {'A/B/C/D':>16} {'agree w/ baseline':>18}"
+    hdr = (
+        f"{'variant':>9} {'faults':>6} {'mean ms':>8} {'median ms':>9} {'p99 ms':>8} {'mean it':>7} {'median it':>9} "
+        f"{'conv':>6} {'verif':>6} {'warm used':>9} {'A/B/C/D':>16} {'agree w/ baseline':>18}"
+    )
     rows, split = [hdr], []
     for v, s in summary.items():
         ab = "/".join(str(s["types"][k]) for k in "ABCD")
@@ -151,13 +154,15 @@ def render(summary: dict) -> str:
             else "-"
         )
         rows.append(
-            f"{v:>9} {s['faults']:>6} {s['mean_ms']:>8.1f} {s['median_ms']:>9.1f} {s['p99_ms']:>8.1f} {s['mean_iterations']:>7.2f} {s['median_iterations']:>9.1f} "
-            f"{100 * s['converged']:>5.1f}% {100 * s['verified']:>5.1f}% {100 * s['warm_used']:>8.1f}% {ab:>16} {agree:>18}"
+            f"{v:>9} {s['faults']:>6} {s['mean_ms']:>8.1f} {s['median_ms']:>9.1f} {s['p99_ms']:>8.1f} "
+            f"{s['mean_iterations']:>7.2f} {s['median_iterations']:>9.1f} {100 * s['converged']:>5.1f}% "
+            f"{100 * s['verified']:>5.1f}% {100 * s['warm_used']:>8.1f}% {ab:>16} {agree:>18}"
         )
         parts = []
         if "latency_p50_s" in s:  # records written before the latency was recorded have none
             parts.append(
-                f"latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 {1e3 * s['latency_p99_s']:.1f} ms; median split: "
+                f"latency (request to verified plan): p50 {1e3 * s['latency_p50_s']:.1f} ms, p99 "
+                f"{1e3 * s['latency_p99_s']:.1f} ms; median split: "
                 + ", ".join(f"{k[:-2]} {1e3 * s['median_' + k]:.1f}" for k in TIMING_SPLIT)
                 + " ms"
             )

@@ -8,7 +8,8 @@ fault stream) - the comparisons are on the same seeds.
 A run lives in OUT/<guidance>-<faults>-<dispersions>/ as resumable Parquet shards (see
 :func:`.dataset.run_sharded`); a row holds the flight's index, its wall time and its record as JSON
 (the flight record's keys: fault, dispersion, decisions, orbit_type, replans, failed_replans, latency_ms,
-final, reached; and index, and failures: each failed replan's time and reason). Runs of the other guidance with the same faults and dispersions in
+final, reached; and index, and failures: each failed replan's time and reason). Runs of the other
+guidance with the same faults and dispersions in
 the same OUT are the comparison of the insertion-error figure. With ``--ceiling`` each record
 also holds its ceiling (:mod:`.ceiling`: ceiling_type, ceiling_margin_kg, ceiling_start,
 ceiling_s), computed in the worker; the manifest records the flag, so a run folder holds records

@@ -164,7 +164,8 @@ def write_figures(out, summary: dict, flights: list[dict], config_dir=None) -> l
         runs,
         reached_limits(cfg),
         errors,
-        f"Insertion errors per decided orbit type, {' vs '.join(f'{g} loop' for g in runs)} ({case}, seed {run['seed']})",
+        f"Insertion errors per decided orbit type, {' vs '.join(f'{g} loop' for g in runs)} ({case}, seed "
+        f"{run['seed']})",
     )
     orbit_type_map(
         flights,

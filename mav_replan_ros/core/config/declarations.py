@@ -201,12 +201,12 @@ class SolverParams:
     early_exit: bool = key(
         "stationary.early_exit"
     )  # converged on an interior, well-predicted step whose gain was stationary-small
-    physical_stationary: float = key(
-        "stationary.physical", ge=0, lt=1
-    )  # converged on a step that moves the burn < tol.time and every terminal row < this fraction of its verification tolerance, at full thrust (Search.negligible; 0: off, and no restart at full thrust either)
-    objective_stationary: float = key(
-        "stationary.objective", ge=0, lt=1
-    )  # physical's fraction for an objective row (P2's radius) at least decision_margin from where the orbit type changes (0: such a row never counts as negligible there)
+    # converged on a step that moves the burn < tol.time and every terminal row < this fraction of its verification
+    # tolerance, at full thrust (Search.negligible; 0: off, and no restart at full thrust either)
+    physical_stationary: float = key("stationary.physical", ge=0, lt=1)
+    # physical's fraction for an objective row (P2's radius) at least decision_margin from where the orbit type changes
+    # (0: such a row never counts as negligible there)
+    objective_stationary: float = key("stationary.objective", ge=0, lt=1)
     decision_margin: float = key("stationary.decision_margin_km", "km", ge=0)  # m
     eta_floor: float = key("eta_floor", ge=0, lt=1)  # a stage-1 eta below this is "no thrust": type D, no solve
     propellant_reserve: float = key(

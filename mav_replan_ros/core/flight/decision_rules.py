@@ -49,4 +49,7 @@ def orbit_text(plan: Plan) -> str:
     o = plan.verification.orbit if plan.verification is not None else plan.final_orbit
     if o is None:
         return "no terminal orbit"
-    return f"{o.altitude / 1e3:.2f} km, e {o.eccentricity:.2g}, plane off {math.degrees(max(abs(o.delta_i), abs(o.delta_raan))):.3f} deg"
+    return (
+        f"{o.altitude / 1e3:.2f} km, e {o.eccentricity:.2g}, plane off "
+        f"{math.degrees(max(abs(o.delta_i), abs(o.delta_raan))):.3f} deg"
+    )

@@ -62,7 +62,8 @@ class DecisionRules:
                 self.decide(
                     t,
                     new,
-                    f"replan on a new fault estimate (eta {eta:.3f}, eta2 {eta2:.3f}) reaches {new}: {orbit_text(plan)}",
+                    f"replan on a new fault estimate (eta {eta:.3f}, eta2 {eta2:.3f}) reaches {new}: "
+                    f"{orbit_text(plan)}",
                 )
             else:
                 to = min(self.candidate or new, new, key=RANK.__getitem__)

@@ -16,7 +16,8 @@ cannot be a plan for this vehicle now:
   to the plan's start by more than the tolerances below (they grow with the time gap, since the
   replanner predicts ahead; the look-ahead is seconds).
 
-The tolerances are guidance.yaml's ``acceptance`` (``cfg.guidance.acceptance``). :func:`refusal` returns the reason, or None for an admissible plan. Pure numpy, no ROS.
+The tolerances are guidance.yaml's ``acceptance`` (``cfg.guidance.acceptance``). :func:`refusal` returns the
+reason, or None for an admissible plan. Pure numpy, no ROS.
 """
 
 from __future__ import annotations
@@ -95,7 +96,10 @@ def _engines(cfg: Config, phases: Sequence[BurnPhase]) -> str | None:
                 f"phase {p.name}: thrust {p.thrust:g} N is not the stage's (at most {stage.thrust * (1.0 + tol):g} N)"
             )
         if not math.isclose(p.mdot, mass_flow(p.thrust, stage.isp, g0), rel_tol=tol):
-            return f"phase {p.name}: specific impulse {specific_impulse(p.thrust, p.mdot, g0):g} s is not the stage's {stage.isp:g} s"
+            return (
+                f"phase {p.name}: specific impulse {specific_impulse(p.thrust, p.mdot, g0):g} s is not the stage's "
+                f"{stage.isp:g} s"
+            )
         if p.mdot > 0.0 and p.tf - p.t0 > (stage.propellant + acc.mass_tol) / p.mdot + acc.burn_margin:
             return f"phase {p.name}: a {p.tf - p.t0:.1f} s burn exceeds the stage's propellant"
     return None

@@ -154,7 +154,10 @@ def _not_an_orbit(orbit: OrbitState) -> str:
     if e >= 1.0 or not math.isfinite(orbit.semi_major_axis):
         return f"escape trajectory: e = {e:.4g} >= 1, not a closed orbit"
     if hp < 0.0:
-        return f"suborbital: perigee {-hp / 1e3:.1f} km below the surface (altitude {orbit.altitude / 1e3:.1f} km, e = {e:.4g})"
+        return (
+            f"suborbital: perigee {-hp / 1e3:.1f} km below the surface (altitude {orbit.altitude / 1e3:.1f} km, e = "
+            f"{e:.4g})"
+        )
     return ""
 
 
@@ -179,7 +182,10 @@ def classify_with_reason(cfg: Config, orbit: OrbitState | None, feasible: bool =
     if _shape_ok(c, orbit):
         return (
             "B",
-            f"target altitude {h_km:.2f} km, e = {e:.2g}; plane off by {math.degrees(orbit.delta_i):.3f} deg in i, {math.degrees(orbit.delta_raan):.3f} deg in RAAN",
+            (
+                f"target altitude {h_km:.2f} km, e = {e:.2g}; plane off by {math.degrees(orbit.delta_i):.3f} deg in i, "
+                f"{math.degrees(orbit.delta_raan):.3f} deg in RAAN"
+            ),
         )
     if e > c.eccentricity_tol:
         return "D", f"not circular: e = {e:.4g} > {c.eccentricity_tol:g} ({h_km:.1f} km, perigee {hp_km:.1f} km)"
@@ -188,7 +194,10 @@ def classify_with_reason(cfg: Config, orbit: OrbitState | None, feasible: bool =
         return "D", f"perigee {hp_km:.1f} km below the safe altitude {safe_km:g} km"
     return (
         "C",
-        f"circular at {h_km:.1f} km ({orbit.delta_h / 1e3:+.1f} km from the target), e = {e:.2g}, perigee {hp_km:.1f} km >= the safe altitude {safe_km:g} km",
+        (
+            f"circular at {h_km:.1f} km ({orbit.delta_h / 1e3:+.1f} km from the target), e = {e:.2g}, perigee "
+            f"{hp_km:.1f} km >= the safe altitude {safe_km:g} km"
+        ),
     )
 
 

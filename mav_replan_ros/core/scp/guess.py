@@ -2,9 +2,9 @@
 
 Ascent: the thrust direction blends from the relative-velocity direction (radial up when at rest)
 to a ``pitch`` above the local horizontal in the target plane (docs/problem.md, 'Prototype
-findings': a straight-line guess crashes low-altitude faults). Coast: until the Keplerian apoapsis of the guessed burn-out state
-(or of the coast state itself) less half the orbit burn, so the burn straddles apoapsis. Orbit
-burn: horizontal, prograde in the target plane, turning with the orbital rate, for 95 % of the
+findings': a straight-line guess crashes low-altitude faults). Coast: until the Keplerian apoapsis
+of the guessed burn-out state (or of the coast state itself) less half the orbit burn, so the burn
+straddles apoapsis. Orbit burn: horizontal, prograde in the target plane, turning with the orbital rate, for 95 % of the
 propellant left. The phases already flown are skipped. State guesses for the Picard iterations
 are the straight lines r0 + v0 (t - t0) (the paper's linear interpolation from the start point).
 """

@@ -12,7 +12,8 @@ and the variables are Lambda = (u1, u3, t2f, t3f) plus five slacks. Each subprob
 with s_i = w_i Delta_i (the weighted slack, so the rows carry the weights; docs/problem.md,
 'Choices where the paper is silent'). phi is dimensionless (see :mod:`..model.orbit`) and all
 times, lengths and masses are nondimensional inside. It is solved with Clarabel; the sparsity
-pattern is fixed, so the solver is set up once per replan and only its data change. The trust region adapts by the ratio of actual to predicted reduction of
+pattern is fixed, so the solver is set up once per replan and only its data change. The trust
+region adapts by the ratio of actual to predicted reduction of
 the merit (t3f - t2f) + sum_i w_i |phi_i|, and stops when successive accepted iterates differ by
 less than the paper's tolerances (Section IV-A), or at a stationary point of the model.
 

@@ -83,18 +83,23 @@ def _pacing(sc) -> str:
 def summary(r: RunResult) -> str:
     sc = r.scenario
     lines = [
-        f"scenario {sc.name}: {_fault_text(sc)}; dispersions {sc.dispersions}, seed {sc.seed} ({_pacing(sc)}, {r.wall_s:.1f} s wall)"
+        (
+            f"scenario {sc.name}: {_fault_text(sc)}; dispersions {sc.dispersions}, seed {sc.seed} ({_pacing(sc)}, "
+            f"{r.wall_s:.1f} s wall)"
+        )
     ]
     for k, f in enumerate(r.fault_events):
         if k == 0:
             lat = f["detection_time_s"] - sc.t_fail_s if sc.t_fail_s is not None else float("nan")
             lines.append(
-                f"detected:  at {f['detection_time_s']:.2f} s (latency {lat:.3f} s sim), stage {f['stage']}, onset estimate {f['estimated_fault_time_s']:.2f} s, "
+                f"detected:  at {f['detection_time_s']:.2f} s (latency {lat:.3f} s sim), stage {f['stage']}, onset "
+                f"estimate {f['estimated_fault_time_s']:.2f} s, "
                 f"eta estimate {f['estimated_eta']:.4f} (error {f['estimated_eta'] - sc.eta:+.5f})"
             )
         else:
             lines.append(
-                f"again:     at {f['detection_time_s']:.2f} s, stage {f['stage']}, eta estimate {f['estimated_eta']:.4f} (declaration {f['sequence']})"
+                f"again:     at {f['detection_time_s']:.2f} s, stage {f['stage']}, eta estimate "
+                f"{f['estimated_eta']:.4f} (declaration {f['sequence']})"
             )
     if not r.fault_events:
         lines.append("detected:  no fault event")
@@ -107,7 +112,8 @@ def summary(r: RunResult) -> str:
     for p, w in zip(r.plans, r.plan_walls):
         wl = f", {w - r.fault_wall:.3f} s wall after the fault event" if r.fault_wall and w >= r.fault_wall else ""
         lines.append(
-            f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, {p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "
+            f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, "
+            f"{p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "
             f"starts at {p['initial_time_s']:.2f} s, predicted altitude {p['predicted']['altitude_m'] / 1e3:.3f} km"
         )
     for d in r.decisions:
@@ -133,8 +139,8 @@ def summary(r: RunResult) -> str:
 def _orbit_text(a: dict) -> str:
     """An achieved orbit (the OrbitState message's fields, SI) for reading: km and deg."""
     return (
-        f"altitude {a['altitude_m'] / 1e3:.3f} km, e {a['eccentricity']:.5f}, di {math.degrees(a['delta_i_rad']):+.4f} deg, "
-        f"dRAAN {math.degrees(a['delta_raan_rad']):+.4f} deg, mass {a['mass_kg']:.2f} kg"
+        f"altitude {a['altitude_m'] / 1e3:.3f} km, e {a['eccentricity']:.5f}, di {math.degrees(a['delta_i_rad']):+.4f} "
+        f"deg, dRAAN {math.degrees(a['delta_raan_rad']):+.4f} deg, mass {a['mass_kg']:.2f} kg"
     )
 
 
@@ -156,5 +162,8 @@ def verdict(r: RunResult) -> str:
     if r.decision is None:
         return "result:    FAILED: no decision was received, so the orbit reached is unknown"
     if not r.reached:
-        return f"result:    FAILED: the decided orbit {r.decision['orbit_type']} was not reached ({r.final_phase or 'no final phase'})"
+        return (
+            f"result:    FAILED: the decided orbit {r.decision['orbit_type']} was not reached "
+            f"({r.final_phase or 'no final phase'})"
+        )
     return f"result:    ok: the decided orbit {r.decision['orbit_type']} was reached"

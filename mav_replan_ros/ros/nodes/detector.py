@@ -66,7 +66,8 @@ class DetectorNode(ManagedNode):
         self.cfg = load_config(g("config_dir") or None)
         if not self.key:
             self.get_logger().warning(
-                "no run key (parameter key_file): fault events go out unsigned and no replanner of a launch will act on them"
+                "no run key (parameter key_file): fault events go out unsigned and no replanner of a launch will act "
+                "on them"
             )
         self.det = FaultDetector(self.cfg, DetectorParams(**{k: g(k) for k in dataclasses.asdict(self.cfg.detector)}))
         self.states: deque = deque()  # (stamp ns, VehicleState) not yet paired, in stamp order
@@ -89,8 +90,10 @@ class DetectorNode(ManagedNode):
         )
         self._state_seq = 0
         self.pub = self.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
-        # best effort (qos.py): an IMU driver's SensorDataQoS publisher matches, and so does the simulator's reliable one
-        # on a lockstep graph (runtime/lockstep.py) reliable, and every sample processed is said on mav/lockstep/detector
+        # best effort (qos.py): an IMU driver's SensorDataQoS publisher matches, and so does the simulator's reliable
+        # one
+        # on a lockstep graph (runtime/lockstep.py) reliable, and every sample processed is said on
+        # mav/lockstep/detector
         self.pace = Sender(self, T.LOCKSTEP_DETECTOR) if bool(g("lockstep")) else None
         qos = (lambda topic: T.TOPICS[topic][2]) if self.pace else T.subscription_qos
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, qos(T.STATE))

@@ -138,7 +138,8 @@ class RecorderNode(ManagedNode):
         anomalies = sum(self.counters.values())
         grew, self._reported = anomalies > self._reported, anomalies
         message = (
-            f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), {self.counters['clock_backwards']} going back"
+            f"/clock anomalies: {self.counters['clock_negative']} before zero (log time kept), "
+            f"{self.counters['clock_backwards']} going back"
             if grew
             else f"recording {self.path.name}"
         )

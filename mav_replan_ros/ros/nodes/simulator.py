@@ -192,7 +192,8 @@ class SimulatorNode(ManagedNode):
         alive = ev.alive_count > 0
         if self.replanner_alive and not alive and not self.finished:  # after the flight: shutdown, no news
             self.get_logger().error(
-                f"replanner lost (no liveliness within the lease); flying plan {self.sim.plan.plan_id if self.sim.plan else '-'}"
+                "replanner lost (no liveliness within the lease); flying plan "
+                f"{self.sim.plan.plan_id if self.sim.plan else '-'}"
             )
         self.replanner_alive = alive
 
@@ -267,7 +268,8 @@ class SimulatorNode(ManagedNode):
         if not self._fly():
             return
         sim = self.sim
-        self._publish_pose()  # once a tick (tick_hz of wall time), of the tick's last sample: for a view, not every sample
+        # once a tick (tick_hz of wall time), of the tick's last sample: for a view, not every sample
+        self._publish_pose()
         if sim.t >= self.next_report:
             self.next_report = sim.t + DIAGNOSTICS_PERIOD_S
             self.report()
