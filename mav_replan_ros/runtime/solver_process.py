@@ -11,11 +11,11 @@ Why a plain child process and not ``multiprocessing``: ``spawn`` and ``forkserve
 caller's main module again in the child (``python -m ...ros.nodes.replanner`` would import rclpy
 and the node into the solver), and ``fork`` of a process with DDS threads is unsafe; its
 ``Connection`` blocks on a half-written message (see :mod:`.frames`). So the child is ``python -c``
-importing this module. It speaks length-prefixed pickles on two pipes of its own, passed as extra
-file descriptors: its stdin is ``/dev/null`` and its stdout is the parent's stderr, so whatever
-native code prints cannot reach the answers. Both ends are this package, so nothing untrusted is
-unpickled; an answer that fails to pickle in the child or to unpickle here is a failed solve,
-:class:`SolverUnavailable`.
+importing :mod:`.solver_worker`, the child side. It speaks length-prefixed pickles on two pipes of
+its own, passed as extra file descriptors: its stdin is ``/dev/null`` and its stdout is the
+parent's stderr, so whatever native code prints cannot reach the answers. Both ends are this
+package, so nothing untrusted is unpickled; an answer that fails to pickle in the child or to
+unpickle here is a failed solve, :class:`SolverUnavailable`.
 
 - A child pins BLAS/OpenMP to one thread, builds its solver and warm start once, says it is
   ready, and exits when its request pipe closes; on Linux it also dies with its parent
@@ -39,66 +39,29 @@ unpickled; an answer that fails to pickle in the child or to unpickle here is a 
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import pickle
 import select
-import signal
 import subprocess
 import sys
 import time
-from typing import Any, BinaryIO
+from typing import Any
 
 from ..core.errors import InputError
 from ..core.planning.warmstart import WARM_STARTS, make_warm_start
-from .frames import FrameReader, FrameWriter, frame, read_frame
+from .frames import FrameReader, FrameWriter
+from .solver_worker import SolverUnavailable, build_replanner, solve_request
 
-_CHILD = "import sys; from mav_replan_ros.runtime.solver_process import _child; sys.exit(_child(sys.argv[1:]))"
+_CHILD = "import sys; from mav_replan_ros.runtime.solver_worker import _child; sys.exit(_child(sys.argv[1:]))"
 # On top of the solver's time budget: the verification of a plan (0.2-0.3 s on the paper cases)
 # and the hand-over of a solve that spent its whole budget.
 SOLVE_MARGIN_S = 1.0
 
 
-class SolverUnavailable(RuntimeError):
-    """The solver process died, did not answer in time, or its answer could not be passed back."""
-
-
 def solve_deadline(time_budget_s: float) -> float:
     """The wall limit on one solve [s]: the solver's own time budget plus ``SOLVE_MARGIN_S``."""
     return float(time_budget_s) + SOLVE_MARGIN_S
-
-
-@functools.cache
-def _warm_start(name: str):
-    """A request's warm start by name, built once per process (its tables are read from disk)."""
-    return make_warm_start(name)
-
-
-def solve_request(rp, fault, previous, options: dict, report) -> tuple[str, Any]:
-    """One request's answer on the replanner ``rp``: ``("plan", plan)`` or ``("error", exc)``.
-    ``options``: ``progress`` (call ``report((iteration, merit, radius_u, radius_t_s))`` after each
-    SCP iteration), ``warm_start`` (a :func:`make_warm_start` name for this request only)."""
-    try:
-        warm_start = _warm_start(options["warm_start"]) if options.get("warm_start") else None
-        progress = (
-            (lambda rec, n: report((n, float(rec.merit), float(rec.radius_u), float(rec.radius_t_s))))
-            if options.get("progress")
-            else None
-        )
-        return ("plan", rp.plan(fault, previous, warm_start=warm_start, on_iteration=progress))
-    except Exception as exc:  # noqa: BLE001 - handed to the caller, which decides
-        return ("error", exc)
-
-
-def _build(config_dir: str | None, changes: dict, warm_start: str):
-    from ..core.config.params import load_config
-    from ..core.flight.replanner import Replanner
-
-    cfg = load_config(config_dir or None)
-    if changes:
-        cfg = cfg.with_solver(**changes)
-    return Replanner(cfg, warm_start=make_warm_start(warm_start))
 
 
 class SolverChild:
@@ -204,7 +167,7 @@ class SolverProcess:
         self.spare_restarts = 0  # idle spares that died and were started again
         self.startup_s = 0.0  # how long the last answered solve waited for its child to start [s]
         self._pending: tuple[float, tuple[str, Any] | None] | None = None  # (submitted at, answer or None)
-        self._local = _build(config_dir, changes, warm_start) if in_process else None
+        self._local = build_replanner(config_dir, changes, warm_start) if in_process else None
         self._local_progress: tuple | None = None
         self._active: SolverChild | None = None
         self._spare: SolverChild | None = None
@@ -369,52 +332,3 @@ class SolverProcess:
             if child is not None:
                 child.stop(grace=2.0)
         self._active = self._spare = None
-
-
-def _answer(fh: BinaryIO, kind: str, value: Any) -> None:
-    """Send one answer; one that does not pickle goes as a :class:`SolverUnavailable` saying why."""
-    try:
-        data = frame((kind, value))
-    except Exception as exc:  # noqa: BLE001 - pickling runs any class's code, which may raise anything
-        why = f"the solver's {kind} ({type(value).__name__}: {value}) could not be passed back ({type(exc).__name__}: {exc})"
-        data = frame(("error", SolverUnavailable(why)))
-    fh.write(data)
-    fh.flush()
-
-
-def _die_with_parent() -> bool:
-    """Linux: SIGKILL this process when its parent dies. False if the parent is gone already."""
-    parent = int(os.environ.get("MAV_SOLVER_PARENT", "0"))
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # pragma: no cover - other platforms
-        pass
-    return not parent or os.getppid() == parent  # the parent may have died before prctl took effect
-
-
-def _child(argv: list[str]) -> int:
-    """The child's loop: ``argv`` is the JSON of the solver arguments, the request pipe's and
-    the answer pipe's file descriptors."""
-    if not _die_with_parent():
-        return 1
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the node, which closes our requests
-    from .threads import pin_threads
-
-    pin_threads()
-    args = json.loads(argv[0])
-    with os.fdopen(int(argv[1]), "rb") as requests, os.fdopen(int(argv[2]), "wb") as answers:
-        rp = _build(args["config_dir"], args["changes"], args["warm_start"])
-        _answer(answers, "ready", None)
-        while True:
-            try:
-                payload = read_frame(requests)
-            except EOFError:
-                return 0
-            try:
-                fault, previous, options = pickle.loads(payload)
-            except Exception as exc:  # noqa: BLE001 - handed to the caller, which decides
-                _answer(answers, "error", exc)
-                continue
-            _answer(answers, *solve_request(rp, fault, previous, options, lambda p: _answer(answers, "progress", p)))
