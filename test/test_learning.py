@@ -241,7 +241,7 @@ def test_neighbour_guess_for_a_later_state_takes_the_tail_of_the_ascent(cfg, sol
     from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
     from mav_replan_ros.core.planning.nominal import load_nominal_phases
-    from mav_replan_ros.core.planning.warmstart import chebyshev_expand
+    from mav_replan_ros.core.planning.warmstart_neighbours import chebyshev_expand
     from mav_replan_ros.core.scp.problem import PhaseSetup
 
     _synthetic_table(tmp_path / "lin.npz", rng)
@@ -477,7 +477,7 @@ def test_a_table_with_rescued_plans_guesses_sjtr_and_p2_apart(cfg, tmp_path, rng
 
 
 def chebyshev_nodes_of(coeffs):
-    from mav_replan_ros.core.planning.warmstart import chebyshev_expand
+    from mav_replan_ros.core.planning.warmstart_neighbours import chebyshev_expand
 
     return chebyshev_expand(coeffs.astype(float), cgl_nodes(10))
 
