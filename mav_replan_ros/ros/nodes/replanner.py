@@ -16,21 +16,9 @@ sim time: with ``use_sim_time`` a /clock that freezes, stops or is forged back o
 otherwise stop or stall the guidance cycle. /diagnostics go out every second of sim time (and on
 each event), stamped with the flight time.
 
-Fault events are acted on only when they are this run's detector's (:mod:`..intake`): the tag
-verifies under the run's key (file parameter ``key_file``), ``publisher`` is ``detector_name``
-(relative: in this node's namespace) and the stamp is within ``freshness_s`` of the newest
-authentic state's, no exact replay. Any other event is refused before its content is looked at,
-counted (``fault_events_refused``, ``rejected_inputs``), reported at most once a second per kind;
-without a key no fault event is acted on (fails closed, like the simulator for plans). The detector repeats its current
-declaration: a repeat (the same declaration and detection time) is counted in ``fault_repeats``
-and not acted on again; an older declaration of the detector's is refused. Navigation states are
-taken only when they are signed with the key and fresh the same way; the rest are counted in
-``nav_states_refused``. Every decision is signed, with a sequence of its own.
-
-Inputs are checked at the boundary and counted: a navigation state must be finite, within the
-physical ranges of the detector's samples, with a stamp that moves forward; a fault estimate must
-have eta in (0, 1] (below the solver's eta floor the cycle's replan is "no thrust"), finite times
-that move forward and a stage of 1 or 2.
+Its inputs (fault events, navigation states, IMU samples, /clock) are taken and checked by
+:class:`..replanner_inputs.ReplannerInputs`, whose module gives the rules. Every decision is
+signed, with a sequence of its own.
 
 Time: the flight logic's time is the vehicle's, from the navigation states accepted
 (:class:`...runtime.flight_clock.FlightClock`), never /clock, which any process on the bus can
@@ -59,7 +47,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 
 from ...core.config.params import load_config
 from ...core.flight.cycle import GuidanceCycle, Outcome
-from ...core.flight.detection import FaultEstimate, sample_problem
+from ...core.flight.detection import FaultEstimate
 from ...core.flight.latency import expected_compute
 from ...core.planning.nominal import load_nominal_phases
 from ...core.planning.plan import Plan
@@ -70,7 +58,6 @@ from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
 from .. import names, qos
 from .. import topics as T
-from ..commands import REPORT_PERIOD_S
 from ..intake import Intake, Throttle
 from ..lockstep_link import ReplannerPace
 from ..managed import ManagedNode
@@ -78,15 +65,14 @@ from ..node_parameters import parameter_reader
 from ..provenance import Signer, sign
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
+from ..replanner_inputs import ReplannerInputs
 from ..replanner_report import replanner_values
 from ..runner import spin_node
 
 SPLIT_WINDOW = 50  # the recent plans whose latency split /diagnostics summarises
 
-PHASES = cv.VEHICLE_PHASES  # VehicleState.phase: its PHASE_* constants
 
-
-class ReplannerNode(ManagedNode):
+class ReplannerNode(ReplannerInputs, ManagedNode):
     """The replanner, a managed node (:mod:`..managed`): configure builds the solver process and
     runs the warm-up solve; activate starts the cycle's timer; deactivate stops it (the vehicle
     flies its last plan); cleanup closes the solver process."""
@@ -221,9 +207,10 @@ class ReplannerNode(ManagedNode):
         latency = time.perf_counter() - t0
         self.loop.cycle.prime(plan, latency)
         self.splits.append(plan.extra.get("timing", {}))
+        expected = expected_compute(self.loop.cycle.params.look_ahead, self.loop.cycle.solved, True)
         self.get_logger().info(
             f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
-            f"a fault replan is now expected to take {expected_compute(self.loop.cycle.params.look_ahead, self.loop.cycle.solved, True):.3f} s"
+            f"a fault replan is now expected to take {expected:.3f} s"
         )
 
     def start(self) -> None:
@@ -258,128 +245,11 @@ class ReplannerNode(ManagedNode):
         )
         return replace(g, look_ahead=la, cadence=replace(g.cadence, burn_s=cadence_s) if cadence_s > 0.0 else g.cadence)
 
-    # -- inputs
+    # -- inputs (the callbacks: :class:`ReplannerInputs`)
     @property
     def sim_rate(self) -> float | None:
         """The measured sim seconds per wall second (None before it was measured)."""
         return self.flight.rate
-
-    def on_clock(self, msg) -> None:
-        t = cv.time_s(msg.clock)
-        if why := self.clock_watch.take(t):
-            self.counters["clock_jumps"] = self.clock_watch.jumps
-            if time.perf_counter() - self._jump_reported >= REPORT_PERIOD_S:
-                self._jump_reported = time.perf_counter()
-                self._diag(1, f"implausible clock jump: {why} (the flight time follows the navigation states)")
-        if self.clock_s is None or t > self.clock_s:
-            self.clock_s = t
-
-    def vehicle_now(self, stamp_s: float) -> float:
-        """The flight time a signed message is judged against: the newest authentic state's stamp
-        (the vehicle's time, not the bus's); before the first, the message's own."""
-        return self.latest.t if self.latest is not None else stamp_s
-
-    def on_state(self, msg) -> None:
-        t = cv.time_s(msg.header.stamp)
-        if (refused := self.nav_intake.take(msg, t, self.vehicle_now(t))) is not None:
-            self.counters["nav_states_refused"] += 1
-            self._refusal(
-                f"nav {refused[0]}",
-                f"navigation state refused ({msg.publisher or 'an unnamed publisher'}): {refused[1]}",
-            )
-            return
-        r, v = np.asarray(msg.position_m, float), np.asarray(msg.velocity_mps, float)
-        problem = sample_problem(self.cfg, t, np.zeros(3), r, v, float(msg.mass_kg))
-        if problem is None and msg.phase not in PHASES:
-            problem = f"unknown phase {msg.phase!r}"
-        if problem is None and self.latest is not None and not t > self.latest.t:
-            problem = "stamp not forward"
-        if problem is None and self.clock_s is not None and t > self.clock_s + self.stale_limit():
-            problem = f"stamped {t - self.clock_s:.2f} s ahead of the clock"  # it would hold off every true state
-        if problem is not None:
-            self._reject(f"navigation state rejected: {problem}")
-            return
-        self.flight.take(t)
-        self.latest = NavState(t, r, v, float(msg.mass_kg), msg.phase)
-
-    def on_imu(self, msg) -> None:
-        """An IMU sample, with the latest navigation state, for the cycle's vehicle estimate."""
-        nav = self.latest
-        t = cv.time_s(msg.header.stamp)
-        a = msg.linear_acceleration
-        f = np.array([a.x, a.y, a.z], float)
-        if nav is None or not np.all(np.isfinite(f)) or abs(t - nav.t) > 1.0:
-            return
-        self.loop.cycle.on_imu(t, f, nav.r, nav.v, nav.m, nav.phase)
-
-    def _refusal(self, kind: str, why: str) -> None:
-        """A refused input: counted (``rejected_inputs``); reported at most once a second per kind."""
-        self.counters["rejected_inputs"] += 1
-        n = self._throttles.setdefault(kind, Throttle(1.0)).due(time.perf_counter())
-        if n:
-            self._diag(1, why + (f" ({n} refused since the last report)" if n > 1 else ""))
-
-    def on_fault(self, msg) -> None:
-        eta, t_fail, t_det = float(msg.estimated_eta), float(msg.estimated_fault_time_s), float(msg.detection_time_s)
-        stamp = cv.time_s(msg.header.stamp)
-        kind, why = self.fault_intake.take(msg, stamp, self.vehicle_now(stamp)) or ("", None)
-        if why is None and (int(msg.sequence), t_det) in self._acted:
-            self.counters["fault_repeats"] += 1  # the detector's repeat of a declaration acted on
-            return
-        if (
-            why is None and np.isfinite(t_det) and not t_det > self._last_fault_t
-        ):  # an older declaration of the detector's
-            kind, why = (
-                "older",
-                f"declared at {t_det:g} s, not after the last one acted on ({self._last_fault_t:g} s): a replayed event",
-            )
-        if why is not None:
-            self.counters["fault_events_refused"] += 1
-            self._refusal(
-                f"fault {kind}", f"fault event refused ({msg.publisher or 'an unnamed publisher'}, eta {eta!r}): {why}"
-            )
-            return
-        if not (
-            np.isfinite(eta)
-            and 0.0 < eta <= 1.0
-            and np.isfinite(t_fail)
-            and t_fail >= 0.0
-            and np.isfinite(t_det)
-            and msg.stage in (1, 2)
-        ):
-            self._reject(
-                f"fault event rejected: eta {eta!r}, onset {t_fail!r} s, detection {t_det!r} s, stage {msg.stage}"
-            )
-            return
-        self._last_fault_t = t_det
-        self._acted.add((int(msg.sequence), t_det))
-        self.counters["fault_events"] += 1
-        self._estimates.append(
-            FaultEstimate(
-                t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)
-            )
-        )
-
-    def declaration_pending(self, declaration: int) -> bool:
-        """The detector's declaration ``declaration`` (its sequence) has not yet reached the cycle."""
-        return bool(self._estimates) or declaration > max((seq for seq, _ in self._acted), default=0)
-
-    def _take_estimates(self) -> None:
-        """Hand the fault estimates accepted since the last tick to the cycle (its thread)."""
-        while self._estimates:
-            est = self._estimates.popleft()
-            busy = self.loop.busy
-            self.loop.on_estimate(est)
-            self._diag(
-                1 if busy else 0,
-                f"stage {est.stage} fault estimate eta {est.eta:.4f} (declaration {est.sequence})"
-                + (": the solve in progress is superseded" if busy else "")
-                + "; replanning",
-            )
-
-    def _reject(self, why: str) -> None:
-        self.counters["rejected_inputs"] += 1
-        self._diag(1, why)
 
     # -- the cycle
     def stale_limit(self) -> float:
@@ -449,7 +319,8 @@ class ReplannerNode(ManagedNode):
             if out.held and plan is not None:
                 self._diag(
                     1,
-                    f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: held until the next replan confirms it",
+                    f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: "
+                    "held until the next replan confirms it",
                 )
             return
         if plan is None or out.request is None:
@@ -468,8 +339,9 @@ class ReplannerNode(ManagedNode):
         self._publish_decisions(out.decisions, plan)
         fs = plan.fault
         self.get_logger().info(
-            f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, {plan.solve_time:.3f} s, starts at {fs.t:.2f} s "
-            f"(planned at {out.request.t_s:.2f} s, look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})"
+            f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, "
+            f"{plan.solve_time:.3f} s, starts at {fs.t:.2f} s (planned at {out.request.t_s:.2f} s, "
+            f"look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})"
         )
         self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type}; decided {cyc.decided})")
 
