@@ -84,16 +84,23 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
 
     def setup(self) -> None:
         g = parameter_reader(self)
-        cfg = load_config(g("config_dir") or None)
+        self._setup_intake(g)
+        self._setup_loop(g)
+        self._setup_state()
+        self._setup_topics(g)
+        if bool(g("warm_up")):
+            self._warm_up()
+
+    def _setup_intake(self, g) -> None:
+        """The run's key, and what the node takes fault events and navigation states from."""
         self.plan_key = self.key  # read from the key_file at construction (managed.py)
         if not self.plan_key:
             self.get_logger().error(
                 "no run key (parameter key_file): plans go out unsigned (no simulator of a launch flies them) "
                 "and no fault event is acted on"
             )
-        self.detector_name = names.resolve(
-            str(g("detector_name")), self.get_namespace()
-        )  # relative: the detector in this namespace
+        # relative: the detector in this namespace
+        self.detector_name = names.resolve(str(g("detector_name")), self.get_namespace())
         window = float(g("freshness_s"))
         self.fault_intake, self.nav_intake = (
             Intake(self.key, (self.detector_name,), window, "the detector"),
@@ -102,6 +109,10 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         self.sign_decision = Signer(self.key, self.get_fully_qualified_name())
         self._throttles: dict[str, Throttle] = {}
         self._acted: set[tuple[int, float]] = set()  # (sequence, detection time) of the declarations acted on
+
+    def _setup_loop(self, g) -> None:
+        """The solver process and the guidance cycle, and the replan loop that carries one to the other."""
+        cfg = load_config(g("config_dir") or None)
         changes: dict[str, float] = {}
         if int(g("max_iterations")) > 0:
             changes["max_iterations"] = int(g("max_iterations"))
@@ -133,6 +144,9 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             lockstep=self.lockstep,
         )
         self.flight = FlightClock(extrapolate=not self.lockstep)  # the flight time, from the accepted states
+
+    def _setup_state(self) -> None:
+        """What the node holds of the flight, and its counters."""
         self.clock_watch = ClockWatch(lambda: self.sim_rate or 1.0, self.stale_limit)
         self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
         self.clock_s: float | None = None  # the newest /clock [s] (only the bound of a state's stamp)
@@ -153,12 +167,13 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             "fault_repeats": 0,
             "nav_states_refused": 0,
         }
-        self.splits: deque[dict] = deque(
-            maxlen=SPLIT_WINDOW
-        )  # the answered plans' latency split (plan contract ``timing``), the warm-up's too
-        self.group = (
-            MutuallyExclusiveCallbackGroup()
-        )  # the cycle: its timer (which takes the fault estimates) and the IMU
+        # the answered plans' latency split (plan contract ``timing``), the warm-up's too
+        self.splits: deque[dict] = deque(maxlen=SPLIT_WINDOW)
+
+    def _setup_topics(self, g) -> None:
+        """Publishers, subscriptions (each in its callback group), the Replan action and the lockstep pace."""
+        # the cycle's group: its timer (which takes the fault estimates) and the IMU
+        self.group = MutuallyExclusiveCallbackGroup()
         inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
         self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
         self.pub_plan = self.create_publisher(
@@ -188,8 +203,6 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         )
         self.action = ReplanAction(self)  # mav/replan, on the cycle's group and solver
         self.pace = ReplannerPace(self) if self.lockstep else None
-        if bool(g("warm_up")):
-            self._warm_up()
 
     def _warm_up(self) -> None:
         """One solve of paper case 2's fault at configure: it warms the solver child, and its time
