@@ -85,8 +85,11 @@ class ReplannerPace:
         )
 
     def after_tick(self) -> None:
-        node, det = self.node, self.detector.msg
-        if node.latest is None or det is None:
+        """The pace after a tick of the cycle; none while the newest state is not the last sample of
+        the simulator's newest chunk (the simulator's word on it is not in yet): the cycle could not
+        start a replan due at that state, and a pace now would let the simulator fly past it."""
+        node, det, sim = self.node, self.detector.msg, self.simulator.msg
+        if node.latest is None or det is None or sim is None or abs(node.latest.t - float(sim.through_s)) > 1e-6:
             return
         pending = node.declaration_pending(int(det.declaration))
         loop = node.loop
