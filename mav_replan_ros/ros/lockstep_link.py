@@ -74,22 +74,24 @@ class ReplannerPace:
         newest chunk (not one before it: the chunk is all in, nor one after an older chunk's end),
         the detector has processed it and every declaration reached the cycle; so a replan starts
         from the same state whatever the order the messages came in."""
-        node, sim, det = self.node, self.simulator.msg, self.detector.msg
-        if node.latest is None or sim is None or det is None:
+        det = self.detector.msg
+        if det is None or not self._at_chunk_end():
             return False
-        end = float(sim.through_s)
-        return (
-            abs(node.latest.t - end) <= 1e-6
-            and float(det.through_s) >= end - 1e-6
-            and not node.declaration_pending(int(det.declaration))
+        return float(det.through_s) >= float(self.simulator.msg.through_s) - 1e-6 and not self.node.declaration_pending(
+            int(det.declaration)
         )
+
+    def _at_chunk_end(self) -> bool:
+        """Whether the newest state is the last sample of the simulator's newest chunk."""
+        latest, sim = self.node.latest, self.simulator.msg
+        return latest is not None and sim is not None and abs(latest.t - float(sim.through_s)) <= 1e-6
 
     def after_tick(self) -> None:
         """The pace after a tick of the cycle; none while the newest state is not the last sample of
         the simulator's newest chunk (the simulator's word on it is not in yet): the cycle could not
         start a replan due at that state, and a pace now would let the simulator fly past it."""
-        node, det, sim = self.node, self.detector.msg, self.simulator.msg
-        if node.latest is None or det is None or sim is None or abs(node.latest.t - float(sim.through_s)) > 1e-6:
+        node, det = self.node, self.detector.msg
+        if det is None or not self._at_chunk_end():
             return
         pending = node.declaration_pending(int(det.declaration))
         loop = node.loop
