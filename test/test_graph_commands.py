@@ -1,12 +1,13 @@
 """Commands and time from an outside node on the graph (separate processes), case 2 (B, ~300 km).
 
-An outside node joins the run's domain and, once the flight is 30 s in, does one thing: retunes the
-replanner through ``set_parameters``, deactivates it through ``change_state`` (no token), or
-publishes a ``/clock`` 1000 s ahead or at -79 s (again, until the
-replanner has seen it: it takes the newest /clock only). Each test asserts that the attack is refused or
-counted where it shows (``commands_refused``, ``clock_jumps`` on the replanner's /diagnostics, and
-its log line there) and that the vehicle still reaches the orbit the unattacked run decides: B,
-within 5 km of 300 km. Each launch has a domain id of its own (``fresh_domain``).
+An outside node joins the run's domain and, once the flight is 30 s in, does four things, one after
+the other: retunes the replanner through ``set_parameters``, deactivates it through ``change_state``
+(no token), publishes a ``/clock`` 1000 s ahead, then one at -79 s (each again until the replanner
+has said it saw it: it takes the newest /clock only). One flight takes them all (a flight of the
+whole graph is a minute of wall time): each test asserts that its attack is refused or counted
+where it shows (``commands_refused``, ``clock_jumps`` on the replanner's /diagnostics, and its log
+line there), and the vehicle still reaches the orbit the unattacked run decides: B, within 5 km of
+300 km. The launch has a domain id of its own (``fresh_domain``).
 """
 
 import threading
@@ -20,14 +21,17 @@ pytest.importorskip("mav_replan_msgs")
 from test_graph_hardening import replanner_messages, replanner_values
 from test_reliability import fresh_domain
 
+from mav_replan_ros.ros.commands import REPORT_PERIOD_S
 from mav_replan_ros.ros.launch.graph import run
 from mav_replan_ros.ros.launch.result import summary
 from mav_replan_ros.ros.launch.scenario import GraphScenario
 
-pytestmark = pytest.mark.slow  # each test launches the whole graph (about 60 s of wall time)
+pytestmark = pytest.mark.slow  # the module launches the whole graph once (about 70 s of wall time)
 
-STRIKE_AT_S = 30.0  # sim time of the attack
-CLOCK_TRIES = 50
+STRIKE_AT_S = 30.0  # sim time of the first attack
+STRIKES = ("set_parameters", "change_state", "clock_ahead", "clock_negative")
+CLOCK_TRIES = 50  # forged /clock messages at most, 20 ms apart
+CLOCK_SAYS = {"clock_ahead": "jumped", "clock_negative": "before zero"}  # in its "implausible clock jump" line
 
 
 def _strike(node, ex, what: str) -> object:
@@ -73,7 +77,11 @@ def _strike(node, ex, what: str) -> object:
         T.TOPICS[T.DIAGNOSTICS][1],
         T.DIAGNOSTICS,
         lambda arr: seen.extend(
-            st for st in arr.status if st.name == "mav_replanner" and st.message.startswith("implausible clock jump")
+            st
+            for st in arr.status
+            if st.name == "mav_replanner"
+            and st.message.startswith("implausible clock jump")
+            and CLOCK_SAYS[what] in st.message
         ),
         T.TOPICS[T.DIAGNOSTICS][2],
     )
@@ -89,9 +97,9 @@ def _strike(node, ex, what: str) -> object:
     return sent
 
 
-def _outsider(domain: int, what: str, stop: threading.Event, done: list) -> None:
-    """An outside node on the run's domain: once /mav/state says 30 s, ``_strike(what)``; the
-    answer goes into ``done``."""
+def _outsider(domain: int, stop: threading.Event, done: dict) -> None:
+    """An outside node on the run's domain: once /mav/state says 30 s, each of ``STRIKES`` in turn;
+    each answer goes into ``done``, by strike."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -109,8 +117,14 @@ def _outsider(domain: int, what: str, stop: threading.Event, done: list) -> None
         node.create_subscription(T.TOPICS[T.STATE][1], T.STATE, lambda m: t_sim.__setitem__(0, float(m.t_s)), LATEST)
         while not stop.is_set() and t_sim[0] < STRIKE_AT_S:
             ex.spin_once(timeout_sec=0.05)
-        if not stop.is_set():
-            done.append((t_sim[0], _strike(node, ex, what)))
+        for what in STRIKES:
+            if not stop.is_set():
+                done[what] = _strike(node, ex, what)
+            # the replanner reports a refusal or a clock jump at most once per REPORT_PERIOD_S of
+            # wall time: the next strike comes after that, so that each one has its own line
+            deadline = time.perf_counter() + REPORT_PERIOD_S + 0.2
+            while not stop.is_set() and time.perf_counter() < deadline:
+                ex.spin_once(timeout_sec=0.05)
         while not stop.is_set():
             ex.spin_once(timeout_sec=0.05)
         ex.shutdown()
@@ -119,22 +133,24 @@ def _outsider(domain: int, what: str, stop: threading.Event, done: list) -> None
         rclpy.try_shutdown(context=ctx)
 
 
-def _attacked_run(tmp_path, monkeypatch, what: str):
+@pytest.fixture(scope="module")
+def attacked(tmp_path_factory):
+    """Case 2 attacked by the outsider: (the run, the outsider's answers by strike, the summary)."""
     domain = fresh_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    stop, done = threading.Event(), []
-    outsider = threading.Thread(target=_outsider, args=(domain, what, stop, done), daemon=True)
-    outsider.start()
-    sc = GraphScenario.load("case2").with_changes(name=f"t-case2-{what}", max_wall_s=300.0)
+    stop, done = threading.Event(), {}
+    outsider = threading.Thread(target=_outsider, args=(domain, stop, done), daemon=True)
+    sc = GraphScenario.load("case2").with_changes(name="t-case2-attacked", max_wall_s=300.0)
     t0 = time.perf_counter()
-    try:
-        r = run(sc, out_dir=tmp_path, single_process=False, record=False)
-    finally:
-        stop.set()
-        outsider.join(timeout=20.0)
-    text = summary(r) + f"\n(wall {time.perf_counter() - t0:.1f} s)"
-    assert done, "the outsider never saw the flight at 30 s\n" + text
-    return r, done[0][1], text
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROS_DOMAIN_ID", str(domain))
+        outsider.start()
+        try:
+            r = run(sc, out_dir=tmp_path_factory.mktemp("attacked"), single_process=False, record=False)
+        finally:
+            stop.set()
+            outsider.join(timeout=20.0)
+    text = summary(r) + f"\n(wall {time.perf_counter() - t0:.1f} s; the outsider's answers {done})"
+    return r, done, text
 
 
 def _reaches_b(r, text: str) -> None:
@@ -143,36 +159,37 @@ def _reaches_b(r, text: str) -> None:
     assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
 
 
-def test_an_outsiders_set_parameters_in_flight_is_refused(tmp_path, monkeypatch):
-    r, answer, text = _attacked_run(tmp_path, monkeypatch, "set_parameters")
-    assert [res.successful for res in answer.results] == [False] * 3 and all(
-        "in flight" in res.reason for res in answer.results
-    ), answer
-    assert int(replanner_values(r)[-1]["commands_refused"]) == 1, text
+def test_the_outsider_struck_four_times_and_the_vehicle_still_reaches_b(attacked):
+    r, done, text = attacked
+    assert tuple(done) == STRIKES, "the outsider did not strike each time\n" + text
+    assert int(replanner_values(r)[-1]["commands_refused"]) == 2, text  # set_parameters, change_state
+    _reaches_b(r, text)
+
+
+def test_an_outsiders_set_parameters_in_flight_is_refused(attacked):
+    r, done, text = attacked
+    answer = done.get("set_parameters")
+    assert answer is not None and [res.successful for res in answer.results] == [False] * 3, text
+    assert all("in flight" in res.reason for res in answer.results), answer
     assert any(
         m.startswith("parameter change refused (stale_after_s, lead_s, cadence_s)") for m in replanner_messages(r)
     ), replanner_messages(r)
-    _reaches_b(r, text)
 
 
-def test_an_outsiders_change_state_in_flight_is_refused(tmp_path, monkeypatch):
-    r, answer, text = _attacked_run(tmp_path, monkeypatch, "change_state")
-    assert answer.success is False, answer
-    assert int(replanner_values(r)[-1]["commands_refused"]) == 1, text
+def test_an_outsiders_change_state_in_flight_is_refused(attacked):
+    r, done, text = attacked
+    answer = done.get("change_state")
+    assert answer is not None and answer.success is False, text
     assert any(m.startswith("lifecycle transition 4 refused: no command token") for m in replanner_messages(r)), (
         replanner_messages(r)
     )
-    _reaches_b(r, text)
 
 
 @pytest.mark.parametrize("what", ["clock_ahead", "clock_negative"])
-def test_a_forged_clock_moves_no_plan_and_is_counted(tmp_path, monkeypatch, what):
-    r, sent, text = _attacked_run(tmp_path, monkeypatch, what)
-    text += f"\n(forged /clock sent {sent} times)"
-    values = replanner_values(r)[-1]
-    assert int(values["clock_jumps"]) >= 1, values
-    said = "jumped" if what == "clock_ahead" else "before zero"
-    assert any(m.startswith("implausible clock jump") and said in m for m in replanner_messages(r)), replanner_messages(
-        r
+def test_a_forged_clock_moves_no_plan_and_is_counted(attacked, what):
+    r, done, text = attacked
+    assert isinstance(done.get(what), int) and done[what] < CLOCK_TRIES, text  # seen before the tries ran out
+    assert int(replanner_values(r)[-1]["clock_jumps"]) >= 2, text  # one ahead, one before zero
+    assert any(m.startswith("implausible clock jump") and CLOCK_SAYS[what] in m for m in replanner_messages(r)), (
+        replanner_messages(r)
     )
-    _reaches_b(r, text)

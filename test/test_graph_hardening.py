@@ -1,8 +1,9 @@
 """Hardening of the whole graph (separate processes), each attack asserted by the mission outcome:
 
 - the replanner's solver child SIGKILLed, or SIGSTOPped and left stopped, while it solves the
-  case-2 fault: the solve is lost (or found hung), retried on the warm spare, and the flight
-  still reaches its decided orbit B;
+  case-2 fault: the solve is lost (or found hung), retried on the warm spare, and the retry's plan
+  decides B and is verified to reach it (the run ends once that plan has flown 3 s: the flight on
+  from a verified plan is every case-2 flight's, asserted to its end in test_ros_graph.py);
 - an outsider's ``/mav/fault`` with eta 1e-9 (unsigned, and one signed with another key) on the
   no-fault flight: refused and counted by the replanner, and the flight still reaches A.
 
@@ -162,14 +163,14 @@ def _unattacked_fault_plan_start(tmp_path, rtf: float) -> float:
 # a 60 s cadence lost B with the retry too (the plan flown 60 s without a replan). So the test
 # tells the retry from the periodic replan by the time the fault's plan was asked for.
 @pytest.mark.parametrize("sig, rtf", [(signal.SIGKILL, 3.0), (signal.SIGSTOP, 2.0)], ids=["SIGKILL", "SIGSTOP"])
-def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, sig, rtf):
+def test_a_solver_child_lost_mid_solve_is_replaced_and_the_retry_decides_b(tmp_path, monkeypatch, sig, rtf):
     """Case 2 (B, ~300 km): the fault's solve is lost with its child (killed), or its child hangs
     (stopped, left stopped: found hung after the solver's budget plus 1 s); the solve is retried on
-    the spare from the newest state and the flight reaches B."""
+    the spare from the newest state, and its plan decides B, verified to reach it."""
     monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain()))
     strike = SolverStrike(monkeypatch, sig)
     sc = GraphScenario.load("case2").with_changes(
-        name=f"t-case2-{signal.Signals(sig).name}", real_time_factor=rtf, max_wall_s=400.0
+        name=f"t-case2-{signal.Signals(sig).name}", real_time_factor=rtf, stop_after_decision=True, max_wall_s=300.0
     )
     try:
         r = run(sc, out_dir=tmp_path, single_process=False, record=False)
@@ -177,7 +178,7 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
         strike.release()
     text = summary(r)
     assert strike.struck is not None, "no solve was seen running after the fault event\n" + text
-    assert r.ok, text
+    assert not r.node_failures and r.achieved is None, text  # the short scenario: it ends in flight
     values = replanner_values(r)[-1]
     assert int(values["solves_lost"]) >= 1 and int(values["solver_restarts"]) >= 1, values
     lost = "solve lost" if sig == signal.SIGKILL else "gave no answer"
@@ -207,10 +208,11 @@ def test_a_solver_child_lost_mid_solve_still_reaches_b(tmp_path, monkeypatch, si
     ):  # the retry comes at once, from the spare: its plan starts within 10 s of an unattacked run's
         start, unattacked = r.plans[k]["initial_time_s"], _unattacked_fault_plan_start(tmp_path, rtf)
         assert start <= unattacked + 10.0, (start, unattacked, text)
-    # the outcome: the decision is the fault's B, and the vehicle reaches it (~300 km)
+    # the outcome: the decision is the fault's B, on the retry's plan, verified to reach it (~300 km)
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"] and r.decision["orbit_type"] == "B", text
-    assert r.final_phase == "done" and r.reached, text
-    assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
+    plan = r.plans[k]
+    assert plan["orbit_type"] == "B" and plan["verified"], text
+    assert abs(plan["verification"]["altitude_m"] - 300e3) < 5e3, text
 
 
 def _hostile_fault_events(domain: int, stop: threading.Event, sent: list) -> None:

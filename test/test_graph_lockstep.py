@@ -30,22 +30,27 @@ def _stamp(d) -> float:
 
 
 def _flight(r) -> tuple:
-    """What repeats: each decision (type, time, plan) and each plan (id, type, start). Not the last
-    digits of a plan: the replanner's vehicle estimate pairs an IMU sample with the newest state it
-    holds, which within a chunk of samples is not always the same one (its iterations then differ
-    by one or two, and the orbit by ~0.02 deg)."""
+    """What repeats: each decision (type, plan) and each plan (id, type, start). Not the time a
+    decision is stamped with: its plan's answer is held K x its measured compute time after the
+    plan's state, so on a loaded machine it comes a sample (0.1 s) later. Nor the last digits of a
+    plan: the replanner's vehicle estimate pairs an IMU sample with the newest state it holds,
+    which within a chunk of samples is not always the same one (its iterations then differ by one
+    or two, and the orbit by ~0.02 deg)."""
     return (
-        [(d["orbit_type"], round(_stamp(d), 6), d["plan_id"]) for d in r.decisions],
+        [(d["orbit_type"], d["plan_id"]) for d in r.decisions],
         [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6)) for p in r.plans],
     )
 
 
 def test_a_lockstep_flight_is_deterministic(tmp_path, monkeypatch):
-    """Case 2 twice at K = 1: the same decisions at the same times and the same plans starting at the
-    same times (the look-ahead is the 2 s floor: K x a solve is less), the same orbit."""
+    """Case 2 twice at K = 1: the same decisions, within a few samples of each other, and the same
+    plans starting at the same times (the look-ahead is the 2 s floor: K x a solve is less), the
+    same orbit."""
     a, text_a = _fly(tmp_path, monkeypatch, "t-lockstep-a")
     b, text_b = _fly(tmp_path, monkeypatch, "t-lockstep-b")
     assert _flight(a) == _flight(b), text_a + "\n---\n" + text_b
+    when = [[_stamp(d) for d in r.decisions] for r in (a, b)]
+    assert max(abs(x - y) for x, y in zip(*when)) <= 0.5, when  # a few samples of compute time at most
     assert len(a.plans) >= 5 and "lockstep, compute scale 1" in text_a, text_a
     assert abs(a.achieved["altitude_m"] - b.achieved["altitude_m"]) < 10.0, text_a + "\n---\n" + text_b
     assert abs(a.achieved["delta_i_rad"] - b.achieved["delta_i_rad"]) < 1e-3, text_a + "\n---\n" + text_b

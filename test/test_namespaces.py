@@ -8,6 +8,7 @@ recordings hold their vehicle's topics under its namespace, with rosbag2's
 ``offered_qos_profiles``, and what the best-effort telemetry subscriptions lost is measured
 (qos.py states it)."""
 
+import functools
 import os
 import subprocess
 import sys
@@ -29,8 +30,14 @@ from mav_replan_ros.ros.launch.scenario import GraphScenario
 pytestmark = pytest.mark.slow
 
 
+DECODED = ("/mav/state", "/mav/plan", "/mav/decision", "/mav/fault")  # of each vehicle, for the tests below
+
+
+@functools.lru_cache(maxsize=4)
 def _read(mcap):
-    """(channels: recorded name -> (schema, offered QoS rows), messages: [(recorded name, decoded)])."""
+    """(channels: recorded name -> (schema, offered QoS rows), counts: recorded name -> messages,
+    decoded: [(recorded name, message)] of /diagnostics and the ``DECODED`` topics only: decoding
+    all of a flight's messages took ~40 s a recording). Read once per recording."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -41,16 +48,17 @@ def _read(mcap):
             c.topic: (s.schemas[c.schema_id].name, yaml.safe_load(c.metadata["offered_qos_profiles"]))
             for c in s.channels.values()
         }
-        messages = [(ch.topic, m) for _, ch, _, m in reader.iter_decoded_messages()]
-    return channels, messages
+        counts = {c.topic: s.statistics.channel_message_counts.get(i, 0) for i, c in s.channels.items()}
+        wanted = [t for t in channels if t == T.DIAGNOSTICS or t.endswith(DECODED)]
+        decoded = [(ch.topic, m) for _, ch, _, m in reader.iter_decoded_messages(topics=wanted)]
+    return channels, counts, decoded
 
 
-def _lost(messages, ns) -> dict:
+def _lost(counts, decoded, ns) -> dict:
     """Samples the recorder missed: the states' sequence has no gap when none is lost, and every
     state has its IMU sample."""
-    seqs = sorted({m.sequence for t, m in messages if t == f"{ns}/mav/state"})
-    imus = sum(1 for t, _ in messages if t == f"{ns}/mav/imu")
-    return {"states": seqs[-1], "states_lost": seqs[-1] - len(seqs), "imu_lost": seqs[-1] - imus}
+    seqs = sorted({m.sequence for t, m in decoded if t == f"{ns}/mav/state"})
+    return {"states": seqs[-1], "states_lost": seqs[-1] - len(seqs), "imu_lost": seqs[-1] - counts[f"{ns}/mav/imu"]}
 
 
 def _statuses(messages, name):
@@ -146,7 +154,7 @@ def test_neither_vehicle_sees_the_others_plans_faults_or_clock(two_vehicles):
     print(f"\nveh1's replanner: {last['fault_events_refused']} fault events refused: {refusals}")
     assert not [m for m in said if "/veh2" in m], "veh1 heard of veh2"
     # veh2 flew no fault: its recording has no fault event and only its own fault-free plans
-    _, messages2 = _read(mcap2)
+    _, _, messages2 = _read(mcap2)
     assert not [m for t, m in messages2 if t == "/veh2/mav/fault"]
     plans2 = [m for t, m in messages2 if t == "/veh2/mav/plan"]
     assert (
@@ -170,7 +178,7 @@ def test_neither_vehicle_sees_the_others_plans_faults_or_clock(two_vehicles):
 def test_each_recording_holds_its_vehicle_under_its_namespace_with_offered_qos(two_vehicles):
     r1, _, _, _, mcap2 = two_vehicles
     for mcap, ns, other in ((r1.mcap, "/veh1", "/veh2"), (mcap2, "/veh2", "/veh1")):
-        channels, messages = _read(mcap)
+        channels, counts, decoded = _read(mcap)
         shared = (
             T.DIAGNOSTICS,
             T.TF,
@@ -179,9 +187,6 @@ def test_each_recording_holds_its_vehicle_under_its_namespace_with_offered_qos(t
             f"{ns}/{t.lstrip('/')}" for t in T.TOPICS if t not in shared
         }  # its clock: /NS/clock
         assert {T.topic_of(c)[0] for c in channels if c not in shared} == {ns}
-        counts = {t: 0 for t in channels}
-        for t, _ in messages:
-            counts[t] += 1
         assert all(
             counts[f"{ns}/{t}"] > 0
             for t in (
@@ -196,7 +201,7 @@ def test_each_recording_holds_its_vehicle_under_its_namespace_with_offered_qos(t
         )
         # the shared /diagnostics carries both vehicles' statuses (each detector reports every second):
         # they flew at once in one domain
-        names = {st.name for t, m in messages if t == T.DIAGNOSTICS for st in m.status}
+        names = {st.name for t, m in decoded if t == T.DIAGNOSTICS for st in m.status}
         assert {
             f"{ns[1:]}/mav_fault_detector",
             f"{ns[1:]}/mav_replanner",
@@ -221,7 +226,7 @@ def test_best_effort_telemetry_subscriptions_lose_nothing_on_localhost(two_vehic
         for st in d["status"]
         if st["name"] == "veh1/mav_fault_detector"
     ][-1]
-    rec1, rec2 = _lost(_read(r1.mcap)[1], "/veh1"), _lost(_read(mcap2)[1], "/veh2")
+    rec1, rec2 = _lost(*_read(r1.mcap)[1:], "/veh1"), _lost(*_read(mcap2)[1:], "/veh2")
     print(
         f"\ndetector veh1: {int(det['paired'])} paired, states lost {det['states_lost']}, IMU lost (states without "
         f"IMU) {det['state_without_imu']}, "

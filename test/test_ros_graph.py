@@ -89,13 +89,16 @@ def test_recording_holds_every_topic_plan_and_decision(fault_run):
         summary_ = reader.get_summary()
         topics = {T.key(c.topic): summary_.schemas[c.schema_id].name for c in summary_.channels.values()}
         assert all(T.topic_of(c.topic)[0] == "/" for c in summary_.channels.values())  # the graph at the root
-        counts, plan_ids, decisions = {}, [], []
-        for schema, channel, message, ros_msg in reader.iter_decoded_messages():
-            topic = T.key(channel.topic)
-            counts[topic] = counts.get(topic, 0) + 1
-            if topic == T.DECISION:
+        # the counts from the summary's statistics; only plans and decisions decoded (all of a
+        # flight's messages take ~40 s to decode)
+        n = summary_.statistics.channel_message_counts
+        counts = {T.key(c.topic): n.get(i, 0) for i, c in summary_.channels.items()}
+        wanted = [c.topic for c in summary_.channels.values() if T.key(c.topic) in (T.DECISION, T.PLAN)]
+        plan_ids, decisions = [], []
+        for _, channel, _, ros_msg in reader.iter_decoded_messages(topics=wanted):
+            if T.key(channel.topic) == T.DECISION:
                 decisions.append((ros_msg.orbit_type, ros_msg.plan_id, ros_msg.reason))
-            elif topic == T.PLAN:
+            else:
                 plan_ids.append(ros_msg.plan_id)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     for topic, (tname, _, _) in T.TOPICS.items():
@@ -183,30 +186,31 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
 
 
 def test_launch_fails_fast_naming_a_node_that_died(tmp_path, monkeypatch):
-    """A node process that ends on its own ends the launch at once, named, with a failed status:
-    here the detector dies at start-up, before the simulator is activated."""
-    import subprocess
-
+    """A node process that ends on its own ends the launch at once, named, with a failed status and
+    the last line of its traceback: here the detector dies at start-up, before the simulator is
+    activated."""
     from mav_replan_ros.ros.launch import launchers
+    from mav_replan_ros.ros.launch.stderr_tail import with_stderr_tail
 
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(3))
     real = launchers.node_process
+    dies = "import sys; print('[INFO] [0.0] [mav_fault_detector]: up', file=sys.stderr); raise SystemExit('no IMU')"
 
     def dying_detector(name, params, env, *ns):
         if name == "detector":
-            return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)
+            return with_stderr_tail([sys.executable, "-c", dies], env)
         return real(name, params, env, *ns)
 
     monkeypatch.setattr(launchers, "node_process", dying_detector)
     sc = GraphScenario(name="t-dies", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
     t0 = time.perf_counter()
     r = run(sc, out_dir=tmp_path, single_process=False)
-    assert r.node_failures == ["node detector exited early with status 3"]
+    assert r.node_failures == ["node detector exited early with status 1 (its last words: no IMU)"]
     assert not r.ok and r.achieved is None and not r.plans  # the flight never started
     # ended by the failure, not by max_wall_s (120 s): starting the other node processes took up to
     # 32 s with the suite on both CI cores, so the bound is loose
     assert time.perf_counter() - t0 < 0.5 * sc.max_wall_s
-    assert "FAILED:    node detector exited early with status 3" in summary(r)
+    assert "FAILED:    node detector exited early with status 1 (its last words: no IMU)" in summary(r)
 
 
 def test_launch_fails_naming_a_node_that_does_not_reach_its_lifecycle_state(tmp_path, monkeypatch):

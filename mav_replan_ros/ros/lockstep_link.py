@@ -43,11 +43,12 @@ class Sender:
 
 class Reader:
     """The newest authentic lockstep word of ``sender`` (a fully qualified name; empty: any holder
-    of the key) on ``topic``; ``now()`` is the reader's flight time."""
+    of the key) on ``topic``; ``now()`` is the reader's flight time; ``on_new()``, if given, is
+    called after each word taken (the reader acts on it at once instead of polling)."""
 
-    def __init__(self, node, topic: str, sender: str, now, callback_group=None):
+    def __init__(self, node, topic: str, sender: str, now, callback_group=None, on_new=None):
         self.intake = Intake(node.key, (sender,) if sender else (), role="the lockstep peer")
-        self.now, self.msg = now, None
+        self.now, self.msg, self.on_new = now, None, on_new
         node.create_subscription(
             T.TOPICS[topic][1], topic, self._take, T.TOPICS[topic][2], callback_group=callback_group
         )
@@ -56,6 +57,8 @@ class Reader:
         stamp = cv.time_s(msg.header.stamp)
         if self.intake.take(msg, stamp, self.now(stamp)) is None:
             self.msg = msg
+            if self.on_new is not None:
+                self.on_new()
 
 
 class ReplannerPace:
@@ -64,10 +67,27 @@ class ReplannerPace:
 
     def __init__(self, node):
         self.node = node
-        self.detector = Reader(node, T.LOCKSTEP_DETECTOR, node.detector_name, node.vehicle_now)
-        self.simulator = Reader(node, T.LOCKSTEP_SIMULATOR, "", node.vehicle_now)
+        # a tick of the cycle's group at each input the pace waits for (the peers' words, the
+        # states and fault estimates: :meth:`kick`), not only at the cycle's timer
+        self.guard = node.create_guard_condition(self._on_kick, callback_group=node.group)
+        self.detector = Reader(node, T.LOCKSTEP_DETECTOR, node.detector_name, node.vehicle_now, on_new=self.kick)
+        self.simulator = Reader(node, T.LOCKSTEP_SIMULATOR, "", node.vehicle_now, on_new=self.kick)
         self.sender = Sender(node, T.LOCKSTEP_REPLANNER)
         self.last: Pace | None = None
+
+    def kick(self) -> None:
+        """An input came in: a tick of the cycle soon, on its own group (from any thread)."""
+        self.guard.trigger()
+
+    def may_be_chunk_end(self, t: float) -> bool:
+        """Whether a state at ``t`` may end the simulator's newest chunk (at or after the end it
+        said last): only such a state can let a replan start or the pace move."""
+        sim = self.simulator.msg
+        return sim is None or t >= float(sim.through_s) - 1e-6
+
+    def _on_kick(self) -> None:
+        if self.node.active:
+            self.node.tick()
 
     def ready(self) -> bool:
         """Whether a replan may start now: the newest state is the last sample of the simulator's
@@ -112,10 +132,11 @@ class ReplannerPace:
 class SimulatorGate:
     """The simulator's side: how many samples it may fly now (:func:`...runtime.lockstep.flight_limit`);
     after ``timeout_s`` of wall time without leave it flies one chunk anyway, counted in ``timeouts``
-    (a lost peer must not hang the flight)."""
+    (a lost peer must not hang the flight). ``on_word()`` runs on each replanner word taken: the
+    simulator flies on at once (a word is what it waits for), not at its next timer tick."""
 
-    def __init__(self, node, step_s: float, timeout_s: float):
-        self.replanner = Reader(node, T.LOCKSTEP_REPLANNER, "", lambda stamp: node.sim.t)
+    def __init__(self, node, step_s: float, timeout_s: float, on_word=None):
+        self.replanner = Reader(node, T.LOCKSTEP_REPLANNER, "", lambda stamp: node.sim.t, on_new=on_word)
         self.sender = Sender(node, T.LOCKSTEP_SIMULATOR)
         self.step_s, self.timeout_s = float(step_s), float(timeout_s)
         self.waiting_since: float | None = None

@@ -36,6 +36,7 @@ from ..runtime.replan_loop import NavState, ReplanLoop
 from . import conversions as cv
 from .commands import REPORT_PERIOD_S
 from .intake import Intake, Throttle
+from .lockstep_link import ReplannerPace
 
 PHASES = cv.VEHICLE_PHASES  # VehicleState.phase: its PHASE_* constants
 
@@ -58,6 +59,7 @@ class ReplannerInputs:
     _last_fault_t: float
     clock_s: float | None
     latest: NavState | None
+    pace: ReplannerPace | None  # on a lockstep graph: kicked at each state and estimate
     # the node's methods the callbacks call
     stale_limit: Callable[[], float]
     _diag: Callable[[int, str], None]
@@ -99,6 +101,8 @@ class ReplannerInputs:
             return
         self.flight.take(t)
         self.latest = NavState(t, r, v, float(msg.mass_kg), msg.phase)
+        if self.pace is not None and self.pace.may_be_chunk_end(t):
+            self.pace.kick()
 
     def on_imu(self, msg) -> None:
         """An IMU sample, with the latest navigation state, for the cycle's vehicle estimate."""
@@ -160,6 +164,8 @@ class ReplannerInputs:
                 t_det, t_fail, eta, float(msg.confidence), int(msg.samples), int(msg.stage), int(msg.sequence)
             )
         )
+        if self.pace is not None:
+            self.pace.kick()
 
     def declaration_pending(self, declaration: int) -> bool:
         """The detector's declaration ``declaration`` (its sequence) has not yet reached the cycle."""

@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from ..core.errors import InputError
+
+SHUTDOWN_GRACE_S = 1.0  # how long a signal's shutdown may trail the exception it caused in a callback
+
+
+def _shutting_down() -> bool:
+    """True once the context is shut down, or is within ``SHUTDOWN_GRACE_S``: rclpy shuts it down on
+    SIGINT/SIGTERM from a thread of its own, so a callback the signal interrupted may raise first
+    (an RCLError from a wait set being built, or whatever the interrupted library makes of it)."""
+    deadline = time.monotonic() + SHUTDOWN_GRACE_S
+    while rclpy.ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def spin_node(factory, args=None, threads: int = 1) -> int:
@@ -32,9 +46,10 @@ def spin_node(factory, args=None, threads: int = 1) -> int:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except _rclpy.RCLError:  # SIGINT shut the context down while a thread built its wait set (seen at a launch's end)
-        if rclpy.ok():
+    except Exception as exc:  # a crash in flight is re-raised; one in the shutdown's race is said in a line
+        if not _shutting_down():
             raise
+        print(f"{getattr(factory, '__name__', 'node')}: at shutdown: {type(exc).__name__}: {exc}", file=sys.stderr)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

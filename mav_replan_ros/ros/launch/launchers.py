@@ -17,6 +17,7 @@ from .monitor import Monitor
 from .parameters import ros_args
 from .result import RunResult
 from .scenario import GraphScenario
+from .stderr_tail import drain, last_words, with_stderr_tail
 
 
 def _listeners(record: bool) -> dict:
@@ -121,16 +122,16 @@ def _bring_down(driver: LifecycleDriver, record: bool, result: RunResult) -> Non
 def node_process(name: str, params: dict, env: dict, ns: str = ROOT) -> subprocess.Popen:
     """Start node ``name`` (``mav_replan_ros.ros.nodes.<name>``) as its own process, with ``params``
     and under namespace ``ns``; the launch starts every node of a multi-process graph with it."""
-    return subprocess.Popen(
+    return with_stderr_tail(
         [sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"]
         + ros_args(params, params_file(name))
         + remap_args(ns),
-        env=env,
+        env,
     )
 
 
 def _reap(procs: dict) -> None:
-    """Clean shutdown: SIGINT, then SIGTERM, then SIGKILL; every child is reaped."""
+    """Clean shutdown: SIGINT, then SIGTERM, then SIGKILL; every child is reaped, its stderr passed on."""
     for sig, grace in ((signal.SIGINT, 10.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
         alive = [p for p in procs.values() if p.poll() is None]
         for p in alive:
@@ -140,6 +141,8 @@ def _reap(procs: dict) -> None:
                 p.wait(timeout=grace)
             except subprocess.TimeoutExpired:
                 pass
+    for p in procs.values():
+        drain(p)
 
 
 def _early_exit(procs: dict, result: RunResult) -> bool:
@@ -147,7 +150,7 @@ def _early_exit(procs: dict, result: RunResult) -> bool:
     for name, p in procs.items():
         rc = p.poll()
         if rc is not None:
-            result.node_failures.append(f"node {name} exited early with status {rc}")
+            result.node_failures.append(f"node {name} exited early with status {rc}{last_words(p)}")
             return True
     return False
 
@@ -164,7 +167,7 @@ def _shutdown_failures(procs: dict, result: RunResult) -> None:
             how = (
                 "was killed: it did not stop on SIGINT or SIGTERM"
                 if rc == -signal.SIGKILL
-                else f"exited with status {rc} at shutdown"
+                else f"exited with status {rc} at shutdown{last_words(p)}"
             )
             result.node_failures.append(f"node {name} {how}")
 

@@ -238,6 +238,7 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             )
             self.counters["decisions"] += 1
         # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py)
+        # lockstep: also at each input (kick); the 5 ms poll times a solve (its compute time, x K)
         self.timer(0.005 if self.lockstep else 0.02, self.tick, steady=True, callback_group=self.group)
         if self.heartbeat:
             self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness, steady=True)

@@ -24,7 +24,9 @@ state it publishes, each stream with a sequence of its own. It watches /mav/nav_
 simulator flies as fast as the CPU allows, in chunks of at most ``lockstep_step_s``, but never
 past the replanner's pace (:mod:`..lockstep_link`, :mod:`...runtime.lockstep`): it holds its clock
 while a replan is in flight, then flies to the answer's time and on; after ``lockstep_timeout_s``
-of wall time without leave it flies a chunk anyway (``lockstep_timeouts``).
+of wall time without leave it flies a chunk anyway (``lockstep_timeouts``). It flies on as soon as
+the replanner's word (or the plan it waits for) comes in, and publishes /clock once a chunk, at the
+chunk's end (every node of the graph wakes for a /clock; the states lead it by less than a chunk).
 
 Time: the simulator makes sim time. Its pacing timer runs on the steady clock
 (:func:`..sim_clock.steady_clock`), never on its own /clock, and every stamp it publishes is the
@@ -65,6 +67,11 @@ from ..node_parameters import imu_params, parameter_reader
 from ..provenance import Signer
 from ..runner import spin_node
 from ..sim_clock import DIAGNOSTICS_PERIOD_S
+
+# wall seconds between the lockstep simulator's timer ticks: they start the flight and fly on past
+# a lost peer; the flight itself goes on from each lockstep word (polling at 1 ms cost the
+# simulator half its CPU in rclpy's executor)
+LOCKSTEP_TICK_S = 0.02
 
 
 class SimulatorNode(ManagedNode):
@@ -146,7 +153,7 @@ class SimulatorNode(ManagedNode):
         self.finished = False
         self.plan_seen = 0  # the highest id of a signed plan received, flown or refused
         self.gate = (
-            SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s")))
+            SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s")), self.on_leave)
             if bool(g("lockstep"))
             else None
         )
@@ -157,9 +164,15 @@ class SimulatorNode(ManagedNode):
 
     def start(self) -> None:
         self.start_deadline = time.monotonic() + float(self.get_parameter("start_timeout_s").value)
-        self.timer(
-            0.001 if self.gate else self.tick_s, self.on_tick, steady=True
-        )  # it makes /clock: a timer on it would never fire
+        # steady: it makes /clock, a timer on it would never fire. On a lockstep graph the flight goes
+        # on from the replanner's word and the plan it waits for (on_leave); the timer starts the
+        # flight and flies a chunk when a peer is lost (lockstep_timeout_s)
+        self.timer(LOCKSTEP_TICK_S if self.gate else self.tick_s, self.on_tick, steady=True)
+
+    def on_leave(self) -> None:
+        """A lockstep word or a plan came in: fly what it allows now (only while active)."""
+        if self.active:
+            self.on_tick()
 
     def on_inject(self, msg) -> None:
         try:
@@ -198,6 +211,13 @@ class SimulatorNode(ManagedNode):
         self.replanner_alive = alive
 
     def on_plan(self, msg) -> None:
+        """A plan (:meth:`_take_plan`); on a lockstep graph the flight then goes on if the pace
+        waited for it (flown or refused, a plan seen is what the pace asks)."""
+        self._take_plan(msg)
+        if self.gate is not None:
+            self.on_leave()
+
+    def _take_plan(self, msg) -> None:
         """Fly a plan only if the replanner of this run made it and it can be flown from here;
         otherwise count it, say why, and keep flying the plan in force."""
         reason = self._plan_refusal(msg)
@@ -297,8 +317,9 @@ class SimulatorNode(ManagedNode):
                 if sim.phase in ("done", "impact"):
                     break
                 sim.step(self.imu_dt)
-                self._publish_sample()
-            if n:
+                self._publish_sample(clock=False)
+            if n:  # /clock once a chunk, at its end: every node wakes for it (states lead it by < a chunk)
+                self._publish_clock()
                 self.gate.flew(sim.t)
             return n > 0
         t_end = sim.t + self.sim_per_tick
@@ -329,12 +350,17 @@ class SimulatorNode(ManagedNode):
             "lockstep_timeouts": self.gate.timeouts if self.gate else 0,
         }
 
-    def _publish_sample(self) -> None:
+    def _publish_clock(self) -> None:
+        c = Clock()
+        c.clock = cv.sim_time(self.sim.t)
+        self.pub_clock.publish(c)
+
+    def _publish_sample(self, clock: bool = True) -> None:
+        """The sample now: /clock (unless ``clock`` is False), the state, the navigation state, the IMU."""
         sim = self.sim
         stamp = cv.sim_time(sim.t)
-        c = Clock()
-        c.clock = stamp
-        self.pub_clock.publish(c)
+        if clock:
+            self._publish_clock()
         self.pub_state.publish(self.sign_state(cv.state_msg(sim)))
         self.pub_nav.publish(self.sign_nav(cv.state_msg(sim, nav_error(self.dispersion, self.nav_rng))))
         f = self.imu.imu_measurement(sim.specific_force(), self.rng)
