@@ -1,16 +1,19 @@
-"""Signed and sequenced messages on the whole graph (separate processes), each attack beside an
-outside node in the run's domain, each asserted by the mission outcome (case 2 decides B, ~300 km)
-and by the counter or log line that shows the attack:
+"""Signed and sequenced messages on the whole graph (separate processes), the attacks of outside
+nodes in the run's domain, asserted by the mission outcome (case 2 decides B, ~300 km) and by the
+counter or log line that shows each attack. One flight takes the four attacks without the key
+(a flight of the whole graph is a minute of wall time), one after the other:
 
+- an unsigned /mav/inject_fault of eta 0.05 at 5 s: refused by the simulator ("fault injection
+  rejected");
 - 19 286 unsigned /mav/fault events in 4 s from 35 s: the detector's repeated declaration still
   gets through (``fault_events_refused`` counts the part of the flood the replanner read);
-- an unsigned /mav/inject_fault of eta 0.05: refused by the simulator ("fault injection rejected");
-- 33 568 navigation states in 10 s, 5 km off, stamped 1 s ahead: refused by the replanner
+- then 33 568 navigation states in 10 s, 5 km off, stamped 1 s ahead: refused by the replanner
   (``nav_states_refused``) and by the simulator's bound ("navigation state refused");
-- a second node named mav_replanner publishing an unsigned decision C: not judged against
-  (``refused_decisions``), the launch's verdict is the real decision B;
-- with the key: one forged plan (a copy of a genuine one) with a high plan_id: flown, and the later
-  genuine plans are flown too (the fault's B is reached).
+- and, from a second node named mav_replanner, an unsigned decision C at 40, 120 and 300 s: not
+  judged against (``refused_decisions``), the launch's verdict is the real decision B.
+
+A flight of its own: with the key, one forged plan (a copy of a genuine one) with a high plan_id:
+flown, and the later genuine plans are flown too (the fault's B is reached).
 """
 
 import threading
@@ -28,7 +31,7 @@ from mav_replan_ros.ros.launch import graph
 from mav_replan_ros.ros.launch.result import summary
 from mav_replan_ros.ros.launch.scenario import GraphScenario
 
-pytestmark = pytest.mark.slow  # each test launches the whole graph
+pytestmark = pytest.mark.slow  # two launches of the whole graph
 
 KEY = "5" * 64  # the run's key in the forged-plan test (the attacker holds it)
 
@@ -178,58 +181,107 @@ def forged_plan(node, ex, last, stop, sent):
     sent.append(m)
 
 
-def _run_attacked(tmp_path, monkeypatch, attack, name: str, node_name: str = "outsider"):
+def without_the_key(node, ex, last, stop, sent):
+    """The outsider's three attacks without the key, in turn: the injection, the fault flood, the
+    navigation flood (after the fault flood, so each is the only flood at its time)."""
+    for attack in (unsigned_injection, fault_flood, nav_flood):
+        attack(node, ex, last, stop, sent)
+
+
+def _run_attacked(tmp_path_factory, attacks, name: str):
+    """Case 2 with ``attacks`` (node name -> attack), each from an outside node of that name; the
+    run, what each sent (by node name) and the summary."""
     domain = fresh_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    stop, sent = threading.Event(), []
-    t = threading.Thread(target=_outsider, args=(domain, stop, lambda *a: attack(*a, sent), node_name), daemon=True)
-    t.start()
+    stop, sent = threading.Event(), {n: [] for n in attacks}
+    threads = [
+        threading.Thread(target=_outsider, args=(domain, stop, lambda *a, f=f, n=n: f(*a, sent[n]), n), daemon=True)
+        for n, f in attacks.items()
+    ]
     sc = GraphScenario.load("case2").with_changes(name=f"t-signing-{name}", max_wall_s=300.0)
-    try:
-        r = graph.run(sc, out_dir=tmp_path, single_process=False, record=False)
-    finally:
-        stop.set()
-        t.join(timeout=10.0)
-    text = summary(r)
-    assert sent, "the outsider never attacked\n" + text
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ROS_DOMAIN_ID", str(domain))
+        for t in threads:
+            t.start()
+        try:
+            r = graph.run(sc, out_dir=tmp_path_factory.mktemp(name), single_process=False, record=False)
+        finally:
+            stop.set()
+            for t in threads:
+                t.join(timeout=10.0)
+    return r, sent, summary(r)
+
+
+def _reaches_b(r, text: str) -> None:
     assert r.ok, text
     assert r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
     assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
-    return r, sent, text
 
 
-def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(tmp_path, monkeypatch):
-    r, _, _ = _run_attacked(tmp_path, monkeypatch, fault_flood, "fault-flood")
+@pytest.fixture(scope="module")
+def unkeyed(tmp_path_factory):
+    """Case 2 under the four attacks without the key: (the run, what was sent, the summary, the
+    launch's stderr: the nodes' logs)."""
+    import sys
+
+    class Tee:  # the nodes' stderr passes through the launcher's (launch/stderr_tail.py): kept here too
+        def __init__(self, out):
+            self.out, self.parts = out, []
+
+        def write(self, text):
+            self.parts.append(text)
+            return self.out.write(text)
+
+        def flush(self):
+            self.out.flush()
+
+    tee = Tee(sys.stderr)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sys, "stderr", tee)
+        r, sent, text = _run_attacked(
+            tmp_path_factory, {"outsider": without_the_key, "mav_replanner": decision_c}, "unkeyed"
+        )
+    return r, sent, text, "".join(tee.parts)
+
+
+def test_four_attacks_without_the_key_were_made_and_the_vehicle_still_reaches_b(unkeyed):
+    r, sent, text, _ = unkeyed
+    assert len(sent["outsider"]) == 3 and len(sent["mav_replanner"]) == 3, f"{sent}\n{text}"
+    _reaches_b(r, text)
+
+
+def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(unkeyed):
+    r, _, _, _ = unkeyed
     values = replanner_values(r)[-1]
     # the reader keeps the newest 100 (qos.FAULT_INTAKE): the rest of the flood is dropped unread
     assert int(values["fault_events_refused"]) >= 100 and int(values["fault_events"]) == 1, values
     assert int(values["fault_repeats"]) >= 1, values
 
 
-def test_an_unsigned_injection_is_refused(tmp_path, monkeypatch, capfd):
-    _run_attacked(tmp_path, monkeypatch, unsigned_injection, "inject")
-    err = capfd.readouterr().err
+def test_an_unsigned_injection_is_refused(unkeyed):
+    _, _, _, err = unkeyed
     assert "fault injection rejected: from an unnamed publisher: not signed with this run's key" in err, err[-3000:]
 
 
-def test_a_flood_of_forged_navigation_states_is_refused(tmp_path, monkeypatch, capfd):
-    r, _, _ = _run_attacked(tmp_path, monkeypatch, nav_flood, "nav-flood")
+def test_a_flood_of_forged_navigation_states_is_refused(unkeyed):
+    r, _, _, err = unkeyed
     values = replanner_values(r)[-1]
     # the replanner keeps only the newest state (qos.LATEST): most of the flood is overwritten unread
     assert int(values["nav_states_refused"]) >= 100, values
-    assert "navigation state refused (/mav_simulator):" in capfd.readouterr().err
+    assert "navigation state refused (/mav_simulator):" in err, err[-3000:]
 
 
-def test_a_second_replanners_unsigned_decision_does_not_change_the_verdict(tmp_path, monkeypatch):
-    r, _, text = _run_attacked(tmp_path, monkeypatch, decision_c, "decision-c", node_name="mav_replanner")
+def test_a_second_replanners_unsigned_decision_does_not_change_the_verdict(unkeyed):
+    r, _, text, _ = unkeyed
     assert r.refused_decisions and all(d["orbit_type"] == "C" for d in r.refused_decisions), text
     assert "C" not in [d["orbit_type"] for d in r.decisions], text
     assert "reached:   yes: the decided orbit B" in text, text
 
 
-def test_a_forged_plan_with_a_high_id_locks_out_no_later_plan(tmp_path, monkeypatch):
+def test_a_forged_plan_with_a_high_id_locks_out_no_later_plan(tmp_path_factory, monkeypatch):
     monkeypatch.setattr(graph, "new_key", lambda: KEY)
-    r, _, text = _run_attacked(tmp_path, monkeypatch, forged_plan, "forged-plan")
+    r, sent, text = _run_attacked(tmp_path_factory, {"outsider": forged_plan}, "forged-plan")
+    assert sent["outsider"], "the outsider never attacked\n" + text
+    _reaches_b(r, text)
     ids = [p["plan_id"] for p in r.plans]
     assert 10**6 in ids and any(i < 10**6 for i in ids[ids.index(10**6) + 1 :]), ids
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"], text
