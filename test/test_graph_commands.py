@@ -30,7 +30,7 @@ pytestmark = pytest.mark.slow  # the module launches the whole graph once (about
 
 STRIKE_AT_S = 30.0  # sim time of the first attack
 STRIKES = ("set_parameters", "change_state", "clock_ahead", "clock_negative")
-CLOCK_TRIES = 50  # forged /clock messages at most, 20 ms apart
+CLOCK_TRIES = 150  # forged /clock messages at most, 20 ms apart (a jump is reported at most once a second)
 CLOCK_SAYS = {"clock_ahead": "jumped", "clock_negative": "before zero"}  # in its "implausible clock jump" line
 
 
