@@ -153,7 +153,8 @@ def attacked(tmp_path_factory):
     return r, done, text
 
 
-def _reaches_b(r, text: str) -> None:
+def reaches_b(r, text: str) -> None:
+    """The attacked case 2 reached its unattacked decision: B, within 5 km of 300 km."""
     assert r.ok, text
     assert r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
     assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
@@ -163,7 +164,7 @@ def test_the_outsider_struck_four_times_and_the_vehicle_still_reaches_b(attacked
     r, done, text = attacked
     assert tuple(done) == STRIKES, "the outsider did not strike each time\n" + text
     assert int(replanner_values(r)[-1]["commands_refused"]) == 2, text  # set_parameters, change_state
-    _reaches_b(r, text)
+    reaches_b(r, text)
 
 
 def test_an_outsiders_set_parameters_in_flight_is_refused(attacked):

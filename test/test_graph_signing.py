@@ -24,6 +24,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
+from test_graph_commands import reaches_b
 from test_graph_hardening import replanner_values
 from test_reliability import fresh_domain
 
@@ -211,12 +212,6 @@ def _run_attacked(tmp_path_factory, attacks, name: str):
     return r, sent, summary(r)
 
 
-def _reaches_b(r, text: str) -> None:
-    assert r.ok, text
-    assert r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
-    assert abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
-
-
 @pytest.fixture(scope="module")
 def unkeyed(tmp_path_factory):
     """Case 2 under the four attacks without the key: (the run, what was sent, the summary, the
@@ -246,7 +241,7 @@ def unkeyed(tmp_path_factory):
 def test_four_attacks_without_the_key_were_made_and_the_vehicle_still_reaches_b(unkeyed):
     r, sent, text, _ = unkeyed
     assert len(sent["outsider"]) == 3 and len(sent["mav_replanner"]) == 3, f"{sent}\n{text}"
-    _reaches_b(r, text)
+    reaches_b(r, text)
 
 
 def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(unkeyed):
@@ -281,7 +276,7 @@ def test_a_forged_plan_with_a_high_id_locks_out_no_later_plan(tmp_path_factory, 
     monkeypatch.setattr(graph, "new_key", lambda: KEY)
     r, sent, text = _run_attacked(tmp_path_factory, {"outsider": forged_plan}, "forged-plan")
     assert sent["outsider"], "the outsider never attacked\n" + text
-    _reaches_b(r, text)
+    reaches_b(r, text)
     ids = [p["plan_id"] for p in r.plans]
     assert 10**6 in ids and any(i < 10**6 for i in ids[ids.index(10**6) + 1 :]), ids
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"], text
