@@ -14,6 +14,12 @@ counter or log line that shows each attack. One flight takes the four attacks wi
 
 A flight of its own: with the key, one forged plan (a copy of a genuine one) with a high plan_id:
 flown, and the later genuine plans are flown too (the fault's B is reached).
+
+Both fly on the lockstep clock. A flood costs the replanner CPU to read and refuse; in real time
+at rtf 20 a second of it is 20 s of flight, and on CI's two loaded cores the fault flood over the
+fault held the fault replan past the 30 s deadline (D, then C). In lockstep the flight waits for
+the replanner, as a flight computer's clock would not need to: at rtf 1 the 4 s flood is 4 s of
+flight.
 """
 
 import threading
@@ -198,7 +204,7 @@ def _run_attacked(tmp_path_factory, attacks, name: str):
         threading.Thread(target=_outsider, args=(domain, stop, lambda *a, f=f, n=n: f(*a, sent[n]), n), daemon=True)
         for n, f in attacks.items()
     ]
-    sc = GraphScenario.load("case2").with_changes(name=f"t-signing-{name}", max_wall_s=300.0)
+    sc = GraphScenario.load("case2").with_changes(name=f"t-signing-{name}", lockstep=True, max_wall_s=300.0)
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("ROS_DOMAIN_ID", str(domain))
         for t in threads:
