@@ -8,7 +8,7 @@ import math
 import pytest
 
 from mav_replan_ros.runtime.flight_clock import FlightClock
-from mav_replan_ros.runtime.lockstep import EPS_S, Pace, flight_limit, replanner_pace, samples_to_fly
+from mav_replan_ros.runtime.lockstep import EPS_S, Pace, chunk_step, flight_limit, replanner_pace, samples_to_fly
 
 
 def pace(
@@ -59,3 +59,22 @@ def test_a_flight_clock_without_extrapolation_is_the_newest_stamp():
     clock = FlightClock(wall=lambda: next(wall), extrapolate=False)
     clock.take(12.5)
     assert clock.age() == 0.0 and clock.now() == 12.5
+
+
+@pytest.mark.parametrize(
+    "phase, t, coast_end, step",
+    [
+        ("ascent", 30.0, None, 0.5),  # the burns: the chunk of the step
+        ("orbit", 500.0, 470.0, 0.5),
+        ("coast", 200.0, 470.0, 10.0),  # the coast: the longer chunk
+        ("coast", 466.0, 470.0, 4.0),  # to the coast's planned end at most
+        ("coast", 470.0, 470.0, EPS_S),  # at the end: one sample
+        ("coast", 200.0, None, 0.5),  # no plan to say where the coast ends
+    ],
+)
+def test_a_chunk_is_longer_in_the_coast_and_ends_at_the_coasts_planned_end(phase, t, coast_end, step):
+    assert chunk_step(phase, t, coast_end, 0.5, 10.0) == pytest.approx(step, abs=1e-12)
+
+
+def test_the_coasts_last_chunk_ends_on_the_sample_of_its_planned_end():
+    assert samples_to_fly(466.0, math.inf, chunk_step("coast", 466.0, 470.0, 0.5, 10.0), 0.1) == 40

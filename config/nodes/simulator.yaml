@@ -20,6 +20,7 @@
     start_timeout_s: 20.0
     lockstep: false
     lockstep_step_s: 0.5
+    lockstep_coast_step_s: 10.0  # measured on case 2: 64 -> 52 s of wall time, 113 -> 89 s of CPU (chunks of 0.5 s in the coast)
     lockstep_timeout_s: 30.0
     dispersions: none
     key_file: ''

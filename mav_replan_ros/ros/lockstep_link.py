@@ -146,10 +146,12 @@ class SimulatorGate:
         """A chunk (or the first sample) was flown and published: it ends at ``t``."""
         self.sender.send(t)
 
-    def samples(self, t: float, plan_seen: int, dt: float) -> int:
+    def samples(self, t: float, plan_seen: int, dt: float, step_s: float | None = None) -> int:
+        """Samples of ``dt`` to fly from ``t`` now, in a chunk of at most ``step_s`` (default: the
+        gate's)."""
         m = self.replanner.msg
         pace = None if m is None else Pace(float(m.through_s), float(m.hold_s), int(m.plan_id))
-        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), self.step_s, dt)
+        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), self.step_s if step_s is None else step_s, dt)
         if n:
             self.waiting_since = None
             return n

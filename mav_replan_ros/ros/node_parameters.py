@@ -107,6 +107,9 @@ SIMULATOR = (
         "lockstep_step_s": Param(
             "a lockstep chunk: sim time flown at most between two words of the replanner [s]", (0.01, 100.0)
         ),
+        "lockstep_coast_step_s": Param(
+            "a lockstep chunk in the coast, to its planned end at most [s]: no thrust to watch there", (0.01, 1000.0)
+        ),
         "lockstep_timeout_s": Param(
             "fly a lockstep chunk anyway after this long without the replanner's leave [s of wall time]", (0.1, 3600.0)
         ),

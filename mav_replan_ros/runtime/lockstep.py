@@ -13,10 +13,10 @@ own (``mav_replan_msgs/Lockstep``):
   answer's time with a compute scale K (the request's state time plus K x the measured compute
   time), else to the cycle's next due time, at least one sample;
 - the simulator (:func:`flight_limit`, :func:`samples_to_fly`) flies, in chunks of at most
-  ``step_s``, up to the first sample at or after the hold, once the replanner has taken every
-  sample flown so far and the simulator holds the plan the replanner last published; it says
-  where each chunk ends, and a replan starts only from that chunk's last sample (so from the
-  same state whatever order the messages come in).
+  ``step_s`` (longer in the coast: :func:`chunk_step`), up to the first sample at or after the
+  hold, once the replanner has taken every sample flown so far and the simulator holds the plan
+  the replanner last published; it says where each chunk ends, and a replan starts only from that
+  chunk's last sample (so from the same state whatever order the messages come in).
 
 So detection and state intake keep their rates in sim time, a replan takes effect K x its compute
 time after its state whatever the machine's load, and the flight is bound by the CPU, not by the
@@ -79,6 +79,15 @@ def flight_limit(t: float, pace: Pace | None, plan_seen: int) -> float:
     if pace is None or pace.through_s < t - EPS_S or plan_seen < pace.plan_id:
         return t
     return pace.hold_s
+
+
+def chunk_step(phase: str, t: float, coast_end_s: float | None, step_s: float, coast_step_s: float) -> float:
+    """The longest chunk from ``t``: ``step_s`` in the burns; in the coast ``coast_step_s``, to the
+    coast's planned end at most (no thrust to watch there, so a longer chunk delays no declaration;
+    the burn that follows starts in chunks of ``step_s``)."""
+    if phase != "coast" or coast_end_s is None:
+        return step_s
+    return max(min(coast_step_s, coast_end_s - t), EPS_S)
 
 
 def samples_to_fly(t: float, limit: float, step_s: float, dt: float) -> int:

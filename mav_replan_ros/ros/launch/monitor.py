@@ -84,7 +84,10 @@ class Monitor:
     def maybe_inject(self) -> None:
         """Publish the scenario's injection (a future sim time) once the simulator listens."""
         profile = self.sc.fault_profile()
-        if self.injected or profile is None or self.pub_inject.get_subscription_count() < 1:
+        if self.injected or profile is None:
+            self.timer.cancel()  # nothing (more) to inject: no wake-ups 100 times a second for the flight
+            return
+        if self.pub_inject.get_subscription_count() < 1:
             return
         from ..conversions import injection_msg, sim_time
 
@@ -92,6 +95,7 @@ class Monitor:
         m.header.stamp = sim_time(self.t_sim)
         self.pub_inject.publish(self.sign_injection(m))
         self.injected = True
+        self.timer.cancel()
 
     def on_fault(self, m) -> None:
         from ..provenance import authentic

@@ -28,6 +28,7 @@ queue for good; the replanner acts on each declaration once and counts the repea
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from collections import deque
 
@@ -37,7 +38,7 @@ from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
 from .. import conversions as cv
 from .. import topics as T
-from ..lockstep_link import Sender
+from ..lockstep_link import Reader, Sender
 from ..managed import ManagedNode
 from ..node_parameters import detector_params, parameter_reader
 from ..provenance import sign
@@ -95,6 +96,16 @@ class DetectorNode(ManagedNode):
         # on a lockstep graph (runtime/lockstep.py) reliable, and every sample processed is said on
         # mav/lockstep/detector
         self.pace = Sender(self, T.LOCKSTEP_DETECTOR) if bool(g("lockstep")) else None
+        # the simulator's chunk ends: the word goes out once a chunk is processed, not after every
+        # sample (a word after each cost over half the node's CPU)
+        self.chunks = (
+            Reader(self, T.LOCKSTEP_SIMULATOR, "", lambda stamp: max(self.last["imu"], 0) * 1e-9, on_new=self._say)
+            if self.pace
+            else None
+        )
+        self._through_ns = -1  # the newest sample processed [ns]
+        self._said_declaration = 0
+        self._said_end = -math.inf  # the newest chunk end the word was sent at [s]
         qos = (lambda topic: T.TOPICS[topic][2]) if self.pace else T.subscription_qos
         self.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, qos(T.STATE))
         self.create_subscription(T.TOPICS[T.IMU][1], T.IMU, self.on_imu, qos(T.IMU))
@@ -146,8 +157,25 @@ class DetectorNode(ManagedNode):
                 self.counters["state_without_imu"] += 1
             else:
                 self._process(self.imus.popleft()[1], self.states.popleft()[1])
-                if self.pace is not None:
-                    self.pace.send(ks * 1e-9, declaration=self.current.sequence if self.current is not None else 0)
+                self._through_ns = ks
+        self._say()
+
+    def _say(self) -> None:
+        """On a lockstep graph, the detector's word (runtime/lockstep.py): up to which sample it has
+        processed and its newest declaration, once it has processed the last sample of the
+        simulator's newest chunk or made a declaration (before the simulator's first word: each
+        sample)."""
+        if self.pace is None or self._through_ns < 0:
+            return
+        msg = self.chunks.msg if self.chunks is not None else None
+        end = -math.inf if msg is None else float(msg.through_s)  # the newest chunk's end the simulator said
+        declaration = self.current.sequence if self.current is not None else 0
+        through_s = self._through_ns * 1e-9
+        # (samples past an end said already belong to a chunk whose end is not said yet)
+        at_end = through_s >= end - 1e-6 and (msg is None or end > self._said_end)
+        if at_end or declaration != self._said_declaration:
+            self._said_declaration, self._said_end = declaration, max(self._said_end, end)
+            self.pace.send(through_s, declaration=declaration)
 
     def _process(self, imu, st) -> None:
         self.counters["paired"] += 1

@@ -70,6 +70,8 @@ from ..replanner_report import replanner_values
 from ..runner import spin_node
 
 SPLIT_WINDOW = 50  # the recent plans whose latency split /diagnostics summarises
+TICK_S = 0.02  # the cycle's tick [s of wall time]
+SOLVE_POLL_S = 0.005  # the tick while the solver is in use: its answer is taken, its compute time measured, to this [s]
 
 
 class ReplannerNode(ReplannerInputs, ManagedNode):
@@ -237,9 +239,10 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
                 )
             )
             self.counters["decisions"] += 1
-        # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py)
-        # lockstep: also at each input (kick); the 5 ms poll times a solve (its compute time, x K)
-        self.timer(0.005 if self.lockstep else 0.02, self.tick, steady=True, callback_group=self.group)
+        # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py);
+        # lockstep: also at each input (kick); the solve poll only while a solve runs (at 5 ms all
+        # flight long its wake-ups were a third of a lockstep replanner's CPU)
+        self.ticker, self._tick_s = self.timer(TICK_S, self.tick, steady=True, callback_group=self.group), TICK_S
         if self.heartbeat:
             self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness, steady=True)
 
@@ -283,6 +286,10 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         self._step()
         if self.pace is not None:
             self.pace.after_tick()
+        period = SOLVE_POLL_S if self.loop.solving or self.action.goal_pending else TICK_S
+        if period != self._tick_s:  # (a timer cancelled and reset races the executor's threads)
+            self.ticker.timer_period_ns, self._tick_s = int(period * 1e9), period
+            self.ticker.reset()
 
     def _step(self) -> None:
         """Collect the solve in progress; drive the Replan action's goal; submit the next replan the

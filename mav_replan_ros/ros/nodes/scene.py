@@ -12,7 +12,8 @@ A thin adapter: the geometry is ``core/planning/scene_geometry.py``, the message
   (config/mission.yaml), the decided orbit (the osculating orbit of the decided plan's verified
   final state, coloured by type) and the fault point (on the flown track at the estimated onset).
 
-Only plans signed with this run's key are drawn when the node has one (what the vehicle may fly).
+Only plans and fault events signed with this run's key are drawn when the node has one (what the
+vehicle may fly, what its detector declared).
 Its counters go on /diagnostics every second of sim time (ros/sim_clock.py), stamped in sim time.
 """
 
@@ -60,7 +61,7 @@ class SceneNode(Node):
         self.sim_t = 0.0
         self.phase = ""
         self.published_ns = -self.publish_ns
-        self.counters = {"plans_drawn": 0, "plans_refused": 0, "plans_incomplete": 0}
+        self.counters = {"plans_drawn": 0, "plans_refused": 0, "plans_incomplete": 0, "faults_refused": 0}
         self.pub_plan = self.create_publisher(T.TOPICS[T.PLANNED_PATH][1], T.PLANNED_PATH, T.TOPICS[T.PLANNED_PATH][2])
         self.pub_track = self.create_publisher(T.TOPICS[T.FLOWN_PATH][1], T.FLOWN_PATH, T.TOPICS[T.FLOWN_PATH][2])
         self.pub_scene = self.create_publisher(T.TOPICS[T.SCENE][1], T.SCENE, T.TOPICS[T.SCENE][2])
@@ -114,7 +115,14 @@ class SceneNode(Node):
         self._set_decided(msg.orbit_type, int(msg.plan_id))
 
     def on_fault(self, msg) -> None:
-        self.fault = (float(msg.estimated_fault_time_s), float(msg.estimated_eta))
+        """A declaration of the run's detector; its repeats (the same estimate) redraw nothing."""
+        if self.key and not authentic(msg, self.key):
+            self.counters["faults_refused"] += 1
+            return
+        fault = (float(msg.estimated_fault_time_s), float(msg.estimated_eta))
+        if fault == self.fault:
+            return
+        self.fault = fault
         if self.fault_onset is None:
             self.fault_onset = float(msg.estimated_fault_time_s)
         self._publish_scene()

@@ -21,8 +21,9 @@ state it publishes, each stream with a sequence of its own. It watches /mav/nav_
 (counts in ``nav_states_refused``, reports at most once a second) a state further than
 ``nav_bound_m`` from its own vehicle carried to the state's stamp.
 ``real_time_factor`` sets sim seconds per wall second. With ``lockstep`` it is not used: the
-simulator flies as fast as the CPU allows, in chunks of at most ``lockstep_step_s``, but never
-past the replanner's pace (:mod:`..lockstep_link`, :mod:`...runtime.lockstep`): it holds its clock
+simulator flies as fast as the CPU allows, in chunks of at most ``lockstep_step_s``
+(``lockstep_coast_step_s`` in the coast), but never past the replanner's pace
+(:mod:`..lockstep_link`, :mod:`...runtime.lockstep`): it holds its clock
 while a replan is in flight, then flies to the answer's time and on; after ``lockstep_timeout_s``
 of wall time without leave it flies a chunk anyway (``lockstep_timeouts``). It flies on as soon as
 the replanner's word (or the plan it waits for) comes in, and publishes /clock once a chunk, at the
@@ -58,6 +59,7 @@ from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.model.attitude import body_axes
 from ...core.planning.nominal import load_nominal_phases
+from ...runtime.lockstep import chunk_step
 from .. import conversions as cv
 from .. import topics as T
 from ..intake import Intake, Throttle
@@ -152,6 +154,7 @@ class SimulatorNode(ManagedNode):
         self.sim_per_tick = self.tick_s * self.rtf
         self.finished = False
         self.plan_seen = 0  # the highest id of a signed plan received, flown or refused
+        self.coast_step_s = float(g("lockstep_coast_step_s"))
         self.gate = (
             SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s")), self.on_leave)
             if bool(g("lockstep"))
@@ -312,7 +315,9 @@ class SimulatorNode(ManagedNode):
         replanner's pace allows (False: nothing flown, it waits)."""
         sim = self.sim
         if self.gate is not None:
-            n = self.gate.samples(sim.t, self.plan_seen, self.imu_dt)
+            coast_end = sim.plan.coast_end if sim.plan is not None and sim.phase == "coast" else None
+            step = chunk_step(sim.phase, sim.t, coast_end, self.gate.step_s, self.coast_step_s)
+            n = self.gate.samples(sim.t, self.plan_seen, self.imu_dt, step)
             for _ in range(n):
                 if sim.phase in ("done", "impact"):
                     break
