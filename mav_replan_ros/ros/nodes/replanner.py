@@ -240,8 +240,7 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             )
             self.counters["decisions"] += 1
         # steady, not sim time: no /clock (frozen, jumped, forged) can stop the cycle (sim_clock.py);
-        # lockstep: also at each input (kick); the solve poll only while a solve runs (at 5 ms all
-        # flight long its wake-ups were a third of a lockstep replanner's CPU)
+        # lockstep: also at each input (kick); every SOLVE_POLL_S only while a solve runs (tick)
         self.ticker, self._tick_s = self.timer(TICK_S, self.tick, steady=True, callback_group=self.group), TICK_S
         if self.heartbeat:
             self.timer(LIVELINESS_ASSERT_S, self.pub_plan.assert_liveliness, steady=True)
