@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 
-from ..runtime.lockstep import Pace, flight_limit, replanner_pace, samples_to_fly
+from ..runtime.lockstep import Pace, chunk_step, flight_limit, replanner_pace, samples_to_fly
 from . import conversions as cv
 from . import topics as T
 from .intake import Intake
@@ -135,10 +135,10 @@ class SimulatorGate:
     (a lost peer must not hang the flight). ``on_word()`` runs on each replanner word taken: the
     simulator flies on at once (a word is what it waits for), not at its next timer tick."""
 
-    def __init__(self, node, step_s: float, timeout_s: float, on_word=None):
+    def __init__(self, node, step_s: float, coast_step_s: float, timeout_s: float, on_word=None):
         self.replanner = Reader(node, T.LOCKSTEP_REPLANNER, "", lambda stamp: node.sim.t, on_new=on_word)
         self.sender = Sender(node, T.LOCKSTEP_SIMULATOR)
-        self.step_s, self.timeout_s = float(step_s), float(timeout_s)
+        self.step_s, self.coast_step_s, self.timeout_s = float(step_s), float(coast_step_s), float(timeout_s)
         self.waiting_since: float | None = None
         self.timeouts = 0
 
@@ -146,12 +146,13 @@ class SimulatorGate:
         """A chunk (or the first sample) was flown and published: it ends at ``t``."""
         self.sender.send(t)
 
-    def samples(self, t: float, plan_seen: int, dt: float, step_s: float | None = None) -> int:
-        """Samples of ``dt`` to fly from ``t`` now, in a chunk of at most ``step_s`` (default: the
-        gate's)."""
+    def samples(self, t: float, plan_seen: int, dt: float, phase: str = "", coast_end_s: float | None = None) -> int:
+        """Samples of ``dt`` to fly from ``t`` now, in ``phase`` (in the coast, planned to end at
+        ``coast_end_s``), in a chunk of :func:`...runtime.lockstep.chunk_step`."""
         m = self.replanner.msg
         pace = None if m is None else Pace(float(m.through_s), float(m.hold_s), int(m.plan_id))
-        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), self.step_s if step_s is None else step_s, dt)
+        step = chunk_step(phase, t, coast_end_s, self.step_s, self.coast_step_s)
+        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), step, dt)
         if n:
             self.waiting_since = None
             return n

@@ -97,7 +97,7 @@ class DetectorNode(ManagedNode):
         # mav/lockstep/detector
         self.pace = Sender(self, T.LOCKSTEP_DETECTOR) if bool(g("lockstep")) else None
         # the simulator's chunk ends: the word goes out once a chunk is processed, not after every
-        # sample (a word after each cost over half the node's CPU)
+        # sample (a word after each was ~30 % of the node's CPU)
         self.chunks = (
             Reader(self, T.LOCKSTEP_SIMULATOR, "", lambda stamp: max(self.last["imu"], 0) * 1e-9, on_new=self._say)
             if self.pace
@@ -165,9 +165,9 @@ class DetectorNode(ManagedNode):
         processed and its newest declaration, once it has processed the last sample of the
         simulator's newest chunk or made a declaration (before the simulator's first word: each
         sample)."""
-        if self.pace is None or self._through_ns < 0:
+        if self.pace is None or self.chunks is None or self._through_ns < 0:
             return
-        msg = self.chunks.msg if self.chunks is not None else None
+        msg = self.chunks.msg
         end = -math.inf if msg is None else float(msg.through_s)  # the newest chunk's end the simulator said
         declaration = self.current.sequence if self.current is not None else 0
         through_s = self._through_ns * 1e-9

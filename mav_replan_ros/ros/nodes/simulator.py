@@ -59,7 +59,6 @@ from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.model.attitude import body_axes
 from ...core.planning.nominal import load_nominal_phases
-from ...runtime.lockstep import chunk_step
 from .. import conversions as cv
 from .. import topics as T
 from ..intake import Intake, Throttle
@@ -154,9 +153,14 @@ class SimulatorNode(ManagedNode):
         self.sim_per_tick = self.tick_s * self.rtf
         self.finished = False
         self.plan_seen = 0  # the highest id of a signed plan received, flown or refused
-        self.coast_step_s = float(g("lockstep_coast_step_s"))
         self.gate = (
-            SimulatorGate(self, float(g("lockstep_step_s")), float(g("lockstep_timeout_s")), self.on_leave)
+            SimulatorGate(
+                self,
+                float(g("lockstep_step_s")),
+                float(g("lockstep_coast_step_s")),
+                float(g("lockstep_timeout_s")),
+                self.on_leave,
+            )
             if bool(g("lockstep"))
             else None
         )
@@ -316,8 +320,7 @@ class SimulatorNode(ManagedNode):
         sim = self.sim
         if self.gate is not None:
             coast_end = sim.plan.coast_end if sim.plan is not None and sim.phase == "coast" else None
-            step = chunk_step(sim.phase, sim.t, coast_end, self.gate.step_s, self.coast_step_s)
-            n = self.gate.samples(sim.t, self.plan_seen, self.imu_dt, step)
+            n = self.gate.samples(sim.t, self.plan_seen, self.imu_dt, sim.phase, coast_end)
             for _ in range(n):
                 if sim.phase in ("done", "impact"):
                     break
