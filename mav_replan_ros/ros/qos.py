@@ -62,6 +62,15 @@ COMMAND = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
 )
+# /diagnostics: reliable and 100 deep. The launcher records every status; with a queue of 10 it
+# lost one of the replanner's (a node reports 20 times a wall second at rtf 20, and its executor
+# falls half a second behind on 2 loaded cores)
+DIAGNOSTICS_QOS = QoSProfile(
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 TF_QOS = QoSProfile(
     depth=100,
     reliability=ReliabilityPolicy.RELIABLE,

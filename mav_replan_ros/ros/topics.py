@@ -18,7 +18,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from . import names
-from .qos import COMMAND, LATCHED, PLAN_QOS, STREAM, TELEMETRY_IN, TF_QOS
+from .qos import COMMAND, DIAGNOSTICS_QOS, LATCHED, PLAN_QOS, STREAM, TELEMETRY_IN, TF_QOS
 
 CLOCK = "/clock"  # absolute (use_sim_time reads it); a namespaced launch remaps it below its namespace
 STATE = "mav/state"  # the vehicle as flown (truth): detector, recorder, monitor
@@ -67,7 +67,7 @@ TOPICS = {
     ACHIEVED: ("mav_replan_msgs/msg/OrbitState", OrbitState, LATCHED),
     TF: ("tf2_msgs/msg/TFMessage", TFMessage, TF_QOS),
     ODOM: ("nav_msgs/msg/Odometry", Odometry, STREAM),
-    DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, COMMAND),
+    DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, DIAGNOSTICS_QOS),
     PLANNED_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     FLOWN_PATH: ("nav_msgs/msg/Path", Path, LATCHED),
     SCENE: ("visualization_msgs/msg/MarkerArray", MarkerArray, LATCHED),
