@@ -97,6 +97,8 @@ def main() -> int:
     cfg = load_config()
     settings = dispersion_settings(cfg, "default")
     rp = Recording(cfg, warm_start=make_warm_start(ONBOARD_WARM_START))
+    rp.warm_up()  # the flights' first look-aheads; not a flight's replans
+    rp.log.clear()
     t0 = time.perf_counter()
     for i in range(a.n):
         disp, fault, noise_seed = flight_draws(cfg, [a.seed, i], a.faults, settings)

@@ -17,7 +17,7 @@ look_ahead:
   margin_fault: 1.2
   prior_s: 0.6              # the expected compute time of a replan before one was measured [s of compute]
   window: 5                 # the recent replans of each kind the expectation takes the largest of
-  fault_replan_iterations: 30  # a fault replan is expected to take this many SCP iterations (warm from a plan made for the thrust no longer there: 15-33 measured, 60 for case 3's rescue)
+  fault_replan_iterations: 20  # a fault replan is expected to take this many SCP iterations (p90 10 in stage 1, 16 in stage 2: benchmarks/fault_replan_guess.py)
   min_s: 0.0                # the shortest look-ahead [s of sim time]
   max_s: 60.0               # the longest: half the vehicle's plan-start window (acceptance.max_gap_s)
 decisions:

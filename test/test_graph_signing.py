@@ -1,7 +1,7 @@
 """Signed and sequenced messages on the whole graph (separate processes), the attacks of outside
 nodes in the run's domain, asserted by the mission outcome (case 2 decides B, ~300 km) and by the
-counter or log line that shows each attack. One flight takes the four attacks without the key
-(a flight of the whole graph is a minute of wall time), one after the other:
+counter or log line that shows each attack. One flight takes them all (a flight of the whole
+graph is a minute of wall time), one after the other:
 
 - an unsigned /mav/inject_fault of eta 0.05 at 5 s: refused by the simulator ("fault injection
   rejected");
@@ -12,10 +12,10 @@ counter or log line that shows each attack. One flight takes the four attacks wi
 - and, from a second node named mav_replanner, an unsigned decision C at 40, 120 and 300 s: not
   judged against (``refused_decisions``), the launch's verdict is the real decision B.
 
-A flight of its own: with the key, one forged plan (a copy of a genuine one) with a high plan_id:
-flown, and the later genuine plans are flown too (the fault's B is reached).
+- and, from a node holding the run's key (an insider's), one forged plan, a copy of the first
+  genuine one, with a high plan_id: flown, and the later genuine plans are flown too.
 
-Both fly on the lockstep clock. A flood costs the replanner CPU to read and refuse; in real time
+The flight is on the lockstep clock. A flood costs the replanner CPU to read and refuse; in real time
 at rtf 20 a second of it is 20 s of flight, and on CI's two loaded cores the fault flood over the
 fault held the fault replan past the 30 s deadline (D, then C). In lockstep the flight waits for
 the replanner, as a flight computer's clock would not need to: at rtf 1 the 4 s flood is 4 s of
@@ -38,9 +38,9 @@ from mav_replan_ros.ros.launch import graph
 from mav_replan_ros.ros.launch.result import summary
 from mav_replan_ros.ros.launch.scenario import GraphScenario
 
-pytestmark = pytest.mark.slow  # two launches of the whole graph
+pytestmark = pytest.mark.slow  # a launch of the whole graph
 
-KEY = "5" * 64  # the run's key in the forged-plan test (the attacker holds it)
+KEY = "5" * 64  # the run's key (the forger holds it; the other attackers do not use it)
 
 
 def _outsider(domain: int, stop: threading.Event, attack, node_name: str = "outsider") -> None:
@@ -219,9 +219,9 @@ def _run_attacked(tmp_path_factory, attacks, name: str):
 
 
 @pytest.fixture(scope="module")
-def unkeyed(tmp_path_factory):
-    """Case 2 under the four attacks without the key: (the run, what was sent, the summary, the
-    launch's stderr: the nodes' logs)."""
+def attacked(tmp_path_factory):
+    """Case 2 under the four attacks without the key and the forged plan with it: (the run, what
+    was sent, the summary, the launch's stderr: the nodes' logs)."""
     import sys
 
     class Tee:  # the nodes' stderr passes through the launcher's (launch/stderr_tail.py): kept here too
@@ -238,51 +238,52 @@ def unkeyed(tmp_path_factory):
     tee = Tee(sys.stderr)
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(sys, "stderr", tee)
+        mp.setattr(graph, "new_key", lambda: KEY)
         r, sent, text = _run_attacked(
-            tmp_path_factory, {"outsider": without_the_key, "mav_replanner": decision_c}, "unkeyed"
+            tmp_path_factory,
+            {"outsider": without_the_key, "mav_replanner": decision_c, "forger": forged_plan},
+            "attacked",
         )
     return r, sent, text, "".join(tee.parts)
 
 
-def test_four_attacks_without_the_key_were_made_and_the_vehicle_still_reaches_b(unkeyed):
-    r, sent, text, _ = unkeyed
+def test_four_attacks_without_the_key_were_made_and_the_vehicle_still_reaches_b(attacked):
+    r, sent, text, _ = attacked
     assert len(sent["outsider"]) == 3 and len(sent["mav_replanner"]) == 3, f"{sent}\n{text}"
     reaches_b(r, text)
 
 
-def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(unkeyed):
-    r, _, _, _ = unkeyed
+def test_a_flood_of_unsigned_fault_events_does_not_push_out_the_declaration(attacked):
+    r, _, _, _ = attacked
     values = replanner_values(r)[-1]
     # the reader keeps the newest 100 (qos.FAULT_INTAKE): the rest of the flood is dropped unread
     assert int(values["fault_events_refused"]) >= 100 and int(values["fault_events"]) == 1, values
     assert int(values["fault_repeats"]) >= 1, values
 
 
-def test_an_unsigned_injection_is_refused(unkeyed):
-    _, _, _, err = unkeyed
+def test_an_unsigned_injection_is_refused(attacked):
+    _, _, _, err = attacked
     assert "fault injection rejected: from an unnamed publisher: not signed with this run's key" in err, err[-3000:]
 
 
-def test_a_flood_of_forged_navigation_states_is_refused(unkeyed):
-    r, _, _, err = unkeyed
+def test_a_flood_of_forged_navigation_states_is_refused(attacked):
+    r, _, _, err = attacked
     values = replanner_values(r)[-1]
     # the replanner keeps only the newest state (qos.LATEST): most of the flood is overwritten unread
     assert int(values["nav_states_refused"]) >= 100, values
     assert "navigation state refused (/mav_simulator):" in err, err[-3000:]
 
 
-def test_a_second_replanners_unsigned_decision_does_not_change_the_verdict(unkeyed):
-    r, _, text, _ = unkeyed
+def test_a_second_replanners_unsigned_decision_does_not_change_the_verdict(attacked):
+    r, _, text, _ = attacked
     assert r.refused_decisions and all(d["orbit_type"] == "C" for d in r.refused_decisions), text
     assert "C" not in [d["orbit_type"] for d in r.decisions], text
     assert "reached:   yes: the decided orbit B" in text, text
 
 
-def test_a_forged_plan_with_a_high_id_locks_out_no_later_plan(tmp_path_factory, monkeypatch):
-    monkeypatch.setattr(graph, "new_key", lambda: KEY)
-    r, sent, text = _run_attacked(tmp_path_factory, {"outsider": forged_plan}, "forged-plan")
-    assert sent["outsider"], "the outsider never attacked\n" + text
-    reaches_b(r, text)
+def test_a_forged_plan_with_a_high_id_locks_out_no_later_plan(attacked):
+    r, sent, text, _ = attacked
+    assert sent["forger"], "the forger never attacked\n" + text
     ids = [p["plan_id"] for p in r.plans]
     assert 10**6 in ids and any(i < 10**6 for i in ids[ids.index(10**6) + 1 :]), ids
     assert [d["orbit_type"] for d in r.decisions][:2] == ["A", "B"], text

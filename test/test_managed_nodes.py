@@ -1,6 +1,6 @@
 """Managed nodes (ros/managed.py): a node does nothing until configured,
-works only while active, and releases what it made; configure runs the replanner's warm-up solve,
-which sizes the first fault replan's look-ahead; a refused configure says why in one line; an
+works only while active, and releases what it made; configure runs the replanner's warm-up solves,
+which size the first look-aheads; a refused configure says why in one line; an
 exception in a transition is reported on /diagnostics."""
 
 import pytest
@@ -35,20 +35,23 @@ def test_the_replanner_through_its_lifecycle(ctx):
     try:
         assert not node.configured and not node.active and not hasattr(node, "solver")  # nothing built yet
         assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS and node.configured
-        (warm,) = node.loop.cycle.solved  # the warm-up solve, counted as a fault replan
-        assert warm.urgent and warm.iterations > 0 and warm.compute_s > 0
+        periodic, warm = node.loop.cycle.solved  # the warm-up: a periodic replan, then a fault replan
+        assert not periodic.urgent and warm.urgent and warm.iterations > 0 and warm.compute_s > 0
         diag = node.diagnostic_values()  # the latency's split, the warm-up's so far
         parts = {k: float(diag[f"latency_{k}_p50_ms"]) for k in ("guess", "build", "conic", "verification", "other")}
         assert (
             parts["build"] > 0
             and parts["conic"] > 0
             and parts["verification"] > 0
-            and sum(parts.values()) <= 1e3 * warm.compute_s * 1.01
+            and sum(parts.values()) <= 1e3 * max(warm.compute_s, periodic.compute_s) * 1.01
         )
         la = node.loop.cycle.params.look_ahead
         assert look_ahead(la, node.loop.cycle.solved, True, 10.0) >= min(
             la.margin_fault * 10.0 * warm.compute_s, la.max_s
-        )  # sized on it
+        )  # sized on them, not on the prior
+        assert look_ahead(la, node.loop.cycle.solved, False, 10.0) == max(
+            la.min_s, min(la.margin_periodic * 10.0 * periodic.compute_s, la.max_s)
+        )
         assert not list(node.timers)
         assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS and node.active and list(node.timers)
         assert node.counters["decisions"] == 1  # the nominal decision, published on activation

@@ -110,7 +110,7 @@ def test_a_solves_wait_for_its_childs_start_up_is_no_latency_to_expect(cfg, case
     loop.submit(nav(cfg, 25.0))
     loop.solver.startup_s = 3.0  # of the 3.5 s, 3 s went to the child's start-up
     loop.solver.answers.append(case_plans[1])
-    assert loop.collect(now_s=30.0).flown
+    assert loop.collect(now_s=26.0).flown  # before its start (the prior's 1.5 s look-ahead: 26.5 s)
     assert loop.cycle.latencies_s == [pytest.approx(0.5)]
 
 
@@ -118,8 +118,9 @@ def test_with_a_compute_scale_an_answer_waits_until_k_times_its_compute_time_aft
     """K = 30: a solve of 0.5 s from the state of 25 s reaches the cycle at 40 s of sim time, not
     when it came; the loop stays busy meanwhile, and the look-ahead is sized at 30 sim s per s."""
     ticks = iter([10.0, 10.5])  # submitted at 10 s, answered at 10.5 s of the compute clock
+    nominal = list(load_nominal_phases(cfg.mars.g0))
     loop = ReplanLoop(
-        GuidanceCycle(cfg, list(load_nominal_phases(cfg.mars.g0))),
+        GuidanceCycle(cfg, nominal, fixed_look_ahead_s=20.0),  # a plan that starts at 45 s: not late at 40 s
         FakeSolver(),
         clock=lambda: next(ticks),
         compute_scale=30.0,
@@ -127,7 +128,11 @@ def test_with_a_compute_scale_an_answer_waits_until_k_times_its_compute_time_aft
     assert (
         loop.rate(20.0) == 30.0 and loop.rate(50.0) == 50.0 and ReplanLoop(loop.cycle, FakeSolver()).rate(20.0) == 20.0
     )
-    loop.submit(nav(cfg, 25.0))
+    la = cfg.guidance.look_ahead
+    assert GuidanceCycle(cfg, nominal).look_ahead(loop.rate(20.0)) == pytest.approx(
+        min(la.margin_periodic * 30.0 * la.prior_s, la.max_s)
+    )
+    loop.submit(nav(cfg, 25.0), rate=loop.rate(20.0))
     loop.solver.answers.append(case_plans[1])
     assert loop.collect(now_s=26.0) is None and loop.busy  # answered, held for its sim time
     assert loop.submit(nav(cfg, 30.0)) is None  # no second solve while one is held
@@ -251,28 +256,49 @@ def test_a_periodic_replan_waits_for_the_plan_in_force_to_start_a_fault_does_not
 def test_the_look_ahead_rule_keeps_periodic_and_fault_replans_apart(cfg):
     """A slow fault replan must not stretch the periodic replans' look-ahead, and a fault replan
     is sized on the machine's current time per iteration (the CI run it was measured on: a
-    periodic replan of 7 iterations in 0.58 s, then a fault replan of 25 in 3.2 s)."""
+    periodic replan of 7 iterations in 0.58 s, then a fault replan of 25 in 3.2 s). The prior
+    counts only until a replan was measured: at K = 30 its 0.6 s held every periodic look-ahead
+    at 45 s of flight, where the replans took 0.05-0.2 s."""
     from mav_replan_ros.core.flight.latency import Solved, expected_compute, look_ahead
 
     p = replace(cfg.guidance.look_ahead, prior_s=0.6)
     n = p.fault_replan_iterations
     assert expected_compute(p, [], urgent=False) == 0.6 == expected_compute(p, [], urgent=True)
     periodic = [Solved(0.58, 7, 0.42, urgent=False)]  # 0.06 s per iteration, 0.16 s besides
-    assert expected_compute(p, periodic, urgent=False) == 0.6
-    assert expected_compute(p, periodic, urgent=True) == pytest.approx(0.16 + n * 0.06)  # 1.96 s, not 0.6
+    assert expected_compute(p, periodic, urgent=False) == 0.58
+    assert expected_compute(p, periodic, urgent=True) == pytest.approx(0.16 + n * 0.06)
+    assert expected_compute(p, [Solved(0.05, 2, 0.03, urgent=False)], urgent=False) == 0.05  # below the prior
     after_fault = periodic + [
         Solved(3.2, 25, 3.0, urgent=True),
         Solved(0.16, 2, 0.1, urgent=False),
         Solved(0.37, 5, 0.3, urgent=False),
     ]
-    assert expected_compute(p, after_fault, urgent=False) == 0.6  # the fault's 3.2 s stays out
-    assert expected_compute(p, after_fault, urgent=True) == pytest.approx(0.2 + n * 0.12)
+    assert expected_compute(p, after_fault, urgent=False) == 0.58  # the fault's 3.2 s stays out
+    assert expected_compute(p, after_fault, urgent=True) == pytest.approx(max(3.2, 0.2 + n * 0.12))
     many = after_fault + [Solved(0.1, 2, 0.05, urgent=False)] * 5  # the window: only the last five of a kind count
-    assert expected_compute(replace(p, prior_s=0.0), many, urgent=False) == 0.1
+    assert expected_compute(p, many, urgent=False) == 0.1
     # sim seconds per compute second scale it; the margins are per kind; the bounds hold
-    assert look_ahead(p, periodic, False, 10.0) == pytest.approx(p.margin_periodic * 10.0 * 0.6)
+    assert look_ahead(p, periodic, False, 10.0) == pytest.approx(p.margin_periodic * 10.0 * 0.58)
     assert look_ahead(p, periodic, True, 10.0) == pytest.approx(p.margin_fault * 10.0 * (0.16 + n * 0.06))
     assert look_ahead(p, periodic, True, 1e3) == p.max_s and look_ahead(replace(p, min_s=5.0), [], False, 1e-3) == 5.0
+
+
+def test_a_periodic_plan_answered_after_its_start_is_not_flown_a_fault_plan_is(cfg, loop, case_plans):
+    """A periodic plan that comes after its start was made for a state already flown past: it is a
+    failed replan, retried at once from the newest state. A fault plan that comes late is still
+    flown: the plan in force was made for the thrust no longer there."""
+    req = loop.submit(nav(cfg, 25.0))  # the 2 s look-ahead: it starts at 27 s
+    loop.solver.answers.append(case_plans[1])
+    out = loop.collect(now_s=27.5)
+    assert not out.flown and out.failure.startswith("late") and loop.cycle.failed_replans == 1
+    assert out.next_due_s == 27.5 and loop.cycle.replans == 0 and loop.cycle.failures_in_row == 0
+    assert loop.submit(nav(cfg, 27.6)).t_s == 27.6 and req.fault.t == pytest.approx(27.0)
+    loop.solver.answers.append(case_plans[1])
+    assert loop.collect(now_s=29.0).flown  # a periodic plan before its start (29.6 s) is flown
+    loop.on_estimate(FaultEstimate(36.9, 36.78, 0.2412, 1.0, 5))
+    late = loop.submit(nav(cfg, 37.0))
+    loop.solver.answers.append(case_plans[2])
+    assert late.urgent and loop.collect(now_s=late.fault.t + 3.0).flown
 
 
 class ScriptedReplanner:

@@ -185,6 +185,9 @@ def run_scenario(cfg: Config, sc: Scenario, replanner: Replanner | None = None) 
     )
     det = FaultDetector(cfg, sc.detector)
     rp = replanner or Replanner(cfg)
+    if isinstance(guide, GuidanceCycle) and sc.lead_s is None:
+        for plan, compute_s, urgent in rp.warm_up():  # the node's warm-up at configure
+            guide.prime(plan, compute_s, urgent)
     flight = _Flight(cfg, sc, sim, det, guide, rp, rng)
     flight.fly()
     return flight.result(fault)

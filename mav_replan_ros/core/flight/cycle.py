@@ -20,7 +20,9 @@ launch; settings are guidance.yaml's (:class:`~..config.params.GuidanceParams`).
   (the burn end is judged again at the estimated thrust).
 - **Failures** (no state to plan from, no plan, not verified, a plan the vehicle would refuse, a
   lost solve): the plan in force stays; retried ``failures.retry_s`` later from the newest state.
-  After a fault estimate, ``failures.d_after_s`` without a verified replan decides D.
+  After a fault estimate, ``failures.d_after_s`` without a verified replan decides D. A periodic
+  plan answered after its start is not flown either, and the next replan is due at once; a late
+  fault plan is flown (the plan in force was made for the thrust no longer there).
 - **Decisions** (:class:`.decisions.DecisionRules`): a worse replan revises the decision at once
   when it answers a new fault estimate; a worse periodic one is held until the next replan (due at
   once) confirms it; a better one is flown, and two better in a row move the decision up, once.
@@ -149,10 +151,10 @@ class GuidanceCycle:
             return self.fixed_look_ahead_s
         return look_ahead(self.params.look_ahead, self.solved, self.urgent, rate)
 
-    def prime(self, plan: Plan, compute_s: float) -> None:
-        """A solve timed outside the cycle (the node's warm-up of a fault replan): it sizes the
-        next fault replan's look-ahead on this computer as it is now."""
-        self.solved.append(Solved.of(plan, compute_s, urgent=True))
+    def prime(self, plan: Plan, compute_s: float, urgent: bool) -> None:
+        """A solve timed outside the cycle (the replanner's warm-up, :func:`.latency.warm_up`): it
+        sizes the next replans' look-ahead of its kind on this computer as it is now."""
+        self.solved.append(Solved.of(plan, compute_s, urgent))
 
     # -- the cycle
     def request(self, t: float, r, v, m: float, phase: str, rate: float = 1.0) -> Request | Outcome | None:
@@ -198,6 +200,8 @@ class GuidanceCycle:
             return self._failed(req, t_s, reason or (unverified_text(plan) if plan is not None else "no plan"), plan)
         if why := plan_refusal(self.cfg, plan):
             return self._failed(req, t_s, f"a plan the vehicle would refuse: {why}", plan)
+        if not req.urgent and t_s > req.fault.t + 1e-9:
+            return self._late(req, plan, t_s)
         self.replans += 1
         self.failures_in_row = 0
         self.unplanned_since = None
@@ -229,6 +233,14 @@ class GuidanceCycle:
         self.failures_in_row += 1
         self.failures.append((t, reason))
         self.next_due = t + self.params.failures.retry_s
+        return Outcome(req, plan, failure=reason, next_due_s=self.next_due)
+
+    def _late(self, req: Request, plan: Plan, t: float) -> Outcome:
+        """A periodic plan answered after its start: made for a state already flown past, it is
+        not flown; the next replan is due at once, from the newest state (warm, as before)."""
+        reason = f"late: answered at {t:.2f} s, after its start at {req.fault.t:.2f} s"
+        self.failures.append((t, reason))
+        self.next_due = t
         return Outcome(req, plan, failure=reason, next_due_s=self.next_due)
 
     def _no_plan_too_long(self, t: float) -> Outcome | None:

@@ -25,6 +25,7 @@ from ..planning.rescue import plan_guess
 from ..planning.step_solvers import step_solver_for
 from ..scp.problem import FaultState, PhaseSetup
 from ..scp.solver import SJTRSolver
+from .latency import warm_up
 
 RANK = {t: k for k, t in enumerate(ORBIT_TYPES)}  # A < B < C < D: a larger rank is a worse type
 
@@ -43,6 +44,14 @@ class Replanner:
         self.warm_start = warm_start
         self.last: Plan | None = None
         self._nominal: list[BurnPhase] | None = None  # the nominal ascent's phases, read once
+        self._warm_up: list[tuple[Plan, float, bool]] | None = None
+
+    def warm_up(self) -> list[tuple[Plan, float, bool]]:
+        """:func:`.latency.warm_up` with this replanner, timed on the first call only (a Monte
+        Carlo worker flies all its flights with one replanner, as the node does with its child)."""
+        if self._warm_up is None:
+            self._warm_up = warm_up(self.cfg, self.plan)
+        return self._warm_up
 
     def plan(self, fault: FaultState, previous: Plan | None = None, *, warm_start=None, on_iteration=None) -> Plan:
         """A verified-or-not plan from ``fault``, warm-started from ``previous`` when given.

@@ -38,7 +38,6 @@ compute time after its state; ``lockstep``: the simulator waits for this node's 
 from __future__ import annotations
 
 import sys
-import time
 from collections import deque
 from dataclasses import replace
 
@@ -48,10 +47,9 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from ...core.config.params import load_config
 from ...core.flight.cycle import GuidanceCycle, Outcome
 from ...core.flight.detection import FaultEstimate
-from ...core.flight.latency import expected_compute
+from ...core.flight.latency import expected_compute, warm_up
 from ...core.planning.nominal import load_nominal_phases
 from ...core.planning.plan import Plan
-from ...core.scp.problem import FaultState
 from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
@@ -207,26 +205,16 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         self.pace = ReplannerPace(self) if self.lockstep else None
 
     def _warm_up(self) -> None:
-        """One solve of paper case 2's fault at configure: it warms the solver child, and its time
-        sizes the first fault replan's look-ahead (:func:`expected_latency`) on this machine as it
-        is now, instead of the ``expected_solve_s`` prior alone."""
-        c = self.cfg.cases[2]
-        t0 = time.perf_counter()
-        try:
-            plan = self.solver.plan(FaultState(c.t_fail, c.r.copy(), c.v.copy(), c.m, c.eta, c.t_fail))
-        except Exception as exc:  # noqa: BLE001 - a failed warm-up leaves the prior; the node still works
-            self.get_logger().warning(
-                f"warm-up solve failed ({type(exc).__name__}: {exc}); the look-ahead keeps its prior"
-            )
-            return
-        latency = time.perf_counter() - t0
-        self.loop.cycle.prime(plan, latency)
-        self.splits.append(plan.extra.get("timing", {}))
+        """The cycle's warm-up (:func:`...core.flight.latency.warm_up`) at configure: it warms the
+        solver child, and its times size the first look-aheads on this machine as it is now."""
+        solved = warm_up(self.cfg, self.solver.plan)
+        for plan, latency, urgent in solved:
+            self.loop.cycle.prime(plan, latency, urgent)
+            self.splits.append(plan.extra.get("timing", {}))
+        said = ", ".join(f"{p.iterations} iterations in {s:.3f} s ({p.status})" for p, s, _ in solved)
         expected = expected_compute(self.loop.cycle.params.look_ahead, self.loop.cycle.solved, True)
-        self.get_logger().info(
-            f"warm-up solve: {plan.iterations} iterations in {latency:.3f} s ({plan.status}); "
-            f"a fault replan is now expected to take {expected:.3f} s"
-        )
+        log = self.get_logger().info if len(solved) == 2 else self.get_logger().warning
+        log(f"warm-up solves: {said or 'none'}; a fault replan is now expected to take {expected:.3f} s")
 
     def start(self) -> None:
         """Activate: the nominal decision (once), the cycle's timer, the liveliness heartbeat."""
