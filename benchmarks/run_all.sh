@@ -54,6 +54,10 @@ study cycle_replans "cycle_replans.json (replans by their start; ~20 s)" <<'EOF'
 $PY benchmarks/cycle_replans.py --n 20 --seed 1 --faults random --json $R/cycle_replans.json
 EOF
 
+study fault_replan_guess "fault_replan_guess.json (a fault replan's first guess; ~2.5 min)" <<'EOF'
+$PY benchmarks/fault_replan_guess.py --n 80 --seed 1 --json $R/fault_replan_guess.json
+EOF
+
 study detection "detection_study.json (false alarms, detection latency; ~7 min)" <<'EOF'
 $PY benchmarks/detection_study.py --flights 1000 --seed 1 --out $R/detection_study.json
 EOF
