@@ -18,7 +18,7 @@ pytestmark = pytest.mark.slow  # each test launches the whole graph
 
 def _fly(tmp_path, monkeypatch, name: str, **changes):
     monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain()))
-    sc = GraphScenario.load("case2").with_changes(name=name, lockstep=True, max_wall_s=300.0, **changes)
+    sc = GraphScenario.load("case2").with_changes(name=name, lockstep=True, **({"max_wall_s": 300.0} | changes))
     r = run(sc, out_dir=tmp_path / name, single_process=False, record=False)
     text = summary(r)
     assert r.ok and r.decision["orbit_type"] == "B" and r.final_phase == "done" and r.reached, text
@@ -59,6 +59,7 @@ def test_a_lockstep_flight_is_deterministic(tmp_path, monkeypatch):
 def test_case2_on_a_flight_computer_30_times_slower_reaches_b(tmp_path, monkeypatch):
     """K = 30: every replan takes effect 30 x its compute time after its state (the fault's ~0.2 s
     solve: ~6 s of flight); the look-ahead grows with it and the vehicle still reaches B."""
-    r, text = _fly(tmp_path, monkeypatch, "t-lockstep-k30", compute_scale=30.0)
+    # 89 s alone and 148 s in a fresh clone's suite; one run beside other tests took over 300 s
+    r, text = _fly(tmp_path, monkeypatch, "t-lockstep-k30", compute_scale=30.0, max_wall_s=600.0)
     assert "lockstep, compute scale 30" in text and abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
     print(text)

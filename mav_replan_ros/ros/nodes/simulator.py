@@ -153,17 +153,8 @@ class SimulatorNode(ManagedNode):
         self.sim_per_tick = self.tick_s * self.rtf
         self.finished = False
         self.plan_seen = 0  # the highest id of a signed plan received, flown or refused
-        self.gate = (
-            SimulatorGate(
-                self,
-                float(g("lockstep_step_s")),
-                float(g("lockstep_coast_step_s")),
-                float(g("lockstep_timeout_s")),
-                self.on_leave,
-            )
-            if bool(g("lockstep"))
-            else None
-        )
+        chunks = (float(g("lockstep_step_s")), float(g("lockstep_coast_step_s")), float(g("lockstep_timeout_s")))
+        self.gate = SimulatorGate(self, *chunks, self.on_leave) if bool(g("lockstep")) else None
         self.get_logger().info(
             f"simulator configured: rtf {self.rtf:g}, dispersions {g('dispersions')} (seed {seed}), "
             f"fault injection {'enabled' if self.injection_enabled else 'disabled'}"
