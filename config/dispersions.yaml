@@ -26,6 +26,7 @@ mass:
   # and is known far better (a 0.5 kg unknown there would exceed the vehicle's 0.6 kg propellant margin).
   liftoff_sigma_kg: 0.5
   prop1_load_sigma: 0.002    # engineering assumption: stage-1 propellant load known to 0.2 % by weighing (0.4 kg of 196 kg)
+  prop2_load_sigma: 0.002    # the same for stage 2 (0.1 kg of 51 kg): the vehicle estimate's prior on the mass at ignition
 imu:
   # White noise per sample and axis, also the closed loop's and the simulator node's with the
   # dispersions off (their one source); twice an industrial MEMS IMU's (Movella MTi-300 datasheet: 60 ug/sqrt(Hz) over a

@@ -26,14 +26,11 @@ vehicle_estimate:
   # the stage-2 estimate from the IMU's specific force (core/flight/vehicle_estimate.py)
   settle_s: 2.0             # samples this soon after ignition or a stage-2 fault declaration are not fitted
   min_span_s: 5.0           # the fit is used once it spans this much burn
-  # the propellant reserve is reserve_sigma x sigma of the propellant the rest of the burn needs
-  # (core/flight/vehicle_estimate.py), on every flight. Measured on the faulted flights of seed 1:
-  # at 1 sigma, 9 of the first 280 missed their decided B or C, 8 of them run dry with the
-  # navigation mass 0.25-0.51 kg high, and 192 reached an orbit. The navigation mass's share at
-  # 2.5 sigma in the orbit burn once B or C is decided reached every decided orbit of the first
-  # 400, but 154 of them were D (79 of 280 at 1 sigma): decided on the smaller reserve, the
-  # rescue orbit's later replans found it out of reach. Not kept: it trades orbits for decisions.
-  reserve_sigma: 1.0
+  # the propellant reserve is reserve_sigma x sigma of the propellant left at the stage-2 burn's end
+  # (core/flight/vehicle_estimate.py), on every flight. Measured on the first 400 faulted flights of
+  # seed 1 (--ceiling): at 1 sigma 308 of 315 decided orbits reached (97.8 %), ceiling attained 77.2 %;
+  # at 2 sigma 319 of 319 (100 %), 72.6 %: the misses at 1 sigma are stage-2 faults that run dry.
+  reserve_sigma: 2.0
 acceptance:
   # What the vehicle checks before it flies a plan, whoever sent it (core/flight/plan_acceptance.py).
   unit_tol: 1.0e-3           # | |u| - 1 | at any node (the solver's own is 4.5e-5)

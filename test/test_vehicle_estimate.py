@@ -1,6 +1,7 @@
 """The in-flight stage-2 estimate (core/flight/vehicle_estimate.py) on the truth simulator's IMU:
-it converges on a dispersed engine, its reserve shrinks as the burn proceeds, and a weak vehicle
-flown by the closed loop reaches the orbit it decides."""
+it converges on a dispersed engine, it takes most of the navigation mass's bias out, its reserve
+shrinks as the burn proceeds, and a weak vehicle flown by the closed loop reaches the orbit it
+decides."""
 
 import itertools
 
@@ -10,12 +11,27 @@ import pytest
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.dispersions import Dispersion
 from mav_replan_ros.core.flight.simulation import ActivePlan, VehicleSim
-from mav_replan_ros.core.flight.vehicle_estimate import LineFit, VehicleEstimator
+from mav_replan_ros.core.flight.vehicle_estimate import CHAIN_STALE_S, DeltaV, LineFit, VehicleEstimator
 from mav_replan_ros.core.model.orbit import reached
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
 
-ISP2, THRUST2, NAV_MASS_KG = 0.99, 1.015, 0.17  # a weak engine's Isp, a strong one's thrust, a high navigation mass
-WEAK = Dispersion(thrust_scale=(1.0, THRUST2), isp_scale=(1.0, ISP2), imu_noise_mps2=0.02, nav_mass_kg=NAV_MASS_KG)
+ISP2, THRUST2, NAV_MASS_KG = 0.99, 1.015, 0.4  # a weak engine's Isp, a strong one's thrust, a navigation mass 2 sigma high
+PROP2 = 0.999  # the stage-2 propellant load 0.05 kg light
+WEAK = Dispersion(
+    thrust_scale=(1.0, THRUST2), isp_scale=(1.0, ISP2), prop2_scale=PROP2, imu_noise_mps2=0.02, nav_mass_kg=NAV_MASS_KG
+)
+
+
+def test_the_delta_v_integrates_thrusting_samples_only():
+    dv = DeltaV()
+    dv.add(9.9, None)  # the coast's last sample
+    for t in np.arange(10.0, 20.0 + 1e-9, 0.1):
+        dv.add(float(t), 2.0)
+    assert dv.t_ignition == pytest.approx(9.95)  # halfway back to the coast's sample
+    assert dv.at(20.0) == pytest.approx(2.0 * 10.05)
+    assert dv.at(20.5) == pytest.approx(2.0 * 10.55)  # the last acceleration held
+    assert dv.at(20.0 + CHAIN_STALE_S + 0.1) is None  # no sample for too long: not used
+    assert DeltaV().at(5.0) is None
 
 
 def test_the_line_fit_recovers_a_line_and_its_scatter():
@@ -34,10 +50,10 @@ def test_the_line_fit_recovers_a_line_and_its_scatter():
 def orbit_burn(cfg):
     """The weak vehicle flown on the nominal plan through its 190 s orbit burn: the estimator fed at
     50 Hz with the navigation mass NAV_MASS_KG high; every 5 s of the burn (time into it, the true
-    mass, the knowledge, the Isp's posterior sigma)."""
+    mass, the estimated mass, the knowledge, the Isp's posterior sigma)."""
     sim = VehicleSim.at_launch(cfg, ActivePlan(0, load_nominal_phases(cfg.mars.g0)), dispersion=WEAK)
     est, rng = VehicleEstimator(cfg), np.random.default_rng(1)
-    prior = est.knowledge(0.0, sim.m, "ascent", 1.0)
+    prior = est.knowledge(0.0, sim.m, "ascent", 1.0)[1]
     seen, ignition = [], None
     while sim.phase not in ("done", "impact"):
         sim.step(1.0 if sim.phase == "coast" else 0.02)
@@ -46,36 +62,46 @@ def orbit_burn(cfg):
         if sim.phase == "orbit":
             ignition = sim.t if ignition is None else ignition
             if sim.t - ignition >= 5.0 * (len(seen) + 1):
-                seen.append(
-                    (sim.t - ignition, sim.m, est.knowledge(sim.t, sim.m + NAV_MASS_KG, "orbit", 1.0), est.isp()[1])
-                )
+                m_hat, known = est.knowledge(sim.t, sim.m + NAV_MASS_KG, "orbit", 1.0)
+                seen.append((sim.t - ignition, sim.m, m_hat, known, est.isp()[1]))
     return prior, seen
 
 
 def test_the_estimate_converges_on_a_dispersed_engine(cfg, orbit_burn):
     """The Isp within 3 posterior sigma throughout, and within 0.25 % of the truth from 50 s into
     the burn on (the prior's sigma is 0.5 %, the engine 1 % low); the thrust, from 10 s on, the one
-    that gives the navigation mass the vehicle's true acceleration, within 0.1 %."""
+    that gives the estimated mass the vehicle's true acceleration, within 0.1 %."""
     prior, seen = orbit_burn
     assert prior.isp_scale == 1.0 and prior.thrust_scale == 1.0 and seen[-1][0] > 180.0
-    for dt, m, k, sd in seen:
+    for dt, m, m_hat, k, sd in seen:
         assert abs(k.isp_scale - ISP2) <= 3.0 * sd, dt
         assert dt < 50.0 or abs(k.isp_scale - ISP2) <= 2.5e-3, dt
-        assert dt < 10.0 or k.thrust_scale == pytest.approx(THRUST2 * (m + NAV_MASS_KG) / m, rel=1e-3), dt
-    assert seen[0][2].thrust_scale == 1.0  # 5 s in: 3 s of samples, short of min_span_s, nothing used yet
+        assert dt < 10.0 or k.thrust_scale == pytest.approx(THRUST2 * m_hat / m, rel=1e-3), dt
+    assert seen[0][3].thrust_scale == 1.0  # 5 s in: 3 s of samples, short of min_span_s, nothing used yet
+
+
+def test_the_mass_estimate_takes_most_of_the_navigation_bias_out(cfg, orbit_burn):
+    """The navigation mass 0.4 kg (2 sigma) high: from ignition on, the estimate leans on the
+    rocket equation from the loaded mass (0.05 kg light here) and is within 0.14 kg of the truth
+    (0.10-0.14 measured: a fifth of the bias, the load's error and the Isp's), and the reserve
+    covers what is left of the error once the fit has 35 s of burn."""
+    _, seen = orbit_burn
+    errors = [(dt, m_hat - m, k.reserve_kg) for dt, m, m_hat, k, _ in seen]
+    assert all(abs(e) <= 0.35 * NAV_MASS_KG for _, e, _ in errors), errors
+    assert all(abs(e) < reserve for dt, e, reserve in errors if dt >= 35.0), errors
 
 
 def test_the_reserve_shrinks_as_the_fit_learns_the_isp(cfg, orbit_burn):
-    """Below the prior's reserve all through the burn, a third lower 60 s in; near the end it
-    grows back towards reserve_sigma x the navigation mass's sigma, which no fit removes."""
+    """Below the prior's reserve all through the burn, and falling as the fit learns the Isp: under
+    half of it 60 s in and at the end, where reserve_sigma x the navigation mass's sigma alone would
+    keep it."""
     prior, seen = orbit_burn
-    reserves = [k.reserve_kg for _, _, k, _ in seen]
+    reserves = [k.reserve_kg for _, _, _, k, _ in seen]
+    k, sigma = cfg.guidance.estimate.reserve_sigma, cfg.dispersions.nav_mass_sigma
     assert prior.reserve_kg < 0.5  # already below the fixed 0.5 kg: one sigma of the prior's spread
     assert all(r <= prior.reserve_kg + 1e-9 for r in reserves)
-    assert all(b < a for a, b in itertools.pairwise(reserves[:12])), reserves  # the first 60 s
-    assert reserves[11] < 0.7 * prior.reserve_kg
-    k, sigma = cfg.guidance.estimate.reserve_sigma, cfg.dispersions.nav_mass_sigma
-    assert k * sigma * cfg.vehicle.final_mass_floor / (seen[-1][1] + NAV_MASS_KG) <= reserves[-1] <= 1.05 * k * sigma
+    assert all(b < a + 1e-3 for a, b in itertools.pairwise(reserves)), reserves
+    assert reserves[11] < 0.5 * prior.reserve_kg and reserves[-1] < 0.5 * k * sigma
 
 
 def test_a_declaration_restarts_the_line_with_the_fitted_isp_as_prior(cfg, orbit_burn):
@@ -88,9 +114,9 @@ def test_a_declaration_restarts_the_line_with_the_fitted_isp_as_prior(cfg, orbit
 
 @pytest.mark.parametrize("isp2, decided", [(0.99, "A"), (0.97, "B")])
 def test_a_weak_vehicle_reaches_the_orbit_it_decides(cfg, isp2, decided):
-    """No fault, the navigation mass 0.17 kg high, stage-2 Isp 1 % low: A is in reach and kept;
-    3 % low: a guidance that plans with vehicle.yaml's engine stays A and runs dry (e 0.004); the
-    estimate moves the decision to B in the orbit burn (565 s), and B is reached above the floor."""
+    """No fault, the navigation mass 0.4 kg high, stage-2 Isp 1 % low: A is in reach and kept
+    (0.61 kg left); 3 % low: a guidance that plans with vehicle.yaml's engine stays A and runs dry;
+    the estimate moves the decision to B in the orbit burn (546 s), and B is reached above the floor."""
     disp = Dispersion(isp_scale=(1.0, isp2), imu_noise_mps2=0.02, nav_mass_kg=NAV_MASS_KG)
     res = run_scenario(cfg, Scenario(dispersion=disp, seed=3, imu_rate_hz=10.0))
     types = [d["orbit_type"] for d in res.decisions]

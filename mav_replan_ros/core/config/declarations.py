@@ -300,6 +300,7 @@ class DispersionSettings:
     stage2: StageDispersion = section("engines.stage2")
     liftoff_mass_sigma: float = key("mass.liftoff_sigma_kg", "kg", ge=0)  # kg, carried to orbit
     prop1_load_sigma: float = key("mass.prop1_load_sigma", ge=0, lt=0.5)  # of the stage-1 propellant load
+    prop2_load_sigma: float = key("mass.prop2_load_sigma", ge=0, lt=0.5)  # of the stage-2 propellant load
     imu_noise: float = key("imu.noise_m_s2", "m/s^2", ge=0)  # m/s^2 per axis per sample (white)
     imu_bias_sigma: float = key("imu.bias_sigma_m_s2", "m/s^2", ge=0)  # m/s^2 per axis, one draw per flight
     nav_position_sigma: float = key("navigation.position_sigma_m", "m", ge=0)  # m per axis

@@ -177,7 +177,7 @@ class GuidanceCycle:
                 return None
         t_fail = self.t_fail if self.t_fail is not None else t + lead
         self.next_due = t + (self.params.cadence.coast_s if phase == "coast" else self.params.cadence.burn_s)
-        known = self.estimator.knowledge(t, m, phase, self.eta2)
+        m, known = self.estimator.knowledge(t, m, phase, self.eta2)
         try:
             fs = predict_ahead(
                 self.cfg, t, np.concatenate([r, v, [m]]), phase, self.phases, self.eta, self.eta2, t_fail, lead, known

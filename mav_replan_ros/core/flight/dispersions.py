@@ -3,7 +3,7 @@
 A :class:`Dispersion` holds the drawn values the simulator flies (SI; scales are factors on the
 planner's values): the density rho_model(h) x ``density_scale`` x exp(p(h)) with p the altitude
 perturbation of :class:`DensityPerturbation`; each stage's thrust and Isp; the lift-off mass and
-the stage-1 propellant load; the IMU's white noise and bias; and the 1-sigma navigation errors
+both stages' propellant loads; the IMU's white noise and bias; and the 1-sigma navigation errors
 of the state the replanner receives (:func:`nav_error`). ``Dispersion.none()`` is the planner's
 own model: a flight with it is the undispersed flight, bit for bit.
 
@@ -29,8 +29,10 @@ from ..config.params import Config, DispersionSettings, StageParams, load_disper
 # dispersions.yaml's ``imu.noise_m_s2``.
 IMU_RATE_HZ = 10.0
 
-# the order of the normal draws of one flight (the generator's first len(_NORMALS) + 3 numbers)
+# the order of the normal draws of one flight (the generator's first len(_NORMALS) + 3 numbers);
+# _LAST_NORMALS come after the density's harmonics, so adding one leaves every earlier draw of a seed
 _NORMALS = ("density_scale", "thrust1", "thrust2", "isp1", "isp2", "liftoff_mass", "prop1_load", "nav_mass")
+_LAST_NORMALS = ("prop2_load",)
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,7 @@ class Dispersion:
     isp_scale: tuple[float, float] = (1.0, 1.0)
     liftoff_mass_delta_kg: float = 0.0  # stage 1 (structure, residuals): dropped at separation
     prop1_scale: float = 1.0  # stage-1 propellant load (the lift-off mass changes with it)
+    prop2_scale: float = 1.0  # stage-2 propellant load (the upper stage's dry mass is vehicle.yaml's)
     imu_noise_mps2: float = 0.0  # white, 1 sigma per axis per sample
     imu_bias_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)  # MCI axes
     nav_position_m: float = 0.0  # 1 sigma per axis of the navigation state
@@ -111,7 +114,7 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
 
     Each stage's thrust and Isp as flown; stage 1's dry mass carries the lift-off mass error and
     its propellant load is scaled, as ``simulation.VehicleSim.at_launch`` flies them (the error
-    leaves at separation); the density is scaled by ``density_factor``, by default the profile's
+    leaves at separation); stage 2's propellant load is scaled; the density is scaled by ``density_factor``, by default the profile's
     scale ``disp.density_scale`` (the altitude perturbation has no place in the planner's
     exponential model: a caller may fold in its drag-weighted mean). Navigation and IMU errors
     are not the vehicle's: they are left out.
@@ -124,7 +127,9 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
         dry_mass=v.stage1.dry_mass + disp.liftoff_mass_delta_kg,
         propellant=v.stage1.propellant * disp.prop1_scale,
     )
-    s2 = replace(v.stage2, thrust=disp.thrust(cfg, 2), isp=disp.isp(cfg, 2))
+    s2 = replace(
+        v.stage2, thrust=disp.thrust(cfg, 2), isp=disp.isp(cfg, 2), propellant=v.stage2.propellant * disp.prop2_scale
+    )
     scale = disp.density_scale if density_factor is None else density_factor
     return replace(cfg, vehicle=replace(v, stage1=s1, stage2=s2), mars=replace(mars, rho0=mars.rho0 * scale))
 
@@ -147,20 +152,22 @@ def _stage(cfg: Config, stage: int) -> StageParams:
 
 
 def dispersion_at(cfg: Config, z: Mapping[str, float], settings: DispersionSettings | None = None) -> Dispersion:
-    """The dispersion with each normal draw of ``z`` (names of ``_NORMALS``, in sigmas of
+    """The dispersion with each normal draw of ``z`` (names of ``_NORMALS`` and ``_LAST_NORMALS``, in sigmas of
     ``settings``, default ``cfg.dispersions``) and every other one at its mean: no density
     perturbation, a perfect IMU and navigation. Unknown names are refused."""
     s = settings if settings is not None else cfg.dispersions
-    unknown = set(z) - set(_NORMALS)
+    names = _NORMALS + _LAST_NORMALS
+    unknown = set(z) - set(names)
     if unknown:
-        raise ValueError(f"unknown draws {sorted(unknown)}: names are {', '.join(_NORMALS)}")
-    g = dict.fromkeys(_NORMALS, 0.0) | dict(z)
+        raise ValueError(f"unknown draws {sorted(unknown)}: names are {', '.join(names)}")
+    g = dict.fromkeys(names, 0.0) | dict(z)
     return Dispersion(
         density_scale=math.exp(s.density_scale_sigma * g["density_scale"]),
         thrust_scale=(1.0 + s.stage1.thrust_sigma * g["thrust1"], 1.0 + s.stage2.thrust_sigma * g["thrust2"]),
         isp_scale=(1.0 + s.stage1.isp_sigma * g["isp1"], 1.0 + s.stage2.isp_sigma * g["isp2"]),
         liftoff_mass_delta_kg=s.liftoff_mass_sigma * g["liftoff_mass"],
         prop1_scale=1.0 + s.prop1_load_sigma * g["prop1_load"],
+        prop2_scale=1.0 + s.prop2_load_sigma * g["prop2_load"],
         nav_mass_kg=s.nav_mass_sigma * g["nav_mass"],
     )
 
@@ -168,7 +175,7 @@ def dispersion_at(cfg: Config, z: Mapping[str, float], settings: DispersionSetti
 def draw_dispersion(cfg: Config, rng: np.random.Generator, settings: DispersionSettings | None = None) -> Dispersion:
     """One flight's dispersions from ``settings`` (default: ``cfg.dispersions``), drawn from ``rng``
     in a fixed order: the normals of ``_NORMALS``, the IMU bias (3), the density harmonics'
-    amplitudes (K), then their phases (K, uniform)."""
+    amplitudes (K), their phases (K, uniform), then the normals of ``_LAST_NORMALS``."""
     s = settings if settings is not None else cfg.dispersions
     n = len(s.density_wavelengths)
 
@@ -179,6 +186,7 @@ def draw_dispersion(cfg: Config, rng: np.random.Generator, settings: DispersionS
     bias = normals(3) * s.imu_bias_sigma
     coeff = normals(n) * math.sqrt(2.0 / n) if n else np.zeros(0)
     phases = rng.uniform(0.0, 2.0 * math.pi, n)
+    z |= dict(zip(_LAST_NORMALS, normals(len(_LAST_NORMALS)).tolist()))
     density = DensityPerturbation(
         s.density_wavelengths,
         tuple(coeff.tolist()),

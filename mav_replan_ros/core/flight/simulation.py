@@ -121,7 +121,7 @@ class VehicleSim:
             0.0,
             drag_scale,
             prop1=prop1,
-            prop2=s2.propellant,
+            prop2=s2.propellant * dispersion.prop2_scale,
             upper_dry=upper_dry,
             dispersion=dispersion,
             fault=fault,

@@ -1,4 +1,4 @@
-"""Stage 2 as it flies: thrust and specific impulse from the IMU, and the reserve they still need.
+"""Stage 2 as it flies: thrust, specific impulse and mass from the IMU, and the reserve they still need.
 
 In the orbit burn the accelerometer measures the thrust acceleration a = T / m (drag is modelled
 and removed, as the detector does). At constant mass flow m_dot = T / (Isp g0),
@@ -7,29 +7,43 @@ and removed, as the detector does). At constant mass flow m_dot = T / (Isp g0),
 
 a line in time whose slope gives the Isp whatever the thrust fraction, and whose value gives m / T.
 :class:`VehicleEstimator` fits that line by weighted least squares (sample variance ~ y^4 sigma_f^2;
-the scatter of the residuals gives the scale), combines the slope with the engine's prior (the
-stage-2 Isp sigma of dispersions.yaml), and hands each replan a
-:class:`~..scp.problem.StageKnowledge`:
+the scatter of the residuals gives the scale) and combines the slope with the engine's prior (the
+stage-2 Isp sigma of dispersions.yaml).
+
+The mass has two independent sources. The navigation mass carries a bias no fit of a = T / m can
+see (``navigation.mass_sigma_kg``). The rocket equation carries the upper stage's mass at
+ignition, vehicle.yaml's to ``mass.prop2_load_sigma`` of its propellant, through the burn:
+dm / dt = -m a / (Isp g0), so
+
+    m(t) = m_ign exp(-dv(t) / (Isp g0)),    dv(t) = integral of a since ignition,
+
+whatever the thrust did (a fault included). Its sigma comes from the load, the Isp's posterior
+(times dv / (Isp g0)) and the accelerometer bias (times the burn time). The estimate weighs both by
+their variances (:class:`MassEstimate`); a chain that has stopped hearing the IMU, or disagrees with
+the navigation mass by more than ``CHAIN_GATE`` sigma, is not used. Each replan gets the mass to
+plan from and a :class:`~..scp.problem.StageKnowledge`:
 
 - ``isp_scale``: the posterior Isp over vehicle.yaml's;
-- ``thrust_scale``: the thrust that, with the navigation mass m_nav, gives the measured
-  acceleration now (T = m_nav / y(t)): the plan then flies the vehicle's own acceleration profile
-  even when the navigation mass is off;
-- ``reserve_kg``: ``reserve_sigma`` x the 1-sigma uncertainty of the propellant the rest of the
-  burn needs, from the navigation mass's (which no IMU fit removes: it scales by m_floor / m) and
-  the Isp's (it scales by m_floor ln(m / m_floor), the propellant the remaining burn's delta-v takes).
-  It shrinks as the fit learns the Isp and as the burn proceeds.
+- ``thrust_scale``: the thrust that, with the estimated mass, gives the measured acceleration now
+  (T = m / y(t)): the plan flies the vehicle's own acceleration profile;
+- ``reserve_kg``: ``reserve_sigma`` x the 1-sigma uncertainty of the propellant left at the
+  burn's end: the mass error shows there as x m_floor / m, the Isp error as m_floor times the
+  remaining burn's ln(m / m_floor) plus the chain's share of dv / (Isp g0). It shrinks as the fit
+  learns the Isp and as the burn proceeds.
 
 A stage-2 fault declaration starts a new line (the thrust changed; the Isp fitted so far becomes the
-prior). Samples within ``settle_s`` of ignition or of a declaration are not fitted. Before the fit
-spans ``min_span_s`` the engine is vehicle.yaml's with the prior's uncertainty. Stage 1 and the coast
-are not estimated: stage 1 burns to depletion and the replans in the orbit burn absorb its errors.
+prior); the chain runs on. Samples within ``settle_s`` of ignition or of a declaration are not
+fitted. Before the fit spans ``min_span_s`` the engine is vehicle.yaml's with the prior's
+uncertainty. Before ignition the navigation mass stands alone (stage 1's structure is still on, with
+the lift-off mass error). Stage 1 is not estimated: it burns to depletion and the replans in the orbit
+burn absorb its errors.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,6 +52,8 @@ from ..model.dynamics import Model, accel
 from ..scp.problem import StageKnowledge
 
 MIN_THRUST_ACCEL = 0.5  # m/s^2: below this the engine is off (cut off or run dry), nothing to fit
+CHAIN_STALE_S = 1.0  # s: a chain whose last IMU sample is older than this is not used
+CHAIN_GATE = 4.0  # sigma: a chain this far from the navigation mass is not used (a format fence, not tuning)
 
 
 def thrust_acceleration(model: Model, f_meas: np.ndarray, r: np.ndarray, v: np.ndarray, m: float) -> float:
@@ -98,6 +114,45 @@ class LineFit:
         return c0, c1, scale * self.sxx / d, scale * self.s / d
 
 
+class MassEstimate(NamedTuple):
+    """The mass a replan plans from [kg] and its 1 sigma [kg]; of that sigma, the share that is not
+    the Isp's [kg]; the navigation mass's weight; dv / (Isp g0) since ignition (0 with no chain)."""
+
+    m: float
+    sigma: float
+    sigma_not_isp: float
+    nav_weight: float
+    burnt: float
+
+
+@dataclass
+class DeltaV:
+    """The thrust acceleration integrated since ignition [m/s] (trapezoids between thrusting
+    samples; before the first, from halfway back to the sample before it)."""
+
+    dv: float = 0.0
+    t_ignition: float | None = None
+    t_last: float = -math.inf  # the last thrusting sample
+    a_last: float = 0.0
+    t_seen: float = -math.inf  # the last sample of any kind
+
+    def add(self, t: float, a: float | None) -> None:
+        if a is not None:
+            if self.t_ignition is None:
+                self.t_ignition = t if not math.isfinite(self.t_seen) else 0.5 * (self.t_seen + t)
+                self.dv += a * (t - self.t_ignition)
+            elif t > self.t_last:
+                self.dv += 0.5 * (a + self.a_last) * (t - self.t_last)
+            self.t_last, self.a_last = t, a
+        self.t_seen = max(self.t_seen, t)
+
+    def at(self, t: float) -> float | None:
+        """dv at t (the last acceleration held to t); None when the last sample is stale."""
+        if self.t_ignition is None or not -1e-9 <= t - self.t_last <= CHAIN_STALE_S:
+            return None
+        return self.dv + self.a_last * max(t - self.t_last, 0.0)
+
+
 class VehicleEstimator:
     """Feeds on IMU samples with the navigation state of the same time; :meth:`knowledge` is what
     a replan plans with (module docstring)."""
@@ -106,13 +161,15 @@ class VehicleEstimator:
         self.cfg = cfg
         self.model = Model.from_mars(cfg.mars)
         self.settings = cfg.guidance.estimate
-        d = cfg.dispersions
+        d, veh = cfg.dispersions, cfg.vehicle
         self.prior = (1.0, d.stage2.isp_sigma)  # (Isp scale, its sigma)
-        self.mass_sigma = d.nav_mass_sigma  # kg: the navigation mass's, which no fit removes
-        self.bias_sigma = d.imu_bias_sigma  # m/s^2: an accelerometer bias tilts the line
+        self.mass_sigma = d.nav_mass_sigma  # kg: the navigation mass's bias
+        self.ignition_mass = (veh.upper_mass, d.prop2_load_sigma * veh.stage2.propellant)  # kg: (mean, sigma)
+        self.bias_sigma = d.imu_bias_sigma  # m/s^2: an accelerometer bias tilts the line and the chain
         self.fit: LineFit | None = None
         self.fit_from = math.inf  # samples before this time are not fitted
         self.ignition: float | None = None
+        self.chain = DeltaV()
 
     def on_declaration(self, t: float) -> None:
         """A stage-2 fault declaration at t: the line fitted so far ends (its Isp becomes the prior)."""
@@ -122,15 +179,17 @@ class VehicleEstimator:
 
     def update(self, t: float, f_meas, r, v, m: float, phase: str) -> None:
         """One IMU sample (specific force f_meas [m/s^2], MCI) with the navigation state at t."""
+        if phase not in ("coast", "orbit"):
+            return
+        a = thrust_acceleration(self.model, np.asarray(f_meas, float), np.asarray(r, float), np.asarray(v, float), m)
+        thrusting = phase == "orbit" and math.isfinite(a) and a > MIN_THRUST_ACCEL
+        self.chain.add(t, a if thrusting else None)
         if phase != "orbit":
             return
         if self.ignition is None:
             self.ignition = t
             self.fit_from = t + self.settings.settle_s
-        if t < self.fit_from:
-            return
-        a = thrust_acceleration(self.model, np.asarray(f_meas, float), np.asarray(r, float), np.asarray(v, float), m)
-        if not (math.isfinite(a) and a > MIN_THRUST_ACCEL):
+        if t < self.fit_from or not thrusting:
             return
         if self.fit is None:
             self.fit = LineFit(t)
@@ -157,23 +216,55 @@ class VehicleEstimator:
         w0, w1 = sd0**-2, sd**-2
         return (w0 * mean0 + w1 * scale) / (w0 + w1), (w0 + w1) ** -0.5
 
-    def knowledge(self, t: float, m: float, phase: str, eta2: float) -> StageKnowledge:
-        """What a replan from the navigation state (t, m) in ``phase`` plans stage 2 with."""
+    def _burnt(self, t: float, phase: str) -> float | None:
+        """dv / (Isp g0) since ignition at t; None with no chain to use (before ignition stage 1's
+        structure, which carries the lift-off mass error, is still on)."""
+        dv = self.chain.at(t) if phase == "orbit" else None
+        return None if dv is None else dv / (self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * self.isp()[0])
+
+    def mass(self, t: float, m_nav: float, phase: str) -> MassEstimate:
+        """The mass at t from the navigation mass ``m_nav`` and the rocket-equation chain."""
+        x = self._burnt(t, phase)
+        nav_only = MassEstimate(m_nav, self.mass_sigma, self.mass_sigma, 1.0, 0.0)
+        if x is None:
+            return nav_only
+        m_ign, sd_ign = self.ignition_mass
+        m_chain = m_ign * math.exp(-x)
+        isp_scale, isp_sd = self.isp()
+        burn = 0.0 if self.chain.t_ignition is None else max(t - self.chain.t_ignition, 0.0)
+        ve = self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * isp_scale
+        rel_not_isp = math.hypot(sd_ign / m_ign, self.bias_sigma * burn / ve)
+        sd_chain = m_chain * math.hypot(rel_not_isp, x * isp_sd / isp_scale)
+        if abs(m_chain - m_nav) > CHAIN_GATE * math.hypot(sd_chain, self.mass_sigma):
+            return nav_only
+        w = sd_chain**2 / (sd_chain**2 + self.mass_sigma**2)
+        not_isp = math.hypot(w * self.mass_sigma, (1.0 - w) * m_chain * rel_not_isp)
+        return MassEstimate(w * m_nav + (1.0 - w) * m_chain, math.sqrt(w) * self.mass_sigma, not_isp, w, x)
+
+    def knowledge(self, t: float, m_nav: float, phase: str, eta2: float) -> tuple[float, StageKnowledge]:
+        """(the mass [kg], what stage 2 is known as) for a replan from the navigation state
+        (t, m_nav) in ``phase``."""
+        est = self.mass(t, m_nav, phase)
         isp_scale, isp_sd = self.isp()
         thrust_scale = 1.0
         line = self._line()
         if phase == "orbit" and line is not None and eta2 > 0.0:
             y = line[0] + line[1] * (t - self.fit.t_ref)  # type: ignore[union-attr]
-            ts = m / y / (eta2 * self.cfg.vehicle.stage2.thrust) if y > 0.0 else math.nan
+            ts = est.m / y / (eta2 * self.cfg.vehicle.stage2.thrust) if y > 0.0 else math.nan
             thrust_scale = ts if 0.8 <= ts <= 1.2 else 1.0  # outside: not the engine's dispersion, not trusted
-        return StageKnowledge(thrust_scale, min(max(isp_scale, 0.9), 1.1), self.reserve(m, phase, isp_sd))
+        known = StageKnowledge(thrust_scale, min(max(isp_scale, 0.9), 1.1), self.reserve(est, phase, isp_sd))
+        return est.m, known
 
-    def reserve(self, m: float, phase: str, isp_sd: float) -> float:
-        """``reserve_sigma`` x sigma of the propellant the rest of the stage-2 burn needs [kg]."""
+    def reserve(self, est: MassEstimate, phase: str, isp_sd: float) -> float:
+        """``reserve_sigma`` x sigma of the propellant left at the stage-2 burn's end [kg]. A mass
+        error shows there as x m_floor / m; an Isp error as m_floor times the remaining burn's
+        ln(m / m_floor) and, where the chain carries the mass, its burnt share: both err alike."""
         veh = self.cfg.vehicle
         floor = veh.final_mass_floor
-        m2 = m if phase == "orbit" else veh.upper_mass
+        m2 = est.m if phase == "orbit" else veh.upper_mass
         if not m2 > floor:
             return 0.0
-        sd = math.hypot(floor / m2 * self.mass_sigma, floor * math.log(m2 / floor) * isp_sd)
+        isp_share = math.log(m2 / floor) + (1.0 - est.nav_weight) * est.burnt
+        sd_mass = est.sigma_not_isp if phase != "ascent" else self.mass_sigma
+        sd = math.hypot(floor / m2 * sd_mass, floor * isp_share * isp_sd)
         return self.settings.reserve_sigma * sd
