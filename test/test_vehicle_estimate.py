@@ -15,7 +15,7 @@ from mav_replan_ros.core.flight.vehicle_estimate import CHAIN_STALE_S, DeltaV, L
 from mav_replan_ros.core.model.orbit import reached
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
 
-ISP2, THRUST2, NAV_MASS_KG = 0.99, 1.015, 0.4  # a weak engine's Isp, a strong one's thrust, a navigation mass 2 sigma high
+ISP2, THRUST2, NAV_MASS_KG = 0.99, 1.015, 0.4  # a weak engine's Isp, a strong one's thrust, a navigation mass 2σ high
 PROP2 = 0.999  # the stage-2 propellant load 0.05 kg light
 WEAK = Dispersion(
     thrust_scale=(1.0, THRUST2), isp_scale=(1.0, ISP2), prop2_scale=PROP2, imu_noise_mps2=0.02, nav_mass_kg=NAV_MASS_KG

@@ -113,9 +113,9 @@ def told_config(cfg: Config, disp: Dispersion, density_factor: float | None = No
     """``cfg`` told the vehicle and atmosphere that ``disp`` flies: an omniscient planner's model.
 
     Each stage's thrust and Isp as flown; stage 1's dry mass carries the lift-off mass error and
-    its propellant load is scaled, as ``simulation.VehicleSim.at_launch`` flies them (the error
-    leaves at separation); stage 2's propellant load is scaled; the density is scaled by ``density_factor``, by default the profile's
-    scale ``disp.density_scale`` (the altitude perturbation has no place in the planner's
+    both propellant loads are scaled, as ``simulation.VehicleSim.at_launch`` flies them (stage 1's
+    error leaves at separation); the density is scaled by ``density_factor``, by default the
+    profile's scale ``disp.density_scale`` (the altitude perturbation has no place in the planner's
     exponential model: a caller may fold in its drag-weighted mean). Navigation and IMU errors
     are not the vehicle's: they are left out.
     """
