@@ -26,6 +26,8 @@ vehicle_estimate:
   # the stage-2 estimate from the IMU's specific force (core/flight/vehicle_estimate.py)
   settle_s: 2.0             # samples this soon after ignition or a stage-2 fault declaration are not fitted
   min_span_s: 5.0           # the fit is used once it spans this much burn
+  chain_stale_s: 1.0        # the rocket-equation mass is not used once the IMU has been silent this long
+  chain_gate_sigma: 4.0     # nor when it is this many sigma from the navigation mass (an IMU or engine gone wrong)
   # the propellant reserve is reserve_sigma x sigma of the propellant left at the stage-2 burn's end
   # (core/flight/vehicle_estimate.py), on every flight. Measured on the first 400 faulted flights of
   # seed 1 (--ceiling): at 1 sigma 308 of 315 decided orbits reached (97.8 %), ceiling attained 77.2 %;

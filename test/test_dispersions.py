@@ -48,6 +48,7 @@ def _zero_sigmas(cfg):
         "density_sigma_top",
         "liftoff_mass_sigma",
         "prop1_load_sigma",
+        "prop2_load_sigma",
         "imu_noise",
         "imu_bias_sigma",
         "nav_position_sigma",
@@ -81,10 +82,12 @@ def test_the_told_config_is_the_vehicle_the_truth_model_flies(cfg):
         isp_scale=(1.004, 0.995),
         liftoff_mass_delta_kg=0.7,
         prop1_scale=0.998,
+        prop2_scale=1.003,
     )
     told, sim = told_config(cfg, d), VehicleSim.at_launch(cfg, dispersion=d)
     assert told.vehicle.liftoff_mass == pytest.approx(sim.m, abs=1e-12)
     assert told.vehicle.stage1.propellant == pytest.approx(sim.prop1, abs=1e-12)
+    assert told.vehicle.stage2.propellant == pytest.approx(sim.prop2, abs=1e-12)
     g0 = cfg.mars.g0
     for phase, stage in (("ascent", told.vehicle.stage1), ("orbit", told.vehicle.stage2)):
         sim.phase = phase  # what the simulator burns in that phase, at full thrust
@@ -197,9 +200,17 @@ def test_a_dispersed_density_changes_drag_by_the_drawn_factor(cfg):
 
 def test_dispersed_engines_and_masses_are_flown(cfg):
     s1, s2 = cfg.vehicle.stage1, cfg.vehicle.stage2
-    d = Dispersion(thrust_scale=(1.02, 0.97), isp_scale=(0.99, 1.01), liftoff_mass_delta_kg=0.7, prop1_scale=1.01)
+    d = Dispersion(
+        thrust_scale=(1.02, 0.97),
+        isp_scale=(0.99, 1.01),
+        liftoff_mass_delta_kg=0.7,
+        prop1_scale=1.01,
+        prop2_scale=0.998,
+    )
     sim = VehicleSim.at_launch(cfg, dispersion=d)
-    assert sim.m == pytest.approx(cfg.vehicle.liftoff_mass + 0.7 + 0.01 * s1.propellant, abs=1e-12)
+    assert sim.m == pytest.approx(
+        cfg.vehicle.liftoff_mass + 0.7 + 0.01 * s1.propellant - 0.002 * s2.propellant, abs=1e-12
+    )
     sim.step(0.1)
     assert sim.thrust == pytest.approx(1.02 * s1.thrust, rel=1e-15)
     mdot1 = mass_flow(1.02 * s1.thrust, 0.99 * s1.isp, cfg.mars.g0)
@@ -210,8 +221,8 @@ def test_dispersed_engines_and_masses_are_flown(cfg):
     while sim.phase == "coast":
         sim.step(5.0)
     assert sim.m == pytest.approx(
-        s2.dry_mass + cfg.vehicle.payload + s2.propellant, abs=1e-9
-    )  # stage 1 took the 0.7 kg
+        s2.dry_mass + cfg.vehicle.payload + 0.998 * s2.propellant, abs=1e-9
+    )  # stage 1 took the 0.7 kg; stage 2 carries its own load
     sim.step(0.1)
     assert sim.thrust == pytest.approx(0.97 * s2.thrust, rel=1e-15)
 

@@ -11,7 +11,7 @@ import pytest
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.dispersions import Dispersion
 from mav_replan_ros.core.flight.simulation import ActivePlan, VehicleSim
-from mav_replan_ros.core.flight.vehicle_estimate import CHAIN_STALE_S, DeltaV, LineFit, VehicleEstimator
+from mav_replan_ros.core.flight.vehicle_estimate import DeltaV, LineFit, VehicleEstimator
 from mav_replan_ros.core.model.orbit import reached
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
 
@@ -28,10 +28,28 @@ def test_the_delta_v_integrates_thrusting_samples_only():
     for t in np.arange(10.0, 20.0 + 1e-9, 0.1):
         dv.add(float(t), 2.0)
     assert dv.t_ignition == pytest.approx(9.95)  # halfway back to the coast's sample
-    assert dv.at(20.0) == pytest.approx(2.0 * 10.05)
-    assert dv.at(20.5) == pytest.approx(2.0 * 10.55)  # the last acceleration held
-    assert dv.at(20.0 + CHAIN_STALE_S + 0.1) is None  # no sample for too long: not used
-    assert DeltaV().at(5.0) is None
+    assert dv.at(20.0, 1.0) == pytest.approx(2.0 * 10.05)
+    assert dv.at(20.5, 1.0) == pytest.approx(2.0 * 10.55)  # the last acceleration held
+    assert dv.at(21.1, 1.0) is None  # no sample for longer than the stale limit: not used
+    assert DeltaV().at(5.0, 1.0) is None
+
+
+def test_the_chain_gives_way_to_the_navigation_mass_when_silent_or_far_off(cfg):
+    """10 s of a steady burn from vehicle.yaml's loaded mass: a navigation mass 0.3 kg off the
+    chain's is weighed with it, one 3 kg off (no engine dispersion explains it) or a replan 2 s
+    after the IMU's last sample plans from the navigation mass alone."""
+    est, m_ign = VehicleEstimator(cfg), cfg.vehicle.upper_mass
+    r, v = np.array([cfg.mars.radius + 200e3, 0.0, 0.0]), np.array([0.0, 3400.0, 0.0])
+    est.update(99.9, np.zeros(3), r, v, m_ign, "coast")
+    for t in np.arange(100.0, 110.0 + 1e-9, 0.1):
+        est.update(float(t), np.array([0.0, cfg.vehicle.stage2.thrust / m_ign, 0.0]), r, v, m_ign, "orbit")
+    chain = est.mass(110.0, 0.0, "orbit")  # far off: the navigation mass alone, so 0
+    assert chain.m == 0.0 and chain.nav_weight == 1.0
+    weighed = est.mass(110.0, 123.8 + 0.3, "orbit")
+    assert 0.05 < weighed.nav_weight < 0.5 and 123.8 < weighed.m < 123.8 + 0.3 * weighed.nav_weight + 0.05
+    assert weighed.sigma < cfg.dispersions.nav_mass_sigma
+    assert est.mass(110.0, 123.8 + 3.0, "orbit").m == 123.8 + 3.0
+    assert est.mass(112.0, 123.8 + 0.3, "orbit").nav_weight == 1.0
 
 
 def test_the_line_fit_recovers_a_line_and_its_scatter():

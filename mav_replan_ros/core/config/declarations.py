@@ -339,6 +339,8 @@ class LookAheadParams:
 class EstimateParams:
     settle_s: float = key("settle_s", "s", ge=0)
     min_span_s: float = key("min_span_s", "s", gt=0)
+    chain_stale_s: float = key("chain_stale_s", "s", gt=0)  # the mass chain's last IMU sample at most this old
+    chain_gate_sigma: float = key("chain_gate_sigma", gt=0)  # the chain at most this far from the navigation mass
     reserve_sigma: float = key("reserve_sigma", ge=0, le=10)
 
 

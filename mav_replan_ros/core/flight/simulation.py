@@ -109,8 +109,8 @@ class VehicleSim:
         if dispersion is None:
             dispersion = Dispersion.none()
         s1, s2 = cfg.vehicle.stage1, cfg.vehicle.stage2
-        prop1 = s1.propellant * dispersion.prop1_scale
-        m0 = x0.m + dispersion.liftoff_mass_delta_kg + (prop1 - s1.propellant)
+        prop1, prop2 = s1.propellant * dispersion.prop1_scale, s2.propellant * dispersion.prop2_scale
+        m0 = x0.m + dispersion.liftoff_mass_delta_kg + (prop1 - s1.propellant) + (prop2 - s2.propellant)
         upper_dry = s2.dry_mass + cfg.vehicle.payload  # the lift-off mass error is stage 1's: dropped at separation
         # the physical (discontinuous) density model, not the solver's tapered one
         return cls(
@@ -121,7 +121,7 @@ class VehicleSim:
             0.0,
             drag_scale,
             prop1=prop1,
-            prop2=s2.propellant * dispersion.prop2_scale,
+            prop2=prop2,
             upper_dry=upper_dry,
             dispersion=dispersion,
             fault=fault,

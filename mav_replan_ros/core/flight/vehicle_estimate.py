@@ -19,8 +19,8 @@ dm / dt = -m a / (Isp g0), so
 
 whatever the thrust did (a fault included). Its sigma comes from the load, the Isp's posterior
 (times dv / (Isp g0)) and the accelerometer bias (times the burn time). The estimate weighs both by
-their variances (:class:`MassEstimate`); a chain that has stopped hearing the IMU, or disagrees with
-the navigation mass by more than ``CHAIN_GATE`` sigma, is not used. Each replan gets the mass to
+their variances (:class:`MassEstimate`); a chain that has not heard the IMU for ``chain_stale_s``,
+or is more than ``chain_gate_sigma`` from the navigation mass, is not used. Each replan gets the mass to
 plan from and a :class:`~..scp.problem.StageKnowledge`:
 
 - ``isp_scale``: the posterior Isp over vehicle.yaml's;
@@ -52,8 +52,6 @@ from ..model.dynamics import Model, accel
 from ..scp.problem import StageKnowledge
 
 MIN_THRUST_ACCEL = 0.5  # m/s^2: below this the engine is off (cut off or run dry), nothing to fit
-CHAIN_STALE_S = 1.0  # s: a chain whose last IMU sample is older than this is not used
-CHAIN_GATE = 4.0  # sigma: a chain this far from the navigation mass is not used (a format fence, not tuning)
 
 
 def thrust_acceleration(model: Model, f_meas: np.ndarray, r: np.ndarray, v: np.ndarray, m: float) -> float:
@@ -146,9 +144,10 @@ class DeltaV:
             self.t_last, self.a_last = t, a
         self.t_seen = max(self.t_seen, t)
 
-    def at(self, t: float) -> float | None:
-        """dv at t (the last acceleration held to t); None when the last sample is stale."""
-        if self.t_ignition is None or not -1e-9 <= t - self.t_last <= CHAIN_STALE_S:
+    def at(self, t: float, stale_s: float) -> float | None:
+        """dv at t (the last acceleration held to t); None when the last sample is more than
+        ``stale_s`` old."""
+        if self.t_ignition is None or not -1e-9 <= t - self.t_last <= stale_s:
             return None
         return self.dv + self.a_last * max(t - self.t_last, 0.0)
 
@@ -179,13 +178,13 @@ class VehicleEstimator:
 
     def update(self, t: float, f_meas, r, v, m: float, phase: str) -> None:
         """One IMU sample (specific force f_meas [m/s^2], MCI) with the navigation state at t."""
-        if phase not in ("coast", "orbit"):
-            return
-        a = thrust_acceleration(self.model, np.asarray(f_meas, float), np.asarray(r, float), np.asarray(v, float), m)
-        thrusting = phase == "orbit" and math.isfinite(a) and a > MIN_THRUST_ACCEL
-        self.chain.add(t, a if thrusting else None)
+        if phase == "coast":
+            self.chain.add(t, None)  # the chain's ignition lies between the coast's last sample and the burn's first
         if phase != "orbit":
             return
+        a = thrust_acceleration(self.model, np.asarray(f_meas, float), np.asarray(r, float), np.asarray(v, float), m)
+        thrusting = math.isfinite(a) and a > MIN_THRUST_ACCEL
+        self.chain.add(t, a if thrusting else None)
         if self.ignition is None:
             self.ignition = t
             self.fit_from = t + self.settings.settle_s
@@ -219,7 +218,7 @@ class VehicleEstimator:
     def _burnt(self, t: float, phase: str) -> float | None:
         """dv / (Isp g0) since ignition at t; None with no chain to use (before ignition stage 1's
         structure, which carries the lift-off mass error, is still on)."""
-        dv = self.chain.at(t) if phase == "orbit" else None
+        dv = self.chain.at(t, self.settings.chain_stale_s) if phase == "orbit" else None
         return None if dv is None else dv / (self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * self.isp()[0])
 
     def mass(self, t: float, m_nav: float, phase: str) -> MassEstimate:
@@ -235,7 +234,7 @@ class VehicleEstimator:
         ve = self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * isp_scale
         rel_not_isp = math.hypot(sd_ign / m_ign, self.bias_sigma * burn / ve)
         sd_chain = m_chain * math.hypot(rel_not_isp, x * isp_sd / isp_scale)
-        if abs(m_chain - m_nav) > CHAIN_GATE * math.hypot(sd_chain, self.mass_sigma):
+        if abs(m_chain - m_nav) > self.settings.chain_gate_sigma * math.hypot(sd_chain, self.mass_sigma):
             return nav_only
         w = sd_chain**2 / (sd_chain**2 + self.mass_sigma**2)
         not_isp = math.hypot(w * self.mass_sigma, (1.0 - w) * m_chain * rel_not_isp)
