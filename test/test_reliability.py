@@ -212,8 +212,9 @@ def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
     fault_plans = lambda: [p for p in drv.plans if p.eta == fs.eta]
     assert rp.counters["stale_state"] == 1 and rp.loop.counters["submitted"] == before and fault_plans() == []
     drv.state(fs, t=fs.t + 1.0)  # a fresh state: the fault's replan goes at once
+    rescue = ("B", "C")  # case 2's rescue: B planned with nothing kept, C with the reserve before ignition (0.46 kg)
     assert spin_until(
-        ex, lambda: len(fault_plans()) == 1 and drv.decisions and drv.decisions[-1].orbit_type == "B", timeout=60
+        ex, lambda: len(fault_plans()) == 1 and drv.decisions and drv.decisions[-1].orbit_type in rescue, timeout=60
     )
     assert fault_plans()[0].verified
     assert "fault estimate" in drv.decisions[-1].reason
@@ -224,7 +225,7 @@ def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
     late.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, got.append, T.TOPICS[T.DECISION][2])
     ex.add_node(late)
     assert spin_until(ex, lambda: got)
-    assert got[0].orbit_type == "B"
+    assert got[0].orbit_type == drv.decisions[-1].orbit_type
 
 
 # R3 off-nominal fault events are rejected and counted; the node stays alive
