@@ -215,23 +215,20 @@ class VehicleEstimator:
         w0, w1 = sd0**-2, sd**-2
         return (w0 * mean0 + w1 * scale) / (w0 + w1), (w0 + w1) ** -0.5
 
-    def _burnt(self, t: float, phase: str) -> float | None:
-        """dv / (Isp g0) since ignition at t; None with no chain to use (before ignition stage 1's
-        structure, which carries the lift-off mass error, is still on)."""
-        dv = self.chain.at(t, self.settings.chain_stale_s) if phase == "orbit" else None
-        return None if dv is None else dv / (self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * self.isp()[0])
-
     def mass(self, t: float, m_nav: float, phase: str) -> MassEstimate:
-        """The mass at t from the navigation mass ``m_nav`` and the rocket-equation chain."""
-        x = self._burnt(t, phase)
+        """The mass at t from the navigation mass ``m_nav`` and the rocket-equation chain (before
+        ignition, or with no chain to use, the navigation mass alone: stage 1's structure, which
+        carries the lift-off mass error, is still on)."""
         nav_only = MassEstimate(m_nav, self.mass_sigma, self.mass_sigma, 1.0, 0.0)
-        if x is None:
+        dv = self.chain.at(t, self.settings.chain_stale_s) if phase == "orbit" else None
+        if dv is None:
             return nav_only
+        isp_scale, isp_sd = self.isp()
+        ve = self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * isp_scale
+        x = dv / ve
         m_ign, sd_ign = self.ignition_mass
         m_chain = m_ign * math.exp(-x)
-        isp_scale, isp_sd = self.isp()
-        burn = 0.0 if self.chain.t_ignition is None else max(t - self.chain.t_ignition, 0.0)
-        ve = self.cfg.mars.g0 * self.cfg.vehicle.stage2.isp * isp_scale
+        burn = max(t - self.chain.t_ignition, 0.0)  # type: ignore[operator]
         rel_not_isp = math.hypot(sd_ign / m_ign, self.bias_sigma * burn / ve)
         sd_chain = m_chain * math.hypot(rel_not_isp, x * isp_sd / isp_scale)
         if abs(m_chain - m_nav) > self.settings.chain_gate_sigma * math.hypot(sd_chain, self.mass_sigma):
@@ -264,6 +261,5 @@ class VehicleEstimator:
         if not m2 > floor:
             return 0.0
         isp_share = math.log(m2 / floor) + (1.0 - est.nav_weight) * est.burnt
-        sd_mass = est.sigma_not_isp if phase != "ascent" else self.mass_sigma
-        sd = math.hypot(floor / m2 * sd_mass, floor * isp_share * isp_sd)
+        sd = math.hypot(floor / m2 * est.sigma_not_isp, floor * isp_share * isp_sd)
         return self.settings.reserve_sigma * sd
