@@ -166,6 +166,31 @@ def test_a_replan_on_a_new_fault_estimate_revises_at_once(cfg, nominal):
     assert cyc.eta == 0.3 and cyc.eta2 == 0.6 and cyc.request(500.0, *_state(cfg, 20.0), "coast").urgent
 
 
+def test_the_reserve_rule_a_plans_with_the_burn_ends_reserve_and_below_a_replans_at_once(cfg, nominal):
+    """While A is decided a replan carries the reserve the burn's end will need (0.17 kg from the
+    pad, against 0.41 kg of what is known there); the fault replan that moves the decision to B was
+    made with it, so the next replan is due at once, with the reserve of today's knowledge, and the
+    one after that on the cadence; a further fault's replan from B moves the decision to C on
+    today's reserve, and the next replan is due on the cadence."""
+    cyc = _cycle(cfg, nominal)
+    cyc.on_estimate(FaultEstimate(6.0, 5.8, 0.3, 1.0, 4))
+    req = cyc.request(6.0, *_state(cfg, 6.0), "ascent")
+    a_reserve = req.fault.stage2.reserve_kg
+    assert req.keeps_a and 0.0 < a_reserve < 0.25
+    out = cyc.receive(req, _plan(nominal, "B"), 6.5, 0.5)
+    assert out.flown and cyc.decided == "B" and out.next_due_s == 6.5
+    again = cyc.request(6.5, *_state(cfg, 6.5), "ascent")
+    assert not again.keeps_a and again.fault.stage2.reserve_kg > 2.0 * a_reserve
+    out = cyc.receive(again, _plan(nominal, "B"), 7.0, 0.5)
+    assert out.flown and out.next_due_s == pytest.approx(6.5 + cfg.guidance.cadence.burn_s)
+    cyc.on_estimate(FaultEstimate(30.0, 29.8, 0.25, 1.0, 4))
+    third = cyc.request(30.0, *_state(cfg, 30.0), "ascent")
+    assert third.urgent and not third.keeps_a
+    assert third.fault.stage2.reserve_kg == pytest.approx(again.fault.stage2.reserve_kg)
+    out = cyc.receive(third, _plan(nominal, "C"), 30.5, 0.5)
+    assert out.flown and cyc.decided == "C" and out.next_due_s == pytest.approx(30.0 + cfg.guidance.cadence.burn_s)
+
+
 def test_failures_keep_the_plan_in_force_and_fall_back_to_a_cold_start(cfg, nominal):
     cyc = _cycle(cfg, nominal, cadence_s=1.0, max_failures=2)
     req = cyc.request(10.0, *_state(cfg, 10.0), "ascent")

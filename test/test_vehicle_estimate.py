@@ -52,6 +52,17 @@ def test_the_chain_gives_way_to_the_navigation_mass_when_silent_or_far_off(cfg):
     assert est.mass(112.0, 123.8 + 0.3, "orbit").nav_weight == 1.0
 
 
+def test_the_coast_ignites_with_the_upper_stages_load_not_the_navigation_mass(cfg):
+    """In the coast the navigation mass still carries stage 1's lift-off error (0.5 kg) beside its
+    own bias: a coast replan plans from the loaded upper stage and stage 1's dry mass, moved by a
+    thirtieth of a navigation mass 0.5 kg high, to the load's sigma."""
+    est, veh = VehicleEstimator(cfg), cfg.vehicle
+    loaded = veh.upper_mass + veh.stage1.dry_mass
+    coast = est.mass(300.0, loaded + 0.5, "coast")
+    assert 0.0 < coast.m - loaded < 0.02 and coast.sigma < cfg.dispersions.prop2_load_sigma * veh.stage2.propellant
+    assert est.mass(30.0, loaded + 100.5, "ascent").m == loaded + 100.5  # the ascent: the navigation mass
+
+
 def test_the_line_fit_recovers_a_line_and_its_scatter():
     rng = np.random.default_rng(0)
     fit = LineFit(10.0)
@@ -120,6 +131,18 @@ def test_the_reserve_shrinks_as_the_fit_learns_the_isp(cfg, orbit_burn):
     assert all(r <= prior.reserve_kg + 1e-9 for r in reserves)
     assert all(b < a + 1e-3 for a, b in itertools.pairwise(reserves)), reserves
     assert reserves[11] < 0.5 * prior.reserve_kg and reserves[-1] < 0.5 * k * sigma
+
+
+def test_the_reserve_a_flight_keeping_a_carries_is_the_one_its_burn_ends_with(cfg, orbit_burn):
+    """What the pad predicts for the burn's end (the Isp to the accelerometer bias's floor, the
+    mass from the chain) is within a fifth of the reserve the burn's last replan carries with what
+    it knows then, and well below the pad's own."""
+    prior, seen = orbit_burn
+    est = VehicleEstimator(cfg)
+    m, known = est.knowledge(0.0, cfg.vehicle.liftoff_mass, "ascent", 1.0, keeps_a=True)
+    end = seen[-1][3].reserve_kg
+    assert known.reserve_kg == pytest.approx(end, rel=0.2) and known.reserve_kg < 0.5 * prior.reserve_kg
+    assert m == cfg.vehicle.liftoff_mass  # the ascent plans from the navigation mass
 
 
 def test_a_declaration_restarts_the_line_with_the_fitted_isp_as_prior(cfg, orbit_burn):

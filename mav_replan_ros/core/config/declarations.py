@@ -298,7 +298,7 @@ class DispersionSettings:
     density_wavelengths: tuple[float, ...] = key("atmosphere.perturbation.wavelengths_km", "km", gt=0)  # m, vertical
     stage1: StageDispersion = section("engines.stage1")
     stage2: StageDispersion = section("engines.stage2")
-    liftoff_mass_sigma: float = key("mass.liftoff_sigma_kg", "kg", ge=0)  # kg, carried to orbit
+    liftoff_mass_sigma: float = key("mass.liftoff_sigma_kg", "kg", ge=0)  # kg, stage 1's: it leaves at separation
     prop1_load_sigma: float = key("mass.prop1_load_sigma", ge=0, lt=0.5)  # of the stage-1 propellant load
     prop2_load_sigma: float = key("mass.prop2_load_sigma", ge=0, lt=0.5)  # of the stage-2 propellant load
     imu_noise: float = key("imu.noise_m_s2", "m/s^2", ge=0)  # m/s^2 per axis per sample (white)

@@ -15,6 +15,10 @@ launch; settings are guidance.yaml's (:class:`~..config.params.GuidanceParams`).
 - **State and start**: the latest navigation state flown ahead by the look-ahead (:mod:`.latency`,
   :mod:`.prediction`), with stage 2 as the vehicle estimate knows it (:mod:`.vehicle_estimate`),
   warm from the plan in force; after ``failures.cold_after`` failures in a row, cold.
+- **Reserve**: while A is decided, the reserve the burn's end will need (should the burn find the
+  vehicle weaker, A gives way to B on the plane steering still to fly); below A, the reserve of
+  what is known now (a rescue orbit short at the burn's end is eccentric: D). A decision moved
+  below A on a plan made with A's reserve has the next replan due at once, with today's.
 - **Final hold**: no replan starts within ``final_hold_s`` of the planned orbit-burn end; the energy
   cut-off (:func:`.decision_rules.cutoff_energy`) ends the burn. A new fault estimate lifts the hold
   (the burn end is judged again at the estimated thrust).
@@ -61,6 +65,7 @@ class Request:
     previous: Plan | None
     urgent: bool  # asked for by a new fault estimate
     look_ahead_s: float
+    keeps_a: bool = False  # planned with the reserve of a flight decided A (the burn end's)
 
 
 @dataclass(frozen=True)
@@ -177,7 +182,8 @@ class GuidanceCycle:
                 return None
         t_fail = self.t_fail if self.t_fail is not None else t + lead
         self.next_due = t + (self.params.cadence.coast_s if phase == "coast" else self.params.cadence.burn_s)
-        m, known = self.estimator.knowledge(t, m, phase, self.eta2)
+        keeps_a = self.decided == "A"
+        m, known = self.estimator.knowledge(t, m, phase, self.eta2, keeps_a)
         try:
             fs = predict_ahead(
                 self.cfg, t, np.concatenate([r, v, [m]]), phase, self.phases, self.eta, self.eta2, t_fail, lead, known
@@ -188,7 +194,7 @@ class GuidanceCycle:
             self.next_due = self._due_after_coast_replan(t, fs)
         cold = self.plan is None or self.failures_in_row >= self.params.failures.cold_after
         self.cold_starts += int(cold and self.plan is not None)
-        return Request(t, fs, None if cold else self.plan, self.urgent, lead)
+        return Request(t, fs, None if cold else self.plan, self.urgent, lead, keeps_a)
 
     def receive(self, req: Request, plan: Plan | None, t_s: float, compute_s: float, reason: str = "") -> Outcome:
         """The answer to ``req`` (``plan``, None when none came: lost, raised; ``reason`` says why),
@@ -210,6 +216,8 @@ class GuidanceCycle:
             self.next_due = t_s  # the next replan confirms or drops the candidate
             return Outcome(req, plan, held=True, decisions=verdict.decisions, next_due_s=self.next_due)
         self.urgent = False
+        if req.keeps_a and self.rules.decided != "A":
+            self.next_due = t_s  # planned with the reserve of a flight that keeps A: again at once with today's
         step = self._direction_step(plan)
         if step is not None:
             self.switch_deg.append(step)

@@ -29,14 +29,16 @@ plan from and a :class:`~..scp.problem.StageKnowledge`:
 - ``reserve_kg``: ``reserve_sigma`` x the 1-sigma uncertainty of the propellant left at the
   burn's end: the mass error shows there as x m_floor / m, the Isp error as m_floor times the
   remaining burn's ln(m / m_floor) plus the chain's share of dv / (Isp g0). It shrinks as the fit
-  learns the Isp and as the burn proceeds.
+  learns the Isp and as the burn proceeds. A flight that keeps A carries the reserve its burn
+  will end with instead (:meth:`VehicleEstimator.reserve_at_burn_end`; the cycle's rule).
 
 A stage-2 fault declaration starts a new line (the thrust changed; the Isp fitted so far becomes the
 prior); the chain runs on. Samples within ``settle_s`` of ignition or of a declaration are not
 fitted. Before the fit spans ``min_span_s`` the engine is vehicle.yaml's with the prior's
-uncertainty. Before ignition the navigation mass stands alone (stage 1's structure is still on, with
-the lift-off mass error). Stage 1 is not estimated: it burns to depletion and the replans in the orbit
-burn absorb its errors.
+uncertainty. In the stage-1 burn the navigation mass stands alone (it sets stage 1's burn time; the
+upper stage ignites with vehicle.yaml's load). In the coast it is weighed with the loaded upper stage
+and stage 1's dry mass: it still carries stage 1's lift-off error. Stage 1 is not estimated: it burns
+to depletion and the replans in the orbit burn absorb its errors.
 """
 
 from __future__ import annotations
@@ -162,6 +164,7 @@ class VehicleEstimator:
         self.settings = cfg.guidance.estimate
         d, veh = cfg.dispersions, cfg.vehicle
         self.prior = (1.0, d.stage2.isp_sigma)  # (Isp scale, its sigma)
+        self.prior0 = max(d.stage2.isp_sigma, 1e-12)  # the engine's, before any declaration
         self.mass_sigma = d.nav_mass_sigma  # kg: the navigation mass's bias
         self.ignition_mass = (veh.upper_mass, d.prop2_load_sigma * veh.stage2.propellant)  # kg: (mean, sigma)
         self.bias_sigma = d.imu_bias_sigma  # m/s^2: an accelerometer bias tilts the line and the chain
@@ -219,6 +222,8 @@ class VehicleEstimator:
         """The mass at t from the navigation mass ``m_nav`` and the rocket-equation chain (before
         ignition, or with no chain to use, the navigation mass alone: stage 1's structure, which
         carries the lift-off mass error, is still on)."""
+        if phase == "coast":
+            return self._coast_mass(m_nav)
         nav_only = MassEstimate(m_nav, self.mass_sigma, self.mass_sigma, 1.0, 0.0)
         dv = self.chain.at(t, self.settings.chain_stale_s) if phase == "orbit" else None
         if dv is None:
@@ -237,9 +242,23 @@ class VehicleEstimator:
         not_isp = math.hypot(w * self.mass_sigma, (1.0 - w) * m_chain * rel_not_isp)
         return MassEstimate(w * m_nav + (1.0 - w) * m_chain, math.sqrt(w) * self.mass_sigma, not_isp, w, x)
 
-    def knowledge(self, t: float, m_nav: float, phase: str, eta2: float) -> tuple[float, StageKnowledge]:
+    def _coast_mass(self, m_nav: float) -> MassEstimate:
+        """The coast's mass: the navigation mass (its bias and stage 1's lift-off error, both still
+        on) weighed with the upper stage's load plus stage 1's dry mass: the stage-2 mass a coast
+        replan ignites with is the load's to its sigma, not the navigation mass's."""
+        m_ign, sd_ign = self.ignition_mass
+        sd_nav = math.hypot(self.mass_sigma, self.cfg.dispersions.liftoff_mass_sigma)
+        w = sd_ign**2 / (sd_ign**2 + sd_nav**2)
+        m = w * m_nav + (1.0 - w) * (m_ign + self.cfg.vehicle.stage1.dry_mass)
+        return MassEstimate(m, math.sqrt(w) * sd_nav, math.sqrt(w) * sd_nav, w, 0.0)
+
+    def knowledge(
+        self, t: float, m_nav: float, phase: str, eta2: float, keeps_a: bool = False
+    ) -> tuple[float, StageKnowledge]:
         """(the mass [kg], what stage 2 is known as) for a replan from the navigation state
-        (t, m_nav) in ``phase``."""
+        (t, m_nav) in ``phase``: with the reserve of what is known now (:meth:`reserve`), or for a
+        flight that ``keeps_a``, the one the burn's end will need where smaller
+        (:meth:`reserve_at_burn_end`)."""
         est = self.mass(t, m_nav, phase)
         isp_scale, isp_sd = self.isp()
         thrust_scale = 1.0
@@ -248,18 +267,48 @@ class VehicleEstimator:
             y = line[0] + line[1] * (t - self.fit.t_ref)  # type: ignore[union-attr]
             ts = est.m / y / (eta2 * self.cfg.vehicle.stage2.thrust) if y > 0.0 else math.nan
             thrust_scale = ts if 0.8 <= ts <= 1.2 else 1.0  # outside: not the engine's dispersion, not trusted
-        known = StageKnowledge(thrust_scale, min(max(isp_scale, 0.9), 1.1), self.reserve(est, phase, isp_sd))
+        reserve = self.reserve(est, phase, isp_sd)
+        if keeps_a:
+            reserve = min(reserve, self.reserve_at_burn_end(est, phase, isp_sd, eta2))
+        known = StageKnowledge(thrust_scale, min(max(isp_scale, 0.9), 1.1), reserve)
         return est.m, known
 
-    def reserve(self, est: MassEstimate, phase: str, isp_sd: float) -> float:
-        """``reserve_sigma`` x sigma of the propellant left at the stage-2 burn's end [kg]. A mass
-        error shows there as x m_floor / m; an Isp error as m_floor times the remaining burn's
-        ln(m / m_floor) and, where the chain carries the mass, its burnt share: both err alike."""
+    def _isp_share(self, est: MassEstimate, phase: str) -> tuple[float, float]:
+        """(the stage-2 mass the burn goes on from [kg], the share of ln(m_ign / m_floor) an Isp
+        error acts on: the remaining burn's and, where the chain carries the mass, its burnt part)."""
         veh = self.cfg.vehicle
-        floor = veh.final_mass_floor
         m2 = est.m if phase == "orbit" else veh.upper_mass
+        return m2, math.log(m2 / veh.final_mass_floor) + (1.0 - est.nav_weight) * est.burnt
+
+    def reserve(self, est: MassEstimate, phase: str, isp_sd: float) -> float:
+        """``reserve_sigma`` x sigma of the propellant left at the stage-2 burn's end [kg], as known
+        now. A mass error shows there as x m_floor / m (before ignition the load's: the replans
+        ignite with the upper stage's mass); an Isp error as m_floor times :meth:`_isp_share`."""
+        floor = self.cfg.vehicle.final_mass_floor
+        m2, share = self._isp_share(est, phase)
         if not m2 > floor:
             return 0.0
-        isp_share = math.log(m2 / floor) + (1.0 - est.nav_weight) * est.burnt
-        sd = math.hypot(floor / m2 * est.sigma_not_isp, floor * isp_share * isp_sd)
+        sd_mass = est.sigma_not_isp if phase == "orbit" else self.ignition_mass[1]
+        sd = math.hypot(floor / m2 * sd_mass, floor * share * isp_sd)
         return self.settings.reserve_sigma * sd
+
+    def reserve_at_burn_end(self, est: MassEstimate, phase: str, isp_sd: float, eta2: float) -> float:
+        """``reserve_sigma`` x sigma of the propellant left at the burn's end as the burn's last
+        replans will know it: the Isp to the floor that the accelerometer bias leaves the fit
+        (2 y sigma_bias on its slope, y = m_ign / T at ignition) combined with the prior, and the
+        mass from the chain (the load, the bias over the whole burn) weighed with the navigation mass.
+        What a flight that keeps A carries: should the burn find the vehicle weaker, A gives way to
+        B by the plane steering not yet flown (:meth:`.cycle.GuidanceCycle.request`)."""
+        veh, floor = self.cfg.vehicle, self.cfg.vehicle.final_mass_floor
+        m2, share = self._isp_share(est, phase)
+        if not m2 > floor:
+            return 0.0
+        m_ign, sd_ign = self.ignition_mass
+        s2, g0 = veh.stage2, self.cfg.mars.g0
+        thrust = max(eta2, 0.05) * s2.thrust
+        rel_bias = 2.0 * m_ign / thrust * self.bias_sigma
+        isp_end = min(isp_sd, (self.prior0**-2 + max(rel_bias, 1e-12) ** -2) ** -0.5)
+        burn = (m_ign - floor) * s2.isp * g0 / thrust  # s: the whole burn at the thrust known now
+        sd_chain = floor * math.hypot(sd_ign / m_ign, self.bias_sigma * burn / (s2.isp * g0))
+        sd_mass = (sd_chain**-2 + self.mass_sigma**-2) ** -0.5
+        return self.settings.reserve_sigma * math.hypot(sd_mass, floor * share * isp_end)
