@@ -13,6 +13,7 @@ from mav_replan_ros.core.flight.dispersions import Dispersion
 from mav_replan_ros.core.flight.simulation import ActivePlan, VehicleSim
 from mav_replan_ros.core.flight.vehicle_estimate import DeltaV, LineFit, VehicleEstimator
 from mav_replan_ros.core.model.orbit import reached
+from mav_replan_ros.core.model.propulsion import stage1_mass_flow
 from mav_replan_ros.core.planning.nominal import load_nominal_phases
 
 ISP2, THRUST2, NAV_MASS_KG = 0.99, 1.015, 0.4  # a weak engine's Isp, a strong one's thrust, a navigation mass 2σ high
@@ -50,6 +51,25 @@ def test_the_chain_gives_way_to_the_navigation_mass_when_silent_or_far_off(cfg):
     assert weighed.sigma < cfg.dispersions.nav_mass_sigma
     assert est.mass(110.0, 123.8 + 3.0, "orbit").m == 123.8 + 3.0
     assert est.mass(112.0, 123.8 + 0.3, "orbit").nav_weight == 1.0
+
+
+def test_the_stage1_burn_plans_its_propellant_from_the_flow_since_lift_off(cfg):
+    """Stage 1's structure 1.2 kg heavy (the lift-off error, dead mass), its propellant load 0.2 kg
+    heavy and the navigation mass's bias 0.1 kg: from the navigation mass alone the propellant
+    stage 1 still holds (its burn time) is 1.3 kg off; weighed with the flow integrated since the
+    pad, 0.31 kg. A flight joined after lift-off has no pad sample: the navigation mass alone."""
+    est, veh = VehicleEstimator(cfg), cfg.vehicle
+    r, v = np.array([cfg.mars.radius, 0.0, 0.0]), np.zeros(3)
+    structure, load, bias, burnt = 1.2, 0.2, 0.1, 80.0
+    m_true = veh.liftoff_mass + structure + load - burnt  # 30 s in
+    first = veh.liftoff_mass + structure + load - 0.1 * stage1_mass_flow(cfg, 1.0) + bias  # 0.1 s after lift-off
+    est.update(0.1, np.zeros(3), r, v, first, "ascent")
+    planned = est.mass(30.0, m_true + bias, "ascent").m - veh.stage1_burnout_mass
+    true = m_true - veh.stage1_burnout_mass - structure
+    assert abs(planned - true) < 0.35 and (m_true + bias) - veh.stage1_burnout_mass - true == pytest.approx(1.3)
+    late = VehicleEstimator(cfg)
+    late.update(5.0, np.zeros(3), r, v, m_true + bias, "ascent")
+    assert late.pad_offset is None and late.mass(30.0, m_true + bias, "ascent").m == m_true + bias
 
 
 def test_the_coast_ignites_with_the_upper_stages_load_not_the_navigation_mass(cfg):

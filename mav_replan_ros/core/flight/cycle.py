@@ -175,6 +175,8 @@ class GuidanceCycle:
         if t + lead >= self.burn_end(t) - self.params.cadence.final_hold_s:
             self.holding = True
             return None
+        keeps_a = self.decided == "A"
+        m, known = self.estimator.knowledge(t, m, phase, self.eta2, keeps_a)
         if phase == "ascent":
             t_bo = stage1_burnout(self.cfg, t, m, self.eta)
             if t + lead > t_bo - stage1_burn_time(self.cfg, self.params.cadence.ascent_margin_kg, self.eta):
@@ -182,8 +184,6 @@ class GuidanceCycle:
                 return None
         t_fail = self.t_fail if self.t_fail is not None else t + lead
         self.next_due = t + (self.params.cadence.coast_s if phase == "coast" else self.params.cadence.burn_s)
-        keeps_a = self.decided == "A"
-        m, known = self.estimator.knowledge(t, m, phase, self.eta2, keeps_a)
         try:
             fs = predict_ahead(
                 self.cfg, t, np.concatenate([r, v, [m]]), phase, self.phases, self.eta, self.eta2, t_fail, lead, known

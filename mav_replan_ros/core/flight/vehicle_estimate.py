@@ -35,10 +35,12 @@ plan from and a :class:`~..scp.problem.StageKnowledge`:
 A stage-2 fault declaration starts a new line (the thrust changed; the Isp fitted so far becomes the
 prior); the chain runs on. Samples within ``settle_s`` of ignition or of a declaration are not
 fitted. Before the fit spans ``min_span_s`` the engine is vehicle.yaml's with the prior's
-uncertainty. In the stage-1 burn the navigation mass stands alone (it sets stage 1's burn time; the
-upper stage ignites with vehicle.yaml's load). In the coast it is weighed with the loaded upper stage
-and stage 1's dry mass: it still carries stage 1's lift-off error. Stage 1 is not estimated: it burns
-to depletion and the replans in the orbit burn absorb its errors.
+uncertainty. In the stage-1 burn the mass sets stage 1's burn time (the upper stage ignites with
+vehicle.yaml's load): the navigation mass, which carries its bias, stage 1's lift-off error and the
+upper stage's load error, weighed with the same less its offset at the pad from vehicle.yaml's
+lift-off mass, which carries stage 1's propellant load error alone (the flow integrated since
+lift-off). In the coast it is weighed with the loaded upper stage and stage 1's dry mass. Stage 1's
+engine is not estimated: it burns to depletion and the replans in the orbit burn absorb its errors.
 """
 
 from __future__ import annotations
@@ -51,9 +53,11 @@ import numpy as np
 
 from ..config.params import Config
 from ..model.dynamics import Model, accel
+from ..model.propulsion import stage1_mass_flow
 from ..scp.problem import StageKnowledge
 
 MIN_THRUST_ACCEL = 0.5  # m/s^2: below this the engine is off (cut off or run dry), nothing to fit
+PAD_S = 1.0  # s: a first stage-1 sample this soon after lift-off gives the pad's navigation mass
 
 
 def thrust_acceleration(model: Model, f_meas: np.ndarray, r: np.ndarray, v: np.ndarray, m: float) -> float:
@@ -172,6 +176,8 @@ class VehicleEstimator:
         self.fit_from = math.inf  # samples before this time are not fitted
         self.ignition: float | None = None
         self.chain = DeltaV()
+        self.pad_offset: float | None = None  # kg: the navigation mass at lift-off less vehicle.yaml's
+        self._ascent_seen = False
 
     def on_declaration(self, t: float) -> None:
         """A stage-2 fault declaration at t: the line fitted so far ends (its Isp becomes the prior)."""
@@ -181,6 +187,10 @@ class VehicleEstimator:
 
     def update(self, t: float, f_meas, r, v, m: float, phase: str) -> None:
         """One IMU sample (specific force f_meas [m/s^2], MCI) with the navigation state at t."""
+        if phase == "ascent" and not self._ascent_seen:
+            self._ascent_seen = True
+            if t <= PAD_S:  # the burn since lift-off at vehicle.yaml's flow
+                self.pad_offset = m + stage1_mass_flow(self.cfg, 1.0) * t - self.cfg.vehicle.liftoff_mass
         if phase == "coast":
             self.chain.add(t, None)  # the chain's ignition lies between the coast's last sample and the burn's first
         if phase != "orbit":
@@ -224,6 +234,8 @@ class VehicleEstimator:
         carries the lift-off mass error, is still on)."""
         if phase == "coast":
             return self._coast_mass(m_nav)
+        if phase == "ascent" and self.pad_offset is not None:
+            return self._ascent_mass(m_nav)
         nav_only = MassEstimate(m_nav, self.mass_sigma, self.mass_sigma, 1.0, 0.0)
         dv = self.chain.at(t, self.settings.chain_stale_s) if phase == "orbit" else None
         if dv is None:
@@ -241,6 +253,19 @@ class VehicleEstimator:
         w = sd_chain**2 / (sd_chain**2 + self.mass_sigma**2)
         not_isp = math.hypot(w * self.mass_sigma, (1.0 - w) * m_chain * rel_not_isp)
         return MassEstimate(w * m_nav + (1.0 - w) * m_chain, math.sqrt(w) * self.mass_sigma, not_isp, w, x)
+
+    def _ascent_mass(self, m_nav: float) -> MassEstimate:
+        """The stage-1 burn's mass, which sets the propellant stage 1 still holds (its burn time):
+        the navigation mass (its bias, stage 1's lift-off error and the upper stage's load all on
+        it) weighed with the same less its offset from vehicle.yaml's lift-off mass at the pad (the
+        flow integrated since lift-off, off by stage 1's load alone)."""
+        d, veh = self.cfg.dispersions, self.cfg.vehicle
+        sd_nav = math.hypot(self.mass_sigma, d.liftoff_mass_sigma, self.ignition_mass[1])
+        sd_flow = d.prop1_load_sigma * veh.stage1.propellant
+        w = sd_flow**2 / (sd_flow**2 + sd_nav**2)
+        m = m_nav - (1.0 - w) * self.pad_offset  # type: ignore[operator]
+        sd = math.sqrt(w) * sd_nav
+        return MassEstimate(m, sd, sd, w, 0.0)
 
     def _coast_mass(self, m_nav: float) -> MassEstimate:
         """The coast's mass: the navigation mass (its bias and stage 1's lift-off error, both still
