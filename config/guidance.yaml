@@ -29,9 +29,11 @@ vehicle_estimate:
   chain_stale_s: 1.0        # the rocket-equation mass is not used once the IMU has been silent this long
   chain_gate_sigma: 4.0     # nor when it is this many sigma from the navigation mass (an IMU or engine gone wrong)
   # the propellant reserve is reserve_sigma x sigma of the propellant left at the stage-2 burn's end
-  # (core/flight/vehicle_estimate.py), on every flight. Measured on the first 400 faulted flights of
-  # seed 1 (--ceiling): at 1 sigma 308 of 315 decided orbits reached (97.8 %), ceiling attained 77.2 %;
-  # at 2 sigma 319 of 319 (100 %), 72.6 %: the misses at 1 sigma are stage-2 faults that run dry.
+  # (core/flight/vehicle_estimate.py): as the burn will end knowing it while A is decided, as known
+  # now below A (core/flight/cycle.py). Chosen on the first 400 faulted flights of seed 1 (--ceiling)
+  # with today's knowledge on every flight (commit 21d833a): at 1 sigma 308 of 315 decided orbits
+  # reached (97.8 %), ceiling attained 77.2 %; at 2 sigma 319 of 319 (100 %), 72.6 %: the misses at
+  # 1 sigma are stage-2 faults that run dry.
   reserve_sigma: 2.0
 acceptance:
   # What the vehicle checks before it flies a plan, whoever sent it (core/flight/plan_acceptance.py).

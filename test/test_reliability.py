@@ -212,7 +212,7 @@ def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
     fault_plans = lambda: [p for p in drv.plans if p.eta == fs.eta]
     assert rp.counters["stale_state"] == 1 and rp.loop.counters["submitted"] == before and fault_plans() == []
     drv.state(fs, t=fs.t + 1.0)  # a fresh state: the fault's replan goes at once
-    rescue = ("B", "C")  # case 2's rescue: B planned with nothing kept, C with the reserve before ignition (0.46 kg)
+    rescue = ("B", "C")  # case 2: B with nothing kept, C with a rescue orbit's reserve before ignition (0.41 kg)
     assert spin_until(
         ex, lambda: len(fault_plans()) == 1 and drv.decisions and drv.decisions[-1].orbit_type in rescue, timeout=60
     )

@@ -162,7 +162,7 @@ def test_the_reserve_a_flight_keeping_a_carries_is_the_one_its_burn_ends_with(cf
     m, known = est.knowledge(0.0, cfg.vehicle.liftoff_mass, "ascent", 1.0, keeps_a=True)
     end = seen[-1][3].reserve_kg
     assert known.reserve_kg == pytest.approx(end, rel=0.2) and known.reserve_kg < 0.5 * prior.reserve_kg
-    assert m == cfg.vehicle.liftoff_mass  # the ascent plans from the navigation mass
+    assert m == cfg.vehicle.liftoff_mass  # no sample from the pad: the navigation mass
 
 
 def test_a_declaration_restarts_the_line_with_the_fitted_isp_as_prior(cfg, orbit_burn):
