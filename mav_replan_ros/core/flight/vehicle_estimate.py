@@ -229,9 +229,10 @@ class VehicleEstimator:
         return (w0 * mean0 + w1 * scale) / (w0 + w1), (w0 + w1) ** -0.5
 
     def mass(self, t: float, m_nav: float, phase: str) -> MassEstimate:
-        """The mass at t from the navigation mass ``m_nav`` and the rocket-equation chain (before
-        ignition, or with no chain to use, the navigation mass alone: stage 1's structure, which
-        carries the lift-off mass error, is still on)."""
+        """The mass at t from the navigation mass ``m_nav``: in the stage-1 burn weighed with the flow
+        since the pad (:meth:`_ascent_mass`), in the coast with the loaded upper stage
+        (:meth:`_coast_mass`), in the orbit burn with the rocket-equation chain; alone where there is
+        no pad sample or no chain to use."""
         if phase == "coast":
             return self._coast_mass(m_nav)
         if phase == "ascent" and self.pad_offset is not None:
