@@ -2,6 +2,7 @@
 pip (editable, by scripts/setup.sh). The installed package finds ``config/`` and ``data/`` in
 ``share/mav_replan_ros``; the node executables go to ``lib/mav_replan_ros`` (setup.cfg), the
 command line ``mav-replan`` to ``bin``."""
+
 import os
 from glob import glob
 
@@ -46,7 +47,10 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         *tree("config", "share/" + package_name + "/config"),
-        ("share/" + package_name + "/data", sorted(glob("mav_replan_ros/data/*.npz") + glob("mav_replan_ros/data/*.json"))),
+        (
+            "share/" + package_name + "/data",
+            sorted(glob("mav_replan_ros/data/*.npz") + glob("mav_replan_ros/data/*.json")),
+        ),
     ],
     install_requires=["numpy", "scipy", "clarabel", "PyYAML"],
     python_requires=">=3.10",

@@ -8,6 +8,7 @@ extensions found, so a plain ``colcon build`` builds them too, in dependency ord
 Registered by this distribution's entry point ``colcon_core.package_discovery``: it is active
 wherever the package is installed in the Python that runs colcon (``scripts/setup.sh`` does so).
 """
+
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -42,16 +43,19 @@ def nested_paths(package_dir: Path) -> list[Path]:
 class NestedPackageDiscovery(PackageDiscoveryExtensionPoint):
     """Discover the packages listed by the ``nested-packages`` of the packages found."""
 
-    def __init__(self):  # noqa: D107
+    def __init__(self):
         super().__init__()
         satisfies_version(PackageDiscoveryExtensionPoint.EXTENSION_POINT_VERSION, "^1.0")
 
-    def has_parameters(self, *, args):  # noqa: D102
+    def has_parameters(self, *, args):
         return None  # no arguments of its own: it takes part with whichever extensions are used
 
-    def discover(self, *, args, identification_extensions):  # noqa: D102
+    def discover(self, *, args, identification_extensions):
         others = OrderedDict(
-            (name, ext) for name, ext in get_package_discovery_extensions().items() if not isinstance(ext, NestedPackageDiscovery))
+            (name, ext)
+            for name, ext in get_package_discovery_extensions().items()
+            if not isinstance(ext, NestedPackageDiscovery)
+        )
         found = set()
         pending = list(discover_packages(args, identification_extensions, discovery_extensions=others))
         while pending:

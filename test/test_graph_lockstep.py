@@ -30,15 +30,12 @@ def _stamp(d) -> float:
 
 
 def _flight(r) -> tuple:
-    """What repeats: each decision (type, plan) and each plan (id, type, start). Not the time a
-    decision is stamped with: its plan's answer is held K x its measured compute time after the
-    plan's state, so on a loaded machine it comes a sample (0.1 s) later. Nor the last digits of a
-    plan: the replanner's vehicle estimate pairs an IMU sample with the newest state it holds,
-    which within a chunk of samples is not always the same one (its iterations then differ by one
-    or two, and the orbit by ~0.02 deg)."""
+    """What repeats: each decision (type, plan) and each plan (id, type, start, iterations, eta).
+    Not the time a decision is stamped with: its plan's answer is held K x its measured compute
+    time after the plan's state, so on a loaded machine it comes a sample (0.1 s) later."""
     return (
         [(d["orbit_type"], d["plan_id"]) for d in r.decisions],
-        [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6)) for p in r.plans],
+        [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6), p["iterations"], p["eta"]) for p in r.plans],
     )
 
 

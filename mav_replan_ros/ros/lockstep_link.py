@@ -92,13 +92,17 @@ class ReplannerPace:
     def ready(self) -> bool:
         """Whether a replan may start now: the newest state is the last sample of the simulator's
         newest chunk (not one before it: the chunk is all in, nor one after an older chunk's end),
-        the detector has processed it and every declaration reached the cycle; so a replan starts
-        from the same state whatever the order the messages came in."""
+        the detector has processed it, its IMU samples are in the vehicle estimate and every
+        declaration reached the cycle; so a replan starts from the same state and estimate whatever
+        the order the messages came in."""
         det = self.detector.msg
         if det is None or not self._at_chunk_end():
             return False
-        return float(det.through_s) >= float(self.simulator.msg.through_s) - 1e-6 and not self.node.declaration_pending(
-            int(det.declaration)
+        end = float(self.simulator.msg.through_s) - 1e-6
+        return (
+            float(det.through_s) >= end
+            and self.node.imu_through_s >= end
+            and not self.node.declaration_pending(int(det.declaration))
         )
 
     def _at_chunk_end(self) -> bool:
@@ -116,7 +120,7 @@ class ReplannerPace:
         pending = node.declaration_pending(int(det.declaration))
         loop = node.loop
         self.last = replanner_pace(
-            node.latest.t,
+            min(node.latest.t, node.imu_through_s),  # taken: the state and its IMU sample (ready())
             float(det.through_s),
             pending,
             loop.solving,

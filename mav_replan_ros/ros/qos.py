@@ -29,13 +29,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 LIVELINESS_LEASE_S = 1.0
 LIVELINESS_ASSERT_S = 0.25  # the replanner's assertion period, a quarter of the lease
 
-# a lockstep graph's newest state: reliable, so the last sample before the simulator waits is never lost
-LOCKSTEP_LATEST = QoSProfile(
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-    history=HistoryPolicy.KEEP_LAST,
-)
 LATEST = QoSProfile(
     depth=1,
     reliability=ReliabilityPolicy.BEST_EFFORT,

@@ -59,6 +59,10 @@ class ReplannerInputs:
     _last_fault_t: float
     clock_s: float | None
     latest: NavState | None
+    _navs: deque[NavState]  # accepted states the IMU pairing has not passed (the states' thread appends)
+    _imus: deque[tuple[float, np.ndarray]]  # IMU samples (t, specific force) waiting for their state
+    _nav_at: NavState | None  # the newest state the pairing passed: at or before the oldest waiting sample
+    imu_through_s: float  # the newest IMU sample handed to the cycle [s]
     pace: ReplannerPace | None  # on a lockstep graph: kicked at each state and estimate
     # the node's methods the callbacks call
     stale_limit: Callable[[], float]
@@ -101,18 +105,39 @@ class ReplannerInputs:
             return
         self.flight.take(t)
         self.latest = NavState(t, r, v, float(msg.mass_kg), msg.phase)
+        self._navs.append(self.latest)
         if self.pace is not None and self.pace.may_be_chunk_end(t):
             self.pace.kick()
 
     def on_imu(self, msg) -> None:
-        """An IMU sample, with the latest navigation state, for the cycle's vehicle estimate."""
-        nav = self.latest
+        """An IMU sample: to the cycle's vehicle estimate with its navigation state (:meth:`pair_imu`)."""
         t = cv.time_s(msg.header.stamp)
         a = msg.linear_acceleration
         f = np.array([a.x, a.y, a.z], float)
-        if nav is None or not np.all(np.isfinite(f)) or abs(t - nav.t) > 1.0:
-            return
-        self.loop.cycle.on_imu(t, f, nav.r, nav.v, nav.m, nav.phase)
+        if t > (self._imus[-1][0] if self._imus else self.imu_through_s):
+            self._imus.append((t, f))  # (not finite: passed over, but it still marks its stamp handled)
+        self.pair_imu()
+
+    def pair_imu(self) -> None:
+        """Hand the waiting IMU samples to the cycle in stamp order, each with the navigation state
+        of its stamp, so the estimate is the same whatever order the two streams came in. A sample
+        waits until a state at or after its stamp has come; where its own never comes (a newest-only
+        subscription skips states), it goes with the newest before it, within 1 s, or not at all.
+        Runs on the cycle's group (the IMU callback, the tick)."""
+        handed = False
+        while self._imus:
+            t, f = self._imus[0]
+            while self._navs and self._navs[0].t <= t + 1e-6:
+                self._nav_at = self._navs.popleft()
+            nav = self._nav_at
+            if not (nav is not None and abs(nav.t - t) <= 1e-6) and not self._navs:
+                break  # its own state may still come
+            self._imus.popleft()
+            self.imu_through_s, handed = t, True
+            if nav is not None and t - nav.t <= 1.0 and np.all(np.isfinite(f)):
+                self.loop.cycle.on_imu(t, f, nav.r, nav.v, nav.m, nav.phase)
+        if handed and self.pace is not None and self.pace.may_be_chunk_end(self.imu_through_s):
+            self.pace.kick()
 
     def _refusal(self, kind: str, why: str) -> None:
         """A refused input: counted (``rejected_inputs``); reported at most once a second per kind."""

@@ -7,7 +7,7 @@ own (``mav_replan_msgs/Lockstep``):
 - the detector says up to which sample it has processed (``through_s``) and its newest
   declaration's sequence;
 - the replanner says (:func:`replanner_pace`) up to which sample both it and the detector have
-  taken everything (its newest navigation state, the detector's ``through_s``, and every
+  taken everything (its newest navigation state and IMU sample, the detector's ``through_s``, and every
   declaration the detector sent), and how far the simulator may fly (``hold_s``): no further than
   its state while a solve runs (the vehicle's time stands still while the computer works), to the
   answer's time with a compute scale K (the request's state time plus K x the measured compute
@@ -53,11 +53,12 @@ def replanner_pace(
 ) -> Pace:
     """The replanner's pace after its tick.
 
-    nav_t: its newest navigation state's stamp; detector_through_s: the detector's; declaration_pending:
-    a declaration the detector sent has not yet reached the cycle (the pace then stays where it was);
-    solving: a solve is in progress; answer_due_s: the sim time a held answer takes effect (compute
-    scale), else None; next_due_s: the cycle's next due time; holding: the cycle's final hold (it
-    asks for nothing more)."""
+    nav_t: its newest navigation state's stamp (that of the newest IMU sample in its vehicle
+    estimate, if older); detector_through_s: the detector's; declaration_pending: a declaration the
+    detector sent has not yet reached the cycle (the pace then stays where it was); solving: a solve
+    is in progress; answer_due_s: the sim time a held answer takes effect (compute scale), else
+    None; next_due_s: the cycle's next due time; holding: the cycle's final hold (it asks for
+    nothing more)."""
     through = min(nav_t, detector_through_s)
     if declaration_pending and last is not None:
         through = min(through, last.through_s)

@@ -54,7 +54,7 @@ from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop
 from ...runtime.solver_process import SolverProcess, solve_deadline
 from .. import conversions as cv
-from .. import names, qos
+from .. import names
 from .. import topics as T
 from ..intake import Intake, Throttle
 from ..lockstep_link import ReplannerPace
@@ -69,6 +69,7 @@ from ..runner import spin_node
 
 SPLIT_WINDOW = 50  # the recent plans whose latency split /diagnostics summarises
 TICK_S = 0.02  # the cycle's tick [s of wall time]
+PAIRING_DEPTH = 2000  # states or IMU samples held for the pairing: twice the deepest lockstep chunk (10 s at 100 Hz)
 SOLVE_POLL_S = 0.005  # the tick while the solver is in use: its answer is taken, its compute time measured, to this [s]
 
 
@@ -151,6 +152,10 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
         self.clock_s: float | None = None  # the newest /clock [s] (only the bound of a state's stamp)
         self.latest: NavState | None = None
+        # the IMU pairing (ReplannerInputs.pair_imu); bounded, should one stream stop
+        self._navs, self._imus = deque(maxlen=PAIRING_DEPTH), deque(maxlen=PAIRING_DEPTH)
+        self._nav_at: NavState | None = None
+        self.imu_through_s = -np.inf
         self._refused: float | None = None  # stamp of the last state refused as stale
         self._last_fault_t = -np.inf
         self.plan: Plan | None = None
@@ -181,7 +186,8 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         )
         self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
-        # on 2 cores), each in its own callback group and thread
+        # on 2 cores), each in its own callback group and thread; on a lockstep graph every state
+        # and IMU sample, reliably (the simulator waits), so each sample goes with its own state
         self.create_subscription(
             T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup()
         )
@@ -189,7 +195,7 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             T.TOPICS[T.NAV_STATE][1],
             T.NAV_STATE,
             self.on_state,
-            qos.LOCKSTEP_LATEST if self.lockstep else LATEST,
+            T.TOPICS[T.NAV_STATE][2] if self.lockstep else LATEST,
             callback_group=inputs,
         )
         # fault events in a group of their own: a flood of them is checked (and refused) there while
@@ -199,7 +205,11 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=MutuallyExclusiveCallbackGroup()
         )
         self.create_subscription(
-            T.TOPICS[T.IMU][1], T.IMU, self.on_imu, T.subscription_qos(T.IMU), callback_group=self.group
+            T.TOPICS[T.IMU][1],
+            T.IMU,
+            self.on_imu,
+            T.TOPICS[T.IMU][2] if self.lockstep else T.subscription_qos(T.IMU),
+            callback_group=self.group,
         )
         self.action = ReplanAction(self)  # mav/replan, on the cycle's group and solver
         self.pace = ReplannerPace(self) if self.lockstep else None
@@ -282,6 +292,7 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
         """Collect the solve in progress; drive the Replan action's goal; submit the next replan the
         cycle wants when no goal holds or waits for the solver."""
         self._take_estimates()
+        self.pair_imu()
         out = self.loop.collect(self.now_s())
         if out is not None:
             self._publish(out)
