@@ -174,7 +174,9 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
     start = max(first["initial_time_s"], r.plan_received_sim_s[k]) + 0.3
     end = min([ascent.tf - 0.2] + [p["initial_time_s"] for p in r.plans[k + 1 :]])
     flown = [(t, np.array(d)) for t, d in r.flown if start <= t <= end]
-    assert len(flown) >= 10, "too few states flown on the plan"
+    # the ~1.7 s until the next plan holds 17 samples; the monitor's newest-only subscription, in
+    # one process at rtf 20 beside another worker's tests, was seen to take 5 of them
+    assert len(flown) >= 3, "too few states flown on the plan"
     err = max(float(np.linalg.norm(d - ascent.direction(t)[0])) for t, d in flown)
     assert err < 1e-6, err
     # and before the plan, the nominal ascent (a different direction): the check can fail
