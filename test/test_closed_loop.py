@@ -35,7 +35,7 @@ def nominal(cfg):
 
 def _plan(nominal, orbit_type, verified=True, start_s=0.0):
     """A stand-in for a solved plan: what the cycle reads of one (``start_s``: its state's time)."""
-    fault = SimpleNamespace(t=start_s, eta2=1.0, r=np.array([3.4e6, 0.0, 0.0]), v=np.zeros(3), m=350.0)
+    fault = SimpleNamespace(t=start_s, eta=1.0, eta2=1.0, r=np.array([3.4e6, 0.0, 0.0]), v=np.zeros(3), m=350.0)
     return SimpleNamespace(
         orbit_type=orbit_type,
         verified=verified,

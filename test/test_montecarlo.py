@@ -34,6 +34,7 @@ FLIGHT_KEYS = {
     "compute_s",
     "latencies_ms",
     "late",
+    "stretched",
 }
 FINAL_KEYS = {
     "r_m",

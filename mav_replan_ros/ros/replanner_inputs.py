@@ -26,6 +26,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +68,7 @@ class ReplannerInputs:
     # the node's methods the callbacks call
     stale_limit: Callable[[], float]
     _diag: Callable[[int, str], None]
+    _publish: Callable[[Any], None]  # an Outcome of the cycle, as messages (replanner_outputs.py)
 
     def on_clock(self, msg) -> None:
         t = cv.time_s(msg.clock)
@@ -201,13 +203,15 @@ class ReplannerInputs:
         while self._estimates:
             est = self._estimates.popleft()
             busy = self.loop.busy
-            self.loop.on_estimate(est)
+            stretched = self.loop.on_estimate(est)
             self._diag(
                 1 if busy else 0,
                 f"stage {est.stage} fault estimate eta {est.eta:.4f} (declaration {est.sequence})"
                 + (": the solve in progress is superseded" if busy else "")
                 + "; replanning",
             )
+            if stretched is not None:
+                self._publish(stretched)
 
     def _reject(self, why: str) -> None:
         self.counters["rejected_inputs"] += 1

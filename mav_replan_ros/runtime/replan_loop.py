@@ -105,13 +105,15 @@ class ReplanLoop:
             return sim_rate
         return self.compute_scale if self.lockstep else max(self.compute_scale, sim_rate)
 
-    def on_estimate(self, est: FaultEstimate) -> None:
-        """A new fault estimate: the cycle takes it, and a solve in progress is abandoned."""
-        self.cycle.on_estimate(est)
+    def on_estimate(self, est: FaultEstimate) -> Outcome | None:
+        """A new fault estimate: the cycle takes it (its outcome: the plan in force stretched to it,
+        to send the vehicle now; None: none), and a solve in progress is abandoned."""
+        out = self.cycle.on_estimate(est)
         if self.busy:
             self.solver.abandon()  # nothing to do when the answer is already held
             self._job = self._held = None
             self.counters["superseded"] += 1
+        return out
 
     def submit(self, nav: NavState, rate: float = 1.0) -> Request | Outcome | None:
         """Submit the replan the cycle wants from ``nav`` at ``rate`` sim seconds per compute

@@ -144,6 +144,7 @@ def flight_record(cfg: Config, index: int, res) -> dict:
         "compute_s": float(np.sum(res.latencies_s)),  # the replans' compute time in the flight
         "latencies_ms": [round(float(x), 2) for x in lat_ms],  # each replan's compute time
         "late": int(res.counters.get("late", 0)),  # flown plans whose answer came after their start
+        "stretched": int(res.counters.get("stretched", 0)),  # plans in force stretched to a new fault estimate
     }
 
 
@@ -306,6 +307,10 @@ def summarise(flights: list[dict], cfg: Config | None = None, compute_scale: flo
         "late_plans": {
             "total": sum(f.get("late", 0) for f in flights),
             "flights": sum(f.get("late", 0) > 0 for f in flights),
+        },
+        "stretched_plans": {
+            "total": sum(f.get("stretched", 0) for f in flights),
+            "flights": sum(f.get("stretched", 0) > 0 for f in flights),
         },
         "sim_latency_s": _percentiles([compute_scale * x / 1e3 for f in flights for x in f.get("latencies_ms", [])]),
         "peak_rss_mb": max((f["peak_rss_mb"] for f in flights if "peak_rss_mb" in f), default=None),

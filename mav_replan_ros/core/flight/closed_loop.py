@@ -113,7 +113,8 @@ class OpenLoop:
         self.failures: list[tuple[float, str]] = []
 
     def on_estimate(self, est: FaultEstimate) -> None:
-        """Stage-1 declarations only (the open loop knows no stage-2 fault); the latest one counts."""
+        """Stage-1 declarations only (the open loop knows no stage-2 fault); the latest one counts.
+        It flies no stretched plan in force: its plans are as flown."""
         if est.stage == 1:
             self.first, self.est = self.est is None, est
 
@@ -240,6 +241,8 @@ class _Flight:
         self.next_imu = 0.0
         self.busy: tuple[float, ActivePlan | None] | None = None  # (when the replan in work lands, its plan)
         self.plans: list[Plan] = []
+        self.active_id = 0  # the newest plan handed to the vehicle (0: the nominal)
+        self.stretched = 0  # plans in force stretched to a new fault estimate
         self.late = 0  # flown plans whose answer came after their start (the look-ahead fell short)
         self.estimates: list[FaultEstimate] = []
         self.truth_at_detection: dict | None = None
@@ -283,9 +286,23 @@ class _Flight:
                     "phase": sim.phase,
                 }
             self.estimates.append(e)
-            self.guide.on_estimate(e)
+            self._fly_stretched(self.guide.on_estimate(e))
         r, v, m = self._navigation(self.imu_nav_rng)
         self.guide.on_imu(sim.t, f, r, v, m, sim.phase)
+
+    def _fly_stretched(self, out: Outcome | None) -> None:
+        """The plan in force stretched to a new fault estimate, flown from now: it supersedes a
+        plan still to land (the cycle stretched that one)."""
+        if out is None or out.plan is None:
+            return
+        self.stretched += 1
+        self.sim.set_plan(ActivePlan(self._next_id(), out.plan.phases, cutoff_energy=out.cutoff_energy))
+        if self.busy is not None and self.busy[1] is not None:
+            self.busy = (self.busy[0], None)
+
+    def _next_id(self) -> int:
+        self.active_id += 1
+        return self.active_id
 
     def _navigation(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
         """The navigation state now: the truth with this flight's navigation error."""
@@ -304,7 +321,7 @@ class _Flight:
         if out.flown and plan is not None:
             self.plans.append(plan)
             self.late += int(t_answer > req.fault.t + 1e-9)
-            active = ActivePlan(len(self.plans), plan.phases, cutoff_energy=self.guide.cutoff(plan))
+            active = ActivePlan(self._next_id(), plan.phases, cutoff_energy=self.guide.cutoff(plan))
         self.busy = (t_answer, active)
 
     def _record(self) -> None:
@@ -323,6 +340,7 @@ class _Flight:
             "failures": list(g.failures),
             "switch_deg": list(g.switch_deg),
             "late": self.late,
+            "stretched": self.stretched,
         }
         return ScenarioResult(
             detection=self.estimates[0] if self.estimates else None,

@@ -19,6 +19,10 @@ launch; settings are guidance.yaml's (:class:`~..config.params.GuidanceParams`).
   vehicle weaker, A gives way to B on the plane steering still to fly); below A, the reserve of
   what is known now (a rescue orbit short at the burn's end is eccentric: D). A decision moved
   below A on a plan made with A's reserve has the next replan due at once, with today's.
+- **Stretch**: a new fault estimate below the thrust the plan in force is flown for stretches that
+  plan's burn to it at once (:mod:`..planning.stretched_plan`: the same propellant at the lower
+  flow), flown until the fault replan answers; on a 100x slower computer a fault replan takes ~10 s
+  of flight, flown before on the old clock, pitching over too early.
 - **Final hold**: no replan starts within ``final_hold_s`` of the planned orbit-burn end; the energy
   cut-off (:func:`.decision_rules.cutoff_energy`) ends the burn. A new fault estimate lifts the hold
   (the burn end is judged again at the estimated thrust).
@@ -45,6 +49,7 @@ from ..model.phases import FLIGHT_PHASES
 from ..model.propulsion import stage1_burn_time
 from ..planning.plan import Plan
 from ..planning.reintegration import BurnPhase
+from ..planning.stretched_plan import stretched_phases, stretched_plan
 from ..scp.problem import FaultState
 from .decision_rules import cutoff_energy, unverified_text
 from .decisions import DecisionRules
@@ -104,12 +109,15 @@ class GuidanceCycle:
     next_due: float = 0.0
     urgent: bool = False  # the next replan answers a new fault estimate
     unplanned_since: float | None = None  # the fault estimate no verified replan has answered yet [s]
+    flown_for: tuple[float, float] = (1.0, 1.0)  # the stage thrust fractions the plan in force is flown for
+    stretched: int = 0  # plans in force stretched to a new fault estimate
 
     def __post_init__(self):
         if self.params is None:
             self.params = self.cfg.guidance
         self.next_due = self.params.cadence.burn_s
         self.rules = DecisionRules(self.cfg)
+        self._nav: tuple | None = None  # the newest IMU sample's navigation state (t, r, v, m, phase)
         self.estimator = VehicleEstimator(self.cfg)
 
     @property
@@ -133,8 +141,12 @@ class GuidanceCycle:
         return len(self.failures)
 
     # -- inputs
-    def on_estimate(self, est: FaultEstimate) -> None:
-        """A new fault estimate: its thrust fraction is in force from now on and a replan is due."""
+    def on_estimate(self, est: FaultEstimate) -> Outcome | None:
+        """A new fault estimate: its thrust fraction is in force from now on and a replan is due.
+        Returns the plan in force stretched to it (:mod:`..planning.stretched_plan`), flown from the
+        declaration until the replan answers; None when the estimate asks for no stretch (a thrust
+        not below the one the plan in force is flown for) or no navigation state came yet."""
+        old = self.flown_for[est.stage - 1]
         if est.stage == 2:
             self.eta2 = est.eta
             self.estimator.on_declaration(est.detection_time)
@@ -145,10 +157,27 @@ class GuidanceCycle:
         self.holding = False  # the hold was judged on the burn end at the thrust no longer there
         if self.unplanned_since is None:
             self.unplanned_since = est.detection_time
+        return self._stretch(est, old)
+
+    def _stretch(self, est: FaultEstimate, old: float) -> Outcome | None:
+        burn = "ascent" if est.stage == 1 else "orbit"
+        under_way = any(p.name == burn and p.u is not None and p.tf > est.detection_time for p in self.phases)
+        if not (0.0 < est.eta < old) or self._nav is None or not under_way:
+            return None
+        t, r, v, m, phase = self._nav
+        start = FaultState(t, r, v, m, self.eta, self.t_fail or t, phase, self.eta2)
+        phases = stretched_phases(self.phases, est.detection_time, est.stage, old / est.eta)
+        plan = stretched_plan(self.plan, phases, start, self.decided, self.cfg.mars.g0)
+        self.phases = phases
+        self.flown_for = (est.eta, self.flown_for[1]) if est.stage == 1 else (self.flown_for[0], est.eta)
+        self.stretched += 1
+        cutoff = cutoff_energy(self.cfg, self.plan)
+        return Outcome(None, plan, flown=True, cutoff_energy=cutoff, next_due_s=self.next_due)
 
     def on_imu(self, t: float, f_meas, r, v, m: float, phase: str) -> None:
         """An IMU sample with the navigation state of the same time (the vehicle estimate's input)."""
         self.estimator.update(t, f_meas, r, v, m, phase)
+        self._nav = (t, np.asarray(r, float), np.asarray(v, float), float(m), phase)
 
     def look_ahead(self, rate: float = 1.0) -> float:
         """The next replan's look-ahead [s of sim time] at ``rate`` sim seconds per compute second."""
@@ -222,6 +251,7 @@ class GuidanceCycle:
         if step is not None:
             self.switch_deg.append(step)
         self.plan, self.phases = plan, list(plan.phases)
+        self.flown_for = (plan.fault.eta, plan.fault.eta2)
         return Outcome(
             req,
             plan,
@@ -291,6 +321,5 @@ class GuidanceCycle:
         the final hold got no replan: 4 of the 7 unreached A-C flights of a 300-flight Monte
         Carlo were stage-2 drops after 565 s, flown on the old plan until the propellant ran out."""
         orbit = next(p for p in self.phases if p.name == "orbit")
-        planned_eta2 = self.plan.fault.eta2 if self.plan is not None else 1.0
         start = max(orbit.t0, t)
-        return start + max(orbit.tf - start, 0.0) * planned_eta2 / max(self.eta2, 1e-9)
+        return start + max(orbit.tf - start, 0.0) * self.flown_for[1] / max(self.eta2, 1e-9)

@@ -60,10 +60,11 @@ from ..intake import Intake, Throttle
 from ..lockstep_link import ReplannerPace
 from ..managed import ManagedNode
 from ..node_parameters import parameter_reader
-from ..provenance import Signer, sign
+from ..provenance import Signer
 from ..qos import FAULT_INTAKE, LATEST, LIVELINESS_ASSERT_S, PLAN_QOS_HEARTBEAT
 from ..replan_action import ReplanAction
 from ..replanner_inputs import ReplannerInputs
+from ..replanner_outputs import ReplannerOutputs
 from ..replanner_report import replanner_values
 from ..runner import spin_node
 
@@ -73,7 +74,7 @@ PAIRING_DEPTH = 2000  # states or IMU samples held for the pairing: twice the de
 SOLVE_POLL_S = 0.005  # the tick while the solver is in use: its answer is taken, its compute time measured, to this [s]
 
 
-class ReplannerNode(ReplannerInputs, ManagedNode):
+class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
     """The replanner, a managed node (:mod:`..managed`): configure builds the solver process and
     runs the warm-up solve; activate starts the cycle's timer; deactivate stops it (the vehicle
     flies its last plan); cleanup closes the solver process."""
@@ -322,55 +323,6 @@ class ReplannerNode(ReplannerInputs, ManagedNode):
             what = f"it came {self.state_age():.2f} s of sim time ago (limit {self.stale_limit():.2f} s)"
             self._diag(2, f"no replan from the navigation state of {nav.t:.2f} s: {what}")
         return False
-
-    def _publish(self, out: Outcome) -> None:
-        """What a call of the cycle did, as messages: a failure, a held replan, a flown plan, decisions."""
-        if out.plan is not None:
-            self.splits.append(out.plan.extra.get("timing", {}))
-        cyc = self.loop.cycle
-        plan = out.plan
-        if out.failure:
-            self._diag(
-                2, f"replan failed: {out.failure}; plan {self.plan_id} stays in force, retried from the newest state"
-            )
-        if not out.flown:
-            self._publish_decisions(out.decisions, None)
-            if out.held and plan is not None:
-                self._diag(
-                    1,
-                    f"replan reaches {plan.orbit_type}, worse than the decided {cyc.decided}: "
-                    "held until the next replan confirms it",
-                )
-            return
-        if plan is None or out.request is None:
-            return  # a flown outcome carries both
-        self.plan_id += 1
-        self.plan = plan
-        self.plan_from_t = out.request.t_s
-        self.pub_plan.publish(
-            sign(
-                cv.plan_msg(plan, self.plan_id, max(self.now_s(), out.request.t_s), out.cutoff_energy),
-                self.plan_key,
-                self.get_fully_qualified_name(),
-            )
-        )
-        self.counters["published"] += 1
-        self._publish_decisions(out.decisions, plan)
-        fs = plan.fault
-        self.get_logger().info(
-            f"plan {self.plan_id}: {plan.orbit_type} from the {fs.phase}, {plan.iterations} iterations, "
-            f"{plan.solve_time:.3f} s, starts at {fs.t:.2f} s (planned at {out.request.t_s:.2f} s, "
-            f"look-ahead {out.request.look_ahead_s:.2f} s at sim rate {self.sim_rate or float('nan'):.1f})"
-        )
-        self._diag(0, f"plan {self.plan_id} published ({plan.orbit_type}; decided {cyc.decided})")
-
-    def _publish_decisions(self, decisions: tuple[dict, ...], plan: Plan | None) -> None:
-        for d in decisions:
-            self.pub_dec.publish(
-                self.sign_decision(cv.decision_msg(d["orbit_type"], self.plan_id, d["t_s"], d["reason"], plan))
-            )
-            self.counters["decisions"] += 1
-            self.get_logger().info(f"decision {d['orbit_type']} at {d['t_s']:.2f} s: {d['reason']}")
 
     def diagnostic_values(self) -> dict:
         return replanner_values(self)

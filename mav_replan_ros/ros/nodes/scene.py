@@ -103,9 +103,9 @@ class SceneNode(Node):
         fs = cv.fault_state_from_msg(msg)
         self._publish_flight(np.concatenate([fs.r, fs.v, [fs.m]]), phases, float(cv.time_s(msg.header.stamp)))
         end = msg.verification if msg.verified else msg.predicted
-        self.finals[int(msg.plan_id)] = np.concatenate(
-            [np.asarray(end.position_m, float), np.asarray(end.velocity_mps, float)]
-        )
+        final = np.concatenate([np.asarray(end.position_m, float), np.asarray(end.velocity_mps, float)])
+        if np.all(np.isfinite(final)):  # a stretched nominal ascent predicts nothing
+            self.finals[int(msg.plan_id)] = final
         while len(self.finals) > KEEP_PLANS:
             self.finals.pop(min(self.finals))
         if self.decided is not None and (self.decided[1] is None or self.decided_id == int(msg.plan_id)):

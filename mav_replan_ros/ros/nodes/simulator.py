@@ -57,6 +57,7 @@ from ...core.flight.dispersions import Dispersion, dispersion_settings, draw_dis
 from ...core.flight.faults import FaultProfile
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
+from ...core.planning.stretched_plan import STRETCHED
 from ...core.model.attitude import body_axes
 from ...core.planning.nominal import load_nominal_phases
 from .. import conversions as cv
@@ -236,7 +237,7 @@ class SimulatorNode(ManagedNode):
         if (refused := self.plan_intake.take(msg, cv.time_s(msg.header.stamp), self.sim.t)) is not None:
             return refused[1] if refused[0] != "replay" else "a replayed plan: " + refused[1]
         self.plan_seen = max(self.plan_seen, int(msg.plan_id))
-        if not msg.verified:
+        if not msg.verified and msg.status != STRETCHED:  # a stretched plan in force is flown unverified
             return "not verified"
         try:
             phases = cv.phases_from_msg(msg, self.cfg.mars.g0)
