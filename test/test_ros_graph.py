@@ -69,7 +69,11 @@ def test_graph_flies_a_dispersed_fault_into_its_decided_orbit(cfg, fault_run):
     assert r.ok, summary(r)
     assert 0.0 < r.fault_event["detection_time_s"] - 36.78 < 1.0  # detected within a second of sim time
     assert abs(r.fault_event["estimated_eta"] - 0.2412) < 0.02  # against the nominal thrust; the flown one is dispersed
-    assert r.plans and all(p["verified"] for p in r.plans)
+    assert r.plans and all(p["verified"] for p in r.plans if p["status"] != "stretched")
+    # the plan in force, stretched to the estimate, flown from the declaration until the fault replan
+    stretched = [p for p in r.plans if p["status"] == "stretched"]
+    assert len(stretched) == 1 and stretched[0]["eta"] == r.fault_event["estimated_eta"], stretched
+    assert stretched[0]["plan_id"] < r.plans[r.first_fault_plan()]["plan_id"]
     # the cycle replans in every phase (before the fault too: test_multi_process_launch_no_fault;
     # here the periodic replan before the fault may be superseded by the fault's)
     assert {p["initial_phase"] for p in r.plans} == {"ascent", "coast", "orbit"}
@@ -164,7 +168,11 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
     assert r.fault_event is not None
     assert 0.0 < r.fault_event["detection_time_s"] - 36.78 < 1.0
     assert abs(r.fault_event["estimated_eta"] - 0.2412) < 0.01
-    assert r.plans and all(p["verified"] for p in r.plans)
+    assert r.plans and all(p["verified"] for p in r.plans if p["status"] != "stretched")
+    # the plan in force, stretched to the estimate, flown from the declaration until the fault replan
+    stretched = [p for p in r.plans if p["status"] == "stretched"]
+    assert len(stretched) == 1 and stretched[0]["eta"] == r.fault_event["estimated_eta"], stretched
+    assert stretched[0]["plan_id"] < r.plans[r.first_fault_plan()]["plan_id"]
     assert r.decision is not None and r.decision["verified"] and r.decision["orbit_type"] == "B"
     # the simulator follows the fault's plan: its thrust direction is the plan's, from the plan's
     # start (or from its arrival, if it came late and was joined) on, until a next plan starts

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ...core.planning.stretched_plan import STRETCHED
 from .scenario import GraphScenario
 
 
@@ -53,8 +54,12 @@ class RunResult:
         return self.decisions[-1] if self.decisions else None
 
     def first_fault_plan(self) -> int | None:
-        """Index in ``plans`` of the first plan made with a fault estimate (a thrust fraction below 1)."""
-        return next((k for k, p in enumerate(self.plans) if p["eta"] < 1.0 or p["eta2"] < 1.0), None)
+        """Index in ``plans`` of the first plan solved with a fault estimate (a thrust fraction below 1;
+        the plan in force stretched to the estimate is not solved)."""
+        return next(
+            (k for k, p in enumerate(self.plans) if (p["eta"] < 1.0 or p["eta2"] < 1.0) and p["status"] != STRETCHED),
+            None,
+        )
 
     @property
     def ok(self) -> bool:
@@ -111,6 +116,12 @@ def summary(r: RunResult) -> str:
         )
     for p, w in zip(r.plans, r.plan_walls):
         wl = f", {w - r.fault_wall:.3f} s wall after the fault event" if r.fault_wall and w >= r.fault_wall else ""
+        if p["status"] == STRETCHED:
+            lines.append(
+                f"plan {p['plan_id']}:    the plan in force stretched to eta {p['eta']:.4f}, eta2 {p['eta2']:.4f} "
+                f"from {p['initial_time_s']:.2f} s (not solved: flown until the replan answers{wl})"
+            )
+            continue
         lines.append(
             f"plan {p['plan_id']}:    {p['orbit_type']} from the {p['initial_phase']} ({p['status']}, "
             f"{p['iterations']} iterations, solve {p['solve_time_s']:.3f} s{wl}), "

@@ -57,9 +57,9 @@ from ...core.flight.dispersions import Dispersion, dispersion_settings, draw_dis
 from ...core.flight.faults import FaultProfile
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
-from ...core.planning.stretched_plan import STRETCHED
 from ...core.model.attitude import body_axes
 from ...core.planning.nominal import load_nominal_phases
+from ...core.planning.stretched_plan import STRETCHED
 from .. import conversions as cv
 from .. import topics as T
 from ..intake import Intake, Throttle
