@@ -372,7 +372,8 @@ def test_recording_holds_the_view_and_every_layout_topic(cfg, live_run):
             elif topic == T.SCENE:
                 scenes.append(msg)
     assert counts.get(T.FLOWN_PATH, 0) > 0 and scenes
-    assert len(paths) >= 1 + len(res.plans)  # the nominal, then one per plan
+    solved = [p for p in res.plans if p["status"] != "stretched"]  # a stretched plan in force is not drawn
+    assert len(paths) >= 1 + len(solved)  # the nominal, then one per solved plan
     assert all(p.header.frame_id == "mci" and len(p.poses) >= 190 for p in paths)
     last = {k.ns: k for k in scenes[-1].markers}
     assert last["mars"].scale.x == pytest.approx(2 * cfg.mars.radius)

@@ -136,8 +136,8 @@ def test_recording_holds_every_topic_plan_and_decision(fault_run):
 def test_replay_replan_reaches_the_recorded_plans(fault_run):
     from mav_replan_ros.ros.bag.replay import replan_check
 
-    rows = replan_check(fault_run.mcap)
-    assert len(rows) == len(fault_run.plans)
+    rows = replan_check(fault_run.mcap)  # every solved plan (a stretched plan in force was not solved)
+    assert len(rows) == len([p for p in fault_run.plans if p["status"] != "stretched"]) > 0
     assert all(r["same"] for r in rows), rows
     assert rows[0]["verified"]
 

@@ -39,7 +39,7 @@ def test_a_late_stage_1_burn_out_moves_the_orbit_burn_else_the_ignition_is_kept(
     short = stretched_phases(list(nominal), ascent.tf - 2.0, 1, 1.5)  # 3 s of burn for 2: before the ignition
     assert short[1].t0 == pytest.approx(ascent.tf + 1.0) and short[1].tf == coast.tf and short[2] is orbit
     assert short[0].u is not ascent.u
-    late = stretched_phases(list(nominal), 30.0, 1, 3.0)
+    late = stretched_phases(list(nominal), 30.0, 1, 30.0)  # a burn-out long after the planned ignition
     shift = late[0].tf - coast.tf
     assert shift > 0.0 and late[1].t0 == late[0].tf and late[1].tf == pytest.approx(late[0].tf)
     assert late[2].t0 == pytest.approx(orbit.t0 + shift) and late[2].tf == pytest.approx(orbit.tf + shift)
@@ -97,7 +97,7 @@ def test_the_vehicle_flies_a_stretched_plan_and_no_other_unverified_one(cfg, nom
     plan = cyc.on_estimate(FaultEstimate(0.0, 0.0, 0.5, 1.0, 4)).plan
     key = new_key()
     with key_file(key) as path:
-        node = SimulatorNode(context=ctx, key_file=str(path))
+        node = SimulatorNode(context=ctx, autostart=True, key_file=str(path))
     try:
         msg = sign(cv.plan_msg(plan, 1, 0.0), key.encode(), "/mav_replanner")
         assert node._plan_refusal(msg) is None

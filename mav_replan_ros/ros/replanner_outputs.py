@@ -33,11 +33,14 @@ class ReplannerOutputs:
     pub_plan: Any
     pub_dec: Any
     sign_decision: Callable
-    sim_rate: float | None
     now_s: Callable[[], float]
     get_logger: Callable
     get_fully_qualified_name: Callable[[], str]
     _diag: Callable[[int, str], None]
+
+    @property
+    def sim_rate(self) -> float | None:  # the node's measured sim rate
+        raise NotImplementedError
 
     def _publish(self, out: Outcome) -> None:
         """What a call of the cycle did, as messages: a failure, a held replan, a flown plan, decisions."""

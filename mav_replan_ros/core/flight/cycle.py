@@ -165,7 +165,8 @@ class GuidanceCycle:
         if not (0.0 < est.eta < old) or self._nav is None or not under_way:
             return None
         t, r, v, m, phase = self._nav
-        start = FaultState(t, r, v, m, self.eta, self.t_fail or t, phase, self.eta2)
+        now = max(est.detection_time, t)  # the newest state carried on a straight line to the declaration
+        start = FaultState(now, r + v * (now - t), v, m, self.eta, min(self.t_fail or now, now), phase, self.eta2)
         phases = stretched_phases(self.phases, est.detection_time, est.stage, old / est.eta)
         plan = stretched_plan(self.plan, phases, start, self.decided, self.cfg.mars.g0)
         self.phases = phases

@@ -56,8 +56,8 @@ def stretched_phases(phases: list[BurnPhase], now: float, stage: int, k: float) 
 
 
 def stretched_plan(base: Plan | None, phases: list[BurnPhase], start: FaultState, orbit_type: str, g0: float) -> Plan:
-    """The stretched ``phases`` as a plan to send the vehicle, from the navigation state ``start``
-    (which carries the new thrust fractions): status ``stretched``, not verified (nothing was
+    """The stretched ``phases`` as a plan to send the vehicle, from ``start`` (the navigation state
+    at the declaration, with the new thrust fractions): status ``stretched``, not verified (nothing was
     solved or reintegrated); its prediction is ``base``'s, the plan it stretches (NaN without one:
     the nominal ascent has none)."""
     final = np.full(7, np.nan) if base is None else base.final

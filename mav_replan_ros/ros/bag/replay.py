@@ -9,6 +9,7 @@ import time
 
 from rclpy.serialization import deserialize_message
 
+from ...core.planning.stretched_plan import STRETCHED
 from .. import topics as T
 from .bagio import iter_raw
 
@@ -31,7 +32,7 @@ def replan_check(path, config_dir=None, warm_start: str = "neighbour") -> list[d
     for topic, _, _, data in iter_raw(path):
         if T.key(topic) == T.PLAN:  # in whatever namespace it was recorded
             m = deserialize_message(data, T.TOPICS[T.PLAN][1])
-            if m.plan_id > 0:
+            if m.plan_id > 0 and m.status != STRETCHED:  # a stretched plan in force was not solved
                 plans[m.plan_id] = m
     out, previous = [], None
     for pid, m in sorted(plans.items()):

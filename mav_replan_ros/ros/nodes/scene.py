@@ -29,6 +29,7 @@ from ...core.config.params import load_config
 from ...core.model.dynamics import Model
 from ...core.planning.nominal import launch_state, load_nominal_phases
 from ...core.planning.scene_geometry import Track, circular_ring, conic_ring, sample_flight
+from ...core.planning.stretched_plan import STRETCHED
 from .. import conversions as cv
 from .. import topics as T
 from ..node_parameters import declare, parameter_reader
@@ -94,6 +95,8 @@ class SceneNode(Node):
         if self.key and not authentic(msg, self.key):
             self.counters["plans_refused"] += 1
             return
+        if msg.status == STRETCHED:  # flown only until the fault replan answers: its own future is not drawn
+            return
         try:
             phases = cv.phases_from_msg(msg, self.cfg.mars.g0)
         except ValueError as exc:
@@ -103,9 +106,9 @@ class SceneNode(Node):
         fs = cv.fault_state_from_msg(msg)
         self._publish_flight(np.concatenate([fs.r, fs.v, [fs.m]]), phases, float(cv.time_s(msg.header.stamp)))
         end = msg.verification if msg.verified else msg.predicted
-        final = np.concatenate([np.asarray(end.position_m, float), np.asarray(end.velocity_mps, float)])
-        if np.all(np.isfinite(final)):  # a stretched nominal ascent predicts nothing
-            self.finals[int(msg.plan_id)] = final
+        self.finals[int(msg.plan_id)] = np.concatenate(
+            [np.asarray(end.position_m, float), np.asarray(end.velocity_mps, float)]
+        )
         while len(self.finals) > KEEP_PLANS:
             self.finals.pop(min(self.finals))
         if self.decided is not None and (self.decided[1] is None or self.decided_id == int(msg.plan_id)):
