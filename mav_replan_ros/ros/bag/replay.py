@@ -1,7 +1,7 @@
 """``mav-replan replay FILE``: republish a recording with its timing (and /clock), or with
-``--replan`` re-solve each recorded plan from its initial state (any flight phase, with the thrust
-fractions it was made with) and check that the solve reaches the recorded plan's orbit type (a
-regression check for solver changes)."""
+``--replan`` re-solve each recorded solved plan (a stretched plan in force was not solved) from
+its initial state (any flight phase, with the thrust fractions it was made with) and check that
+the solve reaches the recorded plan's orbit type (a regression check for solver changes)."""
 
 from __future__ import annotations
 
