@@ -181,7 +181,7 @@ def test_whole_graph_in_one_process_short_scenario(tmp_path, monkeypatch):
     ascent = r.plan_phases[first["plan_id"]][0]
     start = max(first["initial_time_s"], r.plan_received_sim_s[k]) + 0.3
     end = min([ascent.tf - 0.2] + [p["initial_time_s"] for p in r.plans[k + 1 :]])
-    flown = [(t, np.array(d)) for t, d in r.flown if start <= t <= end]
+    flown = [(t, np.array(d)) for t, d in r.flown if start <= t < end]  # at the next start, the next plan flies
     # the ~1.7 s until the next plan holds 17 samples; the monitor's newest-only subscription, in
     # one process at rtf 20 beside another worker's tests, was seen to take 5 of them
     assert len(flown) >= 3, "too few states flown on the plan"
