@@ -166,7 +166,8 @@ class GuidanceCycle:
             return None
         t, r, v, m, phase = self._nav
         now = max(est.detection_time, t)  # the newest state carried on a straight line to the declaration
-        start = FaultState(now, r + v * (now - t), v, m, self.eta, min(self.t_fail or now, now), phase, self.eta2)
+        t_fail = min(self.t_fail if self.t_fail is not None else now, now)
+        start = FaultState(now, r + v * (now - t), v, m, self.eta, t_fail, phase, self.eta2)
         phases = stretched_phases(self.phases, est.detection_time, est.stage, old / est.eta)
         plan = stretched_plan(self.plan, phases, start, self.decided, self.cfg.mars.g0)
         self.phases = phases
