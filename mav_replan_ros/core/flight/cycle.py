@@ -160,15 +160,15 @@ class GuidanceCycle:
         return self._stretch(est, old)
 
     def _stretch(self, est: FaultEstimate, old: float) -> Outcome | None:
-        burn = "ascent" if est.stage == 1 else "orbit"
-        under_way = any(p.name == burn and p.u is not None and p.tf > est.detection_time for p in self.phases)
-        if not (0.0 < est.eta < old) or self._nav is None or not under_way:
+        if not (0.0 < est.eta < old) or self._nav is None:
+            return None
+        phases = stretched_phases(self.phases, est.detection_time, est.stage, old / est.eta)
+        if phases is None:  # the stage's burn is not under way
             return None
         t, r, v, m, phase = self._nav
         now = max(est.detection_time, t)  # the newest state carried on a straight line to the declaration
         t_fail = min(self.t_fail if self.t_fail is not None else now, now)
         start = FaultState(now, r + v * (now - t), v, m, self.eta, t_fail, phase, self.eta2)
-        phases = stretched_phases(self.phases, est.detection_time, est.stage, old / est.eta)
         plan = stretched_plan(self.plan, phases, start, self.decided, self.cfg.mars.g0)
         self.phases = phases
         self.flown_for = (est.eta, self.flown_for[1]) if est.stage == 1 else (self.flown_for[0], est.eta)

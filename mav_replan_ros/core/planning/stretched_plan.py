@@ -36,10 +36,13 @@ def stretched_burn(phase: BurnPhase, now: float, k: float) -> BurnPhase:
     return replace(phase, t0=start, tf=tf, u=phase.direction(planned), thrust=phase.thrust / k, mdot=phase.mdot / k)
 
 
-def stretched_phases(phases: list[BurnPhase], now: float, stage: int, k: float) -> list[BurnPhase]:
+def stretched_phases(phases: list[BurnPhase], now: float, stage: int, k: float) -> list[BurnPhase] | None:
     """``phases`` (the plan in force) with the rest of ``stage``'s burn stretched by ``k`` from
-    ``now`` (stage 1: the ascent, stage 2: the orbit burn)."""
+    ``now`` (stage 1: the ascent, stage 2: the orbit burn); None when that burn is not under way
+    (already ended, or not in ``phases``)."""
     name = "ascent" if stage == 1 else "orbit"
+    if not any(p.name == name and p.tf > now for p in phases):
+        return None
     out: list[BurnPhase] = []
     burn_out, shift = None, 0.0
     for p in phases:
