@@ -276,7 +276,7 @@ def test_outsider_fault_events_are_refused_and_the_flight_reaches_a(tmp_path, mo
     outsider = threading.Thread(target=_hostile_fault_events, args=(domain, stop, sent), daemon=True)
     outsider.start()
     sc = GraphScenario.load("nofault").with_changes(
-        name="t-outsider-fault", real_time_factor=20.0, warm_start="none", max_wall_s=150.0
+        name="t-outsider-fault", lockstep=True, warm_start="none", max_wall_s=150.0
     )
     try:
         r = run(sc, out_dir=tmp_path, single_process=False, record=False)

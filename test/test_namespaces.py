@@ -1,7 +1,8 @@
-"""Two vehicles in one ROS domain at once, each under a namespace of its own, both at rtf 10:
-paper case 2 under /veh1 (every node its own process, ``-r __ns:=/veh1``) and the fault-free
-flight under /veh2 (a second ``mav-replan launch --single-process``, its nodes namespaced through
-their context, started first). Each reaches its own decided orbit; neither acts on, or even
+"""Two vehicles in one ROS domain at once, each under a namespace of its own, each on its own
+lockstep clock (its simulator waits for its own replanner only): paper case 2 under /veh1 (every
+node its own process, ``-r __ns:=/veh1``) and the fault-free flight under /veh2 (a second
+``mav-replan launch --single-process``, its nodes namespaced through their context, started
+first). Each reaches its own decided orbit; neither acts on, or even
 receives, the other's plans, faults or clock (each launch has its key, so a vehicle would refuse
 the other's messages: the counters of refused messages stay 0 because none arrive). The
 recordings hold their vehicle's topics under its namespace, with rosbag2's
@@ -88,8 +89,7 @@ def two_vehicles(tmp_path_factory):
                 "--namespace",
                 "veh2",
                 "--single-process",
-                "--real-time-factor",
-                "10",
+                "--lockstep",
                 "--out",
                 str(out2),
             ],
@@ -100,7 +100,7 @@ def two_vehicles(tmp_path_factory):
         try:
             with pytest.MonkeyPatch.context() as mp:
                 mp.setenv("ROS_DOMAIN_ID", domain)
-                sc = GraphScenario.load("case2").with_changes(name="t-veh1", real_time_factor=10.0, max_wall_s=400.0)
+                sc = GraphScenario.load("case2").with_changes(name="t-veh1", lockstep=True, max_wall_s=400.0)
                 t0 = time.perf_counter()
                 r1 = run(sc, out_dir=out1, single_process=False, namespace="veh1")
                 wall1 = time.perf_counter() - t0
@@ -117,8 +117,8 @@ def two_vehicles(tmp_path_factory):
 def test_two_vehicles_in_one_domain_each_reach_their_own_decided_orbit(two_vehicles):
     r1, wall1, rc2, stdout2, _ = two_vehicles
     print(
-        f"\nveh1 (case 2, rtf 10, multi-process): {wall1:.1f} s wall\n{summary(r1)}\n"
-        f"veh2 (no fault, rtf 10, one process):\n{stdout2}"
+        f"\nveh1 (case 2, lockstep, multi-process): {wall1:.1f} s wall\n{summary(r1)}\n"
+        f"veh2 (no fault, lockstep, one process):\n{stdout2}"
     )
     assert r1.ok, summary(r1)
     assert (

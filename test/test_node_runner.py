@@ -1,5 +1,6 @@
 """A node's main (``ros/runner.py``): a callback's crash in flight ends the process with its
-traceback; an exception a callback raises while the context shuts down is one line, status 0."""
+traceback; an exception a callback raises while the context shuts down is one line of the node's,
+status 0 (the EventsExecutor logs the exception and where it was raised before it)."""
 
 import os
 import subprocess
@@ -46,4 +47,6 @@ def test_a_callbacks_crash_in_flight_ends_the_node_with_its_traceback():
 def test_a_callbacks_exception_in_the_shutdowns_race_is_one_line_and_status_0():
     p = _run(shut_down_first=True)
     assert p.returncode == 0, p.stderr
-    assert p.stderr.strip().splitlines() == ["Failing: at shutdown: RuntimeError: boom"], p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert lines[-1] == "Failing: at shutdown: RuntimeError: boom" and "Traceback" not in p.stderr, p.stderr
+    assert "Exception in 'timers' callback: boom" in lines[0], p.stderr  # the executor's log line

@@ -144,7 +144,7 @@ def test_replay_replan_reaches_the_recorded_plans(fault_run):
 
 def test_multi_process_launch_no_fault(tmp_path, monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(1))
-    sc = GraphScenario(name="t-nofault", fault=None, real_time_factor=60.0, warm_start="none", max_wall_s=120.0)
+    sc = GraphScenario(name="t-nofault", fault=None, lockstep=True, warm_start="none", max_wall_s=120.0)
     r = run(sc, out_dir=tmp_path, single_process=False)
     assert r.fault_event is None
     assert r.plans and all(p["orbit_type"] == "A" for p in r.plans)  # the nominal flight is guided too

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 import time
 
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
 from ..runtime.lockstep import Pace, chunk_step, flight_limit, replanner_pace, samples_to_fly
 from . import conversions as cv
 from . import topics as T
@@ -67,16 +69,24 @@ class ReplannerPace:
 
     def __init__(self, node):
         self.node = node
-        # a tick of the cycle's group at each input the pace waits for (the peers' words, the
-        # states and fault estimates: :meth:`kick`), not only at the cycle's timer
-        self.guard = node.create_guard_condition(self._on_kick, callback_group=node.group)
+        # a tick of the cycle at each input the pace waits for (the peers' words, the states and
+        # fault estimates: :meth:`kick`), not only at the cycle's timer
+        self.guard = None
         self.detector = Reader(node, T.LOCKSTEP_DETECTOR, node.detector_name, node.vehicle_now, on_new=self.kick)
         self.simulator = Reader(node, T.LOCKSTEP_SIMULATOR, "", node.vehicle_now, on_new=self.kick)
         self.sender = Sender(node, T.LOCKSTEP_REPLANNER)
         self.last: Pace | None = None
 
     def kick(self) -> None:
-        """An input came in: a tick of the cycle soon, on its own group (from any thread)."""
+        """An input came in: a tick of the cycle now. On one thread (an EventsExecutor, which has no
+        guard conditions) the input's callback is the cycle's turn; on a multi-threaded executor
+        the tick is the guard condition's, on the cycle's group."""
+        executor = self.node.executor
+        if executor is None or isinstance(executor, _rclpy.EventsExecutor):
+            self._on_kick()
+            return
+        if self.guard is None:
+            self.guard = self.node.create_guard_condition(self._on_kick, callback_group=self.node.group)
         self.guard.trigger()
 
     def may_be_chunk_end(self, t: float) -> bool:

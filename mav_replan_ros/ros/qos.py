@@ -4,10 +4,10 @@
   subscribes best effort (``TELEMETRY_IN``, deep). A best-effort subscription matches a
   best-effort publisher (a ``SensorDataQoS`` IMU driver) and a reliable one; a reliable
   subscription would not match the former. Measured in the graph test (``test_namespaces.py``:
-  two vehicles at rtf 10 at once on 2 loaded cores, 100 samples per wall second each): subscribed
-  best effort to the graph's reliable publishers on localhost, the detector lost 0 of 6807 state
-  and IMU samples, the two recorders 0 of 6810 and 0 of 6818 (gaps in the states' sequence and
-  states without their IMU sample).
+  two vehicles at once on 2 loaded cores, each on its lockstep clock, about 270 samples per wall
+  second each; the recorders are not in the pace): subscribed best effort to the graph's reliable
+  publishers on localhost, the detector lost 0 of 6757 state and IMU samples, the two recorders
+  0 of 6764 and 0 of 6803 (gaps in the states' sequence and states without their IMU sample).
 - Commands and fault injection: reliable, volatile (``COMMAND``) or latched.
 - The plan and the decision: reliable and transient-local, depth 1 (``LATCHED``, ``PLAN_QOS``),
   so a late subscriber gets the latest.

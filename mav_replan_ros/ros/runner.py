@@ -1,4 +1,14 @@
-"""The jazzy ``main()`` of every node: init, spin, clean shutdown on Ctrl-C or SIGTERM."""
+"""The jazzy ``main()`` of every node: init, spin, clean shutdown on Ctrl-C or SIGTERM.
+
+Every node process spins on rclpy's EventsExecutor, one thread whose dispatch is C++. Measured
+on case 2 in lockstep (``mav-replan launch --scenario case2 --lockstep``, 2 cores): the graph's
+node processes took 76 s of CPU on the Python executors (the replanner's three-thread
+MultiThreadedExecutor 33 s, most of it rebuilding its wait set; its own callbacks under 2 s) and
+26-29 s on the EventsExecutor; the flight 54.5 s of wall time against 21-27 s.
+
+A callback's exception is logged by the EventsExecutor (a line and where it was raised) and then
+raised here: in flight it ends the process with its traceback, in the shutdown's race it is one
+line of the node's after the executor's."""
 
 from __future__ import annotations
 
@@ -6,10 +16,12 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 
 from ..core.errors import InputError
 
+SPIN_S = 0.1  # how often the spin looks whether the context was shut down
 SHUTDOWN_GRACE_S = 1.0  # how long a signal's shutdown may trail the exception it caused in a callback
 
 
@@ -25,8 +37,8 @@ def _shutting_down() -> bool:
     return True
 
 
-def spin_node(factory, args=None, threads: int = 1) -> int:
-    """Create the node with ``factory()`` and spin it until shutdown (threads > 1: multi-threaded).
+def spin_node(factory, args=None) -> int:
+    """Create the node with ``factory()`` and spin it on an EventsExecutor until shutdown.
 
     A bad parameter or configuration (InputError, ValueError from the node's set-up) ends the
     process with one line on stderr and exit status 2, not a traceback."""
@@ -38,12 +50,10 @@ def spin_node(factory, args=None, threads: int = 1) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        if threads > 1:
-            ex = MultiThreadedExecutor(num_threads=threads)
-            ex.add_node(node)
-            ex.spin()
-        else:
-            rclpy.spin(node)
+        ex = EventsExecutor()
+        ex.add_node(node)
+        while rclpy.ok():  # (its spin() was seen not to return at a shutdown: spun in steps)
+            ex.spin_once(timeout_sec=SPIN_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # a crash in flight is re-raised; one in the shutdown's race is said in a line

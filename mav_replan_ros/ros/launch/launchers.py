@@ -39,12 +39,26 @@ def _spin_until(executor, cond, deadline: float) -> bool:
     return False
 
 
+def _events_executor(ctx):
+    """rclpy's EventsExecutor. It enables faulthandler on ``sys.stderr``, which needs a file: where
+    ``sys.stderr`` is none (a caller's tee, a notebook) on the process's own stderr."""
+    from rclpy.experimental import EventsExecutor
+
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # (io.UnsupportedOperation is both of the last two)
+        saved, sys.stderr = sys.stderr, sys.__stderr__
+        try:
+            return EventsExecutor(context=ctx)
+        finally:
+            sys.stderr = saved
+    return EventsExecutor(context=ctx)
+
+
 def _executor(kind: str, ctx):
     """rclpy's EventsExecutor for ``kind`` "events", else a four-thread MultiThreadedExecutor."""
     if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=ctx)
+        return _events_executor(ctx)
     from rclpy.executors import MultiThreadedExecutor
 
     return MultiThreadedExecutor(num_threads=4, context=ctx)
@@ -182,7 +196,6 @@ def run_multi(
     run at once, and the failure names the node and its exit status."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
     procs: dict[str, subprocess.Popen] = {}
     ctx = Context()
@@ -190,7 +203,7 @@ def run_multi(
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
         mon = Monitor(mon_node, sc, result, key)
-        ex = SingleThreadedExecutor(context=ctx)
+        ex = _executor("events", ctx)
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
             procs[name] = node_process(name, params[name], env, ns)

@@ -187,7 +187,7 @@ class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
         )
         self.pub_dec = self.create_publisher(T.TOPICS[T.DECISION][1], T.DECISION, T.TOPICS[T.DECISION][2])
         # newest only (a reliable queue of the 100 Hz streams was measured to fall seconds behind
-        # on 2 cores), each in its own callback group and thread; on a lockstep graph every state
+        # on 2 cores), each in its own callback group; on a lockstep graph every state
         # and IMU sample, reliably (the simulator waits), so each sample goes with its own state
         self.create_subscription(
             T.TOPICS[T.CLOCK][1], T.CLOCK, self.on_clock, LATEST, callback_group=MutuallyExclusiveCallbackGroup()
@@ -344,7 +344,7 @@ class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
 
 
 def main(args=None):
-    return spin_node(ReplannerNode, args, threads=3)  # the cycle, the states, the clock
+    return spin_node(ReplannerNode, args)
 
 
 if __name__ == "__main__":
