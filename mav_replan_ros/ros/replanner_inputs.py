@@ -60,6 +60,7 @@ class ReplannerInputs:
     _last_fault_t: float
     clock_s: float | None
     latest: NavState | None
+    lockstep: bool
     _navs: deque[NavState]  # accepted states the IMU pairing has not passed (the states' thread appends)
     _imus: deque[tuple[float, np.ndarray]]  # IMU samples (t, specific force) waiting for their state
     _nav_at: NavState | None  # the newest state the pairing passed: at or before the oldest waiting sample
@@ -100,8 +101,8 @@ class ReplannerInputs:
             problem = f"unknown phase {msg.phase!r}"
         if problem is None and self.latest is not None and not t > self.latest.t:
             problem = "stamp not forward"
-        if problem is None and self.clock_s is not None and t > self.clock_s + self.stale_limit():
-            problem = f"stamped {t - self.clock_s:.2f} s ahead of the clock"  # it would hold off every true state
+        if problem is None and (ref := self._time_reference()) is not None and t > ref + self.stale_limit():
+            problem = f"stamped {t - ref:.2f} s ahead of the clock"  # it would hold off every true state
         if problem is not None:
             self._reject(f"navigation state rejected: {problem}")
             return
@@ -110,6 +111,16 @@ class ReplannerInputs:
         self._navs.append(self.latest)
         if self.pace is not None and self.pace.may_be_chunk_end(t):
             self.pace.kick()
+
+    def _time_reference(self) -> float | None:
+        """What a state's stamp may lead by at most the staleness limit: /clock; on a lockstep graph
+        the newer of /clock and the newest accepted state, as the simulator publishes /clock at a
+        chunk's end, after the chunk's states (they lead it by up to a chunk, 10 s in the coast;
+        measured against /clock alone, a sim rate that dropped under a flood refused every true
+        state of a coast chunk, and the flight stalled on the lockstep timeouts)."""
+        if self.clock_s is None or not self.lockstep or self.latest is None:
+            return self.clock_s
+        return max(self.clock_s, self.latest.t)
 
     def on_imu(self, msg) -> None:
         """An IMU sample: to the cycle's vehicle estimate with its navigation state (:meth:`pair_imu`)."""
