@@ -4,7 +4,7 @@ An outside node joins the run's domain and, once the flight is 30 s in, does fou
 the other: retunes the replanner through ``set_parameters``, deactivates it through ``change_state``
 (no token), publishes a ``/clock`` 1000 s ahead, then one at -79 s (each again until the replanner
 has said it saw it: it takes the newest /clock only). One flight takes them all (a flight of the
-whole graph is a minute of wall time): each test asserts that its attack is refused or counted
+whole graph is most of a minute of wall time): each test asserts that its attack is refused or counted
 where it shows (``commands_refused``, ``clock_jumps`` on the replanner's /diagnostics, and its log
 line there), and the vehicle still reaches the orbit the unattacked run decides: B, within 5 km of
 300 km. The launch has a domain id of its own (``fresh_domain``).
@@ -26,7 +26,7 @@ from mav_replan_ros.ros.launch.graph import run
 from mav_replan_ros.ros.launch.result import summary
 from mav_replan_ros.ros.launch.scenario import GraphScenario
 
-pytestmark = pytest.mark.slow  # the module launches the whole graph once (about 70 s of wall time)
+pytestmark = pytest.mark.slow  # the module launches the whole graph once (about 45 s of wall time)
 
 STRIKE_AT_S = 30.0  # sim time of the first attack
 STRIKES = ("set_parameters", "change_state", "clock_ahead", "clock_negative")

@@ -32,7 +32,7 @@ from mav_replan_ros.ros.launch.graph import run
 from mav_replan_ros.ros.launch.result import summary
 from mav_replan_ros.ros.launch.scenario import GraphScenario
 
-pytestmark = pytest.mark.slow  # each test launches the whole graph (30-90 s of wall time)
+pytestmark = pytest.mark.slow  # each test launches the whole graph (15-50 s of wall time)
 
 
 def _stat(pid: int) -> tuple[str, int, int]:

@@ -1,7 +1,7 @@
 """Signed and sequenced messages on the whole graph (separate processes), the attacks of outside
 nodes in the run's domain, asserted by the mission outcome (case 2 decides B, ~300 km) and by the
 counter or log line that shows each attack. One flight takes them all (a flight of the whole
-graph is a minute of wall time), one after the other:
+graph takes most of a minute of wall time), one after the other:
 
 - an unsigned /mav/inject_fault of eta 0.05 at 5 s: refused by the simulator ("fault injection
   rejected");

@@ -145,7 +145,7 @@ def test_replay_replan_reaches_the_recorded_plans(fault_run):
 def test_multi_process_launch_no_fault(tmp_path, monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", _domain(1))
     sc = GraphScenario(name="t-nofault", fault=None, lockstep=True, warm_start="none", max_wall_s=120.0)
-    r = run(sc, out_dir=tmp_path, single_process=False)
+    r = run(sc, out_dir=tmp_path, single_process=False, record=False)  # (the fault run's recording is read above)
     assert r.fault_event is None
     assert r.plans and all(p["orbit_type"] == "A" for p in r.plans)  # the nominal flight is guided too
     assert [d["orbit_type"] for d in r.decisions] == ["A"]  # and its decision never changes
