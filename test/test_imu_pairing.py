@@ -1,6 +1,7 @@
 """The replanner's IMU pairing (:meth:`~mav_replan_ros.ros.replanner_inputs.ReplannerInputs.pair_imu`):
 each IMU sample reaches the vehicle estimate with the navigation state of its own stamp, in stamp
-order, whatever order the two streams arrive in; so a lockstep flight's estimate repeats."""
+order, whatever order the two streams arrive in; so a lockstep flight's estimate repeats. And the
+tick the pairing's lockstep kick asks for from inside a tick runs after it."""
 
 from __future__ import annotations
 
@@ -108,3 +109,30 @@ def test_a_sample_not_finite_or_not_forward_is_passed_over():
     inp.on_imu(_imu(2))
     assert inp.loop.cycle.got == [(0.0, 0.0, 100.0), (0.02, 2.0, 102.0)]
     assert inp.imu_through_s == pytest.approx(0.02)  # the lockstep pace waits on this: the NaN sample did not hold it
+
+
+def test_a_tick_asked_for_while_one_runs_runs_after_it_not_inside_it():
+    """On one thread the pace's kick calls the tick; a sample the tick's pairing hands over kicks it
+    again from inside the tick: that tick runs once the first has ended."""
+    from mav_replan_ros.ros.nodes.replanner import TICK_S, ReplannerNode
+
+    depth, seen = [0], []
+    node = SimpleNamespace(
+        _ticking=False,
+        _tick_again=False,
+        pace=None,
+        _tick_s=TICK_S,
+        loop=SimpleNamespace(solving=False),
+        action=SimpleNamespace(goal_pending=False),
+    )
+
+    def step():
+        depth[0] += 1
+        seen.append(depth[0])
+        if len(seen) == 1:
+            ReplannerNode.tick(node)  # the kick from inside the step
+        depth[0] -= 1
+
+    node._step = step
+    ReplannerNode.tick(node)
+    assert seen == [1, 1] and not node._ticking

@@ -61,7 +61,7 @@ class ReplannerInputs:
     clock_s: float | None
     latest: NavState | None
     lockstep: bool
-    _navs: deque[NavState]  # accepted states the IMU pairing has not passed (the states' thread appends)
+    _navs: deque[NavState]  # accepted states the IMU pairing has not passed (the states' callback appends)
     _imus: deque[tuple[float, np.ndarray]]  # IMU samples (t, specific force) waiting for their state
     _nav_at: NavState | None  # the newest state the pairing passed: at or before the oldest waiting sample
     imu_through_s: float  # the newest IMU sample handed to the cycle [s]
@@ -210,7 +210,7 @@ class ReplannerInputs:
         return bool(self._estimates) or declaration > max((seq for seq, _ in self._acted), default=0)
 
     def _take_estimates(self) -> None:
-        """Hand the fault estimates accepted since the last tick to the cycle (its thread)."""
+        """Hand the fault estimates accepted since the last tick to the cycle (on its tick)."""
         while self._estimates:
             est = self._estimates.popleft()
             busy = self.loop.busy

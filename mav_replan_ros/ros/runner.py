@@ -37,6 +37,21 @@ def _shutting_down() -> bool:
     return True
 
 
+def events_executor(context=None):
+    """rclpy's EventsExecutor on ``context`` (None: the default). It enables faulthandler on
+    ``sys.stderr``, which needs a file: where ``sys.stderr`` is none (a caller's tee, a notebook),
+    on the process's own stderr."""
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # (io.UnsupportedOperation is both of the last two)
+        saved, sys.stderr = sys.stderr, sys.__stderr__
+        try:
+            return EventsExecutor(context=context)
+        finally:
+            sys.stderr = saved
+    return EventsExecutor(context=context)
+
+
 def spin_node(factory, args=None) -> int:
     """Create the node with ``factory()`` and spin it on an EventsExecutor until shutdown.
 
@@ -50,10 +65,13 @@ def spin_node(factory, args=None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        ex = EventsExecutor()
+        ex = events_executor()
         ex.add_node(node)
-        while rclpy.ok():  # (its spin() was seen not to return at a shutdown: spun in steps)
-            ex.spin_once(timeout_sec=SPIN_S)
+        try:
+            while rclpy.ok():  # (its spin() was seen not to return at a shutdown: spun in steps)
+                ex.spin_once(timeout_sec=SPIN_S)
+        finally:
+            ex.shutdown(timeout_sec=SHUTDOWN_GRACE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # a crash in flight is re-raised; one in the shutdown's race is said in a line

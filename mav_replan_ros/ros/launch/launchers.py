@@ -12,6 +12,7 @@ import time
 from .. import topics as T
 from ..names import ROOT, remap_args
 from ..node_parameters import params_file
+from ..runner import events_executor
 from .lifecycle import LifecycleDriver
 from .monitor import Monitor
 from .parameters import ros_args
@@ -39,26 +40,10 @@ def _spin_until(executor, cond, deadline: float) -> bool:
     return False
 
 
-def _events_executor(ctx):
-    """rclpy's EventsExecutor. It enables faulthandler on ``sys.stderr``, which needs a file: where
-    ``sys.stderr`` is none (a caller's tee, a notebook) on the process's own stderr."""
-    from rclpy.experimental import EventsExecutor
-
-    try:
-        sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):  # (io.UnsupportedOperation is both of the last two)
-        saved, sys.stderr = sys.stderr, sys.__stderr__
-        try:
-            return EventsExecutor(context=ctx)
-        finally:
-            sys.stderr = saved
-    return EventsExecutor(context=ctx)
-
-
 def _executor(kind: str, ctx):
     """rclpy's EventsExecutor for ``kind`` "events", else a four-thread MultiThreadedExecutor."""
     if kind == "events":
-        return _events_executor(ctx)
+        return events_executor(ctx)
     from rclpy.executors import MultiThreadedExecutor
 
     return MultiThreadedExecutor(num_threads=4, context=ctx)

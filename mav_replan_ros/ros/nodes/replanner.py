@@ -27,7 +27,9 @@ of wall time at the measured sim rate: the states' delivery jitter through the e
 at rtf 20 on 2 cores, is up to 0.4 s, 8 s of sim); answers and plan stamps take the flight time
 (the newest stamp plus its age). /clock is watched only: an implausible jump is counted
 (``clock_jumps``, reported at most once per ``REPORT_PERIOD_S``), and a state stamped further than
-the limit ahead of the newest /clock is refused (a forged /clock ahead only loosens that check).
+the limit ahead of the newest /clock is refused (a forged /clock ahead only loosens that check;
+on a lockstep graph, whose /clock comes at a chunk's end, ahead of the newer of /clock and the
+newest state taken).
 
 Look-ahead: the cycle's (core/flight/latency.py) at the measured sim rate, at least ``lead_s``,
 ``expected_solve_s`` the prior solve time. ``compute_scale`` K holds each answer until K x its
@@ -153,6 +155,7 @@ class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
         self._jump_reported = -np.inf  # compute-clock time of the last clock-jump report
         self.clock_s: float | None = None  # the newest /clock [s] (only the bound of a state's stamp)
         self.latest: NavState | None = None
+        self._ticking, self._tick_again = False, False  # a tick in progress; another asked for meanwhile
         # the IMU pairing (ReplannerInputs.pair_imu); bounded, should one stream stop
         self._navs, self._imus = deque(maxlen=PAIRING_DEPTH), deque(maxlen=PAIRING_DEPTH)
         self._nav_at: NavState | None = None
@@ -180,7 +183,7 @@ class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
         """Publishers, subscriptions (each in its callback group), the Replan action and the lockstep pace."""
         # the cycle's group: its timer (which takes the fault estimates) and the IMU
         self.group = MutuallyExclusiveCallbackGroup()
-        inputs = MutuallyExclusiveCallbackGroup()  # the states, taken while the timer works
+        inputs = MutuallyExclusiveCallbackGroup()  # the states (their own thread on a multi-threaded executor)
         self.heartbeat = bool(g("liveliness_heartbeat"))  # the graph sets it in one process (see qos.py)
         self.pub_plan = self.create_publisher(
             T.TOPICS[T.PLAN][1], T.PLAN, PLAN_QOS_HEARTBEAT if self.heartbeat else T.TOPICS[T.PLAN][2]
@@ -199,8 +202,9 @@ class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
             T.TOPICS[T.NAV_STATE][2] if self.lockstep else LATEST,
             callback_group=inputs,
         )
-        # fault events in a group of their own: a flood of them is checked (and refused) there while
-        # the cycle's timer runs on; an accepted estimate waits in ``_estimates`` for the cycle's tick
+        # fault events in a group of their own (a flood of them is checked, and refused, in their
+        # arrival order, between the cycle's ticks); an accepted estimate waits in ``_estimates``
+        # for the cycle's tick
         self._estimates: deque[FaultEstimate] = deque()
         self.create_subscription(
             T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, FAULT_INTAKE, callback_group=MutuallyExclusiveCallbackGroup()
@@ -280,12 +284,23 @@ class ReplannerNode(ReplannerInputs, ReplannerOutputs, ManagedNode):
         return self.flight.now()
 
     def tick(self) -> None:
-        """One step of the cycle (:meth:`_step`), then, on a lockstep graph, the pace."""
-        self._step()
-        if self.pace is not None:
-            self.pace.after_tick()
+        """One step of the cycle (:meth:`_step`), then, on a lockstep graph, the pace. A tick asked
+        for while one runs (an IMU sample the step hands over kicks the pace) runs after it, not
+        inside it."""
+        if self._ticking:
+            self._tick_again = True
+            return
+        self._ticking, self._tick_again = True, True
+        try:
+            while self._tick_again:
+                self._tick_again = False
+                self._step()
+                if self.pace is not None:
+                    self.pace.after_tick()
+        finally:
+            self._ticking = False
         period = SOLVE_POLL_S if self.loop.solving or self.action.goal_pending else TICK_S
-        if period != self._tick_s:  # (a timer cancelled and reset races the executor's threads)
+        if period != self._tick_s:  # (the period set and the timer reset, not a new timer)
             self.ticker.timer_period_ns, self._tick_s = int(period * 1e9), period
             self.ticker.reset()
 
