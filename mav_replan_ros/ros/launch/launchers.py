@@ -181,6 +181,7 @@ def run_multi(
     run at once, and the failure names the node and its exit status."""
     import rclpy
     from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
 
     procs: dict[str, subprocess.Popen] = {}
     ctx = Context()
@@ -188,7 +189,10 @@ def run_multi(
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
         mon = Monitor(mon_node, sc, result, key)
-        ex = _executor("events", ctx)
+        # a wait set, not the EventsExecutor: that one takes events in arrival order, and behind
+        # a flood of fault events the monitor's latched decision (depth 1) was displaced by an
+        # outsider's before it was taken (the verdict then judged against A)
+        ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
             procs[name] = node_process(name, params[name], env, ns)
