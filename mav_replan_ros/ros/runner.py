@@ -41,15 +41,15 @@ def events_executor(context=None):
     """rclpy's EventsExecutor on ``context`` (None: the default). It enables faulthandler on
     ``sys.stderr``, which needs a file: where ``sys.stderr`` is none (a caller's tee, a notebook),
     on the process's own stderr."""
+    saved = sys.stderr
     try:
-        sys.stderr.fileno()
+        saved.fileno()
     except (AttributeError, OSError, ValueError):  # (io.UnsupportedOperation is both of the last two)
-        saved, sys.stderr = sys.stderr, sys.__stderr__
-        try:
-            return EventsExecutor(context=context)
-        finally:
-            sys.stderr = saved
-    return EventsExecutor(context=context)
+        sys.stderr = sys.__stderr__
+    try:
+        return EventsExecutor(context=context)
+    finally:
+        sys.stderr = saved
 
 
 def spin_node(factory, args=None) -> int:
