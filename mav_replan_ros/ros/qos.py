@@ -76,6 +76,15 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
 )
+# the launch's record of the plans and decisions (its monitor): latched like the topics, and deep,
+# so that none is displaced before it is taken (at the topics' depth of 1 the fault's decision B was
+# displaced by an outsider's C behind a fault flood, and the verdict judged the flight against A)
+RECORD_IN = QoSProfile(
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # the replanner's intake of the latched fault events: a reader queue of one would let any other
 # writer's event displace the detector's before it is taken (each is then checked, see intake.py);
 # a deep queue makes the detector's declaration wait behind a flood in arrival order (20 000 deep:

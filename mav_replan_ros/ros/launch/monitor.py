@@ -47,13 +47,13 @@ class Monitor:
         )  # a diagnostic status of this run's nodes is named "<it>/<node>"
         self.sign_injection = Signer(key, node.get_fully_qualified_name())
         self.pub_inject = node.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
-        from ..qos import LATEST
+        from ..qos import LATEST, RECORD_IN
 
         node.create_subscription(T.TOPICS[T.STATE][1], T.STATE, self.on_state, LATEST)
         self.timer = node.create_timer(0.01, self.maybe_inject)
         node.create_subscription(T.TOPICS[T.FAULT][1], T.FAULT, self.on_fault, T.TOPICS[T.FAULT][2])
-        node.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, T.TOPICS[T.PLAN][2])
-        node.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, T.TOPICS[T.DECISION][2])
+        node.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.on_plan, RECORD_IN)
+        node.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.on_decision, RECORD_IN)
         node.create_subscription(T.TOPICS[T.ACHIEVED][1], T.ACHIEVED, self.on_achieved, T.TOPICS[T.ACHIEVED][2])
         node.create_subscription(
             T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.on_diagnostics, T.TOPICS[T.DIAGNOSTICS][2]
