@@ -41,7 +41,8 @@ import numpy as np
 from mav_replan_ros.core.config.params import default_config_dir, load_config
 from mav_replan_ros.core.flight.dispersions import dispersion_at, dispersion_from_dict, told_config
 from mav_replan_ros.core.planning.baseline import GeneralReplanner
-from mav_replan_ros.core.planning.nominal import launch_state, solve_nominal
+from mav_replan_ros.core.planning.nominal import solve_nominal
+from mav_replan_ros.core.planning.nominal_file import launch_state
 from mav_replan_ros.core.planning.plan import result_to_plan
 from mav_replan_ros.core.planning.previous_plan import guess_from_plan
 from mav_replan_ros.core.scp.problem import PhaseSetup

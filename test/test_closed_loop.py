@@ -17,7 +17,8 @@ from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.flight.prediction import predict_ahead
 from mav_replan_ros.core.flight.replanner import Replanner
 from mav_replan_ros.core.model.orbit import orbit_state, reached, specific_energy
-from mav_replan_ros.core.planning.nominal import fault_on_nominal, load_nominal_phases
+from mav_replan_ros.core.planning.nominal import fault_on_nominal
+from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
 from mav_replan_ros.core.scp.problem import StageKnowledge
 
 STUDY = {"imu_rate_hz": 10.0, "dt": 0.1, "coast_dt": 1.0}

@@ -23,7 +23,7 @@ from mav_replan_ros.core.flight.dispersions import (
 from mav_replan_ros.core.flight.faults import FaultProfile, random_fault
 from mav_replan_ros.core.flight.simulation import CUTOFF_TOL, ActivePlan, VehicleSim
 from mav_replan_ros.core.model.propulsion import mass_flow
-from mav_replan_ros.core.planning.nominal import load_nominal_phases, stage1_burnout_time
+from mav_replan_ros.core.planning.nominal_file import load_nominal_phases, stage1_burnout_time
 
 
 def _fly(sim: VehicleSim, until: float, dt: float) -> VehicleSim:

@@ -18,8 +18,9 @@ import pytest
 from conftest import wait_until
 
 from mav_replan_ros.core.model.dynamics import Model
-from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
-from mav_replan_ros.core.planning.reintegration import BurnPhase, flight_bounds, fly
+from mav_replan_ros.core.planning.burn_phase import BurnPhase
+from mav_replan_ros.core.planning.nominal_file import launch_state, load_nominal_phases
+from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 from mav_replan_ros.core.planning.scene_geometry import Track, circular_ring, conic_ring, decimate, sample_flight
 from mav_replan_ros.ros.names import resolve
 

@@ -7,7 +7,7 @@ import pytest
 from conftest import case_fault
 
 from mav_replan_ros.core.flight.prediction import ascent_time_left, predict_state
-from mav_replan_ros.core.planning.nominal import load_nominal_phases
+from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
 from mav_replan_ros.core.planning.replan import replan
 
 

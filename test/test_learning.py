@@ -240,7 +240,7 @@ def test_neighbour_guess_for_a_later_state_takes_the_tail_of_the_ascent(cfg, sol
     the remaining part of the ascent, not the whole profile squeezed into it."""
     from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
-    from mav_replan_ros.core.planning.nominal import load_nominal_phases
+    from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
     from mav_replan_ros.core.planning.warmstart_neighbours import chebyshev_expand
     from mav_replan_ros.core.scp.problem import PhaseSetup
 
@@ -329,7 +329,8 @@ def test_nominal_track_measures_a_state_against_the_nominal_flown_with_the_fault
 
     from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
-    from mav_replan_ros.core.planning.nominal import load_nominal_phases, nominal_track
+    from mav_replan_ros.core.planning.nominal import nominal_track
+    from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
 
     track = nominal_track(cfg)
     f = fault_from_nominal(cfg, 30.2, 0.3)

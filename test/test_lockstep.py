@@ -8,7 +8,7 @@ import math
 import pytest
 
 from mav_replan_ros.runtime.flight_clock import FlightClock
-from mav_replan_ros.runtime.lockstep import EPS_S, Pace, chunk_step, flight_limit, replanner_pace, samples_to_fly
+from mav_replan_ros.runtime.lockstep import EPS_S, Pace, chunk_end, flight_limit, replanner_pace, samples_to_fly
 
 
 def pace(
@@ -51,7 +51,21 @@ def test_the_simulator_waits_for_every_sample_taken_and_for_the_newest_plan():
     [(40.0, 40.0, 0), (40.0, 39.0, 0), (40.0, 60.0, 5), (40.0, 40.23, 3), (40.0, 40.0 + EPS_S, 1), (40.0, math.inf, 5)],
 )
 def test_samples_to_fly_are_a_chunk_at_most_and_reach_the_first_sample_at_or_after_the_limit(t, limit, n):
-    assert samples_to_fly(t, limit, 0.5, 0.1) == n
+    assert samples_to_fly(t, limit, chunk_end("ascent", t, None, 0.5, 10.0), 0.1) == n
+
+
+@pytest.mark.parametrize("hold", [20.1, 20.2, 20.3])
+def test_chunks_end_on_the_grid_wherever_a_hold_ended_one(hold):
+    """A hold set by a measured compute time ends a chunk a sample or two later on a loaded machine;
+    the chunks after it end where they would have (every 0.5 s since launch), so a declaration's
+    replan starts from the same state."""
+    t = 20.0 + samples_to_fly(20.0, hold, chunk_end("ascent", 20.0, None, 0.5, 10.0), 0.1) * 0.1
+    assert t == pytest.approx(hold)
+    ends = []
+    while t < 37.2:
+        t += samples_to_fly(t, math.inf, chunk_end("ascent", t, None, 0.5, 10.0), 0.1) * 0.1
+        ends.append(t)
+    assert ends == pytest.approx([20.5 + 0.5 * k for k in range(len(ends))]) and ends[-1] == pytest.approx(37.5)
 
 
 def test_a_flight_clock_without_extrapolation_is_the_newest_stamp():
@@ -62,19 +76,21 @@ def test_a_flight_clock_without_extrapolation_is_the_newest_stamp():
 
 
 @pytest.mark.parametrize(
-    "phase, t, coast_end, step",
+    "phase, t, coast_end, end",
     [
-        ("ascent", 30.0, None, 0.5),  # the burns: the chunk of the step
-        ("orbit", 500.0, 470.0, 0.5),
-        ("coast", 200.0, 470.0, 10.0),  # the coast: the longer chunk
-        ("coast", 466.0, 470.0, 4.0),  # to the coast's planned end at most
-        ("coast", 470.0, 470.0, EPS_S),  # at the end: one sample
-        ("coast", 200.0, None, 0.5),  # no plan to say where the coast ends
+        ("ascent", 30.0, None, 30.5),  # the burns: to the next multiple of the step
+        ("ascent", 30.2, None, 30.5),
+        ("orbit", 500.0, 470.0, 500.5),
+        ("coast", 200.0, 470.0, 210.0),  # the coast: the longer chunk
+        ("coast", 203.4, 470.0, 210.0),
+        ("coast", 466.0, 470.0, 470.0),  # to the coast's planned end at most
+        ("coast", 470.0, 470.0, 470.0 + EPS_S),  # at the end: one sample
+        ("coast", 200.0, None, 200.5),  # no plan to say where the coast ends
     ],
 )
-def test_a_chunk_is_longer_in_the_coast_and_ends_at_the_coasts_planned_end(phase, t, coast_end, step):
-    assert chunk_step(phase, t, coast_end, 0.5, 10.0) == pytest.approx(step, abs=1e-12)
+def test_a_chunk_is_longer_in_the_coast_and_ends_at_the_coasts_planned_end(phase, t, coast_end, end):
+    assert chunk_end(phase, t, coast_end, 0.5, 10.0) == pytest.approx(end, abs=1e-12)
 
 
 def test_the_coasts_last_chunk_ends_on_the_sample_of_its_planned_end():
-    assert samples_to_fly(466.0, math.inf, chunk_step("coast", 466.0, 470.0, 0.5, 10.0), 0.1) == 40
+    assert samples_to_fly(466.0, math.inf, chunk_end("coast", 466.0, 470.0, 0.5, 10.0), 0.1) == 40

@@ -8,7 +8,8 @@ from mav_replan_ros.core.mcpi.chebyshev import cheb_ops
 from mav_replan_ros.core.mcpi.picard import PicardDivergence, phase_sensitivity, propagate_phase
 from mav_replan_ros.core.model.dynamics import Model, Scaling
 from mav_replan_ros.core.model.propulsion import mass_flow
-from mav_replan_ros.core.planning.reintegration import BurnPhase, flight_bounds, fly
+from mav_replan_ros.core.planning.burn_phase import BurnPhase
+from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 
 
 @pytest.fixture

@@ -150,7 +150,7 @@ def test_an_orbit_state_is_stamped_in_the_inertial_frame_and_in_si(msgs, cfg):
 
 
 def test_a_plan_message_stamps_its_terminal_states_with_the_plan_end_and_decides_in_metres(msgs, cfg):
-    from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
+    from mav_replan_ros.core.planning.nominal_file import launch_state, load_nominal_phases
     from mav_replan_ros.core.planning.plan import Plan, Verification
     from mav_replan_ros.ros import conversions as cv
 

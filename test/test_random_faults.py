@@ -5,7 +5,7 @@ import pytest
 
 from mav_replan_ros.core.model.propulsion import stage1_mass_flow
 from mav_replan_ros.core.planning.inputs import fault_from_nominal
-from mav_replan_ros.core.planning.nominal import stage1_burnout_time
+from mav_replan_ros.core.planning.nominal_file import stage1_burnout_time
 from mav_replan_ros.core.planning.replan import replan
 
 _rng = np.random.default_rng(2024)
@@ -29,7 +29,7 @@ def test_nominal_ascent_reaches_target_orbit(cfg, solver):
     """The cached nominal plan, flown from the launch pad, is on the target orbit."""
     from mav_replan_ros.core.model.dynamics import Model
     from mav_replan_ros.core.model.orbit import classify, orbit_state
-    from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
+    from mav_replan_ros.core.planning.nominal_file import launch_state, load_nominal_phases
     from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 
     x0 = launch_state(cfg)

@@ -9,9 +9,10 @@ from conftest import case_fault
 from scipy.integrate import solve_ivp
 
 from mav_replan_ros.core.model.dynamics import Model, state_derivative
+from mav_replan_ros.core.planning.burn_phase import BurnPhase
 from mav_replan_ros.core.planning.nominal import fault_on_nominal
 from mav_replan_ros.core.planning.plan import verify
-from mav_replan_ros.core.planning.reintegration import BurnPhase, FlightStopped, flight_bounds, fly, scaled_atol
+from mav_replan_ros.core.planning.reintegration import FlightStopped, flight_bounds, fly, scaled_atol
 from mav_replan_ros.core.planning.replan import replan
 
 ATOL = np.array([1e-4] * 3 + [1e-7] * 3 + [1e-9])
@@ -101,7 +102,7 @@ def test_shipped_verification_accepts_the_plan_and_rejects_a_small_corruption(cf
 
 
 def test_direction_at_one_time_is_the_interpolant(rng):
-    from mav_replan_ros.core.planning.reintegration import BurnPhase
+    from mav_replan_ros.core.planning.burn_phase import BurnPhase
 
     u = rng.normal(size=(31, 3))
     ph = BurnPhase("ascent", 10.0, 60.0, 1e4, 3.0, u)

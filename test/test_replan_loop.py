@@ -12,7 +12,7 @@ from conftest import case_fault
 from mav_replan_ros.core.flight.cycle import GuidanceCycle, Outcome, Request
 from mav_replan_ros.core.flight.decision_rules import cutoff_energy
 from mav_replan_ros.core.flight.detection import FaultEstimate
-from mav_replan_ros.core.planning.nominal import load_nominal_phases
+from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
 from mav_replan_ros.runtime.replan_loop import NavState, ReplanLoop
 from mav_replan_ros.runtime.solver_process import SolverUnavailable
 
@@ -217,7 +217,7 @@ def test_a_verified_plan_the_vehicle_would_refuse_is_a_failed_replan(cfg, loop, 
 )
 def test_the_orbit_burn_is_replanned_from_its_ignition_at_the_burns_cadence(cfg, before_ignition_s, due):
     from mav_replan_ros.core.model.dynamics import Model
-    from mav_replan_ros.core.planning.nominal import launch_state
+    from mav_replan_ros.core.planning.nominal_file import launch_state
     from mav_replan_ros.core.planning.reintegration import flight_bounds, fly
 
     loop = _loop(cfg, look_ahead_s=15.0)

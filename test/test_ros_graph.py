@@ -49,6 +49,9 @@ def _reaches_its_decision(cfg, r) -> bool:
     )
 
 
+DISPERSED = GraphScenario.load(None).with_changes(name="t-case2-dispersed", lockstep=True, max_wall_s=400.0)
+
+
 @pytest.fixture(scope="module")
 def fault_run(tmp_path_factory):
     """The default scenario (paper case 2's fault on a dispersed vehicle, a fixed seed) on the
@@ -59,9 +62,8 @@ def fault_run(tmp_path_factory):
     (ROS-free loop, fixed look-ahead: B from 5 and 20 s, C from 40 s)."""
     os.environ["ROS_DOMAIN_ID"] = _domain(0)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    sc = GraphScenario.load(None).with_changes(name="t-case2-dispersed", lockstep=True, max_wall_s=400.0)
-    assert sc.dispersions == "default" and sc.fault == FaultSpec(36.78, 0.2412)
-    return run(sc, out_dir=tmp_path_factory.mktemp("bags"), single_process=False)
+    assert DISPERSED.dispersions == "default" and DISPERSED.fault == FaultSpec(36.78, 0.2412)
+    return run(DISPERSED, out_dir=tmp_path_factory.mktemp("bags"), single_process=False)
 
 
 def test_graph_flies_a_dispersed_fault_into_its_decided_orbit(cfg, fault_run):
@@ -140,6 +142,36 @@ def test_replay_replan_reaches_the_recorded_plans(fault_run):
     assert len(rows) == len([p for p in fault_run.plans if p["status"] != "stretched"]) > 0
     assert all(r["same"] for r in rows), rows
     assert rows[0]["verified"]
+
+
+def _stamp(d) -> float:
+    return d["header"]["stamp"]["sec"] + d["header"]["stamp"]["nanosec"] * 1e-9
+
+
+def _flight(r) -> tuple:
+    """What repeats: each decision (type, plan) and each plan (id, type, start, iterations, eta).
+    Not the time a decision is stamped with: its plan's answer is held its measured compute time
+    after the plan's state, so on a loaded machine it comes a sample (0.1 s) later."""
+    return (
+        [(d["orbit_type"], d["plan_id"]) for d in r.decisions],
+        [(p["plan_id"], p["orbit_type"], round(p["initial_time_s"], 6), p["iterations"], p["eta"]) for p in r.plans],
+    )
+
+
+def test_a_lockstep_flight_is_deterministic(fault_run, tmp_path, monkeypatch):
+    """The fault run flown again, unrecorded (the recorder is not in the lockstep pace): the same
+    decisions, within a few samples of each other, the same plans starting at the same times (the
+    look-ahead is the 2 s floor: a solve is less), and the same orbit."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", _domain(5))
+    a, b = fault_run, run(DISPERSED.with_changes(name="t-case2-again"), out_dir=tmp_path, record=False)
+    text_a, text_b = summary(a), summary(b)
+    assert a.ok and b.ok and b.reached, text_a + "\n---\n" + text_b
+    assert _flight(a) == _flight(b), text_a + "\n---\n" + text_b
+    when = [[_stamp(d) for d in r.decisions] for r in (a, b)]
+    assert max(abs(x - y) for x, y in zip(*when)) <= 0.5, when  # a few samples of compute time at most
+    assert len(a.plans) >= 5 and "lockstep, compute scale 1" in text_a, text_a
+    assert abs(a.achieved["altitude_m"] - b.achieved["altitude_m"]) < 10.0, text_a + "\n---\n" + text_b
+    assert abs(a.achieved["delta_i_rad"] - b.achieved["delta_i_rad"]) < 1e-3, text_a + "\n---\n" + text_b
 
 
 def test_multi_process_launch_no_fault(tmp_path, monkeypatch):

@@ -50,7 +50,7 @@ def test_cold_guess_that_cannot_be_propagated_ends_with_a_status(cfg, solver):
 
     from mav_replan_ros.core.flight.prediction import predict_state
     from mav_replan_ros.core.planning.inputs import fault_from_nominal
-    from mav_replan_ros.core.planning.nominal import load_nominal_phases
+    from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
     from mav_replan_ros.core.planning.replan import replan
 
     f = fault_from_nominal(cfg, 5.89011334480921, 0.15052152922809264)

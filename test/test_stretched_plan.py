@@ -10,7 +10,7 @@ from test_reliability import ctx  # noqa: F401 - ctx: the fixture
 from mav_replan_ros.core.flight.cycle import GuidanceCycle
 from mav_replan_ros.core.flight.detection import FaultEstimate
 from mav_replan_ros.core.model.propulsion import specific_impulse
-from mav_replan_ros.core.planning.nominal import launch_state, load_nominal_phases
+from mav_replan_ros.core.planning.nominal_file import launch_state, load_nominal_phases
 from mav_replan_ros.core.planning.stretched_plan import STRETCHED, stretched_burn, stretched_phases
 
 

@@ -14,7 +14,7 @@ from mav_replan_ros.core.flight.simulation import ActivePlan, VehicleSim
 from mav_replan_ros.core.flight.vehicle_estimate import DeltaV, LineFit, VehicleEstimator
 from mav_replan_ros.core.model.orbit import reached
 from mav_replan_ros.core.model.propulsion import stage1_mass_flow
-from mav_replan_ros.core.planning.nominal import load_nominal_phases
+from mav_replan_ros.core.planning.nominal_file import load_nominal_phases
 
 ISP2, THRUST2, NAV_MASS_KG = 0.99, 1.015, 0.4  # a weak engine's Isp, a strong one's thrust, a navigation mass 2σ high
 PROP2 = 0.999  # the stage-2 propellant load 0.05 kg light

@@ -151,7 +151,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_nominal(args) -> int:
-    from ..core.planning.nominal import DATA_FILE, save_nominal, solve_nominal
+    from ..core.planning.nominal import save_nominal, solve_nominal
+    from ..core.planning.nominal_file import DATA_FILE
 
     cfg = config_from_args(args)
     plan = solve_nominal(cfg)

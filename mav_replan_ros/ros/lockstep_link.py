@@ -11,8 +11,8 @@ import time
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from ..runtime.lockstep import Pace, chunk_step, flight_limit, replanner_pace, samples_to_fly
-from . import conversions as cv
+from ..runtime.lockstep import Pace, chunk_end, flight_limit, replanner_pace, samples_to_fly
+from . import state_conversions as cv
 from . import topics as T
 from .intake import Intake
 from .provenance import Signer
@@ -162,11 +162,11 @@ class SimulatorGate:
 
     def samples(self, t: float, plan_seen: int, dt: float, phase: str = "", coast_end_s: float | None = None) -> int:
         """Samples of ``dt`` to fly from ``t`` now, in ``phase`` (in the coast, planned to end at
-        ``coast_end_s``), in a chunk of :func:`...runtime.lockstep.chunk_step`."""
+        ``coast_end_s``), in a chunk to :func:`...runtime.lockstep.chunk_end`."""
         m = self.replanner.msg
         pace = None if m is None else Pace(float(m.through_s), float(m.hold_s), int(m.plan_id))
-        step = chunk_step(phase, t, coast_end_s, self.step_s, self.coast_step_s)
-        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), step, dt)
+        end = chunk_end(phase, t, coast_end_s, self.step_s, self.coast_step_s)
+        n = samples_to_fly(t, flight_limit(t, pace, plan_seen), end, dt)
         if n:
             self.waiting_since = None
             return n
@@ -176,4 +176,4 @@ class SimulatorGate:
         if now - self.waiting_since < self.timeout_s:
             return 0
         self.waiting_since, self.timeouts = None, self.timeouts + 1
-        return samples_to_fly(t, math.inf, self.step_s, dt)
+        return samples_to_fly(t, math.inf, chunk_end("", t, None, self.step_s, self.coast_step_s), dt)

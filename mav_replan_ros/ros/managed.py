@@ -34,7 +34,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 from ..core.errors import InputError
-from . import conversions as cv
+from . import state_conversions as cv  # only the stamps and diagnostics: not the plans, which pull in scipy
 from . import topics as T
 from .commands import CommandGuard
 from .node_parameters import declare

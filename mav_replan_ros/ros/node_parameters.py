@@ -104,11 +104,9 @@ SIMULATOR = (
             "fly as fast as the CPU allows, never past the replanner's pace (runtime/lockstep.py); real_time_factor "
             "unused"
         ),
-        "lockstep_step_s": Param(
-            "a lockstep chunk: sim time flown at most between two words of the replanner [s]", (0.01, 100.0)
-        ),
+        "lockstep_step_s": Param("a lockstep chunk [s]: chunks end on its multiples since launch", (0.01, 100.0)),
         "lockstep_coast_step_s": Param(
-            "a lockstep chunk in the coast, to its planned end at most [s]: no thrust to watch there", (0.01, 1000.0)
+            "a lockstep chunk in the coast [s] (its own grid; to the coast's planned end at most)", (0.01, 1000.0)
         ),
         "lockstep_timeout_s": Param(
             "fly a lockstep chunk anyway after this long without the replanner's leave [s of wall time]", (0.1, 3600.0)

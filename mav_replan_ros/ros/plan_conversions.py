@@ -9,8 +9,8 @@ import numpy as np
 from mav_replan_msgs.msg import Plan, PlanPhase
 
 from ..core.model.propulsion import specific_impulse
+from ..core.planning.burn_phase import BurnPhase
 from ..core.planning.plan import Plan as CorePlan
-from ..core.planning.reintegration import BurnPhase
 from ..core.scp.problem import FaultState, StageKnowledge
 from .state_conversions import INERTIAL_FRAME, REPLAN_PHASES, orbit_msg, sim_time
 

@@ -5,6 +5,7 @@ diagnostics."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -15,8 +16,10 @@ from ..core.errors import InputError
 from ..core.flight.faults import FaultProfile
 from ..core.model.orbit import ORBIT_TYPE_NAMES
 from ..core.model.orbit import OrbitState as CoreOrbit
-from ..core.planning.plan import Plan as CorePlan
 from ..core.scp.problem import FaultState
+
+if TYPE_CHECKING:  # annotations only: what converts states needs no plan (nor its integrator)
+    from ..core.planning.plan import Plan as CorePlan
 
 # The messages' enumerations, from their constants: the strings the core uses (test_messages.py).
 ORBIT_TYPES = (

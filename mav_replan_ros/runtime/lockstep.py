@@ -12,8 +12,8 @@ own (``mav_replan_msgs/Lockstep``):
   its state while a solve runs (the vehicle's time stands still while the computer works), to the
   answer's time with a compute scale K (the request's state time plus K x the measured compute
   time), else to the cycle's next due time, at least one sample;
-- the simulator (:func:`flight_limit`, :func:`samples_to_fly`) flies, in chunks of at most
-  ``step_s`` (longer in the coast: :func:`chunk_step`), up to the first sample at or after the
+- the simulator (:func:`flight_limit`, :func:`samples_to_fly`) flies, in chunks that end on a
+  grid of ``step_s`` (longer in the coast: :func:`chunk_end`), up to the first sample at or after the
   hold, once the replanner has taken every sample flown so far and the simulator holds the plan
   the replanner last published; it says where each chunk ends, and a replan starts only from that
   chunk's last sample (so from the same state whatever order the messages come in).
@@ -82,19 +82,32 @@ def flight_limit(t: float, pace: Pace | None, plan_seen: int) -> float:
     return pace.hold_s
 
 
-def chunk_step(phase: str, t: float, coast_end_s: float | None, step_s: float, coast_step_s: float) -> float:
-    """The longest chunk from ``t``: ``step_s`` in the burns; in the coast ``coast_step_s``, to the
-    coast's planned end at most (no thrust to watch there, so a longer chunk delays no declaration;
-    the burn that follows starts in chunks of ``step_s``)."""
-    if phase != "coast" or coast_end_s is None:
-        return step_s
-    return max(min(coast_step_s, coast_end_s - t), EPS_S)
+def chunk_end(phase: str, t: float, coast_end_s: float | None, step_s: float, coast_step_s: float) -> float:
+    """Where a chunk from ``t`` ends at the latest: at the next multiple of ``step_s`` since launch
+    in the burns; in the coast at the next multiple of ``coast_step_s`` (no thrust to watch there,
+    so a longer chunk delays no declaration), at the coast's planned end at most (the burn that
+    follows starts in chunks of ``step_s``).
+
+    On a fixed grid, not ``step_s`` from wherever the last chunk ended: a hold ends a chunk at a
+    sample set by a measured compute time, which a loaded machine moves by a sample or two, and
+    every later chunk end (so the state a declaration's replan starts from) moved with it."""
+    if phase == "coast" and coast_end_s is not None:
+        if coast_end_s <= t + EPS_S:
+            return t + EPS_S  # at the coast's end: one sample
+        return min(_next_multiple(t, coast_step_s), coast_end_s)
+    return _next_multiple(t, step_s)
 
 
-def samples_to_fly(t: float, limit: float, step_s: float, dt: float) -> int:
-    """Samples of ``dt`` to fly from ``t`` now: up to ``step_s`` of sim time, and no further than
-    the first sample at or after ``limit``; 0 while ``limit`` is not ahead."""
+def _next_multiple(t: float, step_s: float) -> float:
+    """The first multiple of ``step_s`` after ``t`` (a ``t`` a rounding error short of one is on it)."""
+    return (math.floor(t / step_s + 1e-6) + 1.0) * step_s
+
+
+def samples_to_fly(t: float, limit: float, end_s: float, dt: float) -> int:
+    """Samples of ``dt`` to fly from ``t`` now: to the chunk's end ``end_s`` (:func:`chunk_end`) at
+    most, and no further than the first sample at or after ``limit``; 0 while ``limit`` is not
+    ahead."""
     if not limit > t + 1e-9:  # the replanner's "one sample on" is EPS_S ahead
         return 0
-    span = min(step_s, limit - t)
+    span = min(end_s, limit) - t
     return max(1, math.ceil(span / dt - 1e-9))

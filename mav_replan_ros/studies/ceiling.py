@@ -51,7 +51,8 @@ from ..core.flight.replanner import RANK
 from ..core.model.dynamics import Model, density, relative_velocity
 from ..core.model.orbit import ORBIT_TYPES, classify, orbit_state
 from ..core.planning.baseline import GeneralReplanner
-from ..core.planning.nominal import launch_state, load_nominal_phases, solve_nominal
+from ..core.planning.nominal import solve_nominal
+from ..core.planning.nominal_file import launch_state, load_nominal_phases
 from ..core.planning.plan import Plan, result_to_plan
 from ..core.planning.previous_plan import guess_from_plan
 from ..core.planning.reintegration import flight_bounds, fly

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.config.params import Config
-from ..core.planning.nominal import stage1_burnout_time
+from ..core.planning.nominal_file import stage1_burnout_time
 
 
 def sample_faults(cfg: Config, n: int, seed: int) -> np.ndarray:

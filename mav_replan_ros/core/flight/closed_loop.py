@@ -20,7 +20,7 @@ import numpy as np
 from ..config.params import Config
 from ..errors import InputError
 from ..model.orbit import OrbitState
-from ..planning.nominal import load_nominal_phases
+from ..planning.nominal_file import load_nominal_phases
 from ..planning.plan import Plan
 from .cycle import GuidanceCycle, Outcome, Request
 from .detection import DetectorParams, FaultDetector, FaultEstimate

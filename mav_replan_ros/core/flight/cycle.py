@@ -47,8 +47,8 @@ from ..config.params import Config, GuidanceParams
 from ..errors import InputError
 from ..model.phases import FLIGHT_PHASES
 from ..model.propulsion import stage1_burn_time
+from ..planning.burn_phase import BurnPhase
 from ..planning.plan import Plan
-from ..planning.reintegration import BurnPhase
 from ..planning.stretched_plan import stretched_phases, stretched_plan
 from ..scp.problem import FaultState
 from .decision_rules import cutoff_energy, unverified_text

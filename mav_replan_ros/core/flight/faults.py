@@ -20,7 +20,7 @@ import numpy as np
 
 from ..config.params import Config
 from ..errors import InputError
-from ..planning.nominal import load_nominal_phases, stage1_burnout_time
+from ..planning.nominal_file import load_nominal_phases, stage1_burnout_time
 
 KINDS = ("step", "progressive", "double")
 

@@ -30,7 +30,7 @@ import numpy as np
 from ..config.params import AcceptanceParams, Config
 from ..model.phases import FLIGHT_PHASES
 from ..model.propulsion import mass_flow, specific_impulse, stage1_mass_flow
-from ..planning.reintegration import BurnPhase
+from ..planning.burn_phase import BurnPhase
 
 STAGE2_KNOWN_TOL = (
     0.2  # stage 2's thrust and Isp: the vehicle estimate's bounds (vehicle_estimate.VehicleEstimator.knowledge)

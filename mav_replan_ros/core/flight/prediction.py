@@ -19,7 +19,8 @@ from ..errors import InputError
 from ..mcpi.chebyshev import cgl_nodes
 from ..model.dynamics import Model
 from ..model.propulsion import mass_flow, stage1_burn_time_left
-from ..planning.reintegration import BurnPhase, flight_bounds, fly, node_times
+from ..planning.burn_phase import BurnPhase, node_times
+from ..planning.reintegration import flight_bounds, fly
 from ..scp.problem import FaultState, StageKnowledge
 
 AS_CONFIGURED = StageKnowledge()  # vehicle.yaml's stage 2, no reserve

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from ..config.params import Config
 from ..model.orbit import ORBIT_TYPES
-from ..planning.nominal import load_nominal_phases
+from ..planning.burn_phase import BurnPhase
+from ..planning.nominal_file import load_nominal_phases
 from ..planning.plan import Plan, result_to_plan
 from ..planning.previous_plan import guess_from_phases, guess_from_plan
-from ..planning.reintegration import BurnPhase
 from ..planning.replan import replan
 from ..planning.rescue import plan_guess
 from ..planning.step_solvers import step_solver_for

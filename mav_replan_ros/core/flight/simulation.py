@@ -28,8 +28,8 @@ from ..config.params import Config
 from ..model.dynamics import Model, accel_one
 from ..model.orbit import OrbitState, orbit_state, specific_energy
 from ..model.propulsion import mass_flow
-from ..planning.nominal import launch_state, load_nominal_phases
-from ..planning.reintegration import BurnPhase
+from ..planning.burn_phase import BurnPhase
+from ..planning.nominal_file import launch_state, load_nominal_phases
 from .dispersions import Dispersion
 from .faults import FaultProfile
 

@@ -16,24 +16,14 @@ import numpy as np
 from ..config.params import Config
 from ..errors import InputError
 from ..model.dynamics import Model
-from ..model.propulsion import stage1_burn_time
 from ..scp.problem import FaultState, PhaseSetup
 from ..scp.solver import SJTRSolver
-from .data_files import DATA_DIR
+from .nominal_file import DATA_FILE, launch_state, load_nominal_phases, stage1_burnout_time
 from .nominal_track import GRID_STEP_S, NominalTrack
 from .plan import Plan
 from .previous_plan import guess_from_plan
-from .reintegration import BurnPhase, flight_bounds, fly
+from .reintegration import flight_bounds, fly
 from .replan import replan
-
-DATA_FILE = DATA_DIR / "nominal_ascent.json"
-
-
-def launch_state(cfg: Config) -> FaultState:
-    """At rest on the rotating surface at t = 0: v0 = omega x r0 (docs/problem.md, 'Launch and target')."""
-    r0 = cfg.mission.launch_r
-    return FaultState(0.0, r0, np.cross(cfg.mars.omega_vec, r0), cfg.vehicle.liftoff_mass, 1.0, 0.0)
-
 
 # The nominal's cold starts: the initial guess's final pitch [deg] (solver.yaml
 # ``initial_guess.pitch_deg`` is one of them). Measured cold from the pad: 76.18-76.35 kg final
@@ -96,33 +86,6 @@ def save_nominal(plan: Plan, path: Path = DATA_FILE) -> Path:
     tmp.write_text(json.dumps(plan.to_dict(), indent=1))
     tmp.replace(path)
     return path
-
-
-def load_nominal_phases(g0: float, path: Path = DATA_FILE) -> list[BurnPhase]:
-    """The nominal plan's phases as :class:`BurnPhase` objects (g0 [m/s^2]: Isp to mass flow)."""
-    try:
-        d = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise InputError(f"nominal ascent file {path} is missing: run 'mav-replan nominal'") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"nominal ascent file {path} is not valid JSON: {exc}") from None
-    return [
-        BurnPhase.from_record(
-            p["name"],
-            p["t_s"],
-            p["thrust_N"],
-            p["isp_s"],
-            np.asarray(p["u"], float) if "u" in p else None,
-            p.get("drop_mass_kg", 0.0),
-            g0,
-        )
-        for p in d["phases"]
-    ]
-
-
-def stage1_burnout_time(cfg: Config) -> float:
-    """Nominal stage-1 burn-out, set by the propellant: 62.57 s (docs/problem.md, 'Vehicle')."""
-    return stage1_burn_time(cfg, cfg.vehicle.stage1.propellant, 1.0)
 
 
 def fault_on_nominal(cfg: Config, t_fail: float, eta: float, path: Path = DATA_FILE) -> FaultState:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,8 +21,11 @@ from ..model.dynamics import Model
 from ..model.orbit import OrbitState, classify, classify_with_reason, orbit_state
 from ..model.propulsion import specific_impulse
 from ..scp.problem import FaultState
-from ..scp.solver import SJTRResult
-from .reintegration import BurnPhase, flight_bounds, fly, scaled_atol
+from .burn_phase import BurnPhase
+from .reintegration import flight_bounds, fly, scaled_atol
+
+if TYPE_CHECKING:  # annotations only: the solver (and scipy.linalg) stays out of what flies a plan
+    from ..scp.solver import SJTRResult
 
 
 @dataclass

@@ -20,8 +20,8 @@ from __future__ import annotations
 from ..mcpi.chebyshev import ChebOps
 from ..scp.guess import Guess
 from ..scp.problem import PhaseSetup
+from .burn_phase import BurnPhase, node_times
 from .plan import Plan
-from .reintegration import BurnPhase, node_times
 from .warmstart import feasible_times
 
 

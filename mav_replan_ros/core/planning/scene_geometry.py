@@ -19,7 +19,8 @@ from scipy.integrate import RK45
 
 from ..model.dynamics import Model, state_derivative
 from ..model.orbit import eccentricity_vector
-from .reintegration import BurnPhase, scaled_atol
+from .burn_phase import BurnPhase
+from .reintegration import scaled_atol
 
 SAMPLE_RTOL = 1e-7  # metres-level on a 1000 km trajectory; the view needs no more
 SAMPLE_MAX_STEPS = 2000  # per plan; a plan's whole flight takes ~50 steps at 1e-9

@@ -18,8 +18,8 @@ import numpy as np
 
 from ..mcpi.chebyshev import cgl_nodes
 from ..scp.problem import FaultState
+from .burn_phase import BurnPhase, node_times
 from .plan import Plan
-from .reintegration import BurnPhase, node_times
 
 STRETCHED = "stretched"  # the status of a stretched plan: flown by the vehicle though not verified
 

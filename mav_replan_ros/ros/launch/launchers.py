@@ -181,7 +181,6 @@ def run_multi(
     run at once, and the failure names the node and its exit status."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
     procs: dict[str, subprocess.Popen] = {}
     ctx = Context()
@@ -189,10 +188,9 @@ def run_multi(
     try:
         mon_node = rclpy.create_node("mav_launch_monitor", context=ctx)
         mon = Monitor(mon_node, sc, result, key)
-        # a wait set, not the EventsExecutor: that one takes events in arrival order, and behind
-        # a flood of fault events the monitor's latched decision (depth 1) was displaced by an
-        # outsider's before it was taken (the verdict then judged against A)
-        ex = SingleThreadedExecutor(context=ctx)
+        # the EventsExecutor takes events in arrival order: the monitor reads plans and decisions
+        # from deep queues (qos.RECORD_IN), so a flood before one does not displace it
+        ex = _executor("events", ctx)
         ex.add_node(mon_node)
         for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
             procs[name] = node_process(name, params[name], env, ns)

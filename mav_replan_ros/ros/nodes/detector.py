@@ -36,7 +36,7 @@ import numpy as np
 
 from ...core.config.params import load_config
 from ...core.flight.detection import DetectorParams, FaultDetector, FaultEstimate
-from .. import conversions as cv
+from .. import state_conversions as cv
 from .. import topics as T
 from ..lockstep_link import Reader, Sender
 from ..managed import ManagedNode

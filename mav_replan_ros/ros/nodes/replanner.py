@@ -50,7 +50,7 @@ from ...core.config.params import load_config
 from ...core.flight.cycle import GuidanceCycle, Outcome
 from ...core.flight.detection import FaultEstimate
 from ...core.flight.latency import expected_compute, warm_up
-from ...core.planning.nominal import load_nominal_phases
+from ...core.planning.nominal_file import load_nominal_phases
 from ...core.planning.plan import Plan
 from ...runtime.flight_clock import ClockWatch, FlightClock
 from ...runtime.replan_loop import NavState, ReplanLoop

@@ -27,7 +27,7 @@ from rclpy.node import Node
 
 from ...core.config.params import load_config
 from ...core.model.dynamics import Model
-from ...core.planning.nominal import launch_state, load_nominal_phases
+from ...core.planning.nominal_file import launch_state, load_nominal_phases
 from ...core.planning.scene_geometry import Track, circular_ring, conic_ring, sample_flight
 from ...core.planning.stretched_plan import STRETCHED
 from .. import conversions as cv

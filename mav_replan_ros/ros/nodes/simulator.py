@@ -21,7 +21,7 @@ state it publishes, each stream with a sequence of its own. It watches /mav/nav_
 (counts in ``nav_states_refused``, reports at most once a second) a state further than
 ``nav_bound_m`` from its own vehicle carried to the state's stamp.
 ``real_time_factor`` sets sim seconds per wall second. With ``lockstep`` it is not used: the
-simulator flies as fast as the CPU allows, in chunks of at most ``lockstep_step_s``
+simulator flies as fast as the CPU allows, in chunks that end on a grid of ``lockstep_step_s``
 (``lockstep_coast_step_s`` in the coast), but never past the replanner's pace
 (:mod:`..lockstep_link`, :mod:`...runtime.lockstep`): it holds its clock
 while a replan is in flight, then flies to the answer's time and on; after ``lockstep_timeout_s``
@@ -58,7 +58,7 @@ from ...core.flight.faults import FaultProfile
 from ...core.flight.plan_acceptance import refusal
 from ...core.flight.simulation import ActivePlan, VehicleSim
 from ...core.model.attitude import body_axes
-from ...core.planning.nominal import load_nominal_phases
+from ...core.planning.nominal_file import load_nominal_phases
 from ...core.planning.stretched_plan import STRETCHED
 from .. import conversions as cv
 from .. import topics as T
