@@ -84,9 +84,19 @@ def wait(ex, future, timeout_s: float = 60.0):
     return future.result()
 
 
-def send(client, goal, feedback=None):
+def send(client, goal, feedback=None, tries: int = 3, timeout_s: float = 20.0):
+    """The goal sent and accepted. A request that gets no answer in ``timeout_s`` is sent again:
+    one sent before the server's reply writer has matched this client's reader is lost to DDS
+    discovery (seen once in a loaded fresh clone: no answer in 60 s, and the module's later goals
+    answered at once). A second request pre-empts the first, should that one have come through."""
     ac, ex = client
-    handle = wait(ex, ac.send_goal_async(goal, feedback_callback=feedback))
+    for _ in range(tries):
+        future = ac.send_goal_async(goal, feedback_callback=feedback)
+        ex.spin_until_future_complete(future, timeout_sec=timeout_s)
+        if future.done():
+            break
+    assert future.done(), f"no answer to {tries} goal requests"
+    handle = future.result()
     assert handle.accepted
     return handle
 
