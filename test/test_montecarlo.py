@@ -15,7 +15,12 @@ from mav_replan_ros.core.flight.faults import FaultProfile
 from mav_replan_ros.core.model.orbit import ORBIT_TYPES
 from mav_replan_ros.studies.dataset import shard_path
 from mav_replan_ros.studies.montecarlo import flight_draws, flight_record, montecarlo, run_name, summarise
-from mav_replan_ros.studies.montecarlo_figures import insertion_error_figure, orbit_type_map, reached_limits
+from mav_replan_ros.studies.montecarlo_figures import (
+    insertion_error_figure,
+    orbit_type_map,
+    reached_limits,
+    write_figures,
+)
 
 FLIGHT_KEYS = {
     "index",
@@ -149,6 +154,22 @@ def test_figures_are_drawn(cfg, tmp_path):
     insertion_error_figure({"closed": closed, "open": open_}, reached_limits(cfg), tmp_path / "e.png", "errors")
     orbit_type_map(closed, tmp_path / "m.png", "map")
     assert (tmp_path / "e.png").stat().st_size > 5000 and (tmp_path / "m.png").stat().st_size > 5000
+
+
+def test_runs_at_several_compute_scales_in_one_out_keep_their_own_figures(tmp_path):
+    flights = [_flight("A", True), _flight("B", True, kind="progressive")]
+    paths = []
+    for k in (1.0, 30.0):
+        run = {"guidance": "closed", "faults": "random", "dispersions": "default", "seed": 1, "compute_scale": k}
+        paths.append(write_figures(tmp_path, {"run": run}, flights))
+    names = [p.name for ps in paths for p in ps]
+    assert names == [
+        "insertion_errors-random-default.png",
+        "orbit_type_map-closed-random-default.png",
+        "insertion_errors-random-default-k30.png",
+        "orbit_type_map-closed-random-default-k30.png",
+    ]
+    assert all(p.stat().st_size > 5000 for ps in paths for p in ps)
 
 
 def test_a_flight_is_the_same_in_every_run(cfg):

@@ -151,13 +151,13 @@ def reached_limits(cfg) -> dict[str, tuple]:
 
 def write_figures(out, summary: dict, flights: list[dict], config_dir=None) -> list[Path]:
     """The insertion errors (this run against the other guidance's run in OUT, if there is one)
-    and this run's orbit-type map, as PNGs in OUT; returns their paths."""
+    and this run's orbit-type map, as PNGs in OUT, named by the case and its compute scale (K = 1
+    unnamed); returns their paths."""
     run = summary["run"]
     cfg = load_config(config_dir)
-    case, name = (
-        case_name(run["faults"], run["dispersions"]),
-        run_name(run["guidance"], run["faults"], run["dispersions"]),
-    )
+    k = float(run.get("compute_scale", 1.0))  # runs of one OUT at several K keep their own figures
+    name = run_name(run["guidance"], run["faults"], run["dispersions"], k)
+    case = case_name(run["faults"], run["dispersions"]) + ("" if k == 1.0 else f"-k{k:g}")
     runs = comparison_runs(out, run, flights)
     errors, tmap = Path(out) / f"insertion_errors-{case}.png", Path(out) / f"orbit_type_map-{name}.png"
     insertion_error_figure(
