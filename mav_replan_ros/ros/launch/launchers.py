@@ -32,6 +32,28 @@ def _managed(record: bool) -> tuple[str, ...]:
     return tuple(n for n in T.MANAGED_NODES if record or n != "mav_recorder")
 
 
+# how long the activations wait for the recorder to subscribe to every managed node's transitions [s]
+RECORDER_MATCH_S = 10.0
+
+
+def _recorder_listens(mon_node, record: bool, executor, abort=lambda: False) -> str:
+    """Before the activations: wait (``RECORDER_MATCH_S`` at most) until this launcher's graph
+    shows each managed node's transition events published and subscribed to (by the recorder).
+    They are volatile, so one published before the recorder's reader matched is not in the
+    recording: in a loaded fresh clone the replanner's and the simulator's activations were missing
+    from it. '' whatever came of it (a recording without a transition fails no flight)."""
+    if record:
+        topics = tuple(t for t in T.TRANSITION_EVENTS if t.split("/")[0] in _managed(record))
+        _spin_until(
+            executor,
+            lambda: (
+                all(mon_node.count_subscribers(t) >= 1 and mon_node.count_publishers(t) >= 1 for t in topics) or abort()
+            ),
+            time.perf_counter() + RECORDER_MATCH_S,
+        )
+    return ""
+
+
 def _spin_until(executor, cond, deadline: float) -> bool:
     while time.perf_counter() < deadline:
         executor.spin_once(timeout_sec=0.05)
@@ -97,7 +119,7 @@ def run_single(
         for n in nodes:
             ex.add_node(n)
         driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), key=key)
-        if why := driver.bring_up(_managed(record)):
+        if why := driver.bring_up(_managed(record), before_first=lambda: _recorder_listens(mon_node, record, ex)):
             result.node_failures.append(why)
         else:
             _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
@@ -220,7 +242,11 @@ def run_multi(
             abort=lambda: _early_exit(procs, result),
             key=key,
         )
-        why = driver.bring_up(_managed(record), before_last=listening)
+        why = driver.bring_up(
+            _managed(record),
+            before_last=listening,
+            before_first=lambda: _recorder_listens(mon_node, record, ex, lambda: _early_exit(procs, result)),
+        )
         if why and not result.node_failures:
             result.node_failures.append(why)
         if not result.node_failures:

@@ -102,12 +102,20 @@ class LifecycleDriver:
                 fut = None  # lost: ask again
         return f"{name} did not reach {goal}: no answer to {verb} in {timeout_s:g} s"
 
-    def bring_up(self, order: tuple[str, ...], before_last: Callable[[], str] = lambda: "") -> str:
-        """Configure all of ``order``, then activate them in order, calling ``before_last`` before
-        the last one is activated; '' on success, else the first failure."""
+    def bring_up(
+        self,
+        order: tuple[str, ...],
+        before_last: Callable[[], str] = lambda: "",
+        before_first: Callable[[], str] = lambda: "",
+    ) -> str:
+        """Configure all of ``order``, then activate them in order, calling ``before_first`` before
+        the first one and ``before_last`` before the last one is activated; '' on success, else the
+        first failure."""
         for name in order:
             if why := self.transition(name, Transition.TRANSITION_CONFIGURE):
                 return why
+        if why := before_first():
+            return why
         for k, name in enumerate(order):
             if k == len(order) - 1 and (why := before_last()):
                 return why
