@@ -28,7 +28,7 @@ def _fly(tmp_path, monkeypatch, name: str, **changes):
 def test_case2_on_a_flight_computer_30_times_slower_reaches_b(tmp_path, monkeypatch):
     """K = 30: every replan takes effect 30 x its compute time after its state (the fault's ~0.2 s
     solve: ~6 s of flight); the look-ahead grows with it and the vehicle still reaches B."""
-    # 89 s alone and 148 s in a fresh clone's suite; one run beside other tests took over 300 s
+    # 22 s alone, 21-28 s in a fresh clone's suite (max_wall_s: a loaded machine's margin)
     r, text = _fly(tmp_path, monkeypatch, "t-lockstep-k30", compute_scale=30.0, max_wall_s=600.0)
     assert "lockstep, compute scale 30" in text and abs(r.achieved["altitude_m"] - 300e3) < 5e3, text
     print(text)

@@ -94,3 +94,15 @@ def test_a_chunk_is_longer_in_the_coast_and_ends_at_the_coasts_planned_end(phase
 
 def test_the_coasts_last_chunk_ends_on_the_sample_of_its_planned_end():
     assert samples_to_fly(466.0, math.inf, chunk_end("coast", 466.0, 470.0, 0.5, 10.0), 0.1) == 40
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.01, 0.001])
+def test_chunks_stay_on_the_grid_on_a_clock_that_sums_its_steps(dt):
+    """The simulator's clock adds dt per sample (1e-9 s off after 300 s at 1 000 Hz): every chunk
+    still ends on the 0.5 s grid, none a sample past it."""
+    t, ends = 0.0, []
+    while len(ends) < 600:
+        for _ in range(samples_to_fly(t, math.inf, chunk_end("orbit", t, None, 0.5, 10.0), dt)):
+            t += dt
+        ends.append(t)
+    assert ends[-1] == pytest.approx(300.0) and max(abs(e - 0.5 * round(e / 0.5)) for e in ends) < 1e-7

@@ -85,13 +85,20 @@ def wait(ex, future, timeout_s: float = 60.0):
 
 
 def send(client, goal, feedback=None, tries: int = 3, timeout_s: float = 20.0):
-    """The goal sent and accepted. A request that gets no answer in ``timeout_s`` is sent again:
-    one sent before the server's reply writer has matched this client's reader is lost to DDS
-    discovery (seen once in a loaded fresh clone: no answer in 60 s, and the module's later goals
-    answered at once). A second request pre-empts the first, should that one have come through."""
+    """The goal sent and accepted. A request that gets no answer in ``timeout_s`` is sent again: one
+    sent before the server's reply writer has matched this client's reader is lost to DDS discovery
+    (a loaded fresh clone's first goal had no answer in 60 s, the module's later goals at once). A
+    second request pre-empts the first should that one have come through; only the feedback of the
+    request last sent reaches ``feedback``."""
     ac, ex = client
-    for _ in range(tries):
-        future = ac.send_goal_async(goal, feedback_callback=feedback)
+    sent = [0]
+
+    def of(k: int):
+        return None if feedback is None else lambda m: feedback(m) if sent[0] == k else None
+
+    for k in range(tries):
+        sent[0] = k
+        future = ac.send_goal_async(goal, feedback_callback=of(k))
         ex.spin_until_future_complete(future, timeout_sec=timeout_s)
         if future.done():
             break

@@ -7,7 +7,9 @@
     mav-replan nominal [--out FILE]
 
 User mistakes end with one line on stderr and exit status 2; a solve that does not converge or
-does not verify prints its result and exits with status 1.
+does not verify prints its result and exits with status 1. Ctrl-C and SIGTERM end a command
+alike, with its clean-up (a launch ends its node processes and removes its key; a Monte Carlo
+keeps its finished shards) and status 130.
 
 The arguments are declared in :mod:`.parser`, read in :mod:`.inputs`, the sub-commands are in
 :mod:`.planning_commands`, :mod:`.study_commands` and :mod:`.graph_commands`, their text in
@@ -16,10 +18,31 @@ The arguments are declared in :mod:`.parser`, read in :mod:`.inputs`, the sub-co
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
 
 from ..core.errors import InputError
 from .parser import build_parser, check_ranges
+
+
+def _terminated(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM as Ctrl-C: the command's clean-up runs (its default kills it at once)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt while a command runs (in the main thread only: a caller's
+    thread cannot set handlers); the handler before it is put back after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -27,7 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     check_ranges(parser, args)
     try:
-        return args.func(args)
+        with _sigterm_as_interrupt():
+            return args.func(args)
     except InputError as exc:
         print(f"mav-replan: error: {exc}", file=sys.stderr)
         return 2

@@ -12,6 +12,7 @@ line of the node's after the executor's."""
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 
@@ -79,6 +80,9 @@ def spin_node(factory, args=None) -> int:
             raise
         print(f"{getattr(factory, '__name__', 'node')}: at shutdown: {type(exc).__name__}: {exc}", file=sys.stderr)
     finally:
+        # a second SIGINT (a terminal's Ctrl-C reaches every process of the launch, then the
+        # launcher's own) would interrupt the clean-up with a traceback; SIGTERM still ends it
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

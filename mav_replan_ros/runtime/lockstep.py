@@ -29,6 +29,9 @@ import math
 from dataclasses import dataclass
 
 EPS_S = 1e-6  # sim seconds: "the next sample after this one"
+# sim seconds: a time this close to a grid point or a chunk's end is on it: a flight's clock sums
+# its steps (1e-9 s off after 300 s at 1 000 Hz, the highest rate), and it is under EPS_S
+TIME_TOL_S = 1e-7
 
 
 @dataclass(frozen=True)
@@ -90,7 +93,7 @@ def chunk_end(phase: str, t: float, coast_end_s: float | None, step_s: float, co
 
     On a fixed grid, not ``step_s`` from wherever the last chunk ended: a hold ends a chunk at a
     sample set by a measured compute time, which a loaded machine moves by a sample or two, and
-    every later chunk end (so the state a declaration's replan starts from) moved with it."""
+    every later chunk end (so the state a declaration's replan starts from) would move with it."""
     if phase == "coast" and coast_end_s is not None:
         if coast_end_s <= t + EPS_S:
             return t + EPS_S  # at the coast's end: one sample
@@ -100,7 +103,7 @@ def chunk_end(phase: str, t: float, coast_end_s: float | None, step_s: float, co
 
 def _next_multiple(t: float, step_s: float) -> float:
     """The first multiple of ``step_s`` after ``t`` (a ``t`` a rounding error short of one is on it)."""
-    return (math.floor(t / step_s + 1e-6) + 1.0) * step_s
+    return (math.floor((t + TIME_TOL_S) / step_s) + 1.0) * step_s
 
 
 def samples_to_fly(t: float, limit: float, end_s: float, dt: float) -> int:
@@ -110,4 +113,4 @@ def samples_to_fly(t: float, limit: float, end_s: float, dt: float) -> int:
     if not limit > t + 1e-9:  # the replanner's "one sample on" is EPS_S ahead
         return 0
     span = min(end_s, limit) - t
-    return max(1, math.ceil(span / dt - 1e-9))
+    return max(1, math.ceil((span - TIME_TOL_S) / dt))

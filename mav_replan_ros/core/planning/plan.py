@@ -24,7 +24,7 @@ from ..scp.problem import FaultState
 from .burn_phase import BurnPhase
 from .reintegration import flight_bounds, fly, scaled_atol
 
-if TYPE_CHECKING:  # annotations only: the solver (and scipy.linalg) stays out of what flies a plan
+if TYPE_CHECKING:  # annotations only: what flies or converts a plan needs no solver
     from ..scp.solver import SJTRResult
 
 

@@ -1,4 +1,4 @@
-"""Flying a plan: thrust-direction profiles between nodes and high-accuracy re-integration.
+"""Flying a plan (its phases: :mod:`.burn_phase`): high-accuracy re-integration.
 
 This is the independent check of a plan (re-integrate its controls from its initial state with an
 explicit Runge-Kutta pair, solver.yaml ``verification.method``, RK45 at rtol 1e-9 as chosen by

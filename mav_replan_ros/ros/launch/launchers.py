@@ -37,21 +37,29 @@ RECORDER_MATCH_S = 10.0
 
 
 def _recorder_listens(mon_node, record: bool, executor, abort=lambda: False) -> str:
-    """Before the activations: wait (``RECORDER_MATCH_S`` at most) until this launcher's graph
-    shows each managed node's transition events published and subscribed to (by the recorder).
-    They are volatile, so one published before the recorder's reader matched is not in the
-    recording: in a loaded fresh clone the replanner's and the simulator's activations were missing
-    from it. '' whatever came of it (a recording without a transition fails no flight)."""
-    if record:
-        topics = tuple(t for t in T.TRANSITION_EVENTS if t.split("/")[0] in _managed(record))
-        _spin_until(
-            executor,
-            lambda: (
-                all(mon_node.count_subscribers(t) >= 1 and mon_node.count_publishers(t) >= 1 for t in topics) or abort()
-            ),
-            time.perf_counter() + RECORDER_MATCH_S,
+    """Once the recorder is configured (the first of the managed nodes), before any other is:
+    wait (``RECORDER_MATCH_S`` at most) until this launcher's graph shows each managed node's
+    transition events published and subscribed to (by the recorder). They are volatile, so one
+    published before the recorder's reader matched is not in the recording (measured: a loaded
+    fresh clone's recording without the replanner's and the simulator's activations). '' when it is so or the time
+    ran out (said in a warning: a recording without a transition fails no flight); "a node process
+    ended" when ``abort()`` (which records the failure) says so."""
+    if not record:
+        return ""
+    topics = tuple(t for t in T.TRANSITION_EVENTS if t.split("/")[0] in _managed(record))
+    aborted = False
+
+    def ready() -> bool:
+        nonlocal aborted
+        aborted = aborted or abort()
+        return aborted or all(mon_node.count_subscribers(t) >= 1 and mon_node.count_publishers(t) >= 1 for t in topics)
+
+    if not _spin_until(executor, ready, time.perf_counter() + RECORDER_MATCH_S):
+        mon_node.get_logger().warning(
+            f"the recorder's transition_event subscriptions not seen in {RECORDER_MATCH_S:g} s: "
+            "some transitions may be missing from the recording"
         )
-    return ""
+    return "a node process ended" if aborted else ""
 
 
 def _spin_until(executor, cond, deadline: float) -> bool:
@@ -119,7 +127,7 @@ def run_single(
         for n in nodes:
             ex.add_node(n)
         driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), key=key)
-        if why := driver.bring_up(_managed(record), before_first=lambda: _recorder_listens(mon_node, record, ex)):
+        if why := driver.bring_up(_managed(record), after_first=lambda: _recorder_listens(mon_node, record, ex)):
             result.node_failures.append(why)
         else:
             _spin_until(ex, mon.finished, time.perf_counter() + sc.max_wall_s)
@@ -245,7 +253,7 @@ def run_multi(
         why = driver.bring_up(
             _managed(record),
             before_last=listening,
-            before_first=lambda: _recorder_listens(mon_node, record, ex, lambda: _early_exit(procs, result)),
+            after_first=lambda: _recorder_listens(mon_node, record, ex, lambda: _early_exit(procs, result)),
         )
         if why and not result.node_failures:
             result.node_failures.append(why)
@@ -253,6 +261,7 @@ def run_multi(
             _spin_until(ex, lambda: mon.finished() or _early_exit(procs, result), time.perf_counter() + sc.max_wall_s)
             _spin_until(ex, lambda: False, time.perf_counter() + 0.5)
             _bring_down(driver, record, result)
+        ex.shutdown()
         mon_node.destroy_node()
     finally:
         _reap(procs)

@@ -106,16 +106,16 @@ class LifecycleDriver:
         self,
         order: tuple[str, ...],
         before_last: Callable[[], str] = lambda: "",
-        before_first: Callable[[], str] = lambda: "",
+        after_first: Callable[[], str] = lambda: "",
     ) -> str:
-        """Configure all of ``order``, then activate them in order, calling ``before_first`` before
-        the first one and ``before_last`` before the last one is activated; '' on success, else the
-        first failure."""
-        for name in order:
+        """Configure all of ``order`` (calling ``after_first`` once the first one is configured),
+        then activate them in order, calling ``before_last`` before the last one is activated; ''
+        on success, else the first failure."""
+        for k, name in enumerate(order):
             if why := self.transition(name, Transition.TRANSITION_CONFIGURE):
                 return why
-        if why := before_first():
-            return why
+            if k == 0 and (why := after_first()):
+                return why
         for k, name in enumerate(order):
             if k == len(order) - 1 and (why := before_last()):
                 return why
