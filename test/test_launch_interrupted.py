@@ -20,18 +20,31 @@ pytestmark = pytest.mark.slow  # a launch's node processes start (a few seconds)
 NODES = 5  # recorder, detector, scene, replanner, simulator
 
 
-def _nodes_of(domain: int) -> list[int]:
-    """The node processes (``mav_replan_ros.ros.nodes.*``) on ROS domain ``domain``."""
-    mark, pids = f"ROS_DOMAIN_ID={domain}\0".encode(), []
+def _nodes_of(launcher: int) -> list[int]:
+    """The node processes (``mav_replan_ros.ros.nodes.*``) the process ``launcher`` started (its
+    children: whatever other launch shares their domain id)."""
+    pids = []
     for d in Path("/proc").iterdir():
         if not d.name.isdigit():
             continue
         try:
-            if b"mav_replan_ros.ros.nodes." in (d / "cmdline").read_bytes() and mark in (d / "environ").read_bytes():
+            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == launcher and b"mav_replan_ros.ros.nodes." in (d / "cmdline").read_bytes():
                 pids.append(int(d.name))
-        except OSError:  # (gone, or not ours)
+        except (OSError, IndexError, ValueError):  # (gone meanwhile)
             continue
     return pids
+
+
+def _alive(pids: list[int]) -> list[int]:
+    return [p for p in pids if Path(f"/proc/{p}").exists() and "Z" not in _state(p)]
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return "Z"
 
 
 def _launch(tmp_path, domain: int) -> subprocess.Popen:
@@ -48,21 +61,21 @@ def _launch(tmp_path, domain: int) -> subprocess.Popen:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and prctl(PR_SET_PDEATHSIG)")
 def test_sigterm_ends_a_launch_with_its_clean_up(tmp_path):
-    domain = fresh_domain()
-    p = _launch(tmp_path, domain)
-    wait_until(lambda: len(_nodes_of(domain)) >= NODES, 60.0, "the launch's node processes")
+    p = _launch(tmp_path, fresh_domain())
+    wait_until(lambda: len(_nodes_of(p.pid)) >= NODES, 60.0, "the launch's node processes")
+    nodes = _nodes_of(p.pid)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60.0)
     assert p.returncode == 130 and "mav-replan: interrupted" in err.decode(), err.decode()[-2000:]
     assert not list(tmp_path.glob("mav-replan-key-*"))  # the run's key is not left behind
-    wait_until(lambda: not _nodes_of(domain), 30.0, "the node processes to end")
+    wait_until(lambda: not _alive(nodes), 30.0, "the node processes to end")
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and prctl(PR_SET_PDEATHSIG)")
 def test_a_launcher_killed_outright_leaves_no_node_flying(tmp_path):
-    domain = fresh_domain()
-    p = _launch(tmp_path, domain)
-    wait_until(lambda: len(_nodes_of(domain)) >= NODES, 60.0, "the launch's node processes")
+    p = _launch(tmp_path, fresh_domain())
+    wait_until(lambda: len(_nodes_of(p.pid)) >= NODES, 60.0, "the launch's node processes")
+    nodes = _nodes_of(p.pid)
     p.kill()
     p.communicate(timeout=30.0)
-    wait_until(lambda: not _nodes_of(domain), 30.0, "the node processes to end with their launcher")
+    wait_until(lambda: not _alive(nodes), 30.0, "the node processes to end with their launcher")

@@ -18,31 +18,11 @@ The arguments are declared in :mod:`.parser`, read in :mod:`.inputs`, the sub-co
 
 from __future__ import annotations
 
-import contextlib
-import signal
 import sys
-import threading
 
 from ..core.errors import InputError
+from ..runtime.interrupt import sigterm_as_interrupt
 from .parser import build_parser, check_ranges
-
-
-def _terminated(signum, frame):
-    raise KeyboardInterrupt  # SIGTERM as Ctrl-C: the command's clean-up runs (its default kills it at once)
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    """SIGTERM raises KeyboardInterrupt while a command runs (in the main thread only: a caller's
-    thread cannot set handlers); the handler before it is put back after."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    before = signal.signal(signal.SIGTERM, _terminated)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, before)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     check_ranges(parser, args)
     try:
-        with _sigterm_as_interrupt():
+        with sigterm_as_interrupt():
             return args.func(args)
     except InputError as exc:
         print(f"mav-replan: error: {exc}", file=sys.stderr)

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+from ...runtime import interrupt
 from .. import topics as T
 from ..names import ROOT, remap_args
 from ..node_parameters import params_file
@@ -62,9 +63,15 @@ def _recorder_listens(mon_node, record: bool, executor, abort=lambda: False) -> 
     return "a node process ended" if aborted else ""
 
 
+def _spin_once(executor, timeout_s: float) -> None:
+    """One step of ``executor``, then a SIGTERM that came raised here (:mod:`...runtime.interrupt`)."""
+    executor.spin_once(timeout_sec=timeout_s)
+    interrupt.check()
+
+
 def _spin_until(executor, cond, deadline: float) -> bool:
     while time.perf_counter() < deadline:
-        executor.spin_once(timeout_sec=0.05)
+        _spin_once(executor, 0.05)
         if cond():
             return True
     return False
@@ -126,7 +133,7 @@ def run_single(
         ex = _executor(executor, ctx)
         for n in nodes:
             ex.add_node(n)
-        driver = LifecycleDriver(mon_node, lambda t: ex.spin_once(timeout_sec=t), _managed(record), key=key)
+        driver = LifecycleDriver(mon_node, lambda t: _spin_once(ex, t), _managed(record), key=key)
         if why := driver.bring_up(_managed(record), after_first=lambda: _recorder_listens(mon_node, record, ex)):
             result.node_failures.append(why)
         else:
@@ -244,11 +251,7 @@ def run_multi(
             return ""
 
         driver = LifecycleDriver(
-            mon_node,
-            lambda t: ex.spin_once(timeout_sec=t),
-            _managed(record),
-            abort=lambda: _early_exit(procs, result),
-            key=key,
+            mon_node, lambda t: _spin_once(ex, t), _managed(record), abort=lambda: _early_exit(procs, result), key=key
         )
         why = driver.bring_up(
             _managed(record),
