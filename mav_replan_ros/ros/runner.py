@@ -12,6 +12,7 @@ line of the node's after the executor's."""
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -21,7 +22,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
 from ..core.errors import InputError
+from ..runtime.parent_death import die_with_parent
 
+LAUNCHER_ENV = "MAV_LAUNCHER_PID"  # set by the launcher in its node processes' environment: its pid
 SPIN_S = 0.1  # how often the spin looks whether the context was shut down
 SHUTDOWN_GRACE_S = 1.0  # how long a signal's shutdown may trail the exception it caused in a callback
 
@@ -57,7 +60,13 @@ def spin_node(factory, args=None) -> int:
     """Create the node with ``factory()`` and spin it on an EventsExecutor until shutdown.
 
     A bad parameter or configuration (InputError, ValueError from the node's set-up) ends the
-    process with one line on stderr and exit status 2, not a traceback."""
+    process with one line on stderr and exit status 2, not a traceback. Started by the launcher
+    (``LAUNCHER_ENV``), the node is sent SIGTERM when the launcher ends, however it ended, and one
+    whose launcher has ended already exits at once with status 1."""
+    launcher = int(os.environ.get(LAUNCHER_ENV, "0") or 0)
+    if launcher and not die_with_parent(launcher, signal.SIGTERM):
+        print(f"{getattr(factory, '__name__', 'node')}: its launcher {launcher} has ended", file=sys.stderr)
+        return 1
     rclpy.init(args=args)
     try:
         node = factory()

@@ -17,6 +17,7 @@ from typing import Any, BinaryIO
 
 from ..core.planning.warmstart import make_warm_start
 from .frames import frame, read_frame
+from .parent_death import die_with_parent
 
 
 class SolverUnavailable(RuntimeError):
@@ -71,22 +72,10 @@ def _answer(fh: BinaryIO, kind: str, value: Any) -> None:
     fh.flush()
 
 
-def _die_with_parent() -> bool:
-    """Linux: SIGKILL this process when its parent dies. False if the parent is gone already."""
-    parent = int(os.environ.get("MAV_SOLVER_PARENT", "0"))
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # pragma: no cover - other platforms
-        pass
-    return not parent or os.getppid() == parent  # the parent may have died before prctl took effect
-
-
 def _child(argv: list[str]) -> int:
     """The child's loop: ``argv`` is the JSON of the solver arguments, the request pipe's and
     the answer pipe's file descriptors."""
-    if not _die_with_parent():
+    if not die_with_parent(int(os.environ.get("MAV_SOLVER_PARENT", "0")), signal.SIGKILL):
         return 1
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C goes to the node, which closes our requests
     from .threads import pin_threads

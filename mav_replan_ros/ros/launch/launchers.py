@@ -13,7 +13,7 @@ from ...runtime import interrupt
 from .. import topics as T
 from ..names import ROOT, remap_args
 from ..node_parameters import params_file
-from ..runner import events_executor
+from ..runner import LAUNCHER_ENV, events_executor
 from .lifecycle import LifecycleDriver
 from .monitor import Monitor
 from .parameters import ros_args
@@ -34,7 +34,7 @@ def _managed(record: bool) -> tuple[str, ...]:
 
 
 # how long the activations wait for the recorder to subscribe to every managed node's transitions [s]
-RECORDER_MATCH_S = 10.0
+RECORDER_MATCH_S = 30.0  # (from the recorder's configure: the other node processes may still be starting)
 
 
 def _recorder_listens(mon_node, record: bool, executor, abort=lambda: False) -> str:
@@ -162,7 +162,7 @@ def node_process(name: str, params: dict, env: dict, ns: str = ROOT) -> subproce
         [sys.executable, "-m", f"mav_replan_ros.ros.nodes.{name}"]
         + ros_args(params, params_file(name))
         + remap_args(ns),
-        env,
+        dict(env, **{LAUNCHER_ENV: str(os.getpid())}),  # bound to this launcher's life (runner.py)
     )
 
 

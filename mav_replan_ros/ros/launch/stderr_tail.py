@@ -1,14 +1,9 @@
 """A node process's stderr, passed on to the launcher's and its last lines kept, so that a node that
-fails is named with what it last said (a traceback's last line) and not only its exit status; and
-the node process bound to the launcher's life (on Linux it is sent SIGTERM when the launcher dies,
-however it died: no node flies on without its launcher)."""
+fails is named with what it last said (a traceback's last line) and not only its exit status."""
 
 from __future__ import annotations
 
 import collections
-import ctypes
-import ctypes.util
-import signal
 import subprocess
 import sys
 import threading
@@ -51,22 +46,10 @@ class StderrTail:
         return ""
 
 
-PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent thread ends
-# loaded here, not in the forked child (where only the one prctl call runs before exec)
-_LIBC = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True) if sys.platform.startswith("linux") else None
-
-
-def _die_with_parent() -> None:
-    """In the child before it runs: SIGTERM when the launcher ends (Linux; elsewhere nothing)."""
-    if _LIBC is not None:
-        _LIBC.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
-
-
 def with_stderr_tail(argv: list[str], env: dict) -> subprocess.Popen:
     """``argv`` started as a child whose stderr passes through a :class:`StderrTail`
-    (``process.stderr_tail``), ended with SIGTERM should the launcher die first."""
-    # (preexec_fn with the launcher's threads running: the child makes one foreign call, no Python lock)
-    p = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, preexec_fn=_die_with_parent)  # noqa: PLW1509
+    (``process.stderr_tail``)."""
+    p = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE)
     p.stderr_tail = StderrTail(p.stderr)  # type: ignore[attr-defined]
     return p
 
