@@ -1,7 +1,7 @@
 """SIGTERM as Ctrl-C for a command: a handler that raises KeyboardInterrupt and also remembers the
-request, for loops whose every step is a call into an executor (a KeyboardInterrupt raised inside
-a callback is the executor's to log, and it may go no further); such a loop calls
-:func:`check` between steps."""
+request. A loop whose every step is a call into an executor calls :func:`check` between steps, so
+it stops even where the KeyboardInterrupt was raised inside a callback and handled there (rclpy's
+Python executors log a callback's exception; the EventsExecutor was seen to raise it on)."""
 
 from __future__ import annotations
 

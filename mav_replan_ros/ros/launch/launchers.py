@@ -42,9 +42,9 @@ def _recorder_listens(mon_node, record: bool, executor, abort=lambda: False) -> 
     wait (``RECORDER_MATCH_S`` at most) until this launcher's graph shows each managed node's
     transition events published and subscribed to (by the recorder). They are volatile, so one
     published before the recorder's reader matched is not in the recording (measured: a loaded
-    fresh clone's recording without the replanner's and the simulator's activations). '' when it is so or the time
-    ran out (said in a warning: a recording without a transition fails no flight); "a node process
-    ended" when ``abort()`` (which records the failure) says so."""
+    fresh clone's recording without the replanner's and the simulator's activations). '' when it
+    is so or the time ran out (said in a warning: a recording without a transition fails no
+    flight); "a node process ended" when ``abort()`` (which records the failure) says so."""
     if not record:
         return ""
     topics = tuple(t for t in T.TRANSITION_EVENTS if t.split("/")[0] in _managed(record))
