@@ -77,8 +77,8 @@ LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
 )
 # the launch's record of the plans and decisions (its monitor): latched like the topics, and deep,
-# so that none is displaced before it is taken (at the topics' depth of 1 the fault's decision B was
-# displaced by an outsider's C behind a fault flood, and the verdict judged the flight against A)
+# so that none is displaced before it is taken (at the topics' depth of 1, behind a fault flood, an
+# outsider's C displaces the fault's decision B, and the verdict would judge the flight against A)
 RECORD_IN = QoSProfile(
     depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,

@@ -47,13 +47,13 @@ def _recorder_listens(mon_node, record: bool, executor, abort=lambda: False) -> 
     flight); "a node process ended" when ``abort()`` (which records the failure) says so."""
     if not record:
         return ""
-    topics = tuple(t for t in T.TRANSITION_EVENTS if t.split("/")[0] in _managed(record))
     aborted = False
 
     def ready() -> bool:
         nonlocal aborted
         aborted = aborted or abort()
-        return aborted or all(mon_node.count_subscribers(t) >= 1 and mon_node.count_publishers(t) >= 1 for t in topics)
+        seen = (mon_node.count_subscribers(t) >= 1 and mon_node.count_publishers(t) >= 1 for t in T.TRANSITION_EVENTS)
+        return aborted or all(seen)
 
     if not _spin_until(executor, ready, time.perf_counter() + RECORDER_MATCH_S):
         mon_node.get_logger().warning(
