@@ -68,3 +68,17 @@ def wait_until(condition, timeout: float, what: str, interval: float = 0.01) -> 
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def ctx():
+    """An rclpy context of the test's own, on a domain id no other test of the run uses."""
+    rclpy = pytest.importorskip("rclpy")
+    from graph_rig import fresh_domain
+    from rclpy.context import Context
+
+    c = Context()
+    c.domain = fresh_domain()
+    rclpy.init(context=c, domain_id=c.domain)
+    yield c
+    rclpy.try_shutdown(context=c)

@@ -9,11 +9,11 @@ import pytest
 pytest.importorskip("rclpy")
 
 import rclpy
+from graph_rig import fresh_domain
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from test_reliability import fresh_domain
 
 from mav_replan_ros.ros import topics as T
 from mav_replan_ros.ros.bag.bagio import iter_raw

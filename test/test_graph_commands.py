@@ -18,8 +18,8 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
+from graph_rig import fresh_domain
 from test_graph_hardening import replanner_messages, replanner_values
-from test_reliability import fresh_domain
 
 from mav_replan_ros.ros.commands import REPORT_PERIOD_S
 from mav_replan_ros.ros.launch.graph import run

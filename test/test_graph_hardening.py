@@ -24,7 +24,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from test_reliability import fresh_domain
+from graph_rig import fresh_domain
 
 from mav_replan_ros.core.config.params import load_config
 from mav_replan_ros.ros.launch import launchers, monitor

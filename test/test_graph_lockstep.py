@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from test_reliability import fresh_domain
+from graph_rig import fresh_domain
 
 from mav_replan_ros.ros.launch.graph import run
 from mav_replan_ros.ros.launch.result import summary

@@ -30,9 +30,9 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
+from graph_rig import fresh_domain
 from test_graph_commands import reaches_b
 from test_graph_hardening import replanner_values
-from test_reliability import fresh_domain
 
 from mav_replan_ros.ros.launch import graph
 from mav_replan_ros.ros.launch.result import summary

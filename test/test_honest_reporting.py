@@ -71,8 +71,8 @@ def test_a_node_that_died_is_named_not_the_wall_time_limit():
 
 def test_a_replayed_fault_event_of_the_detector_is_a_refused_fault_event():
     import rclpy
+    from graph_rig import fault_msg, fresh_domain, key_file
     from rclpy.context import Context
-    from test_reliability import fault_msg, fresh_domain, key_file
 
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
     from mav_replan_ros.ros.provenance import new_key

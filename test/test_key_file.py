@@ -62,8 +62,8 @@ def test_a_fifo_key_file_is_refused_without_blocking(tmp_path):
 
 def test_no_parameter_of_any_node_holds_the_key(tmp_path):
     import rclpy
+    from graph_rig import fresh_domain
     from rclpy.context import Context
-    from test_reliability import fresh_domain
 
     from mav_replan_ros.ros.nodes.detector import DetectorNode
     from mav_replan_ros.ros.nodes.recorder import RecorderNode
@@ -98,7 +98,7 @@ def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, mon
     """The launcher's processes (stand-ins that exit at once: the launch then fails fast): their
     environment and command line hold no key; the key file exists, 0600, while they run, and is
     gone after the launch."""
-    from test_reliability import fresh_domain
+    from graph_rig import fresh_domain
 
     from mav_replan_ros.ros.launch import graph, launchers
     from mav_replan_ros.ros.launch.parameters import ros_args

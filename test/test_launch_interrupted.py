@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from conftest import wait_until
-from test_reliability import fresh_domain
+from graph_rig import fresh_domain
 
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")

@@ -11,10 +11,10 @@ pytest.importorskip("rclpy")
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from graph_rig import fresh_domain, key_file
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
-from test_reliability import fresh_domain, key_file
 
 from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.ros import topics as T

@@ -21,7 +21,7 @@ import yaml
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from test_reliability import fresh_domain
+from graph_rig import fresh_domain
 
 from mav_replan_ros.ros import topics as T
 from mav_replan_ros.ros.launch.graph import run

@@ -12,11 +12,11 @@ import pytest
 pytest.importorskip("rclpy")
 
 import rclpy
+from graph_rig import fresh_domain, key_file
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from test_reliability import fresh_domain, key_file
 
 from mav_replan_ros.core.config.loader import default_config_dir, load_config
 from mav_replan_ros.core.errors import InputError

@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from test_reliability import fresh_domain
+from graph_rig import fresh_domain
 
 CHILD = """
 import rclpy

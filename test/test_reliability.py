@@ -3,13 +3,9 @@
 Node-level tests run real rclpy nodes in an isolated context on their own domain id and wait on
 conditions with deadlines (never sleeps)."""
 
-import atexit
-import contextlib
-import itertools
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -21,158 +17,16 @@ from mav_replan_ros.core.planning.plan import verify
 from mav_replan_ros.core.planning.replan import replan
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.context import Context
+from graph_rig import DETECTOR, Driver, fault_msg, fresh_domain, key_file, replanner_rig, spin_until
 from rclpy.executors import SingleThreadedExecutor
 
 from mav_replan_ros.ros import topics as T
-from mav_replan_ros.ros.provenance import sign
-
-_DOMAINS = itertools.count()
-_KEY_FILES = contextlib.ExitStack()
-atexit.register(_KEY_FILES.close)
-
-
-def key_file(key: str) -> str:
-    """The path of a file holding ``key`` as the launcher writes one (0600, in a private directory;
-    removed when the tests end): what a node's ``key_file`` parameter takes."""
-    from mav_replan_ros.ros.provenance import key_file as write
-
-    return str(_KEY_FILES.enter_context(write(key)))
-
-
-def xdist_worker() -> int:
-    """This pytest-xdist worker's number (gw0 -> 0), else the pid modulo 8: the range of domain ids
-    a worker uses. (By pid alone two workers collided when their pids were equal modulo 8.)"""
-    w = os.environ.get("PYTEST_XDIST_WORKER", "")
-    return int(w[2:]) % 8 if w.startswith("gw") and w[2:].isdigit() else os.getpid() % 8
-
-
-def fresh_domain() -> int:
-    """A domain id no earlier test of this process used (DDS participants of a shut-down context
-    can linger and match), distinct across pytest-xdist workers too."""
-    return 1 + xdist_worker() * 25 + next(_DOMAINS) % 25
-
-
-@pytest.fixture
-def ctx():
-    c = Context()
-    c.domain = fresh_domain()
-    rclpy.init(context=c, domain_id=c.domain)
-    yield c
-    rclpy.try_shutdown(context=c)
-
-
-def spin_until(ex, cond, timeout=30.0):
-    end = time.perf_counter() + timeout
-    while time.perf_counter() < end:
-        ex.spin_once(timeout_sec=0.05)
-        if cond():
-            return True
-    return False
-
-
-DETECTOR = "/mav_fault_detector"  # the fault events' publisher the replanner acts on
-
-
-class Driver:
-    """A test node publishing the sim clock, navigation states (signed as the simulator with
-    ``key``), faults (signed as the run's detector) and injections, and collecting plans,
-    decisions and diagnostics."""
-
-    def __init__(self, ctx, key: str = ""):
-        self.key = key.encode()
-        self.node = rclpy.create_node("test_driver", context=ctx)
-        n = self.node
-        self.pub_clock = n.create_publisher(T.TOPICS[T.CLOCK][1], T.CLOCK, T.TOPICS[T.CLOCK][2])
-        self.pub_state = n.create_publisher(T.TOPICS[T.NAV_STATE][1], T.NAV_STATE, T.TOPICS[T.NAV_STATE][2])
-        self.pub_fault = n.create_publisher(T.TOPICS[T.FAULT][1], T.FAULT, T.TOPICS[T.FAULT][2])
-        self.pub_inject = n.create_publisher(T.TOPICS[T.INJECT][1], T.INJECT, T.TOPICS[T.INJECT][2])
-        self.plans, self.decisions, self.diags = [], [], []
-        n.create_subscription(T.TOPICS[T.PLAN][1], T.PLAN, self.plans.append, T.TOPICS[T.PLAN][2])
-        n.create_subscription(T.TOPICS[T.DECISION][1], T.DECISION, self.decisions.append, T.TOPICS[T.DECISION][2])
-        n.create_subscription(T.TOPICS[T.DIAGNOSTICS][1], T.DIAGNOSTICS, self.diags.append, T.TOPICS[T.DIAGNOSTICS][2])
-
-    def clock(self, t):
-        from rosgraph_msgs.msg import Clock
-
-        from mav_replan_ros.ros.conversions import sim_time
-
-        self.pub_clock.publish(Clock(clock=sim_time(t)))
-
-    def state(self, fs, t=None):
-        """The state ``fs``, stamped ``t`` (default: its own time)."""
-        from mav_replan_ros.ros.conversions import sim_time
-
-        m = T.TOPICS[T.NAV_STATE][1]()
-        m.t_s = float(fs.t if t is None else t)
-        m.header.stamp = sim_time(m.t_s)
-        m.position_m, m.velocity_mps, m.mass_kg, m.phase, m.stage = (
-            list(map(float, fs.r)),
-            list(map(float, fs.v)),
-            float(fs.m),
-            "ascent",
-            1,
-        )
-        self.pub_state.publish(sign(m, self.key, "/mav_simulator") if self.key else m)
-
-    def inject(self, m, t=0.0):
-        """Publish the injection ``m``, stamped ``t``, signed with the driver's key (unsigned without one)."""
-        from mav_replan_ros.ros.conversions import sim_time
-
-        m.header.stamp = sim_time(t)
-        self.pub_inject.publish(sign(m, self.key, "/test_driver") if self.key else m)
-
-    def fault(self, t_fail, eta, detection_delay=0.2, key=None, publisher=DETECTOR):
-        """Publish a fault event signed with ``key`` (default: the driver's; b"": unsigned) as ``publisher``."""
-        self.pub_fault.publish(fault_msg(t_fail, eta, self.key if key is None else key, publisher, detection_delay))
-
-
-def fault_msg(t_fail, eta, key: bytes, publisher=DETECTOR, detection_delay=0.2):
-    """A stage-1 fault event, stamped at its detection; signed as ``publisher`` with ``key`` (unsigned when it
-    is empty)."""
-    from mav_replan_ros.ros.conversions import sim_time
-
-    m = T.TOPICS[T.FAULT][1]()
-    m.detection_time_s, m.estimated_fault_time_s, m.estimated_eta, m.confidence = (
-        float(t_fail) + detection_delay,
-        float(t_fail),
-        float(eta),
-        1.0,
-    )
-    m.stage, m.sequence, m.samples = 1, 1, 5
-    m.header.stamp = sim_time(m.detection_time_s)
-    return sign(m, key, publisher) if key else m
-
-
-def _graph(ctx, **replanner_params):
-    from mav_replan_ros.ros.nodes.replanner import ReplannerNode
-    from mav_replan_ros.ros.provenance import new_key
-
-    key = new_key()
-    rp = ReplannerNode(
-        context=ctx,
-        autostart=True,
-        warm_up=False,
-        warm_start="none",
-        lead_s=0.0,
-        expected_solve_s=0.0,
-        key_file=key_file(key),
-        **replanner_params,
-    )
-    drv = Driver(ctx, key)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(rp)
-    ex.add_node(drv.node)
-    assert spin_until(
-        ex, lambda: min(p.get_subscription_count() for p in (drv.pub_fault, drv.pub_state, drv.pub_clock)) >= 1
-    )
-    return rp, drv, ex
 
 
 # R1 / R6: no unverified plan is ever published; a solve over its budget ends with a declared failure
 @pytest.mark.parametrize("params", [{"max_iterations": 1}, {"time_budget_s": 1e-6}])
 def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
-    rp, drv, ex = _graph(ctx, **params)
+    rp, drv, ex = replanner_rig(ctx, **params)
     fs = case_fault(cfg, 2)
     drv.clock(fs.t)
     drv.state(fs)
@@ -196,7 +50,7 @@ def test_r1_r6_failed_solve_publishes_no_plan(ctx, cfg, params):
 # time, not /clock's) is not planned from, recovery when a fresh one comes, and a /clock far ahead
 # changes neither; a state going backwards is refused; R5 latched decision for a late subscriber
 def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
-    rp, drv, ex = _graph(ctx, stale_after_s=0.3)
+    rp, drv, ex = replanner_rig(ctx, stale_after_s=0.3)
     fs = case_fault(cfg, 2)
     drv.state(fs)
     assert spin_until(ex, lambda: rp.latest is not None)
@@ -231,7 +85,7 @@ def test_r4_stale_state_then_recovery_and_r5_latched_decision(ctx, cfg):
 # R3 off-nominal fault events are rejected and counted; the node stays alive
 @pytest.mark.parametrize("eta", [float("nan"), float("inf"), -0.1, 0.0, 1.5])
 def test_r3_bad_fault_events_rejected(ctx, cfg, eta):
-    rp, drv, ex = _graph(ctx)
+    rp, drv, ex = replanner_rig(ctx)
     drv.state(case_fault(cfg, 2))
     assert spin_until(ex, lambda: rp.latest is not None)
     drv.fault(30.0, eta)
@@ -245,7 +99,7 @@ def test_r19_fault_events_not_from_the_runs_detector_are_refused(ctx, cfg):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
     from mav_replan_ros.ros.provenance import new_key
 
-    rp, drv, ex = _graph(ctx)
+    rp, drv, ex = replanner_rig(ctx)
     fs = case_fault(cfg, 2)
     drv.clock(fs.t)
     drv.state(fs)
@@ -430,115 +284,6 @@ def test_r13_security_enforcement_fails_closed(tmp_path):
     assert "RAN UNSECURED" not in r.stdout
 
 
-# R7 a SIGKILLed recorder loses at most its flush window; the file reads back (streaming and replay)
-@pytest.mark.slow  # a recorder process and 30 s of sim time
-def test_r7_killed_recorder_loses_little(tmp_path):
-    import signal
-
-    from rclpy.executors import SingleThreadedExecutor as Ex
-    from rosgraph_msgs.msg import Clock
-
-    from mav_replan_ros.ros.bag.bagio import iter_raw
-    from mav_replan_ros.ros.bag.replay import replan_check
-
-    out = tmp_path / "killed.mcap"
-    dom = str(fresh_domain())
-    env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mav_replan_ros.ros.nodes.recorder",
-            "--ros-args",
-            "-p",
-            "autostart:=true",
-            "-p",
-            f"output:={out}",
-            "-p",
-            "flush_period_s:=0.5",
-        ],
-        env=env,
-    )
-    c = Context()
-    rclpy.init(context=c, domain_id=int(dom))
-    try:
-        node = rclpy.create_node("feeder", context=c)
-        ex = Ex(context=c)
-        ex.add_node(node)
-        pc = node.create_publisher(Clock, T.CLOCK, T.TOPICS[T.CLOCK][2])
-        ps = node.create_publisher(T.TOPICS[T.STATE][1], T.STATE, T.TOPICS[T.STATE][2])
-        assert spin_until(ex, lambda: ps.get_subscription_count() >= 1 and pc.get_subscription_count() >= 1, timeout=30)
-        t = 0.0
-        for _ in range(300):  # 30 s of sim time at 10 Hz, paced by the executor (no sleeps)
-            t += 0.1
-            m = Clock()
-            m.clock.sec, m.clock.nanosec = int(t), round((t - int(t)) * 1e9) % 1_000_000_000
-            pc.publish(m)
-            s = T.TOPICS[T.STATE][1]()
-            s.t_s = t
-            ps.publish(s)
-            ex.spin_once(timeout_sec=0.01)
-        spin_until(ex, lambda: False, timeout=0.5)  # let the recorder take the last messages in
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
-        node.destroy_node()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        rclpy.try_shutdown(context=c)
-    times = [log * 1e-9 for topic, _, log, _ in iter_raw(out) if T.key(topic) == T.STATE]
-    assert times, "nothing readable"
-    lost = t - max(times)
-    assert lost <= 1.0, f"lost {lost:.2f} s of sim time"
-    assert replan_check(out) == []  # the project's replay reads the truncated file too
-
-
-# R8 a killed or hung replanner: the loss is visible within the liveliness lease; the simulator flies on
-@pytest.mark.slow  # a replanner process, waits on discovery and the liveliness lease
-@pytest.mark.parametrize("how", ["SIGSTOP", "SIGKILL"])
-def test_r8_lost_replanner_is_visible_and_the_vehicle_flies_on(ctx, how):
-    import signal
-
-    from mav_replan_ros.ros.nodes.simulator import SimulatorNode
-    from mav_replan_ros.ros.qos import LIVELINESS_LEASE_S
-
-    dom = str(ctx.domain)
-    env = dict(os.environ, ROS_DOMAIN_ID=dom, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mav_replan_ros.ros.nodes.replanner",
-            "--ros-args",
-            "-p",
-            "autostart:=true",
-            "-p",
-            "warm_start:=none",
-        ],
-        env=env,
-    )
-    try:
-        sim = SimulatorNode(context=ctx, autostart=True, real_time_factor=20.0)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(sim)
-        assert spin_until(ex, lambda: sim.replanner_alive is True, timeout=30)
-        os.kill(proc.pid, getattr(signal, how))
-        t0 = time.perf_counter()
-        assert spin_until(ex, lambda: sim.replanner_alive is False, timeout=10)
-        # visible within the lease plus DDS slack: 3.0 s measured under the suite's two xdist
-        # workers (2026-12-14), 3.05 s in a fresh clone's CI run (2026-12-18, SIGKILL)
-        assert time.perf_counter() - t0 <= LIVELINESS_LEASE_S + 4.0
-        # still flying its last valid plan (a periodic replan may have landed before the kill)
-        t_lost, in_force = sim.sim.t, sim.sim.plan.plan_id
-        assert spin_until(ex, lambda: sim.sim.t > t_lost + 1.0, timeout=10)
-        assert sim.sim.plan.plan_id == in_force
-    finally:
-        if how == "SIGSTOP":
-            os.kill(proc.pid, signal.SIGCONT)
-        proc.kill()
-        proc.wait(timeout=10)
-
-
 # R3 (configuration): a bad node parameter ends the node with one line and status 2, no traceback
 def test_r3_bad_replanner_parameter_is_a_one_line_error():
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -561,69 +306,3 @@ def test_r3_bad_replanner_parameter_is_a_one_line_error():
     )
     assert r.returncode == 2
     assert "unknown warm start 'oracle'" in r.stderr and "Traceback" not in r.stderr
-
-
-# R15: only this run's replanner's plans are flown; an outsider's is refused
-def _plan_from_here(cfg, sim, plan_id):
-    """A genuine SJTR plan from the simulated vehicle's current state (no fault: eta 1)."""
-    from mav_replan_ros.core.planning.replan import replan
-    from mav_replan_ros.core.scp.problem import FaultState
-    from mav_replan_ros.ros import conversions as cv
-
-    fs = FaultState(sim.t, sim.r.copy(), sim.v.copy(), sim.m, 1.0, sim.t)
-    return cv.plan_msg(replan(cfg, fs), plan_id, sim.t)
-
-
-def test_r15_outsider_plans_are_refused_and_the_flight_reaches_its_orbit(ctx, cfg):
-    from mav_replan_ros.ros.nodes.simulator import SimulatorNode
-    from mav_replan_ros.ros.provenance import new_key, sign
-
-    key = new_key()
-    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, key_file=key_file(key))
-    outsider = rclpy.create_node("outsider", context=ctx)
-    pub = outsider.create_publisher(T.TOPICS[T.PLAN][1], T.PLAN, T.TOPICS[T.PLAN][2])
-    ex = SingleThreadedExecutor(context=ctx)
-    for n in (sim_node, outsider):
-        ex.add_node(n)
-    sim = sim_node.sim
-    while sim.t < 10.0:
-        sim.step(0.1)
-    down = _plan_from_here(cfg, sim, 7)
-    down.verified = True
-    r_hat = sim.r / np.linalg.norm(sim.r)
-    down.phases[0].u = np.tile(-r_hat, len(down.phases[0].t_s)).tolist()  # thrust pointing down
-    forged = sign(_plan_from_here(cfg, sim, 8), new_key().encode(), "/mav_replanner")  # another key
-    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1)
-    for k, msg in enumerate((down, forged), start=1):  # one at a time: the plan topic keeps the latest only
-        pub.publish(msg)
-        assert spin_until(ex, lambda k=k: sim_node.rejected["plan"] >= k)
-    assert sim.plan.plan_id == 0  # still the nominal plan
-    while sim.phase not in ("done", "impact"):
-        sim.step(0.1)
-    o = sim.orbit()
-    assert sim.phase == "done" and abs(o.delta_h) <= 1e3 and o.eccentricity <= 1e-3  # orbit A reached
-    ex.shutdown()
-    outsider.destroy_node()
-    sim_node.destroy_node()
-
-
-def test_r15_the_replanners_signed_plan_is_flown_once(ctx, cfg):
-    from mav_replan_ros.ros.nodes.simulator import SimulatorNode
-    from mav_replan_ros.ros.provenance import new_key, sign
-
-    key = new_key()
-    sim_node = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0, key_file=key_file(key))
-    sim = sim_node.sim
-    while sim.t < 10.0:
-        sim.step(0.1)
-    msg = sign(_plan_from_here(cfg, sim, 1), key.encode(), "/mav_replanner")
-    sim_node.on_plan(msg)
-    assert sim_node.rejected["plan"] == 0 and sim.plan.plan_id == 1
-    sim_node.on_plan(msg)  # the same signed plan again: a replay
-    assert sim_node.rejected["plan"] == 1 and sim.plan.plan_id == 1
-    keyless = SimulatorNode(context=ctx, autostart=True, real_time_factor=1.0)
-    keyless.sim.t, keyless.sim.r, keyless.sim.v, keyless.sim.m = sim.t, sim.r, sim.v, sim.m
-    keyless.on_plan(sign(_plan_from_here(cfg, sim, 2), key.encode(), "/mav_replanner"))
-    assert keyless.rejected["plan"] == 1 and keyless.sim.plan.plan_id == 0  # no key: fails closed
-    sim_node.destroy_node()
-    keyless.destroy_node()

@@ -17,11 +17,11 @@ pytest.importorskip("mav_replan_msgs")
 
 import rclpy
 from action_msgs.msg import GoalStatus
+from graph_rig import fresh_domain, key_file
 from mav_replan_msgs.action import Replan
 from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from test_reliability import fresh_domain, key_file
 
 from mav_replan_ros.ros import conversions as cv
 from mav_replan_ros.ros.provenance import authentic

@@ -387,15 +387,10 @@ def test_the_closed_loop_and_the_replan_loop_carry_the_cycle_alike(cfg, case_pla
 
     (c1, o1), (c2, o2) = ros_free(), through_loop()
     assert len(o1) == len(o2) >= 6
-    strip = lambda o: (
-        o.flown,
-        o.held,
-        o.failure,
-        o.next_due_s,
-        o.cutoff_energy,
-        o.decisions,
-        None if o.plan is None else id(o.plan),
-    )
+
+    def strip(o):
+        return o.flown, o.held, o.failure, o.next_due_s, o.cutoff_energy, o.decisions, o.plan and id(o.plan)
+
     assert [strip(o) for o in o1] == [strip(o) for o in o2]
     assert c1.decisions == c2.decisions and c1.failures == c2.failures and c1.next_due == c2.next_due
     assert {"refuse", "not verified", "a solver defect"} <= {

@@ -107,7 +107,7 @@ def _chunk_data(data: bytes, k: int) -> tuple[int, int]:
 def test_a_corrupt_chunk_is_a_one_line_error(recording, tmp_path, capsys, monkeypatch, where, argv):
     """One byte flipped inside a zstd chunk's compressed records, before the file's end: not a
     truncation (read quietly) but corruption, one line and status 2, whatever the reader."""
-    from test_reliability import fresh_domain
+    from graph_rig import fresh_domain
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(fresh_domain()))  # the republish: a node of its own domain
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

@@ -25,7 +25,7 @@ pytestmark = pytest.mark.slow
 
 def _domain(k: int) -> str:
     # distinct per test and per xdist worker, away from test_reliability's range
-    from test_reliability import xdist_worker
+    from graph_rig import xdist_worker
 
     assert 0 <= k < 8  # 8 ids per worker (201..232: four workers); a test's own k, never shared
     return str(201 + (xdist_worker() % 4) * 8 + k)

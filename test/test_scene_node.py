@@ -6,7 +6,6 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from test_reliability import ctx  # noqa: F401 - ctx: the fixture
 
 from mav_replan_ros.ros import topics as T
 from mav_replan_ros.ros.provenance import key_file, new_key, sign
@@ -20,7 +19,7 @@ def _event(onset_s: float, eta: float):
     return m
 
 
-def test_an_unsigned_event_is_refused_and_a_repeat_redraws_nothing(ctx, monkeypatch):  # noqa: F811
+def test_an_unsigned_event_is_refused_and_a_repeat_redraws_nothing(ctx, monkeypatch):
     from mav_replan_ros.ros.nodes.scene import SceneNode
 
     key = new_key()

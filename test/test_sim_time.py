@@ -13,10 +13,10 @@ pytest.importorskip("rclpy")
 
 import rclpy
 from builtin_interfaces.msg import Time
+from graph_rig import spin_until
 from rclpy.clock import ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
-from test_reliability import ctx, spin_until  # noqa: F401 - ctx: the fixture
 
 from mav_replan_ros.core.model.attitude import rotation
 from mav_replan_ros.ros import conversions as cv
@@ -27,7 +27,7 @@ def _ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def test_every_node_runs_on_sim_time_unless_told_otherwise(ctx, tmp_path):  # noqa: F811
+def test_every_node_runs_on_sim_time_unless_told_otherwise(ctx, tmp_path):
     from mav_replan_ros.ros.nodes.detector import DetectorNode
     from mav_replan_ros.ros.nodes.recorder import RecorderNode
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
@@ -51,7 +51,7 @@ def test_every_node_runs_on_sim_time_unless_told_otherwise(ctx, tmp_path):  # no
             n.destroy_node()
 
 
-def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypatch):  # noqa: F811
+def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypatch):
     from mav_replan_ros.ros.nodes.replanner import ReplannerNode
 
     node = ReplannerNode(context=ctx, solver_process=False, warm_up=False)
@@ -93,7 +93,7 @@ def test_no_clock_stops_the_replanners_cycle_and_jumps_are_counted(ctx, monkeypa
         clock_node.destroy_node()
 
 
-def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path, cfg):  # noqa: F811
+def test_tf_odometry_and_periodic_diagnostics_in_sim_time(ctx, tmp_path, cfg):
     from mav_replan_ros.ros.nodes.detector import DetectorNode
     from mav_replan_ros.ros.nodes.recorder import RecorderNode
     from mav_replan_ros.ros.nodes.scene import SceneNode

@@ -5,7 +5,6 @@ flies it though it is not verified (and no other unverified plan)."""
 
 import numpy as np
 import pytest
-from test_reliability import ctx  # noqa: F401 - ctx: the fixture
 
 from mav_replan_ros.core.flight.cycle import GuidanceCycle
 from mav_replan_ros.core.flight.detection import FaultEstimate
@@ -85,7 +84,7 @@ def test_the_final_hold_judges_a_stretched_burn_once(cfg, nominal):
     assert cyc.burn_end(end - 9.0) == pytest.approx(end - 9.0 + 9.0 / 0.2)
 
 
-def test_the_vehicle_flies_a_stretched_plan_and_no_other_unverified_one(cfg, nominal, ctx):  # noqa: F811
+def test_the_vehicle_flies_a_stretched_plan_and_no_other_unverified_one(cfg, nominal, ctx):
     pytest.importorskip("mav_replan_msgs")
     from dataclasses import replace
 
