@@ -35,6 +35,11 @@ vehicle_estimate:
   # reached (97.8 %), ceiling attained 77.2 %; at 2 sigma 319 of 319 (100 %), 72.6 %: the misses at
   # 1 sigma are stage-2 faults that run dry.
   reserve_sigma: 2.0
+  # while A is decided, the reserve is keep_a_reserve_sigma x the sigma the burn will end with. Chosen
+  # on seed 1's 1 000 faulted flights: at 2.0 A reached on 421, decided orbits 811 of 814 (99.6 %),
+  # ceiling attained 81.2 %; at 1.5 430, 809 of 812 (99.6 %), 82.1 %; at 1.0 436, 806 of 813 (99.1 %):
+  # 4 flights decided A run dry.
+  keep_a_reserve_sigma: 1.5
 acceptance:
   # What the vehicle checks before it flies a plan, whoever sent it (core/flight/plan_acceptance.py).
   unit_tol: 1.0e-3           # | |u| - 1 | at any node (the solver's own is 4.5e-5)

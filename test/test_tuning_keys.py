@@ -238,6 +238,14 @@ TUNING_KEYS = [
         "burn_margin_s: -1.0",
         "'acceptance.burn_margin_s' must be >= 0 s, got -1.0",
     ),
+    (
+        "guidance.yaml",
+        GuidanceParams,
+        "vehicle_estimate.keep_a_reserve_sigma",
+        "keep_a_reserve_sigma:",
+        "keep_a_reserve_sigma: -1.0 #",
+        "'vehicle_estimate.keep_a_reserve_sigma' must be >= 0, got -1.0",
+    ),
 ]
 
 

@@ -4,6 +4,7 @@ shrinks as the burn proceeds, and a weak vehicle flown by the closed loop reache
 decides."""
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -160,9 +161,24 @@ def test_the_reserve_a_flight_keeping_a_carries_is_the_one_its_burn_ends_with(cf
     prior, seen = orbit_burn
     est = VehicleEstimator(cfg)
     m, known = est.knowledge(0.0, cfg.vehicle.liftoff_mass, "ascent", 1.0, keeps_a=True)
-    end = seen[-1][3].reserve_kg
-    assert known.reserve_kg == pytest.approx(end, rel=0.2) and known.reserve_kg < 0.5 * prior.reserve_kg
+    sigmas = cfg.guidance.estimate  # the two reserves are in sigmas of their own
+    end = seen[-1][3].reserve_kg / sigmas.reserve_sigma
+    assert known.reserve_kg / sigmas.keep_a_reserve_sigma == pytest.approx(end, rel=0.2)
+    assert known.reserve_kg < 0.5 * prior.reserve_kg
     assert m == cfg.vehicle.liftoff_mass  # no sample from the pad: the navigation mass
+
+
+def test_the_reserve_a_flight_keeping_a_carries_is_keep_a_reserve_sigma_of_its_sigma(cfg):
+    g = cfg.guidance
+    m0 = cfg.vehicle.liftoff_mass
+
+    def reserves(keep_a_sigma):
+        told = replace(cfg, guidance=replace(g, estimate=replace(g.estimate, keep_a_reserve_sigma=keep_a_sigma)))
+        est = VehicleEstimator(told)
+        return [est.knowledge(0.0, m0, "ascent", 1.0, keeps_a=keeps)[1].reserve_kg for keeps in (True, False)]
+
+    (a1, now1), (a2, now2) = reserves(0.5), reserves(1.0)
+    assert a2 == pytest.approx(2.0 * a1) and now1 == now2 and a2 < now2  # below A: reserve_sigma's
 
 
 def test_a_declaration_restarts_the_line_with_the_fitted_isp_as_prior(cfg, orbit_burn):

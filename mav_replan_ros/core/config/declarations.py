@@ -342,6 +342,7 @@ class EstimateParams:
     chain_stale_s: float = key("chain_stale_s", "s", gt=0)  # the mass chain's last IMU sample at most this old
     chain_gate_sigma: float = key("chain_gate_sigma", gt=0)  # the chain at most this far from the navigation mass
     reserve_sigma: float = key("reserve_sigma", ge=0, le=10)
+    keep_a_reserve_sigma: float = key("keep_a_reserve_sigma", ge=0, le=10)  # the burn end's, while A is decided
 
 
 @schema

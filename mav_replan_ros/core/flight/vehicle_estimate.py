@@ -30,7 +30,8 @@ plan from and a :class:`~..scp.problem.StageKnowledge`:
   burn's end: the mass error shows there as x m_floor / m, the Isp error as m_floor times the
   remaining burn's ln(m / m_floor) plus the chain's share of dv / (Isp g0). It shrinks as the fit
   learns the Isp and as the burn proceeds. A flight that keeps A carries the reserve its burn
-  will end with instead (:meth:`VehicleEstimator.reserve_at_burn_end`; the cycle's rule).
+  will end with instead, ``keep_a_reserve_sigma`` x that sigma
+  (:meth:`VehicleEstimator.reserve_at_burn_end`; the cycle's rule).
 
 A stage-2 fault declaration starts a new line (the thrust changed; the Isp fitted so far becomes the
 prior); the chain runs on. Samples within ``settle_s`` of ignition or of a declaration are not
@@ -319,7 +320,7 @@ class VehicleEstimator:
         return self.settings.reserve_sigma * sd
 
     def reserve_at_burn_end(self, est: MassEstimate, phase: str, isp_sd: float, eta2: float) -> float:
-        """``reserve_sigma`` x sigma of the propellant left at the burn's end as the burn's last
+        """``keep_a_reserve_sigma`` x sigma of the propellant left at the burn's end as the burn's last
         replans will know it: the Isp to the floor that the accelerometer bias leaves the fit
         (2 y sigma_bias on its slope, y = m_ign / T at ignition) combined with the prior, and the
         mass from the chain (the load, the bias over the whole burn) weighed with the navigation mass.
@@ -337,4 +338,4 @@ class VehicleEstimator:
         burn = (m_ign - floor) * s2.isp * g0 / thrust  # s: the whole burn at the thrust known now
         sd_chain = floor * math.hypot(sd_ign / m_ign, self.bias_sigma * burn / (s2.isp * g0))
         sd_mass = (sd_chain**-2 + self.mass_sigma**-2) ** -0.5
-        return self.settings.reserve_sigma * math.hypot(sd_mass, floor * share * isp_end)
+        return self.settings.keep_a_reserve_sigma * math.hypot(sd_mass, floor * share * isp_end)
