@@ -82,7 +82,12 @@ EOF
 
 study compute_scale "compute_scale/ (K = 10, 30, 100 and the figure; needs montecarlo; ~48 min)" <<'EOF'
 for K in 10 30 100; do $M montecarlo --n 1000 --seed 1 --faults random --ceiling --workers 2 --compute-scale $K --out $WORK/mc --json > $WORK/mc_k$K.json; cp $WORK/mc/closed-random-default-k$K/summary.json $R/compute_scale/closed-random-default-k${K}_summary.json; done
-$PY benchmarks/compute_scale.py $R/montecarlo/closed-random-default_summary.json $R/compute_scale/closed-random-default-k{10,30,100}_summary.json --out $R/compute_scale/compute_scale.png
+cp $R/montecarlo/closed-random-default_summary.json $R/compute_scale/closed-random-default-k1_summary.json
+$PY benchmarks/compute_scale.py $R/compute_scale/closed-random-default-k{1,10,30,100}_summary.json --out $R/compute_scale/compute_scale.png
+EOF
+
+study knowledge_oracle "knowledge_oracle.json (the faulted ceiling gap by what the guidance is told; needs montecarlo; ~20 min)" <<'EOF'
+$PY benchmarks/knowledge_oracle.py $WORK/mc/closed-random-default --workers 2 --out $WORK/knowledge_oracle --json $R/knowledge_oracle.json
 EOF
 
 study margin_per_flight "montecarlo_margin/, margin_per_flight.json, margin_per_flight_navmass0.json (~40 min)" <<'EOF'
