@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import time
 from pathlib import Path
@@ -31,6 +32,10 @@ MANIFEST = "manifest.json"
 # gilknocker package is installed, not in this project's environment). A cluster given by
 # --scheduler keeps its own settings.
 QUIET_WORKER = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
+# The local workers' own log lines, CRITICAL only: an ERROR there is a task's exception, which the
+# client raises itself, or a worker's heartbeat racing the cluster's close, which printed a
+# traceback of distributed's internals after a finished 1 000-flight run.
+WORKER_LOG_LEVEL = logging.CRITICAL
 
 
 def config_hash(config_dir: Path) -> str:
@@ -107,7 +112,7 @@ def start_client(workers: int, scheduler: str | None):
         return Client(scheduler), None
     dask.config.set({"distributed.nanny.pre-spawn-environ": dict(SINGLE_THREAD_ENV)} | QUIET_WORKER)
     cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=WORKER_LOG_LEVEL
     )
     return Client(cluster), cluster
 
