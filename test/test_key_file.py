@@ -94,7 +94,15 @@ def test_no_parameter_of_any_node_holds_the_key(tmp_path):
         rclpy.try_shutdown(context=ctx)
 
 
-def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    "record, started",
+    [
+        (True, {"recorder", "detector", "scene", "replanner", "simulator"}),
+        (False, {"detector", "replanner", "simulator"}),  # headless: no recording, no view
+    ],
+    ids=["recorded", "headless"],
+)
+def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, monkeypatch, record, started):
     """The launcher's processes (stand-ins that exit at once: the launch then fails fast): their
     environment and command line hold no key; the key file exists, 0600, while they run, and is
     gone after the launch."""
@@ -119,12 +127,14 @@ def test_the_launched_processes_get_the_key_files_path_not_the_key(tmp_path, mon
         return subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"], env=env)
 
     monkeypatch.setattr(launchers, "node_process", stand_in)
-    r = graph.run(
-        GraphScenario(name="t-keyfile", fault=None, warm_start="none", max_wall_s=60.0), out_dir=tmp_path, record=False
-    )
+    sc = GraphScenario(name="t-keyfile", fault=None, warm_start="none", max_wall_s=60.0)
+    r = graph.run(sc, out_dir=tmp_path, record=record)
     assert r.node_failures and not r.ok
-    assert set(seen) == {"detector", "scene", "replanner", "simulator"}
+    assert set(seen) == started
     for name, (params, env, path, private) in seen.items():
+        if name == "recorder":  # it signs and verifies nothing: no key file
+            assert path is None
+            continue
         assert private, (name, path)
         assert not any(KEY in v for v in env.values()), name
         assert not any(KEY in a for a in ros_args(params))

@@ -39,9 +39,11 @@ def run(
     one ``executor`` ("events": rclpy's EventsExecutor; "multi-threaded": MultiThreadedExecutor).
     ``foxglove_port`` (None: none; 0: any free port) serves the recorded topics live on a
     Foxglove WebSocket server on localhost (``ros/foxglove_live.py``; needs foxglove-sdk).
-    ``namespace`` ("": the root) runs every node, the monitor and the recorder under ``/NS``, with
-    the namespace's own clock (``ros/names.py``); the recording's name starts with it, and the
-    Foxglove layout for it is written beside the recording (``<run>.layout.json``).
+    ``record`` False (a headless run: the tests') starts neither the recorder nor the scene, whose
+    geometry only the recording and its live view read. ``namespace`` ("": the root) runs every
+    node, the monitor and the recorder under ``/NS``, with the namespace's own clock
+    (``ros/names.py``); the recording's name starts with it, and the Foxglove layout for it is
+    written beside the recording (``<run>.layout.json``).
 
     Measured here, one process at rtf 20 and 10 Hz samples: the multi-threaded executor kept
     about 4 sim s per wall s, the events executor the full 20 (its dispatch is C++). No callback

@@ -23,9 +23,16 @@ from .stderr_tail import drain, last_words, with_stderr_tail
 
 
 def _listeners(record: bool) -> dict:
-    """The simulator's start-up wait: the state's subscribers (monitor, detector, scene, recorder)
-    and the navigation state's (replanner, recorder)."""
-    return {"wait_for_subscribers": 3 + int(record), "wait_for_nav_subscribers": 1 + int(record)}
+    """The simulator's start-up wait: the state's subscribers (monitor, detector; the scene and the
+    recorder when recorded) and the navigation state's (replanner, recorder)."""
+    return {"wait_for_subscribers": 2 + 2 * int(record), "wait_for_nav_subscribers": 1 + int(record)}
+
+
+def _unmanaged(record: bool) -> tuple[str, ...]:
+    """The node processes started beside the managed ones: the recorder and the scene (the view's
+    geometry, which only the recording and its live Foxglove view read) when recorded, the
+    detector and the replanner always."""
+    return ("recorder",) * record + ("detector",) + ("scene",) * record + ("replanner",)
 
 
 def _managed(record: bool) -> tuple[str, ...]:
@@ -120,16 +127,10 @@ def run_single(
         rec = RecorderNode(context=ctx, **params["recorder"]) if record else None
         sim_params = dict(params["simulator"], **_listeners(record))
         rp_params = dict(params["replanner"], liveliness_heartbeat=True)  # see qos.py
-        nodes = (
-            [mon_node]
-            + ([rec] if rec else [])
-            + [
-                DetectorNode(context=ctx, **params["detector"]),
-                SceneNode(context=ctx, **params["scene"]),
-                ReplannerNode(context=ctx, **rp_params),
-                SimulatorNode(context=ctx, **sim_params),
-            ]
-        )
+        nodes = [mon_node] + ([rec] if rec else []) + [DetectorNode(context=ctx, **params["detector"])]
+        if record:  # the view's geometry: see _unmanaged
+            nodes.append(SceneNode(context=ctx, **params["scene"]))
+        nodes += [ReplannerNode(context=ctx, **rp_params), SimulatorNode(context=ctx, **sim_params)]
         ex = _executor(executor, ctx)
         for n in nodes:
             ex.add_node(n)
@@ -229,7 +230,7 @@ def run_multi(
         # from deep queues (qos.RECORD_IN), so a flood before one does not displace it
         ex = _executor("events", ctx)
         ex.add_node(mon_node)
-        for name in ["recorder"] * record + ["detector", "scene", "replanner"]:
+        for name in _unmanaged(record):
             procs[name] = node_process(name, params[name], env, ns)
         procs["simulator"] = node_process("simulator", dict(params["simulator"], **_listeners(record)), env, ns)
 
