@@ -1,11 +1,12 @@
 """Two vehicles in one ROS domain at once, each under a namespace of its own, each on its own
 lockstep clock (its simulator waits for its own replanner only): paper case 2 under /veh1 (every
 node its own process, ``-r __ns:=/veh1``) and the fault-free flight under /veh2 (a second
-``mav-replan launch --single-process``, its nodes namespaced through their context, started
-first). Each reaches its own decided orbit; neither acts on, or even
-receives, the other's plans, faults or clock (each launch has its key, so a vehicle would refuse
-the other's messages: the counters of refused messages stay 0 because none arrive). The
-recordings hold their vehicle's topics under its namespace, with rosbag2's
+``mav-replan launch --single-process``, its nodes namespaced through their context, started once
+/veh1/clock ticks: so the two fly at once however long either takes to start (started first, it
+can land before a loaded machine has brought veh1 up). Each reaches its own decided orbit;
+neither acts on, or even receives, the other's plans, faults or clock (each launch has its key,
+so a vehicle would refuse the other's messages: the counters of refused messages stay 0 because
+none arrive). The recordings hold their vehicle's topics under its namespace, with rosbag2's
 ``offered_qos_profiles``, and what the best-effort telemetry subscriptions lost is measured
 (qos.py states it)."""
 
@@ -13,6 +14,7 @@ import functools
 import os
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -21,7 +23,7 @@ import yaml
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from graph_rig import fresh_domain
+from graph_rig import fresh_domain, spin_until
 
 from mav_replan_ros.ros import topics as T
 from mav_replan_ros.ros.launch.graph import run
@@ -72,43 +74,58 @@ def _statuses(messages, name):
     ]
 
 
+def _when_flying(domain: int, clock: str, start, started: list, timeout_s: float = 300.0) -> None:
+    """Call ``start()`` (its result into ``started``) once ``clock`` ticks on ``domain``."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node("veh2_starter", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ticks: list = []
+        node.create_subscription(T.TOPICS[T.CLOCK][1], clock, ticks.append, T.TOPICS[T.CLOCK][2])
+        if spin_until(ex, lambda: bool(ticks), timeout=timeout_s):
+            started.append(start())
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 @pytest.fixture(scope="module")
 def two_vehicles(tmp_path_factory):
-    domain = str(fresh_domain())
+    domain = fresh_domain()
     out1, out2 = tmp_path_factory.mktemp("veh1"), tmp_path_factory.mktemp("veh2")
-    env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    launch2 = [sys.executable, "-m", "mav_replan_ros.cli.main", "launch", "--scenario", "nofault"]
+    launch2 += ["--namespace", "veh2", "--single-process", "--lockstep", "--out", str(out2)]
     with open(out2 / "stdout", "w") as so, open(out2 / "stderr", "w") as se:
-        other = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "mav_replan_ros.cli.main",
-                "launch",
-                "--scenario",
-                "nofault",
-                "--namespace",
-                "veh2",
-                "--single-process",
-                "--lockstep",
-                "--out",
-                str(out2),
-            ],
-            env=env,
-            stdout=so,
-            stderr=se,
+        started: list = []
+        starter = threading.Thread(
+            target=_when_flying,
+            args=(domain, "/veh1/clock", lambda: subprocess.Popen(launch2, env=env, stdout=so, stderr=se), started),
+            daemon=True,
         )
+        starter.start()
         try:
             with pytest.MonkeyPatch.context() as mp:
-                mp.setenv("ROS_DOMAIN_ID", domain)
+                mp.setenv("ROS_DOMAIN_ID", str(domain))
                 sc = GraphScenario.load("case2").with_changes(name="t-veh1", lockstep=True, max_wall_s=400.0)
                 t0 = time.perf_counter()
                 r1 = run(sc, out_dir=out1, single_process=False, namespace="veh1")
                 wall1 = time.perf_counter() - t0
-            rc2 = other.wait(timeout=400.0)
+            starter.join(timeout=30.0)
+            assert started, "veh2 was never started: /veh1/clock did not tick"
+            rc2 = started[0].wait(timeout=400.0)
         finally:
-            if other.poll() is None:
-                other.kill()
-                other.wait()
+            for other in started:
+                if other.poll() is None:
+                    other.kill()
+                    other.wait()
     stdout2 = (out2 / "stdout").read_text()
     (mcap2,) = out2.glob("veh2-*.mcap")
     return r1, wall1, rc2, stdout2, mcap2
