@@ -1,6 +1,6 @@
 """What the node-level and graph tests share: domain ids that do not collide, key files, waiting
-on a condition with a deadline, and a driver node that plays the simulator, the detector and the
-operator against a replanner."""
+on a condition with a deadline, an outside node on a launched graph's domain, and a driver node
+that plays the simulator, the detector and the operator against a replanner."""
 
 import atexit
 import contextlib
@@ -11,6 +11,7 @@ import time
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
 from mav_replan_ros.ros import topics as T
@@ -49,6 +50,25 @@ def spin_until(ex, cond, timeout=30.0):
         if cond():
             return True
     return False
+
+
+@contextlib.contextmanager
+def outside_node(domain: int, name: str):
+    """``(node, executor)``: a node named ``name`` in a context of its own on ``domain``, beside a
+    launched graph (an outsider, an attacker, a watcher), shut down on leaving."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node(name, context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        try:
+            yield node, ex
+        finally:
+            ex.shutdown()
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
 
 
 DETECTOR = "/mav_fault_detector"  # the fault events' publisher the replanner acts on

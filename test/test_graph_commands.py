@@ -18,7 +18,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from graph_rig import fresh_domain
+from graph_rig import fresh_domain, outside_node
 from test_graph_hardening import replanner_messages, replanner_values
 
 from mav_replan_ros.ros.commands import REPORT_PERIOD_S
@@ -100,19 +100,10 @@ def _strike(node, ex, what: str) -> object:
 def _outsider(domain: int, stop: threading.Event, done: dict) -> None:
     """An outside node on the run's domain: once /mav/state says 30 s, each of ``STRIKES`` in turn;
     each answer goes into ``done``, by strike."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     from mav_replan_ros.ros import topics as T
     from mav_replan_ros.ros.qos import LATEST
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = rclpy.create_node("outsider", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+    with outside_node(domain, "outsider") as (node, ex):
         t_sim = [0.0]
         node.create_subscription(T.TOPICS[T.STATE][1], T.STATE, lambda m: t_sim.__setitem__(0, float(m.t_s)), LATEST)
         while not stop.is_set() and t_sim[0] < STRIKE_AT_S:
@@ -127,10 +118,6 @@ def _outsider(domain: int, stop: threading.Event, done: dict) -> None:
                 ex.spin_once(timeout_sec=0.05)
         while not stop.is_set():
             ex.spin_once(timeout_sec=0.05)
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from graph_rig import fresh_domain
+from graph_rig import fresh_domain, outside_node
 
 from mav_replan_ros.core.config.params import load_config
 from mav_replan_ros.ros.launch import launchers, monitor
@@ -220,20 +220,11 @@ def _hostile_fault_events(domain: int, stop: threading.Event, sent: list) -> Non
     unsigned; once the replanner has said it refused it, another, signed (as the detector) with a
     key of its own. One after the other: the latched topic keeps one event per reader, so a second
     that came before the first was taken would replace it."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     from mav_replan_ros.ros import topics as T
     from mav_replan_ros.ros.provenance import new_key, sign
     from mav_replan_ros.ros.qos import LATEST
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = rclpy.create_node("outsider", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+    with outside_node(domain, "outsider") as (node, ex):
         t_sim, refused = [0.0], [0]
         node.create_subscription(T.TOPICS[T.STATE][1], T.STATE, lambda m: t_sim.__setitem__(0, float(m.t_s)), LATEST)
 
@@ -263,10 +254,6 @@ def _hostile_fault_events(domain: int, stop: threading.Event, sent: list) -> Non
                 ex.spin_once(timeout_sec=0.05)
         while not stop.is_set():
             ex.spin_once(timeout_sec=0.05)
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_outsider_fault_events_are_refused_and_the_flight_reaches_a(tmp_path, monkeypatch):

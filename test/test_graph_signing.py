@@ -30,7 +30,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from graph_rig import fresh_domain
+from graph_rig import fresh_domain, outside_node
 from test_graph_commands import reaches_b
 from test_graph_hardening import replanner_values
 
@@ -46,28 +46,15 @@ KEY = "5" * 64  # the run's key (the forger holds it; the other attackers do not
 def _outsider(domain: int, stop: threading.Event, attack, node_name: str = "outsider") -> None:
     """An outside node on the run's domain that runs ``attack(node, executor, now)`` once; ``now()``
     is the vehicle's time it reads from /mav/state."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
     from mav_replan_ros.ros import topics as T
     from mav_replan_ros.ros.qos import LATEST
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = rclpy.create_node(node_name, context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+    with outside_node(domain, node_name) as (node, ex):
         last = [None]
         node.create_subscription(T.TOPICS[T.STATE][1], T.STATE, lambda m: last.__setitem__(0, m), LATEST)
         attack(node, ex, last, stop)
         while not stop.is_set():
             ex.spin_once(timeout_sec=0.05)
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def _wait_until(ex, last, stop, t_s: float) -> bool:

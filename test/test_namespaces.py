@@ -23,7 +23,7 @@ import yaml
 pytest.importorskip("rclpy")
 pytest.importorskip("mav_replan_msgs")
 
-from graph_rig import fresh_domain, spin_until
+from graph_rig import fresh_domain, outside_node, spin_until
 
 from mav_replan_ros.ros import topics as T
 from mav_replan_ros.ros.launch.graph import run
@@ -76,24 +76,11 @@ def _statuses(messages, name):
 
 def _when_flying(domain: int, clock: str, start, started: list, timeout_s: float = 300.0) -> None:
     """Call ``start()`` (its result into ``started``) once ``clock`` ticks on ``domain``."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = rclpy.create_node("veh2_starter", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
+    with outside_node(domain, "veh2_starter") as (node, ex):
         ticks: list = []
         node.create_subscription(T.TOPICS[T.CLOCK][1], clock, ticks.append, T.TOPICS[T.CLOCK][2])
         if spin_until(ex, lambda: bool(ticks), timeout=timeout_s):
             started.append(start())
-        ex.shutdown()
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.fixture(scope="module")
