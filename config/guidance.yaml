@@ -12,12 +12,15 @@ failures:
   d_after_s: 30.0           # after a fault estimate, this long without a verified replan decides D
 look_ahead:
   # a replan starts from the state predicted margin x (sim seconds per compute second) x (expected
-  # compute time) ahead; periodic replans and replans on a new fault estimate are measured apart
-  margin_periodic: 2.5
+  # compute time) ahead; periodic replans and replans on a new fault estimate are measured apart.
+  # The further ahead, the more a slower computer loses (benchmarks/look_ahead_horizon.py). Chosen on
+  # seed 1's 1 000 faulted flights at K = 30 (--ceiling): with 2.5, 1.2 and 20 iterations the ceiling
+  # was attained on 79.8 % (K = 1: 82.1 %), with 1.2, 1.2 and 5 on 81.5 %.
+  margin_periodic: 1.2
   margin_fault: 1.2
   prior_s: 0.6              # the expected compute time of a replan before one was measured [s of compute]
   window: 5                 # the recent replans of each kind the expectation takes the largest of
-  fault_replan_iterations: 20  # a fault replan is expected to take this many SCP iterations (p90 10 in stage 1, 16 in stage 2: benchmarks/fault_replan_guess.py)
+  fault_replan_iterations: 5  # a fault replan is also expected to take this many SCP iterations at the recent replans' cost (p50 4.5 in stage 1, 6 in stage 2: benchmarks/fault_replan_guess.py)
   min_s: 0.0                # the shortest look-ahead [s of sim time]
   max_s: 60.0               # the longest: half the vehicle's plan-start window (acceptance.max_gap_s)
 decisions:

@@ -6,8 +6,8 @@ graph, the compute scale K in the ROS-free loop), so one rule serves a desktop, 
 K times slower and a simulation run faster than real time.
 
 The look-ahead of a replan is ``margin x rate x expected`` (guidance.yaml ``look_ahead``), between
-``min_s`` and ``max_s`` of sim time: periodic replans (a few SCP iterations, margin 2.5) and replans
-on a new fault estimate (more, margin 1.2) are measured apart. With one window for both, a loaded
+``min_s`` and ``max_s`` of sim time: periodic replans (a few SCP iterations) and replans on a new
+fault estimate (more) are measured apart. With one window for both, a loaded
 CI machine's 3.3 s fault replan set every later periodic look-ahead to 60 s, and the C flight it
 decided cut off at e 0.0019.
 
