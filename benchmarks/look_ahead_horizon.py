@@ -2,11 +2,12 @@
 differs between a K = 1 and a K Monte Carlo run, flown again with this computer's compute and K's
 look-ahead, so that the two causes a slower computer brings are flown apart.
 
-    .venv/bin/python benchmarks/look_ahead_horizon.py K1_RUN_DIR K_RUN_DIR [--workers 2]
+    .venv/bin/python benchmarks/look_ahead_horizon.py K1_RUN_DIR K_RUN_DIR [--config DIR] [--workers 2]
         [--out DIR] [--json benchmarks/results/look_ahead_horizon.json]
 
 Both run folders are ``mav-replan montecarlo --ceiling`` runs of the same seed and faults
-(``DIR/closed-random-default`` and ``DIR/closed-random-default-k30``). A slower computer (1) plans
+(``DIR/closed-random-default`` and ``DIR/closed-random-default-k30``); ``--config`` is the
+configuration they were flown with (default: the repository's). A slower computer (1) plans
 further ahead (the look-ahead is margin x K x the expected compute, :mod:`..core.flight.latency`)
 and (2) puts each plan in force K x its compute later. The variants, each flying the changed
 flights once:
@@ -28,7 +29,7 @@ import argparse
 import json
 import subprocess
 import sys
-from dataclasses import replace
+from dataclasses import asdict, replace
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -61,12 +62,12 @@ def with_margins(cfg: Config, k: float, periodic: bool, fault: bool) -> Config:
     return replace(cfg, guidance=replace(cfg.guidance, look_ahead=la))
 
 
-def fly(job: tuple[str, float, str, int, list[int]]) -> list[dict]:
+def fly(job: tuple[str | None, str, float, str, int, list[int]]) -> list[dict]:
     """Worker: fly the flights ``indices`` of (``faults``, ``seed``) as ``variant`` for the run's K."""
-    variant, k, faults, seed, indices = job
+    config_dir, variant, k, faults, seed, indices = job
     scaled, periodic, fault = VARIANTS[variant]
     pin_threads()
-    cfg = with_margins(load_config(default_config_dir()), k, periodic, fault)
+    cfg = with_margins(load_config(config_dir or default_config_dir()), k, periodic, fault)
     settings = dispersion_settings(cfg, "default")
     rp = Replanner(cfg, warm_start=make_warm_start(ONBOARD_WARM_START))
     out = []
@@ -129,6 +130,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("k1_run", type=Path, help="the K = 1 --ceiling run's folder")
     ap.add_argument("k_run", type=Path, help="the K run's folder (same seed and faults)")
+    ap.add_argument("--config", help="the configuration folder the runs were flown with")
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("/tmp/mav_results/look_ahead_horizon"))
@@ -153,6 +155,7 @@ def main(argv=None) -> int:
         "commit": _commit(),
         "k": k,
         "runs": [str(a.k1_run), str(a.k_run)],
+        "look_ahead": asdict(load_config(a.config or default_config_dir()).guidance.look_ahead),
         "lost": lost,
         "gained": gained,
         "variants": {},
@@ -160,7 +163,8 @@ def main(argv=None) -> int:
     for variant in a.variants:
         path = a.out / f"k{k:g}-{variant}.json"
         if not path.exists() or {f["index"] for f in json.loads(path.read_text())} != set(ids):
-            jobs = [(variant, k, m1["faults"], int(m1["seed"]), ids[j :: 3 * a.workers]) for j in range(3 * a.workers)]
+            n = 3 * a.workers
+            jobs = [(a.config, variant, k, m1["faults"], int(m1["seed"]), ids[j::n]) for j in range(n)]
             flights: list[dict] = []
             with Pool(a.workers) as pool:
                 for part in pool.imap_unordered(fly, jobs):
