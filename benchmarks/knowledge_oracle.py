@@ -28,8 +28,9 @@ import collections
 import json
 import sys
 from dataclasses import replace
-from multiprocessing import Pool
 from pathlib import Path
+
+from variant_flights import achieved, kept_flights  # benchmarks/, on the path as the script's folder
 
 from mav_replan_ros.core.config.params import Config, default_config_dir, load_config
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
@@ -80,11 +81,6 @@ def fly(job: tuple[str, str, int, list[int]]) -> list[dict]:
     return out
 
 
-def achieved(f: dict) -> str:
-    """The type a flight achieved: its decided type when reached, D otherwise."""
-    return f["orbit_type"] if f["orbit_type"] == "D" or f["reached"] else "D"
-
-
 def summary(base: dict[int, dict], flights: list[dict]) -> dict:
     """A variant's flights against the run's: ceiling attained, decided orbits reached, types, moves."""
     decided = [f for f in flights if f["orbit_type"] != "D"]
@@ -131,18 +127,9 @@ def main(argv=None) -> int:
     }
     for variant in a.variants:
         path = a.out / f"{manifest['faults']}-{variant}.json"
-        if not path.exists():
-            jobs = [
-                (variant, manifest["faults"], int(manifest["seed"]), missed[k :: 4 * a.workers])
-                for k in range(4 * a.workers)
-            ]
-            flights: list[dict] = []
-            with Pool(a.workers) as pool:
-                for part in pool.imap_unordered(fly, jobs):
-                    flights += part
-                    print(f"{variant}: {len(flights)}/{len(missed)} flights", file=sys.stderr, flush=True)
-            path.write_text(json.dumps(flights))
-        result["variants"][variant] = summary(base, json.loads(path.read_text()))
+        n = 4 * a.workers
+        jobs = [(variant, manifest["faults"], int(manifest["seed"]), missed[k::n]) for k in range(n)]
+        result["variants"][variant] = summary(base, kept_flights(path, variant, missed, fly, jobs, a.workers))
         print(variant, json.dumps(result["variants"][variant]), flush=True)
     if a.json:
         a.json.write_text(json.dumps(result, indent=1) + "\n")

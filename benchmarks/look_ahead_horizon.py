@@ -19,8 +19,8 @@ flights once:
 
 Each flight is judged against the K = 1 run's ceiling (achieved type, D for a decided orbit
 missed). A flight's outcome moves from run to run with the replans' timings, so the K = 1 and K
-rows are the reference for what the others move. Each variant's flights are kept in ``--out`` as
-they finish: a rerun flies only the variants not yet there.
+rows are the reference for what the others move. Each variant's flights are kept in ``--out``
+(per variant and configuration) once flown: a rerun flies only the variants not yet there.
 """
 
 from __future__ import annotations
@@ -30,15 +30,18 @@ import json
 import subprocess
 import sys
 from dataclasses import asdict, replace
-from multiprocessing import Pool
 from pathlib import Path
 
+from variant_flights import achieved, kept_flights  # benchmarks/, on the path as the script's folder
+
 from mav_replan_ros.core.config.params import Config, default_config_dir, load_config
+from mav_replan_ros.core.errors import InputError
 from mav_replan_ros.core.flight.closed_loop import Scenario, run_scenario
 from mav_replan_ros.core.flight.dispersions import dispersion_settings
 from mav_replan_ros.core.flight.replanner import Replanner
 from mav_replan_ros.core.planning.warmstart import ONBOARD_WARM_START, make_warm_start
 from mav_replan_ros.runtime.threads import pin_threads
+from mav_replan_ros.studies.dataset import config_hash
 from mav_replan_ros.studies.montecarlo import flight_draws, flight_record, read_rows
 
 # variant: (compute scale is the run's K, periodic margin x K, fault margin x K)
@@ -62,12 +65,12 @@ def with_margins(cfg: Config, k: float, periodic: bool, fault: bool) -> Config:
     return replace(cfg, guidance=replace(cfg.guidance, look_ahead=la))
 
 
-def fly(job: tuple[str | None, str, float, str, int, list[int]]) -> list[dict]:
+def fly(job: tuple[str, str, float, str, int, list[int]]) -> list[dict]:
     """Worker: fly the flights ``indices`` of (``faults``, ``seed``) as ``variant`` for the run's K."""
     config_dir, variant, k, faults, seed, indices = job
     scaled, periodic, fault = VARIANTS[variant]
     pin_threads()
-    cfg = with_margins(load_config(config_dir or default_config_dir()), k, periodic, fault)
+    cfg = with_margins(load_config(config_dir), k, periodic, fault)
     settings = dispersion_settings(cfg, "default")
     rp = Replanner(cfg, warm_start=make_warm_start(ONBOARD_WARM_START))
     out = []
@@ -77,11 +80,6 @@ def fly(job: tuple[str | None, str, float, str, int, list[int]]) -> list[dict]:
         sc = Scenario(fault=flt, dispersion=disp, guidance="closed", seed=noise_seed, compute_scale=scale)
         out.append(flight_record(cfg, int(i), run_scenario(cfg, sc, rp)))
     return out
-
-
-def achieved(f: dict) -> str:
-    """The type a flight achieved: its decided type when reached, D otherwise."""
-    return f["orbit_type"] if f["orbit_type"] == "D" or f["reached"] else "D"
 
 
 def changed(base: dict[int, dict], other: dict[int, dict]) -> tuple[list[int], list[int]]:
@@ -136,17 +134,25 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("/tmp/mav_results/look_ahead_horizon"))
     ap.add_argument("--json", type=Path, help="write the summaries here")
     a = ap.parse_args(argv)
+    if a.workers < 1:
+        ap.error(f"--workers must be at least 1, got {a.workers}")
+    config_dir = Path(a.config) if a.config else default_config_dir()
     try:
+        cfg = load_config(config_dir)
         (m1, base), (mk, other) = _read(a.k1_run), _read(a.k_run)
-    except (OSError, ValueError, KeyError) as exc:
-        print(f"look_ahead_horizon: error: not a readable Monte Carlo run: {exc}", file=sys.stderr)
+        k, seed, faults = float(mk.get("compute_scale", 1.0)), int(m1["seed"]), str(m1["faults"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, InputError) as exc:
+        print(f"look_ahead_horizon: error: {exc}", file=sys.stderr)
         return 2
-    k = float(mk.get("compute_scale", 1.0))
-    same = all(m1.get(key) == mk.get(key) for key in ("seed", "faults", "dispersions_hash"))
-    if not (m1.get("ceiling") and same and float(m1.get("compute_scale", 1.0)) == 1.0 and k > 1.0):
-        want = "a K = 1 --ceiling run and a K > 1 run of its seed and faults"
+    same = all(m1.get(key) == mk.get(key) for key in ("seed", "faults", "guidance", "dispersions_hash"))
+    closed = m1.get("guidance") == "closed" and m1.get("dispersions_hash") is None
+    if not (m1.get("ceiling") and same and closed and float(m1.get("compute_scale", 1.0)) == 1.0 and k > 1.0):
+        want = "a closed-loop K = 1 --ceiling run and a K > 1 run of its seed and faults, default dispersions"
         print(f"look_ahead_horizon: error: want {want}", file=sys.stderr)
         return 2
+    digest = config_hash(config_dir)
+    if digest not in (m1.get("config_hash"), mk.get("config_hash")):
+        print(f"look_ahead_horizon: note: {config_dir} is neither run's configuration (--config)", file=sys.stderr)
     lost, gained = changed(base, other)
     ids = sorted(lost + gained)
     a.out.mkdir(parents=True, exist_ok=True)
@@ -155,23 +161,17 @@ def main(argv=None) -> int:
         "commit": _commit(),
         "k": k,
         "runs": [str(a.k1_run), str(a.k_run)],
-        "look_ahead": asdict(load_config(a.config or default_config_dir()).guidance.look_ahead),
+        "look_ahead": asdict(cfg.guidance.look_ahead),
         "lost": lost,
         "gained": gained,
         "variants": {},
     }
     for variant in a.variants:
-        path = a.out / f"k{k:g}-{variant}.json"
-        if not path.exists() or {f["index"] for f in json.loads(path.read_text())} != set(ids):
-            n = 3 * a.workers
-            jobs = [(a.config, variant, k, m1["faults"], int(m1["seed"]), ids[j::n]) for j in range(n)]
-            flights: list[dict] = []
-            with Pool(a.workers) as pool:
-                for part in pool.imap_unordered(fly, jobs):
-                    flights += part
-                    print(f"{variant}: {len(flights)}/{len(ids)} flights", file=sys.stderr, flush=True)
-            path.write_text(json.dumps(flights))
-        result["variants"][variant] = summary(base, json.loads(path.read_text()), lost, gained)
+        path = a.out / f"k{k:g}-{variant}-{digest}.json"
+        n = 3 * a.workers
+        jobs = [(str(config_dir), variant, k, faults, seed, ids[j::n]) for j in range(n)]
+        flights = kept_flights(path, variant, ids, fly, jobs, a.workers)
+        result["variants"][variant] = summary(base, flights, lost, gained)
         print(variant, json.dumps(result["variants"][variant]), flush=True)
     if a.json:
         a.json.write_text(json.dumps(result, indent=1) + "\n")

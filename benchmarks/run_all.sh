@@ -86,6 +86,10 @@ cp $R/montecarlo/closed-random-default_summary.json $R/compute_scale/closed-rand
 $PY benchmarks/compute_scale.py $R/compute_scale/closed-random-default-k{1,10,30,100}_summary.json --out $R/compute_scale/compute_scale.png
 EOF
 
+study look_ahead_horizon "look_ahead_horizon.json (what K = 30 changes, flown with K = 30's look-ahead on this computer; needs compute_scale; ~5 min)" <<'EOF'
+$PY benchmarks/look_ahead_horizon.py $WORK/mc/closed-random-default $WORK/mc/closed-random-default-k30 --workers 2 --out $WORK/look_ahead_horizon --json $R/look_ahead_horizon.json
+EOF
+
 study knowledge_oracle "knowledge_oracle.json (the faulted ceiling gap by what the guidance is told; needs montecarlo; ~20 min)" <<'EOF'
 $PY benchmarks/knowledge_oracle.py $WORK/mc/closed-random-default --workers 2 --out $WORK/knowledge_oracle --json $R/knowledge_oracle.json
 EOF

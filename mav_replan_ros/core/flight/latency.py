@@ -14,7 +14,7 @@ decided cut off at e 0.0019.
 Before a flight the replanner times one replan of each kind (:func:`warm_up`), so the first
 look-aheads are sized on this computer, not on the prior. With the 0.6 s prior alone, at K = 30
 every first fault replan before the first periodic one started 21.6 s ahead and the first
-periodic one 45 s ahead, where the solves took 0.01-0.05 s.
+periodic one 45 s ahead (its margin then 2.5), where the solves took 0.01-0.05 s.
 """
 
 from __future__ import annotations
