@@ -110,9 +110,8 @@ def test_a_solves_wait_for_its_childs_start_up_is_no_latency_to_expect(cfg, case
     loop.submit(nav(cfg, 25.0))
     loop.solver.startup_s = 3.0  # of the 3.5 s, 3 s went to the child's start-up
     loop.solver.answers.append(case_plans[1])
-    la = cfg.guidance.look_ahead
-    start = 25.0 + la.margin_periodic * la.prior_s  # the prior's look-ahead
-    assert loop.collect(now_s=0.5 * (25.0 + start)).flown  # before its start
+    la = cfg.guidance.look_ahead  # before its start: half the prior's look-ahead after its state
+    assert loop.collect(now_s=25.0 + 0.5 * la.margin_periodic * la.prior_s).flown
     assert loop.cycle.latencies_s == [pytest.approx(0.5)]
 
 
