@@ -7,9 +7,9 @@ K times slower and a simulation run faster than real time.
 
 The look-ahead of a replan is ``margin x rate x expected`` (guidance.yaml ``look_ahead``), between
 ``min_s`` and ``max_s`` of sim time: periodic replans (a few SCP iterations) and replans on a new
-fault estimate (more) are measured apart. With one window for both, a loaded
-CI machine's 3.3 s fault replan set every later periodic look-ahead to 60 s, and the C flight it
-decided cut off at e 0.0019.
+fault estimate (more) are measured apart. With one window for both, a loaded CI machine's 3.3 s
+fault replan set every later periodic look-ahead to 60 s, and the C flight it decided cut off at
+e 0.0019.
 
 Before a flight the replanner times one replan of each kind (:func:`warm_up`), so the first
 look-aheads are sized on this computer, not on the prior. With the 0.6 s prior alone, at K = 30
